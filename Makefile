@@ -1,0 +1,42 @@
+# The README's two commands: `make demo` and `make test`. Each creates .venv from
+# scratch if it is missing and installs the package with its pinned requirements.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+OUT ?= demo_out
+
+# DDS stays on this machine: every process that may start rclpy inherits these.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID ?= 42
+export MPLBACKEND := Agg
+
+.PHONY: venv test demo bench lint clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	touch $(STAMP)
+
+test: $(STAMP)
+	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(PY) -m pytest -q test
+
+demo: $(STAMP)
+	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(VENV)/bin/para-sim jump --config config/two_queue_stick.yaml --plot $(OUT)/stick.png --json > $(OUT).json.tmp || (rm -f $(OUT).json.tmp; exit 2)
+	mkdir -p $(OUT) && mv $(OUT).json.tmp $(OUT)/jump.json
+	$(VENV)/bin/para-sim jump --config config/two_queue_stick.yaml
+
+bench: $(STAMP)
+	$(PY) bench/bench_engine.py
+
+lint: $(STAMP)
+	$(PY) -m ruff check para_sim_ros test bench
+
+clean:
+	rm -rf $(VENV) build install log $(OUT)

@@ -1,0 +1,36 @@
+# Paper §4: a two-queue stick from the rear exit, 0.4 s interval, 2.5 m exit width, mixed
+# masses (Table 3's 70-145 kg). Several pairs fall below the 13.85 m Eq. 6 safety distance.
+/**:
+  ros__parameters:
+    aircraft:
+      speed: 100.0          # m/s (paper Table 3)
+      altitude: 1000.0      # m above the drop zone (paper Table 3)
+    drop_zone:
+      elevation: 0.0        # m above MSL
+    stick:
+      masses: [90.0, 120.0, 70.0, 145.0, 90.0, 90.0]   # kg, airborne masses in exit order (Table 3 values)
+      queues: 2
+      interval: 0.4         # s (paper §4.2)
+      exit_width: 2.5       # m (paper §4.2)
+      exit_times: []
+    parachute:
+      nominal_diameter: 11.7
+      drag_area: 90.0
+      system_length: 8.0
+      pilot_drag_area: 0.95
+      canopy_mass: 5.7
+      pilot_mass: 1.0
+      deployment_force: 50.0
+      fill_constant: 6.93   # calibrated on V2, see config/paper_section3.yaml for every source
+      initial_fill_fraction: 0.5
+      initial_drag_fraction: 0.05
+      added_mass_coefficient: 1.0
+      projected_diameter_ratio: 0.7
+    jumper:
+      drag_area: 0.5
+    physics:
+      dt: 0.001
+      dt_descent: 0.1
+      start_phase: deploying
+    publish_rate_hz: 50.0
+    real_time_factor: 0.0

@@ -1,0 +1,35 @@
+# Paper Table 1, deployment stage: line-stretch (deployed) velocity vs deplaning velocity (Fig. 3, V1).
+/**:
+  ros__parameters:
+    aircraft:
+      speed: 80.0           # m/s, deplaning velocity (V1 sweeps 40-120 m/s)
+      altitude: 600.0       # m (paper Table 1)
+    drop_zone:
+      elevation: 0.0        # m above MSL
+    stick:
+      masses: [102.25]      # kg, m_w (paper Table 1)
+      queues: 1
+      interval: 0.4         # s (unused with one system)
+      exit_width: 2.5       # m (paper §4.2)
+      exit_times: []
+    parachute:
+      nominal_diameter: 10.6   # m, D0 (paper Table 1)
+      drag_area: 48.5          # m², (CA)0: not in Table 1; T-10 scale (D0 10.67 m, (CD·S)0 48-49 m², REFERENCES.md)
+      system_length: 15.49     # m, L0 (paper Table 1)
+      pilot_drag_area: 0.3     # m², (CA)ys (paper Table 1)
+      canopy_mass: 5.5         # kg, m_s: estimate, 37 g/m² over 88.2 m² (3.3 kg) + 30 lines × 10 m × 7 g/m (2.1 kg)
+      pilot_mass: 1.0          # kg, pilot chute + deployment bag: estimate (no source found)
+      deployment_force: 50.0   # N, F_LD bag-strip force of Eq. 2: estimate (the paper gives none; < 1 % of F_L)
+      fill_constant: 6.93      # -, S_m = n·D0 (French 1969 constant inflation distance); start n = 8 (Knacke, solid flat circular), calibrated on V2 (C-9, Fig. 4) to 22.9 m/s
+      initial_fill_fraction: 0.5    # -, S1/S_m of Eq. 5: assumed (not calibrated)
+      initial_drag_fraction: 0.05   # -, (CA)s(S1)/(CA)0 of Eq. 5: assumed (not calibrated)
+      added_mass_coefficient: 1.0   # -, k_a of m_f = k_a·rho·(2/3)·pi·R_p³: RocketPy's porosity fit gives ≈ 1 at p ≈ 0.04
+      projected_diameter_ratio: 0.7 # -, Dp/D0 inflated flat circular (Knacke, unverified)
+    jumper:
+      drag_area: 0.5        # m², (CA)w: derived from the ≈ 54 m/s belly-to-earth terminal speed of an 80 kg skydiver (0.44 m²) plus equipment
+    physics:
+      dt: 0.001             # s, RK4 step while deploying (5 × while inflating)
+      dt_descent: 0.1       # s, RK4 step in steady descent
+      start_phase: deploying
+    publish_rate_hz: 50.0
+    real_time_factor: 1.0

@@ -1,0 +1,50 @@
+"""Output files that appear whole or not at all."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+from para_sim_ros.physics.parameters import ConfigError
+
+
+def check_writable_dir(path: str | Path, *, field: str) -> Path:
+    """Create the directory if needed and make sure files can be written in it."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        raise ConfigError(field, f"output directory {out} is not writable ({exc.strerror})") from None
+    return out
+
+
+def check_writable_file(path: str | Path, *, field: str) -> Path:
+    """Make sure a file can be created at path (its directory exists and is writable)."""
+    out = Path(path)
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise ConfigError(field, f"cannot write {out}: directory {parent} is missing or not writable")
+    return out
+
+
+def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
+    """Call write(tmp) on a temporary file beside path, then rename it into place."""
+    out = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", prefix=f".{out.name}.", suffix=out.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return out
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    """Write text to path atomically."""
+    return atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

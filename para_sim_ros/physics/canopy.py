@@ -1,0 +1,66 @@
+"""Canopy geometry laws: Eq. 5 drag area, added mass, and the deploying system's mass.
+
+All functions are vectorised over jumpers: every argument may be a numpy array.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def filling_drag_area(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """The filling branches of Eq. 5, m²: k1·S, plus beta·(S-S1)^4 past S1.
+
+    The integrator uses this smooth law while a canopy inflates (the S_m event ends the
+    phase), so no RK4 stage sees the kink at S_m.
+    """
+    s = np.maximum(s, 0.0)
+    return k1 * s + beta * np.maximum(s - s1, 0.0) ** 4
+
+
+def filling_drag_area_slope(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray) -> np.ndarray:
+    """d(CA)s/dS, m²/m, of the filling branches of Eq. 5."""
+    return k1 + 4.0 * beta * np.maximum(s - s1, 0.0) ** 3
+
+
+def drag_area_eq5(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, sm: np.ndarray,
+                  beta: np.ndarray, ca0: np.ndarray) -> np.ndarray:
+    """(CA)s(S), m², of Eq. 5: k1·S up to S1, + beta·(S-S1)^4 up to S_m, then (CA)0.
+
+    S (m) is the path distance since line stretch; beta comes from continuity at S_m
+    (Parachute.beta), so the law is continuous at S1 and S_m.
+    """
+    return np.where(s >= sm, ca0, filling_drag_area(s, k1=k1, s1=s1, beta=beta))
+
+
+def added_mass(ca: np.ndarray, rho: np.ndarray, *, ca0: np.ndarray, d0: np.ndarray,
+               dp_ratio: np.ndarray, k_a: np.ndarray) -> np.ndarray:
+    """Added (apparent) mass m_f, kg, of the canopy at drag area ca (m²) in air of density rho.
+
+    m_f = k_a·rho·(2/3)·pi·R³, the hemisphere of the current projected radius
+    R = (Dp/D0)·(D0/2)·sqrt(ca/(CA)0) (RocketPy's form with H = R; REFERENCES.md).
+    """
+    r = 0.5 * dp_ratio * d0 * np.sqrt(np.maximum(ca, 0.0) / ca0)
+    return k_a * rho * (2.0 / 3.0) * np.pi * r**3
+
+
+def added_mass_slope(ca: np.ndarray, rho: np.ndarray, *, ca0: np.ndarray, d0: np.ndarray,
+                     dp_ratio: np.ndarray, k_a: np.ndarray) -> np.ndarray:
+    """dm_f/d(CA), kg/m², the derivative of ``added_mass`` (m_f ∝ ca^1.5)."""
+    r0 = 0.5 * dp_ratio * d0
+    return 1.5 * k_a * rho * (2.0 / 3.0) * np.pi * r0**3 * np.sqrt(np.maximum(ca, 0.0)) / ca0**1.5
+
+
+def deployed_mass(ell: np.ndarray, *, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """m_s,e, kg: canopy and line mass already out of the bag at deployed length ell (m).
+
+    The linear density m' grows linearly along the system to its maximum at the
+    canopy (the paper: "at its maximum at the nominal diameter"), m'(l) = 2·m_s·l/L0²,
+    so the deployed mass is m_s·(l/L0)² and all of m_s is out at line stretch.
+    """
+    return canopy_mass * (ell / length) ** 2
+
+
+def linear_density(ell: np.ndarray, *, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
+    """m'(l), kg/m: the linear density leaving the bag at deployed length ell (m)."""
+    return 2.0 * canopy_mass * ell / length**2

@@ -1,0 +1,433 @@
+"""Vectorised fixed-step RK4 over N jumpers with phase events located inside the step.
+
+One code path serves 1 and 10,000 jumpers: the state is an (8, N) array, the phase an
+(N,) array, and each phase's equations are selected by mask. Events (exit, line
+stretch, full inflation, landing) are located per jumper by Illinois root finding on
+the RK4 step length, so event times do not jitter with the step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from para_sim_ros.physics import canopy, deployment, inflation
+from para_sim_ros.physics.atmosphere import density
+from para_sim_ros.physics.systems import System, SystemArrays
+
+
+class Phase(IntEnum):
+    """Phase of one system; the integer values are stored in the phase array."""
+
+    ABOARD = 0
+    DEPLOYING = 1
+    INFLATING = 2
+    DESCENDING = 3
+    LANDED = 4
+
+    @property
+    def label(self) -> str:
+        """The lower-case name published on ``/airdrop/<id>/phase``."""
+        return self.name.lower()
+
+
+# Phase codes as plain ints for the loop (enum attribute access costs microseconds).
+ABOARD, DEPLOYING, INFLATING, DESCENDING, LANDED = (int(p) for p in Phase)
+# Rows of the state array.
+X, Y, Z, V, VB, TH, ELL, S = range(8)
+N_STATE = 8
+#: Inflation and the post-opening transient are stepped at this multiple of physics.dt:
+#: their time scale (~0.1 s) is 100 times the deployment's snatch (engineering choice,
+#: checked by the step-halving test).
+INFLATION_STEP_FACTOR = 5
+
+#: Time after full inflation during which the fine step is kept, s. The post-opening
+#: transient decays with tau = v_t/g ≈ 0.6 s; three time constants (engineering choice).
+SETTLE_TIME = 2.0
+#: Root-finding tolerance on an event function (m), and its iteration cap.
+EVENT_TOL = 1e-10
+EVENT_ITERATIONS = 40
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Time derivatives of the state and the forces reported alongside."""
+
+    d: np.ndarray            # (8, n) dX/dt
+    snatch_force: np.ndarray  # F_L, N (deploying; 0 otherwise)
+    opening_force: np.ndarray  # F_k, N (inflating and descending; 0 otherwise)
+    canopy_drag_area: np.ndarray  # (CA)s, m²
+
+
+def rates(x: np.ndarray, phase: np.ndarray, p: SystemArrays) -> Rates:
+    """Right-hand side of the equations of motion for every phase, selected by mask."""
+    z, v, th = x[Z], x[V], x[TH]
+    rho_half = 0.5 * density(z + p.elevation)
+    sin_t, cos_t = np.sin(th), np.cos(th)
+    dep = phase == DEPLOYING
+    fly = (phase == INFLATING) | (phase == DESCENDING)
+    d = np.zeros_like(x)
+    zero = np.zeros_like(v)
+    f_l = f_k = ca_s = zero
+    if dep.any():
+        # Deployment, Eq. 1-2.
+        vb, ell = x[VB], x[ELL]
+        m_se = canopy.deployed_mass(ell, canopy_mass=p.canopy_mass, length=p.length)
+        m_front = p.jumper_mass + m_se
+        m_back = p.pilot_mass + p.canopy_mass - m_se
+        v_rel = v - vb
+        f_l = deployment.snatch_force_eq2(
+            linear_density=canopy.linear_density(ell, canopy_mass=p.canopy_mass, length=p.length),
+            v_rel=v_rel, deployment_force=p.f_ld)
+        a_w, a_b = deployment.deployment_accelerations_eq1(
+            sin_theta=sin_t, q_w=rho_half * v * v * p.ca_w, q_ys=rho_half * vb * vb * p.ca_ys,
+            f_l=f_l, f_ld=p.f_ld, m_front=m_front, m_back=m_back, v_rel=v_rel)
+        th_dep = deployment.path_angle_rate(cos_theta=cos_t, momentum_per_mass=(m_front * v + m_back * vb) / p.mass)
+        d[V], d[VB], d[TH], d[ELL] = a_w, a_b, th_dep, v_rel
+        f_l = np.where(dep, f_l, 0.0)
+    if fly.any():
+        # Inflation and descent, Eq. 3-5.
+        rho = 2.0 * rho_half
+        if np.any(phase == INFLATING):
+            s = x[S]
+            # Eq. 5: the filling law while inflating (the S_m event ends it), (CA)0 after.
+            full = phase == DESCENDING
+            ca_s = np.where(full, p.ca0, canopy.filling_drag_area(s, k1=p.k1, s1=p.s1, beta=p.beta))
+            slope = np.where(full, 0.0, canopy.filling_drag_area_slope(s, k1=p.k1, s1=p.s1, beta=p.beta))
+            m_f = canopy.added_mass(ca_s, rho, ca0=p.ca0, d0=p.d0, dp_ratio=p.dp_ratio, k_a=p.k_a)
+            dmf_ds = canopy.added_mass_slope(ca_s, rho, ca0=p.ca0, d0=p.d0, dp_ratio=p.dp_ratio, k_a=p.k_a) * slope
+        else:  # all fully inflated: Eq. 5 is (CA)0 and the added mass no longer grows
+            ca_s, dmf_ds = p.ca0, 0.0
+            m_f = canopy.added_mass(ca_s, rho, ca0=p.ca0, d0=p.d0, dp_ratio=p.dp_ratio, k_a=p.k_a)
+        q = rho_half * v * v
+        q_s = q * (ca_s + p.ca_ys)
+        a_fl = inflation.inflation_acceleration_eq3(
+            sin_theta=sin_t, v=v, mass=p.mass, m_f=m_f, dmf_ds=dmf_ds, q_w=q * p.ca_w, q_s=q_s)
+        f_k = inflation.opening_force_eq4(
+            sin_theta=sin_t, v=v, dv_dt=a_fl, canopy_mass=p.canopy_mass + p.pilot_mass,
+            m_f=m_f, dmf_ds=dmf_ds, q_s=q_s)
+        th_fl = deployment.path_angle_rate(cos_theta=cos_t, momentum_per_mass=v)
+        if dep.any():
+            d[V], d[VB], d[TH] = np.where(fly, a_fl, d[V]), np.where(fly, a_fl, d[VB]), np.where(fly, th_fl, d[TH])
+            d[ELL] = np.where(fly, 0.0, d[ELL])
+        else:
+            d[V] = d[VB] = a_fl
+            d[TH] = th_fl
+        d[S] = v
+        f_k, ca_s = np.where(fly, f_k, 0.0), np.where(fly, ca_s, 0.0)
+    air = dep | fly
+    if air.all():
+        d[X], d[Z] = v * cos_t, v * sin_t
+    else:
+        d[X] = np.where(air, v * cos_t, np.where(phase == ABOARD, p.speed, 0.0))
+        d[Z] = np.where(air, v * sin_t, 0.0)
+        d[V:] = np.where(air, d[V:], 0.0)
+        d[S] = np.where(fly, d[S], 0.0)
+    return Rates(d, f_l, f_k, ca_s)
+
+
+def rk4(x: np.ndarray, phase: np.ndarray, p: SystemArrays, h: np.ndarray) -> tuple[np.ndarray, Rates]:
+    """One classical RK4 step of length h (s, per jumper); also returns the stage-1 rates."""
+    r1 = rates(x, phase, p)
+    k1 = r1.d
+    k2 = rates(x + 0.5 * h * k1, phase, p).d
+    k3 = rates(x + 0.5 * h * k2, phase, p).d
+    k4 = rates(x + h * k3, phase, p).d
+    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4), r1
+
+
+def _event_function(x: np.ndarray, phase: np.ndarray, p: SystemArrays) -> np.ndarray:
+    """Phase-end function, negative before the event: l - L0 deploying, S - S_m inflating."""
+    return np.where(phase == DEPLOYING, x[ELL] - p.length,
+                    np.where(phase == INFLATING, x[S] - p.sm, -np.inf))
+
+
+def _landing_function(x: np.ndarray, phase: np.ndarray, p: SystemArrays) -> np.ndarray:
+    """Landing function, negative while above the drop zone: -z."""
+    return -x[Z]
+
+
+def _locate(x0: np.ndarray, phase: np.ndarray, p: SystemArrays, h: np.ndarray,
+            g1: np.ndarray, fn: Callable[[np.ndarray, np.ndarray, SystemArrays], np.ndarray]) -> np.ndarray:
+    """Step length in (0, h] where fn(rk4(x0, h*)) = 0, by the Illinois method (vectorised).
+
+    Returns the bracket end whose true |fn| is smaller, so a root approached from one
+    side only is still found.
+    """
+    lo, hi = np.zeros_like(h), h.copy()
+    g_lo, g_hi = fn(x0, phase, p), g1.copy()
+    true_lo, true_hi = g_lo.copy(), g_hi.copy()
+    side = np.zeros(h.shape, dtype=int)
+    for _ in range(EVENT_ITERATIONS):
+        mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        mid = np.where(np.isfinite(mid) & (mid > lo) & (mid < hi), mid, 0.5 * (lo + hi))
+        g_mid = fn(rk4(x0, phase, p, mid)[0], phase, p)
+        after = g_mid >= 0.0
+        hi, g_hi, true_hi = (np.where(after, mid, hi), np.where(after, g_mid, g_hi),
+                             np.where(after, g_mid, true_hi))
+        lo, g_lo, true_lo = (np.where(after, lo, mid), np.where(after, g_lo, g_mid),
+                             np.where(after, true_lo, g_mid))
+        g_lo = np.where(after & (side == 1), 0.5 * g_lo, g_lo)
+        g_hi = np.where(~after & (side == -1), 0.5 * g_hi, g_hi)
+        side = np.where(after, 1, -1)
+        if np.all((np.abs(g_mid) < EVENT_TOL) | (hi - lo < 1e-13)):
+            break
+    return np.where(np.abs(true_lo) < np.abs(true_hi), lo, hi)
+
+
+@dataclass
+class Summary:
+    """Per-jumper results, NaN where an event has not happened (yet)."""
+
+    exit_time: np.ndarray
+    line_stretch_time: np.ndarray
+    line_stretch_speed: np.ndarray
+    full_inflation_time: np.ndarray
+    full_inflation_speed: np.ndarray
+    peak_snatch_force: np.ndarray
+    peak_opening_force: np.ndarray
+    landing_time: np.ndarray
+    landing_speed: np.ndarray
+    landing_x: np.ndarray
+    landing_y: np.ndarray
+
+    @classmethod
+    def empty(cls, exit_time: np.ndarray) -> Summary:
+        """All-NaN results for jumpers that have not left the aircraft."""
+        n = exit_time.size
+        nan = {f: np.full(n, np.nan) for f in cls.__dataclass_fields__ if f != "exit_time"}
+        nan["peak_snatch_force"] = np.zeros(n)
+        nan["peak_opening_force"] = np.zeros(n)
+        return cls(exit_time=exit_time.copy(), **nan)
+
+
+@dataclass(frozen=True)
+class Event:
+    """A phase change of one jumper, with its state just before the transition."""
+
+    jumper: int
+    phase: Phase       # the phase entered
+    time: float        # s
+    position: tuple[float, float, float]  # m, map frame
+    speed: float       # m/s (the jumper's, before any merge)
+    path_angle: float  # rad
+
+
+class Engine:
+    """Integrates a stick of systems in time; ``advance_to`` is what a timer calls."""
+
+    def __init__(self, systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.1) -> None:
+        """Set up all jumpers aboard at t = 0; dt and dt_descent (s) are the fine and coarse steps."""
+        if not systems:
+            raise ValueError("a stick needs at least one system")
+        self.systems = list(systems)
+        self.p = SystemArrays.from_systems(self.systems)
+        self.dt = dt
+        self.coarse_ticks = max(1, round(dt_descent / dt))
+        self.tick = 0
+        n = len(self.systems)
+        self.x = np.zeros((N_STATE, n))
+        self.x[Y] = self.p.y0
+        self.x[Z] = self.p.altitude
+        self.x[V] = self.x[VB] = self.p.speed
+        self.phase = np.full(n, ABOARD, dtype=int)
+        self.summary = Summary.empty(self.p.exit_time)
+        self.events: list[Event] = []
+        self.canopy_drag_area = np.zeros(n)
+        self.snatch_force = np.zeros(n)
+        self.opening_force = np.zeros(n)
+
+    @property
+    def t(self) -> float:
+        """Sim time, s from the first exit."""
+        return self.tick * self.dt
+
+    @property
+    def done(self) -> bool:
+        """True once every system has landed."""
+        return bool(np.all(self.phase == LANDED))
+
+    def velocity(self) -> np.ndarray:
+        """(3, N) velocity in the map frame, m/s (aboard: the aircraft's)."""
+        v, th = self.x[V], self.x[TH]
+        aboard = self.phase == ABOARD
+        landed = self.phase == LANDED
+        vx = np.where(landed, 0.0, np.where(aboard, self.p.speed, v * np.cos(th)))
+        vz = np.where(landed | aboard, 0.0, v * np.sin(th))
+        return np.vstack([vx, np.zeros_like(vx), vz])
+
+    def position(self) -> np.ndarray:
+        """(3, N) jumper positions in the map frame, m."""
+        return self.x[[X, Y, Z]].copy()
+
+    def _step_ticks(self) -> int:
+        """Length of the next step in fine ticks: deploying 1, inflating or settling a few, else coarse."""
+        ph = self.phase
+        k = self.coarse_ticks
+        if np.any(ph == DEPLOYING):
+            return 1
+        medium = min(INFLATION_STEP_FACTOR, k)
+        if np.any((ph == ABOARD) & (self.p.exit_time <= self.t + (k + 1) * self.dt)):
+            return 1 if np.any((ph == ABOARD) & (self.p.exit_time <= self.t + (medium + 1) * self.dt)) else medium
+        settling = (ph == DESCENDING) & (self.t < self.summary.full_inflation_time + SETTLE_TIME)
+        if np.any(ph == INFLATING) or np.any(settling):
+            return medium
+        return k
+
+    def step(self, max_tick: int | None = None) -> None:
+        """Advance one step, ending on a multiple of its own length (so grids align)."""
+        k = self._step_ticks()
+        end = (self.tick // k + 1) * k
+        if max_tick is not None:
+            end = min(end, max_tick)
+        if end <= self.tick:
+            return
+        self._integrate(self.tick * self.dt, end * self.dt)
+        self.tick = end
+
+    def advance_to(self, t: float) -> None:
+        """Advance to sim time t, s (rounded to the fine step grid)."""
+        target = round(t / self.dt)
+        while self.tick < target and not self.done:
+            self.step(max_tick=target)
+        if self.done:
+            self.tick = max(self.tick, target)
+
+    def run(self, *, t_max: float = 36_000.0, on_step: Callable[[Engine], None] | None = None) -> None:
+        """Step until every system has landed (or t_max, s), calling on_step after each step."""
+        limit = round(t_max / self.dt)
+        while not self.done and self.tick < limit:
+            self.step()
+            if on_step is not None:
+                on_step(self)
+
+    # -- one step with events ------------------------------------------------------------
+    def _integrate(self, t0: float, t1: float) -> None:
+        """Move every jumper from t0 to t1, handling any number of events on the way."""
+        t_cur = np.full(self.phase.size, t0)
+        for _ in range(8):  # at most exit, stretch, inflation, landing in one step
+            todo = np.flatnonzero((t_cur < t1 - 1e-12) & (self.phase != LANDED))
+            if todo.size == 0:
+                break
+            aboard = todo[self.phase[todo] == ABOARD]
+            if aboard.size:
+                self._board(aboard, t_cur, t1)
+            air = todo[(self.phase[todo] != ABOARD) & (t_cur[todo] < t1 - 1e-12)]
+            if air.size:
+                self._fly(air, t_cur, t1)
+        landed = self.phase == LANDED
+        self.x[X] = np.where(self.phase == ABOARD, self.p.speed * t1, self.x[X])
+        self.snatch_force[landed] = 0.0
+        self.opening_force[landed] = 0.0
+
+    def _board(self, idx: np.ndarray, t_cur: np.ndarray, t1: float) -> None:
+        """Jumpers aboard ride with the aircraft; those whose exit time falls in the step jump."""
+        jump = idx[self.p.exit_time[idx] <= t1]
+        stay = idx[self.p.exit_time[idx] > t1]
+        t_cur[stay] = t1
+        if jump.size == 0:
+            return
+        te = np.maximum(self.p.exit_time[jump], t_cur[jump])
+        self.x[:, jump] = 0.0
+        self.x[X, jump] = self.p.speed[jump] * te
+        self.x[Y, jump] = self.p.y0[jump]
+        self.x[Z, jump] = self.p.altitude[jump]
+        self.x[V, jump] = self.x[VB, jump] = self.p.speed[jump]
+        inflate = self.p.inflate_at_exit[jump]
+        self.phase[jump] = np.where(inflate, INFLATING, DEPLOYING)
+        t_cur[jump] = te
+        for j, t in zip(jump, te):
+            self._log(j, Phase(self.phase[j]), t)
+            if self.p.inflate_at_exit[j]:
+                self.summary.line_stretch_time[j] = t
+                self.summary.line_stretch_speed[j] = self.p.speed[j]
+
+    def _fly(self, idx: np.ndarray, t_cur: np.ndarray, t1: float) -> None:
+        """RK4 from t_cur to t1 for airborne jumpers, stopping at the first event of each."""
+        full = idx.size == self.phase.size
+        p = self.p if full else self.p.take(idx)
+        x0, ph = self.x[:, idx], self.phase[idx]
+        h = t1 - t_cur[idx]
+        x1, r1 = rk4(x0, ph, p, h)
+        self._forces(idx, r1)
+        g_ev = _event_function(x1, ph, p)
+        g_land = _landing_function(x1, ph, p)
+        hit_ev, hit_land = g_ev >= 0.0, g_land >= 0.0
+        quiet = ~(hit_ev | hit_land)
+        self.x[:, idx[quiet]] = x1[:, quiet]
+        t_cur[idx[quiet]] = t1
+        hit = np.flatnonzero(~quiet)
+        if hit.size == 0:
+            return
+        sub = idx[hit]
+        ps = p.take(hit)
+        xs, phs, hs = x0[:, hit], ph[hit], h[hit]
+        h_ev = np.full(hit.size, np.inf)
+        h_land = np.full(hit.size, np.inf)
+        e = np.flatnonzero(hit_ev[hit])
+        if e.size:
+            h_ev[e] = _locate(xs[:, e], phs[e], ps.take(e), hs[e], g_ev[hit][e], _event_function)
+        la = np.flatnonzero(hit_land[hit])
+        if la.size:
+            h_land[la] = _locate(xs[:, la], phs[la], ps.take(la), hs[la], g_land[hit][la], _landing_function)
+        h_star = np.minimum(h_ev, h_land)
+        xe, re = rk4(xs, phs, ps, h_star)
+        re = rates(xe, phs, ps)
+        self._forces(sub, re)
+        self.x[:, sub] = xe
+        t_cur[sub] = t_cur[sub] + h_star
+        for k, j in enumerate(sub):
+            if h_land[k] <= h_ev[k]:
+                self._land(j, t_cur[j])
+            elif self.phase[j] == DEPLOYING:
+                self._stretch(j, t_cur[j])
+            else:
+                self._inflated(j, t_cur[j])
+
+    def _forces(self, idx: np.ndarray, r: Rates) -> None:
+        """Keep current and peak F_L and F_k at an evaluated state."""
+        self.snatch_force[idx] = r.snatch_force
+        self.opening_force[idx] = r.opening_force
+        self.canopy_drag_area[idx] = r.canopy_drag_area
+        s = self.summary
+        s.peak_snatch_force[idx] = np.maximum(s.peak_snatch_force[idx], r.snatch_force)
+        s.peak_opening_force[idx] = np.maximum(s.peak_opening_force[idx], r.opening_force)
+
+    def _log(self, j: int, phase: Phase, t: float) -> None:
+        """Record an event with the jumper's state at that instant."""
+        x = self.x[:, j]
+        self.events.append(Event(int(j), phase, float(t), (float(x[X]), float(x[Y]), float(x[Z])),
+                                 float(x[V]), float(x[TH])))
+
+    def _stretch(self, j: int, t: float) -> None:
+        """Line stretch: merge the two bodies conserving momentum, start inflating at S = 0."""
+        p, x = self.p, self.x
+        x[ELL, j] = p.length[j]
+        m_front = p.jumper_mass[j] + p.canopy_mass[j]
+        v = deployment.merge_at_line_stretch(m_front=m_front, v_w=x[V, j], m_back=p.pilot_mass[j], v_ys=x[VB, j])
+        self._log(j, Phase.INFLATING, t)
+        x[V, j] = x[VB, j] = v
+        x[S, j] = 0.0
+        self.phase[j] = INFLATING
+        self.summary.line_stretch_time[j] = t
+        self.summary.line_stretch_speed[j] = v
+
+    def _inflated(self, j: int, t: float) -> None:
+        """Full inflation at S = S_m: steady canopy from here on."""
+        self.x[S, j] = self.p.sm[j]
+        self.phase[j] = DESCENDING
+        self.summary.full_inflation_time[j] = t
+        self.summary.full_inflation_speed[j] = self.x[V, j]
+        self._log(j, Phase.DESCENDING, t)
+
+    def _land(self, j: int, t: float) -> None:
+        """Touchdown at z = 0."""
+        self.x[Z, j] = 0.0
+        s = self.summary
+        s.landing_time[j], s.landing_speed[j] = t, self.x[V, j]
+        s.landing_x[j], s.landing_y[j] = self.x[X, j], self.x[Y, j]
+        self.phase[j] = LANDED
+        self._log(j, Phase.LANDED, t)

@@ -1,0 +1,311 @@
+"""Scenario parameters: one registry of names, units, ranges and sources, typed dataclasses.
+
+The same ROS 2 parameter YAML (node-keyed ``ros__parameters``, nested keys flattened
+with dots) feeds the offline CLI and the nodes; every value is validated here, so a
+bad value gets one message naming the field and its allowed range wherever it enters.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from para_sim_ros.physics.atmosphere import MAX_ALTITUDE, MIN_ALTITUDE
+
+
+class ConfigError(ValueError):
+    """A parameter is missing, unknown, of the wrong type or outside its range."""
+
+    def __init__(self, name: str, message: str) -> None:
+        super().__init__(f"{name}: {message}")
+        self.name = name
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One public parameter: its default, unit, allowed range and where the value comes from."""
+
+    default: Any
+    unit: str
+    doc: str
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def kind(self) -> type:
+        """Python type of the value (list means a list of floats)."""
+        return type(self.default)
+
+    def range_text(self) -> str:
+        """The allowed range as a reader would write it, with the unit."""
+        if self.choices:
+            return "one of " + ", ".join(self.choices)
+        lo = "-inf" if self.low is None else f"{self.low:g}"
+        hi = "inf" if self.high is None else f"{self.high:g}"
+        text = f"{'(' if self.low_open else '['}{lo}, {hi}{')' if self.high_open else ']'}"
+        return f"{text} {self.unit}".rstrip()
+
+
+#: Every public parameter (DESIGN §5 names). Values for the canopy constants the paper
+#: leaves out are starting points; the configs override them with cited/calibrated values.
+SPECS: dict[str, Spec] = {
+    "aircraft.speed": Spec(100.0, "m/s", "deplaning velocity V (paper Table 2)", 0.0, 250.0, low_open=True),
+    "aircraft.altitude": Spec(1000.0, "m", "exit height above the drop zone h (paper Table 2)", 0.0, 11000.0, low_open=True),
+    "drop_zone.elevation": Spec(0.0, "m", "drop-zone elevation above MSL (air density at z + elevation)", -500.0, 5000.0),
+    "stick.masses": Spec([90.0, 90.0], "kg", "airborne mass per system in exit order (paper Table 3)", 0.0, 1000.0, low_open=True),
+    "stick.queues": Spec(2, "", "exit queues: 1, or 2 alternating sides of the exit (paper §4.1)", 1, 2),
+    "stick.interval": Spec(0.4, "s", "time between consecutive exits (paper §4.2: 0.4 s)", 0.0, 600.0),
+    "stick.exit_width": Spec(2.5, "m", "width of the rear exit; two queues at ±width/2 (paper §4.2)", 0.0, 20.0),
+    "stick.exit_times": Spec([], "s", "explicit exit times from the first exit; overrides interval", 0.0, 3600.0),
+    "parachute.nominal_diameter": Spec(11.7, "m", "main canopy nominal diameter D0 (paper §3.1)", 0.0, 60.0, low_open=True),
+    "parachute.drag_area": Spec(90.0, "m²", "main canopy nominal drag area (CA)0 (paper §3.1, typo fixed)", 0.0, 2000.0, low_open=True),
+    "parachute.system_length": Spec(8.0, "m", "deployed system length L0 (paper §3.1: 8.0 m lines)", 0.0, 100.0, low_open=True),
+    "parachute.pilot_drag_area": Spec(0.95, "m²", "pilot chute drag area (CA)ys (paper §3.1, typo fixed)", 0.0, 50.0, low_open=True),
+    "parachute.canopy_mass": Spec(5.7, "kg", "main canopy and lines m_s (estimate, see config)", 0.0, 200.0, low_open=True),
+    "parachute.pilot_mass": Spec(1.0, "kg", "pilot chute and deployment bag m_ys (estimate, see config)", 0.0, 50.0, low_open=True),
+    "parachute.deployment_force": Spec(50.0, "N", "bag-strip force F_LD while lines pay out (Eq. 2; estimate)", 0.0, 20000.0),
+    "parachute.fill_constant": Spec(6.93, "", "n in S_m = n·D0 (French 1969; from Knacke n≈8, calibrated on V2)", 0.0, 100.0, low_open=True),
+    "parachute.initial_fill_fraction": Spec(0.5, "", "S1/S_m of Eq. 5 (assumed)", 0.0, 1.0, low_open=True, high_open=True),
+    "parachute.initial_drag_fraction": Spec(0.05, "", "(CA)s(S1)/(CA)0 = k1·S1/(CA)0 of Eq. 5 (assumed)", 0.0, 1.0, low_open=True, high_open=True),
+    "parachute.added_mass_coefficient": Spec(1.0, "", "k_a in m_f = k_a·rho·(2/3)·pi·R_p³ (RocketPy form)", 0.0, 10.0),
+    "parachute.projected_diameter_ratio": Spec(0.7, "", "inflated projected / nominal diameter Dp/D0 (Knacke, unverified)", 0.0, 1.0, low_open=True),
+    "jumper.drag_area": Spec(0.5, "m²", "jumper and equipment drag area (CA)w (see config)", 0.0, 10.0, low_open=True),
+    "physics.dt": Spec(0.001, "s", "RK4 step while deploying and inflating", 0.0, 0.1, low_open=True),
+    "physics.dt_descent": Spec(0.1, "s", "RK4 step in steady descent (a whole multiple of physics.dt)", 0.0, 1.0, low_open=True),
+    "physics.start_phase": Spec("deploying", "", "deploying: exit at the aircraft; inflating: start at line stretch (Table 1 C-9 case)", choices=("deploying", "inflating")),
+    "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate", 0.0, 1000.0, low_open=True),
+    "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),
+}
+
+
+def _number(name: str, value: Any, spec: Spec) -> float:
+    """Check one number against its spec; ints are accepted where floats are meant."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, f"expected a number in {spec.range_text()}, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ConfigError(name, f"{value!r} is not finite; allowed {spec.range_text()}")
+    bad_low = spec.low is not None and (x <= spec.low if spec.low_open else x < spec.low)
+    bad_high = spec.high is not None and (x >= spec.high if spec.high_open else x > spec.high)
+    if bad_low or bad_high:
+        raise ConfigError(name, f"{x:g} is outside the allowed range {spec.range_text()}")
+    return x
+
+
+def check_value(name: str, value: Any) -> Any:
+    """Validate and normalise one parameter value; raise ConfigError naming the field."""
+    spec = SPECS.get(name)
+    if spec is None:
+        close = difflib.get_close_matches(name, SPECS, n=1)
+        hint = f" (did you mean {close[0]}?)" if close else ""
+        raise ConfigError(name, f"unknown parameter{hint}")
+    if spec.choices:
+        if value not in spec.choices:
+            raise ConfigError(name, f"{value!r} is not {spec.range_text()}")
+        return value
+    if spec.kind is list:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(name, f"expected a list of numbers in {spec.range_text()}, got {value!r}")
+        return [_number(f"{name}[{i}]", v, spec) for i, v in enumerate(value)]
+    if spec.kind is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(name, f"expected a whole number in {spec.range_text()}, got {value!r}")
+        _number(name, value, spec)
+        return int(value)
+    return _number(name, value, spec)
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Flatten nested parameter dicts into ROS 2 dotted names."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, prefix=f"{name}."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def load_yaml(path: str | Path) -> dict[str, Any]:
+    """Read a ROS 2 parameter file; merge every node section (wildcard first) into one flat dict."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError("--config", f"cannot read {path}: {exc.strerror}") from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError("--config", f"{path} is not valid YAML{where}") from None
+    if not isinstance(doc, Mapping) or not doc:
+        raise ConfigError("--config", f"{path} must map node names to {{ros__parameters: ...}}")
+    flat: dict[str, Any] = {}
+    for node in sorted(doc, key=lambda k: k != "/**"):
+        section = doc[node]
+        if not isinstance(section, Mapping) or not isinstance(section.get("ros__parameters"), Mapping):
+            raise ConfigError("--config", f"{path}: section {node!r} has no ros__parameters mapping")
+        flat.update(flatten(section["ros__parameters"]))
+    return flat
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Split a ``--set key=value`` override; the value is parsed as YAML."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError("--set", f"expected key=value, got {text!r}")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise ConfigError(key.strip(), f"value {raw!r} is not valid YAML") from None
+    return key.strip(), value
+
+
+@dataclass(frozen=True, kw_only=True)
+class Parachute:
+    """Main canopy, lines and pilot chute of one system (paper Table 1, §3.1 and Eq. 1-5).
+
+    nominal_diameter D0 (m); drag_area (CA)0 (m²); system_length L0 (m);
+    pilot_drag_area (CA)ys (m²); canopy_mass m_s of canopy and lines (kg);
+    pilot_mass of pilot chute and bag (kg); deployment_force F_LD (N);
+    fill_constant n = S_m/D0 (-); initial_fill_fraction S1/S_m (-);
+    initial_drag_fraction k1·S1/(CA)0 (-); added_mass_coefficient k_a (-);
+    projected_diameter_ratio Dp/D0 of the inflated canopy (-).
+    """
+
+    nominal_diameter: float
+    drag_area: float
+    system_length: float
+    pilot_drag_area: float
+    canopy_mass: float
+    pilot_mass: float
+    deployment_force: float
+    fill_constant: float
+    initial_fill_fraction: float
+    initial_drag_fraction: float
+    added_mass_coefficient: float
+    projected_diameter_ratio: float
+
+    @property
+    def fill_distance(self) -> float:
+        """S_m, m: inflation distance to full inflation, French's constant n·D0."""
+        return self.fill_constant * self.nominal_diameter
+
+    @property
+    def initial_fill_distance(self) -> float:
+        """S1, m: end of the linear initial stage of Eq. 5."""
+        return self.initial_fill_fraction * self.fill_distance
+
+    @property
+    def k1(self) -> float:
+        """k1, m²/m: slope of the initial linear stage of Eq. 5."""
+        return self.initial_drag_fraction * self.drag_area / self.initial_fill_distance
+
+    @property
+    def beta(self) -> float:
+        """beta, m²/m⁴: Eq. 5 quartic coefficient from continuity at S_m."""
+        s1, sm = self.initial_fill_distance, self.fill_distance
+        return (self.drag_area - self.k1 * sm) / (sm - s1) ** 4
+
+    @property
+    def safety_radius(self) -> float:
+        """D0/2, m: the inflated leader's share of the Eq. 6 safety distance."""
+        return self.nominal_diameter / 2.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A validated stick scenario: aircraft, drop zone, systems, schedule and numerics."""
+
+    speed: float
+    altitude: float
+    elevation: float
+    masses: tuple[float, ...]
+    queues: int
+    interval: float
+    exit_width: float
+    exit_times: tuple[float, ...]
+    parachute: Parachute
+    jumper_drag_area: float
+    dt: float
+    dt_descent: float
+    start_phase: str
+    values: dict[str, Any] = field(repr=False, compare=False)
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> Scenario:
+        """Validate a flat dict of parameter values (defaults fill the rest)."""
+        v = {name: spec.default for name, spec in SPECS.items()}
+        for name, value in values.items():
+            v[name] = check_value(name, value)
+        _check_consistency(v)
+        chute = Parachute(**{k.split(".", 1)[1]: v[k] for k in SPECS if k.startswith("parachute.")})
+        return cls(
+            speed=v["aircraft.speed"],
+            altitude=v["aircraft.altitude"],
+            elevation=v["drop_zone.elevation"],
+            masses=tuple(v["stick.masses"]),
+            queues=v["stick.queues"],
+            interval=v["stick.interval"],
+            exit_width=v["stick.exit_width"],
+            exit_times=tuple(v["stick.exit_times"]),
+            parachute=chute,
+            jumper_drag_area=v["jumper.drag_area"],
+            dt=v["physics.dt"],
+            dt_descent=v["physics.dt_descent"],
+            start_phase=v["physics.start_phase"],
+            values=v,
+        )
+
+    @classmethod
+    def load(cls, path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Scenario:
+        """Load a parameter YAML (or the defaults), apply ``--set`` overrides, validate."""
+        values = load_yaml(path) if path is not None else {}
+        values.update(overrides or {})
+        return cls.from_values(values)
+
+
+def _check_consistency(v: Mapping[str, Any]) -> None:
+    """Cross-field rules that single ranges cannot express."""
+    masses = v["stick.masses"]
+    if not masses:
+        raise ConfigError("stick.masses", "must list at least one system mass (kg)")
+    rig = v["parachute.canopy_mass"] + v["parachute.pilot_mass"]
+    for i, m in enumerate(masses):
+        if m <= rig:
+            raise ConfigError(
+                f"stick.masses[{i}]",
+                f"{m:g} kg must exceed the parachute's canopy + pilot mass {rig:g} kg",
+            )
+    times = v["stick.exit_times"]
+    if times:
+        if len(times) != len(masses):
+            raise ConfigError("stick.exit_times", f"has {len(times)} entries, stick.masses has {len(masses)}")
+        if any(b < a for a, b in zip(times, times[1:])):
+            raise ConfigError("stick.exit_times", "must be non-decreasing (s from the first exit)")
+    top = v["aircraft.altitude"] + v["drop_zone.elevation"]
+    if top > MAX_ALTITUDE or v["drop_zone.elevation"] < MIN_ALTITUDE:
+        raise ConfigError(
+            "aircraft.altitude",
+            f"exit at {top:g} m above MSL is above the ISA troposphere model ({MAX_ALTITUDE:.0f} m); "
+            "lower aircraft.altitude or drop_zone.elevation",
+        )
+    ratio = v["physics.dt_descent"] / v["physics.dt"]
+    if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ConfigError("physics.dt_descent", f"must be a whole multiple of physics.dt ({v['physics.dt']:g} s)")
+    frac = v["parachute.initial_drag_fraction"] / v["parachute.initial_fill_fraction"]
+    if frac >= 1.0:
+        raise ConfigError(
+            "parachute.initial_drag_fraction",
+            "must be below parachute.initial_fill_fraction, or Eq. 5 overshoots (CA)0 before S_m",
+        )

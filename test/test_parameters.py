@@ -1,0 +1,91 @@
+"""Parameter registry, YAML loading and validation."""
+
+import math
+
+import pytest
+
+from para_sim_ros.physics.parameters import SPECS, ConfigError, Scenario, load_yaml, parse_override
+
+
+def test_every_config_loads_and_names_only_known_parameters(config_dir):
+    for path in sorted(config_dir.glob("*.yaml")):
+        values = load_yaml(path)
+        assert set(values) <= set(SPECS), path
+        Scenario.load(path)
+
+
+def test_section3_config_holds_the_paper_values(config_dir):
+    sc = Scenario.load(config_dir / "paper_section3.yaml")
+    c = sc.parachute
+    assert (c.nominal_diameter, c.system_length, c.pilot_drag_area, c.drag_area) == (11.7, 8.0, 0.95, 90.0)
+    assert (sc.masses, sc.altitude, sc.speed) == ((95.0,), 1000.0, 100.0)
+
+
+def test_one_canopy_parameter_set_across_configs(config_dir):
+    shared = ("fill_constant", "initial_fill_fraction", "initial_drag_fraction",
+              "added_mass_coefficient", "projected_diameter_ratio", "deployment_force", "pilot_mass")
+    sets = {tuple(getattr(Scenario.load(p).parachute, k) for k in shared) for p in config_dir.glob("*.yaml")}
+    assert len(sets) == 1
+    assert sets == {tuple(SPECS[f"parachute.{k}"].default for k in shared)}
+
+
+def test_eq5_beta_from_continuity():
+    c = Scenario.load().parachute
+    assert c.k1 * c.fill_distance + c.beta * (c.fill_distance - c.initial_fill_distance) ** 4 == pytest.approx(c.drag_area)
+    assert c.beta > 0
+
+
+@pytest.mark.parametrize(("key", "value", "field"), [
+    ("stick.masses", [90.0, -1.0], "stick.masses[1]"),
+    ("stick.masses", [0.0], "stick.masses[0]"),
+    ("stick.masses", [5.0], "stick.masses[0]"),  # below the parachute's own mass
+    ("stick.masses", [], "stick.masses"),
+    ("parachute.drag_area", 0.0, "parachute.drag_area"),
+    ("parachute.nominal_diameter", -2.0, "parachute.nominal_diameter"),
+    ("parachute.system_length", 0.0, "parachute.system_length"),
+    ("aircraft.speed", 0.0, "aircraft.speed"),
+    ("aircraft.speed", math.nan, "aircraft.speed"),
+    ("aircraft.altitude", math.inf, "aircraft.altitude"),
+    ("aircraft.altitude", 10_990.0, "aircraft.altitude"),  # + elevation 500 m: above the troposphere
+    ("stick.interval", -0.1, "stick.interval"),
+    ("stick.queues", 3, "stick.queues"),
+    ("stick.queues", 1.5, "stick.queues"),
+    ("physics.dt_descent", 0.0015, "physics.dt_descent"),
+    ("physics.start_phase", "gliding", "physics.start_phase"),
+    ("no.such_key", 1.0, "no.such_key"),
+])
+def test_bad_values_name_the_field_and_range(key, value, field):
+    overrides = {key: value}
+    if key == "aircraft.altitude" and value == 10_990.0:
+        overrides["drop_zone.elevation"] = 500.0
+    with pytest.raises(ConfigError) as err:
+        Scenario.from_values(overrides)
+    assert err.value.name == field
+    assert str(err.value).startswith(field + ":")
+
+
+def test_zero_interval_is_legal_everyone_at_once():
+    assert Scenario.from_values({"stick.interval": 0.0}).interval == 0.0
+
+
+def test_range_message_gives_the_allowed_range():
+    with pytest.raises(ConfigError, match=r"\(0, 250\] m/s"):
+        Scenario.from_values({"aircraft.speed": -3})
+
+
+def test_override_values_parse_as_yaml():
+    assert parse_override("stick.masses=[90, 120]") == ("stick.masses", [90, 120])
+    assert parse_override("aircraft.speed=60") == ("aircraft.speed", 60)
+    with pytest.raises(ConfigError):
+        parse_override("no_equals_sign")
+
+
+def test_malformed_yaml_is_a_config_error(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    aircraft: {speed: [1, 2\n")
+    with pytest.raises(ConfigError, match="not valid YAML"):
+        load_yaml(bad)
+    flat = tmp_path / "flat.yaml"
+    flat.write_text("aircraft: {speed: 3}\n")
+    with pytest.raises(ConfigError, match="ros__parameters"):
+        load_yaml(flat)

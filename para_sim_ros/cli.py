@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import sys
@@ -118,6 +119,87 @@ def cmd_jump(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """`para-sim reproduce`: the paper's validation and studies, figures, claims.json, report.md."""
+    import tempfile
+
+    from para_sim_ros.fileio import check_writable_dir
+    from para_sim_ros.progress import Progress
+    from para_sim_ros.studies.reproduce import reproduce
+
+    out = check_writable_dir(args.out, field="--out")
+    # Everything is written into a scratch folder and moved in at the end: nothing half-written.
+    with tempfile.TemporaryDirectory(dir=out, prefix=".reproduce-") as scratch:
+        claims = reproduce(Path(scratch), progress=Progress("reproduce"))
+        for f in Path(scratch).iterdir():
+            f.replace(out / f.name)
+    width = max(len(c.id) for c in claims)
+    for c in claims:
+        print(f"{c.id:<{width}}  {c.verdict:<15} paper {c.paper}  model {c.model} {c.unit}")
+    print(f"wrote {out / 'report.md'}, {out / 'claims.json'} and the figures")
+    return 0
+
+
+def _masses(text: str) -> list[float]:
+    """--masses 90,120,70: a comma-separated list of positive kg."""
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError("--masses", f"{text!r} is not a comma-separated list of kg") from None
+    if not values:
+        raise ConfigError("--masses", "give at least one mass, kg")
+    return values
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """`para-sim plan`: an order and gaps keeping adjacent pairs beyond margin × Eq. 6."""
+    from para_sim_ros.cluster.pairs import pair_reports
+    from para_sim_ros.cluster.planner import plan, stick_for
+    from para_sim_ros.physics.run import simulate
+
+    masses = _masses(args.masses)
+    overrides = {"stick.masses": masses, "stick.queues": args.queues, "stick.exit_width": args.exit_width}
+    if args.speed is not None:
+        overrides["aircraft.speed"] = args.speed
+    if args.altitude is not None:
+        overrides["aircraft.altitude"] = args.altitude
+    for key, value in overrides.items():
+        check_value(key, value)
+    scenario = Scenario.load(args.config, overrides)
+    if not args.margin > 0 or not math.isfinite(args.margin):
+        raise ConfigError("--margin", f"{args.margin:g} must be a finite number > 0 (multiple of the Eq. 6 distance)")
+    if not args.min_interval >= 0 or not math.isfinite(args.min_interval):
+        raise ConfigError("--min-interval", f"{args.min_interval:g} must be a finite number of seconds >= 0")
+    planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
+
+    def describe(schedule):  # noqa: ANN001, ANN202 - local
+        run = simulate(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent)
+        pairs = [{k: _clean(v) for k, v in p.as_dict().items()} for p in pair_reports(run)]
+        worst = min(pairs, key=lambda p: p["critical_distance"] / p["safety_distance"], default=None)
+        return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),
+                "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}
+
+    result = describe(planned)
+    result["margin"] = args.margin
+    result["baselines"] = [describe(b) for b in baselines]
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"margin {args.margin:g} × Eq. 6 safety distance; speed {scenario.speed:g} m/s, altitude "
+          f"{scenario.altitude:g} m, {scenario.queues} queue(s), door minimum {args.min_interval:g} s\n")
+    print(f"{'schedule':<40} {'last exit s':>11} {'worst pair':>11} {'crit m':>7} {'needed m':>8}"
+          "  order (kg) / gaps (s)")
+    for item in [result, *result["baselines"]]:
+        w = item["worst_pair"]
+        gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
+        wp = f"{w['leader']}-{w['follower']}" if w else "-"
+        crit = f"{w['critical_distance']:7.2f}" if w else "      -"
+        needed = f"{args.margin * w['safety_distance']:8.2f}" if w else "       -"
+        print(f"{item['name']:<40} {item['last_exit_time']:11.3f} {wp:>11} {crit} {needed}  "
+              f"{'-'.join(f'{m:g}' for m in item['order'])} / {gaps}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = _Parser(prog="para-sim", description="Airdrop stick simulator (paper Eq. 1-6).")
@@ -129,6 +211,20 @@ def build_parser() -> argparse.ArgumentParser:
     jump.add_argument("--plot", metavar="F.png", help="write velocity-time and trajectory figures")
     jump.add_argument("--plot-seconds", type=float, default=6.0, help="time span of --plot after exit, s")
     jump.set_defaults(func=cmd_jump)
+    rep = sub.add_parser("reproduce", help="the paper's validation and studies: figures, claims.json, report.md")
+    rep.add_argument("--out", default="reproduce_out", help="output directory (default: reproduce_out)")
+    rep.set_defaults(func=cmd_reproduce)
+    pl = sub.add_parser("plan", help="exit order and intervals that keep every adjacent pair safe")
+    pl.add_argument("--masses", required=True, help="airborne masses, kg, comma-separated (e.g. 90,120,70,145)")
+    pl.add_argument("--speed", type=float, help="deplaning velocity, m/s (default: config)")
+    pl.add_argument("--altitude", type=float, help="exit height above the drop zone, m (default: config)")
+    pl.add_argument("--queues", type=int, default=2, help="1 or 2 exit queues (default 2)")
+    pl.add_argument("--exit-width", type=float, default=2.5, help="exit width, m (default 2.5)")
+    pl.add_argument("--min-interval", type=float, default=0.4, help="door's minimum interval, s (default 0.4)")
+    pl.add_argument("--margin", type=float, default=1.0, help="required critical distance / Eq. 6 distance (default 1)")
+    pl.add_argument("--config", help="ROS 2 parameter YAML for the canopy (default: built-in Section 3 values)")
+    pl.add_argument("--json", action="store_true", help="print JSON (DESIGN §7 fields)")
+    pl.set_defaults(func=cmd_plan)
     return parser
 
 

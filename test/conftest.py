@@ -24,7 +24,7 @@ def config_dir() -> Path:
     return CONFIG
 
 
-def run_cli(*args: str, cwd: Path | None = None) -> "subprocess.CompletedProcess[str]":  # noqa: F821
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:  # noqa: F821
     """Run `python -m para_sim_ros ...` as a user would; capture its output."""
     import subprocess
 

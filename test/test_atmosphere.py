@@ -5,7 +5,10 @@ import pytest
 from ambiance import Atmosphere
 
 from para_sim_ros.physics.atmosphere import (
-    MAX_ALTITUDE, AtmosphereRangeError, check_altitude, density,
+    MAX_ALTITUDE,
+    AtmosphereRangeError,
+    check_altitude,
+    density,
 )
 
 

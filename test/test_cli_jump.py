@@ -3,7 +3,6 @@
 import json
 
 import pytest
-
 from conftest import run_cli
 
 JUMPER_KEYS = {"id", "mass", "exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time",

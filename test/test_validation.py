@@ -7,7 +7,10 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import DEPLOYING, Engine
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.studies.calibration import (
-    C9_EXPERIMENT_SPEED, C9_PAPER_MODEL_SPEED, calibrate_fill_constant, full_inflation_speed,
+    C9_EXPERIMENT_SPEED,
+    C9_PAPER_MODEL_SPEED,
+    calibrate_fill_constant,
+    full_inflation_speed,
 )
 
 

@@ -80,3 +80,60 @@ def pair_reports(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> lis
                               safety_distance=safety, safe=bool(crit >= safety), min_distance=dmin,
                               min_distance_time=tmin))
     return out
+
+
+@dataclass(frozen=True)
+class Breach:
+    """A time span in which a pair is closer than its Eq. 6 safety distance (m, s)."""
+
+    leader: str
+    follower: str
+    start: float
+    end: float
+    min_distance: float
+    threshold: float
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready fields."""
+        return asdict(self)
+
+
+def all_pairs(n: int) -> list[tuple[int, int]]:
+    """Every pair (leader, follower) in exit order, not only adjacent ones."""
+    return [(a, b) for a in range(n) for b in range(a + 1, n)]
+
+
+def pair_thresholds(run: Run, pairs: list[tuple[int, int]]) -> np.ndarray:
+    """Eq. 6 safety distance of each pair, m (leader = the earlier exit)."""
+    s = run.systems
+    return np.array([safety_distance_eq6(leader=s[a].parachute, follower=s[b].parachute) for a, b in pairs])
+
+
+def _crossing(t0: float, d0: float, t1: float, d1: float, level: float) -> float:
+    """Time at which a linearly interpolated distance crosses level."""
+    return t0 if d1 == d0 else t0 + (level - d0) * (t1 - t0) / (d1 - d0)
+
+
+def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None, chunk: int = 256) -> list[Breach]:
+    """Every span in which any pair (default: all pairs) is closer than its Eq. 6 distance."""
+    pairs = all_pairs(len(run.systems)) if pairs is None else pairs
+    t = run.trajectory.t
+    out: list[Breach] = []
+    for lo in range(0, len(pairs), chunk):
+        block = pairs[lo:lo + chunk]
+        sep = separations(run, np.array(block, dtype=int))
+        limit = pair_thresholds(run, block)
+        inside = sep < limit  # NaN (not both airborne) compares False
+        for col in np.flatnonzero(inside.any(axis=0)):
+            a, b = block[col]
+            flag = np.concatenate([[False], inside[:, col], [False]])
+            starts = np.flatnonzero(~flag[:-1] & flag[1:])
+            ends = np.flatnonzero(flag[:-1] & ~flag[1:])
+            d, th = sep[:, col], limit[col]
+            for k0, k1 in zip(starts, ends, strict=True):  # samples k0 .. k1-1 are inside
+                t_start = t[k0] if k0 == 0 or np.isnan(d[k0 - 1]) else _crossing(t[k0 - 1], d[k0 - 1], t[k0], d[k0], th)
+                last = k1 - 1
+                t_end = t[last] if k1 >= t.size or np.isnan(d[k1]) else _crossing(t[last], d[last], t[k1], d[k1], th)
+                out.append(Breach(leader=run.systems[a].id, follower=run.systems[b].id, start=float(t_start),
+                                  end=float(t_end), min_distance=float(np.min(d[k0:k1])), threshold=float(th)))
+    return sorted(out, key=lambda br: (br.start, br.leader, br.follower))

@@ -42,7 +42,12 @@ def build_stick(scenario: Scenario, *, masses: Sequence[float] | None = None,
     times, offsets = exit_schedule(
         len(masses), queues=scenario.queues, interval=scenario.interval,
         exit_width=scenario.exit_width, exit_times=scenario.exit_times if exit_times is None else exit_times)
-    chutes = list(parachutes) if parachutes is not None else [scenario.parachute] * len(masses)
+    if parachutes is not None:
+        chutes = list(parachutes)
+    elif len(scenario.parachutes) == len(masses):
+        chutes = list(scenario.parachutes)
+    else:
+        chutes = [scenario.parachute] * len(masses)
     return [
         System(id=jumper_id(k), mass=m, parachute=chutes[k], jumper_drag_area=scenario.jumper_drag_area,
                exit_time=times[k], lateral_offset=offsets[k], speed=scenario.speed,

@@ -339,7 +339,7 @@ class Engine:
         inflate = self.p.inflate_at_exit[jump]
         self.phase[jump] = np.where(inflate, INFLATING, DEPLOYING)
         t_cur[jump] = te
-        for j, t in zip(jump, te):
+        for j, t in zip(jump, te, strict=True):
             self._log(j, Phase(self.phase[j]), t)
             if self.p.inflate_at_exit[j]:
                 self.summary.line_stretch_time[j] = t

@@ -10,7 +10,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +66,9 @@ SPECS: dict[str, Spec] = {
     "stick.interval": Spec(0.4, "s", "time between consecutive exits (paper §4.2: 0.4 s)", 0.0, 600.0),
     "stick.exit_width": Spec(2.5, "m", "width of the rear exit; two queues at ±width/2 (paper §4.2)", 0.0, 20.0),
     "stick.exit_times": Spec([], "s", "explicit exit times from the first exit; overrides interval", 0.0, 3600.0),
+    "stick.drag_areas": Spec([], "m²", "per-system (CA)0 overrides in exit order; empty: parachute.drag_area", 0.0, 2000.0, low_open=True),
+    "stick.nominal_diameters": Spec([], "m", "per-system D0 overrides in exit order; empty: parachute.nominal_diameter", 0.0, 60.0, low_open=True),
+    "stick.system_lengths": Spec([], "m", "per-system L0 overrides in exit order; empty: parachute.system_length", 0.0, 100.0, low_open=True),
     "parachute.nominal_diameter": Spec(11.7, "m", "main canopy nominal diameter D0 (paper §3.1)", 0.0, 60.0, low_open=True),
     "parachute.drag_area": Spec(90.0, "m²", "main canopy nominal drag area (CA)0 (paper §3.1, typo fixed)", 0.0, 2000.0, low_open=True),
     "parachute.system_length": Spec(8.0, "m", "deployed system length L0 (paper §3.1: 8.0 m lines)", 0.0, 100.0, low_open=True),
@@ -236,6 +239,7 @@ class Scenario:
     exit_width: float
     exit_times: tuple[float, ...]
     parachute: Parachute
+    parachutes: tuple[Parachute, ...]
     jumper_drag_area: float
     dt: float
     dt_descent: float
@@ -260,6 +264,7 @@ class Scenario:
             exit_width=v["stick.exit_width"],
             exit_times=tuple(v["stick.exit_times"]),
             parachute=chute,
+            parachutes=_per_system_parachutes(chute, v),
             jumper_drag_area=v["jumper.drag_area"],
             dt=v["physics.dt"],
             dt_descent=v["physics.dt_descent"],
@@ -275,6 +280,20 @@ class Scenario:
         return cls.from_values(values)
 
 
+#: Per-system override lists and the Parachute field each replaces.
+OVERRIDES = {"stick.drag_areas": "drag_area", "stick.nominal_diameters": "nominal_diameter",
+             "stick.system_lengths": "system_length"}
+
+
+def _per_system_parachutes(chute: Parachute, v: Mapping[str, Any]) -> tuple[Parachute, ...]:
+    """One Parachute per system: the common one with any per-system overrides applied."""
+    out = []
+    for k in range(len(v["stick.masses"])):
+        changes = {f: v[key][k] for key, f in OVERRIDES.items() if v[key]}
+        out.append(replace(chute, **changes) if changes else chute)
+    return tuple(out)
+
+
 def _check_consistency(v: Mapping[str, Any]) -> None:
     """Cross-field rules that single ranges cannot express."""
     masses = v["stick.masses"]
@@ -287,11 +306,14 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
                 f"stick.masses[{i}]",
                 f"{m:g} kg must exceed the parachute's canopy + pilot mass {rig:g} kg",
             )
+    for key in OVERRIDES:
+        if v[key] and len(v[key]) != len(masses):
+            raise ConfigError(key, f"has {len(v[key])} entries, stick.masses has {len(masses)} (or leave it empty)")
     times = v["stick.exit_times"]
     if times:
         if len(times) != len(masses):
             raise ConfigError("stick.exit_times", f"has {len(times)} entries, stick.masses has {len(masses)}")
-        if any(b < a for a, b in zip(times, times[1:])):
+        if any(b < a for a, b in zip(times, times[1:], strict=False)):
             raise ConfigError("stick.exit_times", "must be non-decreasing (s from the first exit)")
     top = v["aircraft.altitude"] + v["drop_zone.elevation"]
     if top > MAX_ALTITUDE or v["drop_zone.elevation"] < MIN_ALTITUDE:

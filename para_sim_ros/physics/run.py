@@ -64,10 +64,10 @@ class Run:
 
 
 def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.1,
-             t_max: float = 36_000.0, progress: Callable[[float], None] | None = None) -> Run:
-    """Integrate every system from t = 0 until all have landed; sample each step.
+             t_max: float = 36_000.0, progress: Callable[[float, float], None] | None = None) -> Run:
+    """Integrate every system from t = 0 until all have landed (or t_max, s); sample each step.
 
-    progress, if given, is called now and then with the fraction of systems landed.
+    progress, if given, is called now and then with (sim time s, fraction landed).
     """
     engine = Engine(systems, dt=dt, dt_descent=dt_descent)
     cols: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "x", "y", "z", "vx", "vz", "speed", "phase", "ca")}
@@ -85,20 +85,15 @@ def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float 
         cols["phase"].append(e.phase.copy())
         cols["ca"].append(e.canopy_drag_area.copy())
 
-    last = [-1.0]
-
     def on_step(e: Engine) -> None:
         sample(e)
-        if progress is not None and e.tick % 200 == 0:
-            frac = float(np.mean(e.phase == Phase.LANDED))
-            if frac != last[0]:
-                last[0] = frac
-                progress(frac)
+        if progress is not None and e.tick % 1000 == 0:
+            progress(e.t, float(np.mean(e.phase == Phase.LANDED)))
 
     sample(engine)
     engine.run(t_max=t_max, on_step=on_step)
     if progress is not None:
-        progress(1.0)
+        progress(engine.t, float(np.mean(engine.phase == Phase.LANDED)))
     traj = Trajectory(
         t=np.array(cols["t"]), x=np.array(cols["x"]), y=np.array(cols["y"]), z=np.array(cols["z"]),
         vx=np.array(cols["vx"]), vz=np.array(cols["vz"]), speed=np.array(cols["speed"]),

@@ -1,0 +1,191 @@
+"""Exit-schedule planner: an order and per-gap intervals that keep every adjacent pair safe.
+
+Systems do not interact, so each system's flight relative to its own exit is the same
+whenever it jumps. The planner flies each distinct system once, then evaluates the
+critical distance of any (leader, follower, gap) from those two flights alone:
+crit(g) = |P_lead(g + t2_f) - (P_f(t2_f) + (V·g, Δy, 0))|, with t2_f the follower's
+deployment time and Δy the lateral offset between the doors. The order that minimises
+the last exit is an open asymmetric travelling-salesman path over the minimal gaps,
+solved exactly (Held-Karp over distinct masses) for the stick sizes of a pass.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from para_sim_ros.cluster.pairs import safety_distance_eq6
+from para_sim_ros.cluster.schedule import exit_schedule
+from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.run import Run, simulate
+from para_sim_ros.physics.systems import System
+
+#: Longest gap the planner considers between two exits, s (beyond any door cadence).
+MAX_GAP = 30.0
+#: Resolution of the minimal gap, s (the door's cadence is set to tenths of a second).
+GAP_RESOLUTION = 1e-3
+#: Largest stick the exact ordering search accepts (Held-Karp is 2^n·n²).
+MAX_EXACT = 14
+
+
+class PlanError(ConfigError):
+    """The plan cannot be made with these inputs."""
+
+
+@dataclass(frozen=True)
+class Flights:
+    """Solo flights of distinct masses from exit, used to price any pair and gap."""
+
+    masses: tuple[float, ...]
+    run: Run
+    scenario: Scenario
+
+    def deployment_time(self, k: int) -> float:
+        """Time from exit to line stretch of flight k, s."""
+        return float(self.run.summary.line_stretch_time[k])
+
+    def critical_distance(self, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
+        """Critical distance, m, of leader flight then follower flight after `gap` s."""
+        gaps = np.atleast_1d(np.asarray(gap, dtype=float))
+        t2 = self.deployment_time(follower)
+        tr = self.run.trajectory
+        fpos = tr.position_at(follower, t2)
+        lead = np.array([tr.position_at(leader, g + t2) for g in gaps])
+        rel = lead - (fpos + np.array([self.scenario.speed, 0.0, 0.0]) * gaps[:, None] + np.array([0.0, dy, 0.0]))
+        return np.linalg.norm(rel, axis=1)
+
+
+def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:
+    """Fly each distinct mass once from t = 0 (vectorised) with the scenario's canopy."""
+    distinct = tuple(sorted(set(float(m) for m in masses)))
+    systems = [System(id=f"m{m:g}", mass=m, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
+                      exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
+                      elevation=scenario.elevation) for m in distinct]
+    horizon = MAX_GAP + 2.0
+    run = simulate(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, t_max=horizon)
+    return Flights(distinct, run, scenario)
+
+
+def minimal_gap(flights: Flights, leader: int, follower: int, *, need: float, dy: float, floor: float) -> float:
+    """Smallest gap >= floor (s) at which the pair's critical distance reaches `need` (m)."""
+    grid = np.arange(floor, MAX_GAP, 0.05)
+    crit = flights.critical_distance(leader, follower, grid, dy)
+    ok = np.flatnonzero(crit >= need)
+    if ok.size == 0:
+        raise PlanError("--margin", f"no gap up to {MAX_GAP:g} s reaches {need:.2f} m; lower the margin")
+    k = int(ok[0])
+    if k == 0:
+        return float(floor)
+    lo, hi = float(grid[k - 1]), float(grid[k])
+    while hi - lo > GAP_RESOLUTION:
+        mid = 0.5 * (lo + hi)
+        if flights.critical_distance(leader, follower, mid, dy)[0] >= need:
+            hi = mid
+        else:
+            lo = mid
+    return float(np.ceil(hi / GAP_RESOLUTION) * GAP_RESOLUTION)
+
+
+def best_order(cost: np.ndarray, labels: Sequence[int], *, bottleneck: bool = False) -> list[int]:
+    """Order of items (indices into labels' cost matrix) minimising the sum (or max) of gaps.
+
+    Exact Held-Karp over the multiset of items for n <= MAX_EXACT; identical items are
+    interchangeable so any optimum among them is returned.
+    """
+    n = len(labels)
+    if n == 1:
+        return [0]
+    if n > MAX_EXACT:
+        raise PlanError("--masses", f"{n} systems: the exact ordering search takes at most {MAX_EXACT}")
+    c = [[float(cost[labels[j], labels[k]]) for k in range(n)] for j in range(n)]
+    inf = float("inf")
+    full = 1 << n
+    best = [[inf] * n for _ in range(full)]
+    back = [[-1] * n for _ in range(full)]
+    for j in range(n):
+        best[1 << j][j] = 0.0
+    for mask in range(1, full):
+        row = best[mask]
+        for j in range(n):
+            here = row[j]
+            if here == inf:
+                continue
+            cj = c[j]
+            for k in range(n):
+                bit = 1 << k
+                if mask & bit:
+                    continue
+                v = max(here, cj[k]) if bottleneck else here + cj[k]
+                nxt = mask | bit
+                if v < best[nxt][k] - 1e-12:
+                    best[nxt][k], back[nxt][k] = v, j
+    last = best[full - 1]
+    end = min(range(n), key=last.__getitem__)
+    order, mask = [end], full - 1
+    while back[mask][order[-1]] >= 0:
+        prev = back[mask][order[-1]]
+        mask ^= 1 << order[-1]
+        order.append(prev)
+    return order[::-1]
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Masses in exit order and their exit times, s from the first exit."""
+
+    name: str
+    order: tuple[float, ...]
+    exit_times: tuple[float, ...]
+
+    @property
+    def last_exit_time(self) -> float:
+        """When the last system leaves, s."""
+        return self.exit_times[-1]
+
+
+def plan(scenario: Scenario, masses: Sequence[float], *, margin: float,
+         min_interval: float) -> tuple[Schedule, list[Schedule]]:
+    """The planned schedule and the baselines it is compared with (fixed 0.4 s, heavy last, best fixed)."""
+    if not masses:
+        raise PlanError("--masses", "give at least one mass, kg")
+    if margin <= 0:
+        raise PlanError("--margin", f"{margin:g} must be > 0 (a multiple of the Eq. 6 distance)")
+    if min_interval < 0:
+        raise PlanError("--min-interval", f"{min_interval:g} s must be >= 0")
+    flights = fly_distinct(scenario, masses)
+    idx = {m: k for k, m in enumerate(flights.masses)}
+    labels = [idx[float(m)] for m in masses]
+    need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
+    dy = scenario.exit_width if scenario.queues == 2 else 0.0
+    nd = len(flights.masses)
+    cost = np.array([[minimal_gap(flights, a, b, need=need, dy=dy, floor=min_interval) for b in range(nd)]
+                     for a in range(nd)])
+
+    def schedule(name: str, order: list[int], gaps: list[float]) -> Schedule:
+        times = np.concatenate([[0.0], np.cumsum(gaps)]).round(6)
+        return Schedule(name, tuple(float(masses[k]) for k in order), tuple(float(t) for t in times))
+
+    order = best_order(cost, labels)
+    planned = schedule("planned", order, [cost[labels[a], labels[b]] for a, b in itertools.pairwise(order)])
+    given = list(range(len(masses)))
+    fixed = schedule("fixed 0.4 s", given, [max(0.4, min_interval)] * (len(masses) - 1))
+    heavy_last = sorted(given, key=lambda k: masses[k])
+    postpone = schedule("postpone heavy, 0.4 s", heavy_last, [max(0.4, min_interval)] * (len(masses) - 1))
+    b_order = best_order(cost, labels, bottleneck=True)
+    width = max([cost[labels[a], labels[b]] for a, b in itertools.pairwise(b_order)], default=min_interval)
+    best_fixed = schedule(f"best safe fixed interval ({width:.3f} s)", b_order, [width] * (len(masses) - 1))
+    return planned, [fixed, postpone, best_fixed]
+
+
+def stick_for(scenario: Scenario, schedule: Schedule) -> list[System]:
+    """The systems of a schedule, ready to re-simulate from scratch."""
+    times, offsets = exit_schedule(len(schedule.order), queues=scenario.queues, interval=scenario.interval,
+                                   exit_width=scenario.exit_width, exit_times=schedule.exit_times)
+    base = System(id="", mass=1.0, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
+                  exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
+                  elevation=scenario.elevation)
+    return [replace(base, id=f"j{k + 1:02d}", mass=m, exit_time=t, lateral_offset=y)
+            for k, (m, t, y) in enumerate(zip(schedule.order, times, offsets, strict=True))]

@@ -1,0 +1,81 @@
+"""Sticks: schedules, Eq. 6, critical and minimum distances, breach spans, overrides."""
+
+import numpy as np
+import pytest
+
+from para_sim_ros.cluster.pairs import (
+    all_pairs,
+    breach_spans,
+    critical_distance,
+    pair_reports,
+    safety_distance_eq6,
+    separations,
+)
+from para_sim_ros.cluster.schedule import build_stick, exit_schedule
+from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.run import simulate
+
+
+def test_c1_safety_distance_is_13_85_m():
+    chute = Scenario.load().parachute
+    assert safety_distance_eq6(leader=chute, follower=chute) == pytest.approx(13.85, abs=1e-12)
+
+
+def test_two_queues_alternate_sides_and_explicit_times_override():
+    times, ys = exit_schedule(4, queues=2, interval=0.4, exit_width=2.5)
+    assert times == pytest.approx([0.0, 0.4, 0.8, 1.2]) and ys == [1.25, -1.25, 1.25, -1.25]
+    times, ys = exit_schedule(3, queues=1, interval=0.4, exit_width=2.5, exit_times=[1.0, 1.5, 3.0])
+    assert times == [0.0, 0.5, 2.0] and ys == [0.0, 0.0, 0.0]
+
+
+def test_per_system_parachute_overrides_change_eq6():
+    sc = Scenario.from_values({"stick.masses": [90.0, 90.0, 90.0], "stick.nominal_diameters": [11.7, 8.5, 11.7],
+                               "stick.system_lengths": [8.0, 8.0, 6.0]})
+    stick = build_stick(sc)
+    assert safety_distance_eq6(leader=stick[1].parachute, follower=stick[2].parachute) == pytest.approx(8.5 / 2 + 6.0)
+    with pytest.raises(ConfigError, match="stick.drag_areas"):
+        Scenario.from_values({"stick.masses": [90.0, 90.0], "stick.drag_areas": [90.0]})
+
+
+@pytest.fixture(scope="module")
+def stick_run():
+    sc = Scenario.from_values({"stick.masses": [90.0, 120.0, 70.0, 145.0], "aircraft.altitude": 400.0})
+    return sc, simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent)
+
+
+def test_critical_distance_is_the_distance_at_the_followers_line_stretch(stick_run):
+    sc, run = stick_run
+    t2, d = critical_distance(run, leader=0, follower=1)
+    assert t2 == pytest.approx(run.summary.line_stretch_time[1])
+    # Hermite interpolation agrees with the nearest grid sample to well below a cm.
+    k = int(np.argmin(np.abs(run.trajectory.t - t2)))
+    sep = separations(run, np.array([[0, 1]]))[k, 0]
+    assert d == pytest.approx(sep, abs=0.1)
+    follower_at = run.trajectory.position_at(1, t2)
+    assert follower_at[1] == pytest.approx(-1.25)
+
+
+def test_pair_reports_cover_adjacent_pairs_and_flag_unsafe_ones(stick_run):
+    _, run = stick_run
+    reports = pair_reports(run)
+    assert [(r.leader, r.follower) for r in reports] == [("j01", "j02"), ("j02", "j03"), ("j03", "j04")]
+    for r in reports:
+        assert r.safe == (r.critical_distance >= r.safety_distance)
+        assert r.min_distance <= r.critical_distance
+    # A heavy leader closes the gap (paper §4.4): 120 kg before 70 kg is the worst pair.
+    assert min(reports, key=lambda r: r.critical_distance).leader == "j02"
+
+
+def test_breach_spans_check_all_pairs_and_match_the_separation(stick_run):
+    _, run = stick_run
+    spans = breach_spans(run)
+    assert spans, "a 0.4 s stick at 100 m/s has breaches"
+    seen = {(b.leader, b.follower) for b in spans}
+    assert seen <= {(run.systems[a].id, run.systems[b].id) for a, b in all_pairs(4)}
+    sep = separations(run, np.array(all_pairs(4)))
+    for b in spans:
+        col = all_pairs(4).index((int(b.leader[1:]) - 1, int(b.follower[1:]) - 1))
+        inside = (run.trajectory.t > b.start + 1e-9) & (run.trajectory.t < b.end - 1e-9)
+        assert np.all(sep[inside, col] < b.threshold)
+        assert b.min_distance == pytest.approx(np.nanmin(sep[inside | (run.trajectory.t == b.start), col]), abs=1e-9)
+    assert ("j01", "j03") not in seen or any(s.leader == "j01" and s.follower == "j03" for s in spans)

@@ -1,0 +1,69 @@
+"""The schedule planner: safe when re-simulated from scratch, never longer than a safe fixed interval."""
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from para_sim_ros.cluster.pairs import pair_reports
+from para_sim_ros.cluster.planner import Schedule, best_order, plan, stick_for
+from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.run import simulate
+
+
+def _resimulate(sc, schedule):
+    run = simulate(stick_for(sc, schedule), dt=sc.dt, dt_descent=sc.dt_descent, t_max=schedule.last_exit_time + 3.0)
+    return pair_reports(run)
+
+
+@pytest.mark.parametrize("masses", [[90.0, 120.0, 70.0, 145.0], [145.0, 120.0, 90.0, 70.0], [70.0, 145.0, 70.0, 145.0]])
+def test_planned_schedule_is_safe_when_resimulated(masses):
+    sc = Scenario.from_values({"stick.masses": masses, "aircraft.altitude": 1000.0})
+    margin = 1.1
+    planned, baselines = plan(sc, masses, margin=margin, min_interval=0.4)
+    assert sorted(planned.order) == sorted(masses)
+    for r in _resimulate(sc, planned):
+        assert r.critical_distance >= margin * r.safety_distance - 1e-3, r
+    best_fixed = baselines[-1]
+    assert planned.last_exit_time <= best_fixed.last_exit_time + 1e-9
+    for r in _resimulate(sc, best_fixed):
+        assert r.critical_distance >= margin * r.safety_distance - 1e-3, r
+    gaps = np.diff(planned.exit_times)
+    assert np.all(gaps >= 0.4 - 1e-9)
+
+
+def test_held_karp_matches_brute_force():
+    rng = np.random.default_rng(3)
+    cost = rng.uniform(0.4, 1.2, (5, 5))
+    labels = list(range(5))
+    order = best_order(cost, labels)
+    total = sum(cost[a, b] for a, b in itertools.pairwise(order))
+    brute = min(sum(cost[a, b] for a, b in itertools.pairwise(p)) for p in itertools.permutations(labels))
+    assert total == pytest.approx(brute)
+
+
+def test_schedule_last_exit():
+    assert Schedule("x", (90.0, 90.0), (0.0, 0.7)).last_exit_time == 0.7
+
+
+def test_plan_cli_json_and_table():
+    r = run_cli("plan", "--masses", "90,120,70", "--json", "--altitude", "600")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert set(out) >= {"order", "exit_times", "pairs", "last_exit_time", "baselines"}
+    assert len(out["pairs"]) == 2 and len(out["baselines"]) == 3
+    fixed = out["baselines"][0]
+    assert fixed["exit_times"] == pytest.approx([0.0, 0.4, 0.8])
+    r = run_cli("plan", "--masses", "90,120", "--altitude", "600")
+    assert r.returncode == 0 and "planned" in r.stdout and "fixed 0.4 s" in r.stdout
+
+
+@pytest.mark.parametrize("args", [["--masses", ""], ["--masses", "90,-3"], ["--masses", "90,abc"],
+                                  ["--masses", "90", "--margin", "0"], ["--masses", "90", "--margin", "-1"],
+                                  ["--masses", "90", "--bogus"], ["--masses", "90", "--queues", "3"]])
+def test_plan_bad_input_exits_2_with_one_line(args):
+    r = run_cli("plan", *args)
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr

@@ -25,6 +25,8 @@ setup(
     entry_points={
         "console_scripts": [
             "para-sim = para_sim_ros.cli:entry",
+            "simulator = para_sim_ros.ros.simulator:entry",
+            "monitor = para_sim_ros.ros.monitor:entry",
         ],
     },
 )

@@ -137,3 +137,23 @@ def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None, chunk:
                 out.append(Breach(leader=run.systems[a].id, follower=run.systems[b].id, start=float(t_start),
                                   end=float(t_end), min_distance=float(np.min(d[k0:k1])), threshold=float(th)))
     return sorted(out, key=lambda br: (br.start, br.leader, br.follower))
+
+
+def threshold_matrix(parachutes: list[Parachute]) -> np.ndarray:
+    """(n, n) Eq. 6 distances for systems in exit order: [a, b] = D0_a/2 + L0_b for a < b (symmetric)."""
+    d0 = np.array([c.nominal_diameter for c in parachutes])
+    l0 = np.array([c.system_length for c in parachutes])
+    upper = d0[:, None] / 2.0 + l0[None, :]
+    return np.triu(upper, 1) + np.triu(upper, 1).T
+
+
+def close_pairs(positions: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i < j) of the (n, 3) positions closer than thresholds[i, j]: (i, j, distance), vectorised."""
+    n = positions.shape[0]
+    if n < 2:
+        empty = np.zeros(0, dtype=int)
+        return empty, empty, np.zeros(0)
+    i, j = np.triu_indices(n, 1)
+    d = np.linalg.norm(positions[i] - positions[j], axis=1)
+    hit = d < thresholds[i, j]
+    return i[hit], j[hit], d[hit]

@@ -34,6 +34,8 @@ class Phase(IntEnum):
         return self.name.lower()
 
 
+#: Published phase names, indexed by phase code.
+PHASE_LABELS = tuple(p.label for p in Phase)
 # Phase codes as plain ints for the loop (enum attribute access costs microseconds).
 ABOARD, DEPLOYING, INFLATING, DESCENDING, LANDED = (int(p) for p in Phase)
 # Rows of the state array.
@@ -263,6 +265,32 @@ class Engine:
         """(3, N) jumper positions in the map frame, m."""
         return self.x[[X, Y, Z]].copy()
 
+    def path_angle(self) -> np.ndarray:
+        """(N,) flight-path angle θ, rad (0 aboard, level flight)."""
+        return np.where(self.phase == ABOARD, 0.0, self.x[TH])
+
+    def phase_labels(self) -> list[str]:
+        """Phase name of every jumper (``aboard`` ... ``landed``)."""
+        return [PHASE_LABELS[k] for k in self.phase]
+
+    def canopy_position(self) -> np.ndarray:
+        """(3, N) position of the canopy (bag while deploying), m: trailing the jumper along the path.
+
+        The system is straight along the flight path (the paper's assumption): the bag sits
+        the deployed length behind the jumper, the canopy L0 behind it once stretched.
+        """
+        th = self.path_angle()
+        ph = self.phase
+        length = np.where(ph == DEPLOYING, self.x[ELL], np.where(ph == ABOARD, 0.0, self.p.length))
+        length = np.where(ph == LANDED, 0.0, length)
+        return self.position() - length * np.vstack([np.cos(th), np.zeros_like(th), np.sin(th)])
+
+    def canopy_diameter(self) -> np.ndarray:
+        """(N,) projected canopy diameter, m: Dp·sqrt((CA)s/(CA)0), 0 before line stretch."""
+        ratio = np.clip(self.canopy_drag_area / self.p.ca0, 0.0, 1.0)
+        flying = (self.phase == INFLATING) | (self.phase == DESCENDING)
+        return np.where(flying, self.p.dp_ratio * self.p.d0 * np.sqrt(ratio), 0.0)
+
     def _step_ticks(self) -> int:
         """Length of the next step in fine ticks: deploying 1, inflating or settling a few, else coarse."""
         ph = self.phase
@@ -306,8 +334,32 @@ class Engine:
 
     # -- one step with events ------------------------------------------------------------
     def _integrate(self, t0: float, t1: float) -> None:
-        """Move every jumper from t0 to t1, handling any number of events on the way."""
-        t_cur = np.full(self.phase.size, t0)
+        """Move every jumper from t0 to t1, handling any number of events on the way.
+
+        The common case is one RK4 step over the full arrays (aboard jumpers ride along at
+        the aircraft's speed, landed ones are frozen); only jumpers with an event in the
+        step are redone as a subset, stopping at each event.
+        """
+        ph = self.phase
+        x1, r1 = rk4(self.x, ph, self.p, np.full(ph.size, t1 - t0))
+        self._forces(slice(None), r1)
+        airborne = (ph != ABOARD) & (ph != LANDED)
+        hit = airborne & ((_event_function(x1, ph, self.p) >= 0.0) | (_landing_function(x1, ph, self.p) >= 0.0))
+        exiting = (ph == ABOARD) & (self.p.exit_time <= t1)
+        redo = hit | exiting
+        keep = ~redo
+        self.x[:, keep] = x1[:, keep]
+        if np.any(redo):
+            self._integrate_subset(np.flatnonzero(redo), t0, t1)
+        self.x[X] = np.where(self.phase == ABOARD, self.p.speed * t1, self.x[X])
+        landed = self.phase == LANDED
+        self.snatch_force[landed] = 0.0
+        self.opening_force[landed] = 0.0
+
+    def _integrate_subset(self, idx: np.ndarray, t0: float, t1: float) -> None:
+        """Jumpers idx from t0 to t1, one event at a time (exit, stretch, inflation, landing)."""
+        t_cur = np.full(self.phase.size, t1)
+        t_cur[idx] = t0
         for _ in range(8):  # at most exit, stretch, inflation, landing in one step
             todo = np.flatnonzero((t_cur < t1 - 1e-12) & (self.phase != LANDED))
             if todo.size == 0:
@@ -318,10 +370,6 @@ class Engine:
             air = todo[(self.phase[todo] != ABOARD) & (t_cur[todo] < t1 - 1e-12)]
             if air.size:
                 self._fly(air, t_cur, t1)
-        landed = self.phase == LANDED
-        self.x[X] = np.where(self.phase == ABOARD, self.p.speed * t1, self.x[X])
-        self.snatch_force[landed] = 0.0
-        self.opening_force[landed] = 0.0
 
     def _board(self, idx: np.ndarray, t_cur: np.ndarray, t1: float) -> None:
         """Jumpers aboard ride with the aircraft; those whose exit time falls in the step jump."""
@@ -347,8 +395,7 @@ class Engine:
 
     def _fly(self, idx: np.ndarray, t_cur: np.ndarray, t1: float) -> None:
         """RK4 from t_cur to t1 for airborne jumpers, stopping at the first event of each."""
-        full = idx.size == self.phase.size
-        p = self.p if full else self.p.take(idx)
+        p = self.p.take(idx)
         x0, ph = self.x[:, idx], self.phase[idx]
         h = t1 - t_cur[idx]
         x1, r1 = rk4(x0, ph, p, h)
@@ -387,7 +434,7 @@ class Engine:
             else:
                 self._inflated(j, t_cur[j])
 
-    def _forces(self, idx: np.ndarray, r: Rates) -> None:
+    def _forces(self, idx: np.ndarray | slice, r: Rates) -> None:
         """Keep current and peak F_L and F_k at an evaluated state."""
         self.snatch_force[idx] = r.snatch_force
         self.opening_force[idx] = r.opening_force

@@ -49,6 +49,8 @@ class Spec:
         """The allowed range as a reader would write it, with the unit."""
         if self.choices:
             return "one of " + ", ".join(self.choices)
+        if self.kind is bool:
+            return "true or false"
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         text = f"{'(' if self.low_open else '['}{lo}, {hi}{')' if self.high_open else ']'}"
@@ -85,6 +87,11 @@ SPECS: dict[str, Spec] = {
     "physics.dt": Spec(0.001, "s", "RK4 step while deploying and inflating", 0.0, 0.1, low_open=True),
     "physics.dt_descent": Spec(0.1, "s", "RK4 step in steady descent (a whole multiple of physics.dt)", 0.0, 1.0, low_open=True),
     "physics.start_phase": Spec("deploying", "", "deploying: exit at the aircraft; inflating: start at line stretch (Table 1 C-9 case)", choices=("deploying", "inflating")),
+    "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until every pose topic (and /airdrop/poses) has this many subscribers", 0, 1000),
+    "wait_timeout": Spec(10.0, "s", "simulator: start anyway after this wall time waiting for subscribers", 0.0, 3600.0),
+    "exit_when_landed": Spec(False, "", "simulator: exit with status 0 once every system has landed"),
+    "stale_after_s": Spec(1.0, "s", "monitor: skip a jumper whose last pose is this much sim time older than the newest", 0.0, 3600.0, low_open=True),
+    "diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the /diagnostics health summary", 0.0, 100.0, low_open=True),
     "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate", 0.0, 1000.0, low_open=True),
     "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),
 }
@@ -115,7 +122,13 @@ def check_value(name: str, value: Any) -> Any:
         if value not in spec.choices:
             raise ConfigError(name, f"{value!r} is not {spec.range_text()}")
         return value
+    if spec.kind is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(name, f"expected true or false, got {value!r}")
+        return value
     if spec.kind is list:
+        if value is None:  # a ROS parameter file's empty list arrives unset
+            return []
         if not isinstance(value, (list, tuple)):
             raise ConfigError(name, f"expected a list of numbers in {spec.range_text()}, got {value!r}")
         return [_number(f"{name}[{i}]", v, spec) for i, v in enumerate(value)]

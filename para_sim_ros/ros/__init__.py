@@ -1,0 +1,1 @@
+"""rclpy adapters only: simulator, monitor and recorder nodes, message conversion (no physics)."""

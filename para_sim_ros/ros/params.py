@@ -1,0 +1,79 @@
+"""ROS 2 parameters from the shared registry: descriptors with ranges, validation, runtime checks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from para_sim_ros.physics.parameters import SPECS, ConfigError, Scenario, Spec, check_value
+
+_TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: Parameter.Type.BOOL,
+          str: Parameter.Type.STRING, list: Parameter.Type.DOUBLE_ARRAY}
+
+
+def descriptor(name: str, spec: Spec) -> ParameterDescriptor:
+    """A descriptor carrying the unit, the source and the allowed range of one parameter."""
+    d = ParameterDescriptor(name=name, type=_TYPES[spec.kind].value, description=f"{spec.doc} [{spec.unit}]".strip(),
+                            additional_constraints=f"allowed: {spec.range_text()}", dynamic_typing=True)
+    if spec.kind in (float, list) and spec.low is not None and spec.high is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind is int and spec.low is not None and spec.high is not None:
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
+    return d
+
+
+def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
+    """Declare the named registry parameters (all by default); return their validated values.
+
+    Types are dynamic so that `-p aircraft.speed:=60` (an integer) is accepted as 60.0;
+    the registry's own check validates and normalises every value.
+    """
+    values = {}
+    for name in names if names is not None else SPECS:
+        spec = SPECS[name]
+        default = None if spec.kind is list and not spec.default else spec.default
+        try:
+            value = node.declare_parameter(name, default, descriptor(name, spec)).value
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            raise ConfigError(name, f"value outside the allowed range {spec.range_text()}") from None
+        values[name] = check_value(name, value)
+    return values
+
+
+def unknown_overrides(node: Node) -> list[str]:
+    """Parameter names given to the node (params file, -p) that the registry does not know."""
+    given = getattr(node, "_parameter_overrides", {})
+    return sorted(n for n in given if n not in SPECS and n != "use_sim_time")
+
+
+def load_scenario(node: Node) -> tuple[Scenario, dict[str, Any]]:
+    """Declare every parameter, refuse unknown ones, and build the validated scenario."""
+    unknown = unknown_overrides(node)
+    if unknown:
+        raise ConfigError(unknown[0], "unknown parameter (not in the para_sim_ros registry)")
+    values = declare(node)
+    return Scenario.from_values(values), values
+
+
+def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], None]
+                  ) -> Callable[[list[Parameter]], SetParametersResult]:
+    """An on-set-parameters callback: refuse, with the reason, any change that fails validation."""
+    def callback(params: list[Parameter]) -> SetParametersResult:
+        merged = dict(values)
+        try:
+            for p in params:
+                if p.name == "use_sim_time":
+                    continue
+                merged[p.name] = check_value(p.name, p.value)
+            Scenario.from_values(merged)
+        except ConfigError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        values.update(merged)
+        on_accept(merged)
+        return SetParametersResult(successful=True)
+    return callback

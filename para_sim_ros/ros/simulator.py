@@ -1,0 +1,221 @@
+"""Simulator node: steps the stick's RK4 dynamics on a steady timer and publishes it (DESIGN §5)."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from typing import Any
+
+import rclpy
+from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.engine import Engine
+from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.ros import messages, params
+
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+#: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
+FASTEST_PERIOD = 1e-4
+#: Wall time to hold after the subscribers have matched, s: discovery completes on the
+#: subscriber's side a moment after the publisher counts it (DESIGN §5: early messages are lost).
+MATCH_SETTLE = 0.5
+
+
+class Finished(Exception):
+    """Every system has landed and exit_when_landed is set."""
+
+
+class Simulator(Node):
+    """Publishes every jumper's pose, twist and phase, the stick's PoseArray and markers."""
+
+    def __init__(self) -> None:
+        super().__init__("simulator")
+        self.scenario, self.values = params.load_scenario(self)
+        self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
+        self.published: Counter[str] = Counter()
+        self.engine = self._new_engine(self.scenario)
+        self.ids = [s.id for s in self.engine.systems]
+        self.pose_pubs = [self.create_publisher(PoseStamped, f"/airdrop/{i}/pose", RELIABLE) for i in self.ids]
+        self.twist_pubs = [self.create_publisher(TwistStamped, f"/airdrop/{i}/twist", RELIABLE) for i in self.ids]
+        self.phase_pubs = [self.create_publisher(String, f"/airdrop/{i}/phase", LATCHED) for i in self.ids]
+        self.poses_pub = self.create_publisher(PoseArray, "/airdrop/poses", RELIABLE)
+        self.markers_pub = self.create_publisher(MarkerArray, "/airdrop/markers", RELIABLE)
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", BEST_EFFORT)
+        self.create_service(Trigger, "~/reset", self._reset)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.timer = None
+        self._start_timer()
+        self.k = 0
+        self.fresh = True  # the t = 0 state has not been published yet
+        self.last_phase: list[str | None] = [None] * len(self.ids)
+        self.event_cursor = 0
+        self.waiting_since = time.monotonic()
+        self.matched_at: float | None = None
+        self.running = self.values["wait_for_subscribers"] == 0
+        self._publish_phases()
+        self.get_logger().info(
+            f"{len(self.ids)} systems, {self.values['publish_rate_hz']:g} Hz, real-time factor "
+            f"{self.values['real_time_factor']:g}; waiting for {self.values['wait_for_subscribers']} subscriber(s)")
+
+    # -- set-up --------------------------------------------------------------------------
+    @staticmethod
+    def _new_engine(scenario: Scenario) -> Engine:
+        """A fresh engine with every system aboard at t = 0."""
+        return Engine(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent)
+
+    def _start_timer(self) -> None:
+        """(Re)create the steady-clock timer at publish_rate_hz (or flat out for rtf 0)."""
+        if self.timer is not None:
+            self.destroy_timer(self.timer)
+        rtf = self.values["real_time_factor"]
+        period = FASTEST_PERIOD if rtf == 0 else 1.0 / self.values["publish_rate_hz"]
+        self.timer = self.create_timer(period, self._tick, clock=self.steady)
+
+    def _accepted(self, values: dict[str, Any]) -> None:
+        """A validated runtime change: rates apply now, physics at the next ~/reset."""
+        self._start_timer()
+        self.get_logger().info("parameters accepted; physics changes apply at the next ~/reset")
+
+    def _reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Restart the drop from t = 0 with the current parameters."""
+        try:
+            scenario = Scenario.from_values(self.values)
+        except ConfigError as exc:  # runtime_guard makes this unreachable; keep the old drop
+            response.success, response.message = False, str(exc)
+            return response
+        if len(scenario.masses) != len(self.ids):
+            response.success, response.message = False, "the number of systems cannot change at runtime"
+            return response
+        self.scenario, self.engine, self.k, self.fresh = scenario, self._new_engine(scenario), 0, True
+        self.last_phase = [None] * len(self.ids)
+        self.event_cursor = 0
+        self._publish_phases()
+        response.success, response.message = True, "drop restarted at t = 0"
+        return response
+
+    # -- the loop ------------------------------------------------------------------------
+    def _sim_step(self) -> float:
+        """Sim seconds per tick."""
+        rtf = self.values["real_time_factor"]
+        return (rtf if rtf > 0 else 1.0) / self.values["publish_rate_hz"]
+
+    def _ready(self) -> bool:
+        """Whether the drop may start (subscribers matched, or the wait timed out)."""
+        if self.running:
+            return True
+        want = self.values["wait_for_subscribers"]
+        have = min(pub.get_subscription_count() for pub in [self.poses_pub, *self.pose_pubs])
+        now = time.monotonic()
+        if have >= want:
+            self.matched_at = self.matched_at or now
+            self.running = now - self.matched_at >= MATCH_SETTLE
+        elif now - self.waiting_since > self.values["wait_timeout"]:
+            self.get_logger().warning(f"starting with {have} of {want} subscribers after the wait timeout")
+            self.running = True
+        else:
+            self.matched_at = None
+        return self.running
+
+    def _tick(self) -> None:
+        """Advance sim time by one tick and publish the state."""
+        if not self._ready():
+            return
+        if self.engine.done:
+            if self.values["exit_when_landed"]:
+                raise Finished
+            return
+        if self.fresh:
+            self.fresh = False
+        else:
+            self.k += 1
+            self.engine.advance_to(self.k * self._sim_step())
+        self._publish()
+        if self.engine.done:
+            self.get_logger().info(f"all {len(self.ids)} systems landed at t = {self.engine.t:.2f} s")
+
+    def _publish_phases(self) -> None:
+        """Publish every phase change since the last tick, in order (even two in one tick)."""
+        for ev in self.engine.events[self.event_cursor:]:
+            self._send_phase(ev.jumper, ev.phase.label)
+        self.event_cursor = len(self.engine.events)
+        for k, label in enumerate(self.engine.phase_labels()):
+            if label != self.last_phase[k]:
+                self._send_phase(k, label)
+
+    def _send_phase(self, k: int, label: str) -> None:
+        """One phase message (transient local: late joiners get the last)."""
+        if label != self.last_phase[k]:
+            self.last_phase[k] = label
+            self.phase_pubs[k].publish(String(data=label))
+            self.published[f"/airdrop/{self.ids[k]}/phase"] += 1
+
+    def _publish(self) -> None:
+        """Publish poses, twists, phases, the PoseArray, markers and /clock at the engine's time."""
+        e, t = self.engine, self.engine.t
+        pos, vel, th = e.position(), e.velocity(), e.path_angle()
+        canopy, diameter = e.canopy_position(), e.canopy_diameter()
+        self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
+        array = PoseArray(header=messages.header(t))
+        markers = MarkerArray()
+        for k, name in enumerate(self.ids):
+            msg = messages.pose_stamped(t, pos[:, k], th[k])
+            self.pose_pubs[k].publish(msg)
+            self.twist_pubs[k].publish(messages.twist_stamped(t, vel[:, k]))
+            array.poses.append(msg.pose)
+            markers.markers.extend(messages.system_markers(t, k, pos[:, k], canopy[:, k], diameter[k]))
+            self.published[f"/airdrop/{name}/pose"] += 1
+            self.published[f"/airdrop/{name}/twist"] += 1
+        self.poses_pub.publish(array)
+        self.markers_pub.publish(markers)
+        self.published["/airdrop/poses"] += 1
+        self.published["/airdrop/markers"] += 1
+        if self.values["real_time_factor"] != 1.0:
+            self.clock_pub.publish(ClockMsg(clock=messages.stamp(t)))
+            self.published["/clock"] += 1
+
+    def report(self) -> str:
+        """One line with the messages published per topic (for recordings to be checked against)."""
+        return "published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items()))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the simulator node until Ctrl-C (exit 0), or until all have landed with exit_when_landed."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = Simulator()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        rclpy.logging.get_logger("simulator").error(f"bad parameter {exc}")
+        code = 2
+    except Finished:
+        pass
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.get_logger().info(node.report())
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def entry() -> None:
+    """Console script `simulator`."""
+    raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    entry()

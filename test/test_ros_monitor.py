@@ -1,0 +1,103 @@
+"""The installed `monitor`, fed by the installed `simulator`, over real DDS: warnings vs offline."""
+
+import numpy as np
+import pytest
+import rclpy
+from conftest import NodeProcess, spin_until, write_params
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PoseArray
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from para_sim_ros.cli import jump_result
+from para_sim_ros.cluster.pairs import all_pairs, pair_thresholds
+from para_sim_ros.physics.parameters import Scenario
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+BASE = {"aircraft.speed": 60.0, "aircraft.altitude": 80.0, "stick.masses": [90.0, 120.0, 70.0], "stick.queues": 2,
+        "publish_rate_hz": 50.0, "real_time_factor": 2.0, "wait_for_subscribers": 1, "wait_timeout": 20.0,
+        "exit_when_landed": True}
+
+
+def _stamp(msg):
+    return round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 6)
+
+
+def _fly(tmp, name, interval):
+    """Run monitor + simulator on one stick; every warning array and pose-array stamp received."""
+    cfg = write_params(tmp / f"{name}.yaml", **{**BASE, "stick.interval": interval})
+    node = rclpy.create_node(f"warn_listener_{name}")
+    warnings, ticks, health = [], [], []
+    node.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", warnings.append, RELIABLE)
+    node.create_subscription(DiagnosticArray, "/diagnostics", health.append, RELIABLE)
+    node.create_subscription(PoseArray, "/airdrop/poses", lambda m: ticks.append(_stamp(m)), RELIABLE)
+    mon = NodeProcess("monitor", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
+    # The simulator holds t = 0 until every pose topic has a subscriber: the monitor's
+    # per-jumper ones, and the monitor's and this listener's /airdrop/poses.
+    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
+    try:
+        assert spin_until(node, lambda: sim.proc.poll() is not None, 120.0), sim.stderr()
+        spin_until(node, lambda: False, 1.0)
+    finally:
+        sim_code = sim.stop()
+        mon_code = mon.stop()
+    node.destroy_node()
+    assert sim_code == 0, sim.stderr()
+    assert mon_code == 0, mon.stderr()
+    return cfg, warnings, ticks, health
+
+
+def _offline_breaches(cfg, ticks):
+    """{(leader, follower): set of tick stamps} where the offline separation is below Eq. 6."""
+    _, run = jump_result(Scenario.load(cfg))
+    s = run.summary
+    pairs = all_pairs(len(run.systems))
+    thr = pair_thresholds(run, pairs)
+    out = {}
+    for t in ticks:
+        for (a, b), limit in zip(pairs, thr, strict=True):
+            air = all(s.exit_time[k] <= t + 1e-9 and not s.landing_time[k] <= t for k in (a, b))
+            if not air:
+                continue
+            d = np.linalg.norm(run.trajectory.position_at(a, t) - run.trajectory.position_at(b, t))
+            if d < limit:
+                out.setdefault((run.systems[a].id, run.systems[b].id), set()).add(t)
+    return out
+
+
+def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context, tmp_path):
+    cfg, warnings, ticks, health = _fly(tmp_path, "unsafe", 0.4)
+    live = {}
+    for arr in warnings:
+        for st in arr.status:
+            kv = {v.key: v.value for v in st.values}
+            if st.level == DiagnosticStatus.WARN:
+                live.setdefault((kv["leader"], kv["follower"]), set()).add(_stamp(arr))
+                assert float(kv["separation_m"]) < float(kv["threshold_m"])
+                assert kv["leader_phase"] and kv["follower_phase"]
+    offline = _offline_breaches(cfg, ticks)
+    assert offline, "the 60 m/s, 0.4 s stick is unsafe"
+    assert set(live) == set(offline)
+    for pair, stamps in offline.items():
+        assert live[pair] == stamps, pair
+    cleared = {(kv["leader"], kv["follower"]) for arr in warnings for st in arr.status
+               if st.level == DiagnosticStatus.OK for kv in [{v.key: v.value for v in st.values}]}
+    assert cleared == set(offline)  # every breach is reported cleared
+    assert health and health[-1].status[0].name == "airdrop/monitor"
+
+
+def test_safe_stick_gets_no_warning(ros_context, tmp_path):
+    cfg, warnings, ticks, health = _fly(tmp_path, "safe", 2.0)
+    assert not _offline_breaches(cfg, ticks)
+    assert not any(st.level == DiagnosticStatus.WARN for arr in warnings for st in arr.status)
+    values = {v.key: v.value for v in health[-1].status[0].values}
+    assert int(values["evaluations"]) > 10 and health[-1].status[0].level == DiagnosticStatus.OK
+
+
+@pytest.mark.parametrize(("args", "name"), [(["-p", "stale_after_s:=-1.0"], "stale_after_s"),
+                                            (["-p", "parachute.size:=3.0"], "parachute.size")])
+def test_monitor_bad_parameter_exits_nonzero(tmp_path, args, name):
+    mon = NodeProcess("monitor", "--ros-args", *args, log_dir=tmp_path)
+    code = mon.proc.wait(timeout=30)
+    mon.stop()
+    errors = [ln for ln in mon.stderr().splitlines() if "ERROR" in ln]
+    assert code != 0 and len(errors) == 1 and name in errors[0], mon.stderr()

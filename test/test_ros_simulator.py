@@ -1,0 +1,154 @@
+"""The installed `simulator` over real DDS (loopback, the session's domain id), launch-free."""
+
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from conftest import NodeProcess, spin_until, write_params
+from geometry_msgs.msg import PoseArray, PoseStamped
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from para_sim_ros.cli import jump_result
+from para_sim_ros.physics.parameters import Scenario
+
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+STICK = {"aircraft.speed": 60.0, "aircraft.altitude": 80.0, "stick.masses": [90.0, 120.0, 70.0],
+         "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 4.0,
+         "wait_for_subscribers": 1, "wait_timeout": 20.0, "exit_when_landed": True}
+IDS = ["j01", "j02", "j03"]
+
+
+def _stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+@pytest.fixture(scope="module")
+def live_drop(ros_context, tmp_path_factory):
+    """One whole drop: every pose, phase and PoseArray the simulator published, with wall times."""
+    tmp = tmp_path_factory.mktemp("sim")
+    cfg = write_params(tmp / "stick.yaml", **STICK)
+    node = rclpy.create_node("sim_listener")
+    poses = {j: [] for j in IDS}
+    phases = {j: [] for j in IDS}
+    arrays = []
+    for j in IDS:
+        node.create_subscription(PoseStamped, f"/airdrop/{j}/pose", lambda m, j=j: poses[j].append(m), RELIABLE)
+        node.create_subscription(String, f"/airdrop/{j}/phase", lambda m, j=j: phases[j].append(m.data), LATCHED)
+    node.create_subscription(PoseArray, "/airdrop/poses", lambda m: arrays.append((time.monotonic(), m)), RELIABLE)
+    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
+    try:
+        finished = spin_until(node, lambda: sim.proc.poll() is not None, timeout=120.0)
+        spin_until(node, lambda: False, timeout=0.5)  # drain
+    finally:
+        code = sim.stop()
+    node.destroy_node()
+    assert finished, sim.stderr()
+    return {"code": code, "poses": poses, "phases": phases, "arrays": arrays, "cfg": cfg, "log": sim.stderr()}
+
+
+def test_exits_0_when_all_have_landed(live_drop):
+    assert live_drop["code"] == 0, live_drop["log"]
+    assert "all 3 systems landed" in live_drop["log"]
+
+
+def test_publishes_every_jumper_at_the_configured_rate(live_drop):
+    arrays = live_drop["arrays"]
+    assert len(arrays) > 50
+    wall = np.array([t for t, _ in arrays])
+    rate = (len(wall) - 1) / (wall[-1] - wall[0])
+    assert rate == pytest.approx(50.0, rel=0.2)
+    counts = {j: len(p) for j, p in live_drop["poses"].items()}
+    assert set(counts.values()) == {len(arrays)}, counts
+    assert all(len(m.poses) == 3 for _, m in arrays)
+
+
+def test_stamps_strictly_increase_and_advance_by_rtf_over_rate(live_drop):
+    for j in IDS:
+        t = np.array([_stamp(m) for m in live_drop["poses"][j]])
+        assert np.all(np.diff(t) > 0)
+        assert np.allclose(np.diff(t), 4.0 / 50.0, atol=1e-6)
+        assert live_drop["poses"][j][0].header.frame_id == "map"
+
+
+def test_positions_equal_the_offline_jump_trajectory(live_drop):
+    _, run = jump_result(Scenario.load(live_drop["cfg"]))
+    worst = 0.0
+    for k, j in enumerate(IDS):
+        for m in live_drop["poses"][j]:
+            t = _stamp(m)
+            if t > run.summary.landing_time[k]:
+                t = run.summary.landing_time[k]
+            p = m.pose.position
+            offline = run.trajectory.position_at(k, t)
+            worst = max(worst, float(np.max(np.abs(np.array([p.x, p.y, p.z]) - offline))))
+    assert worst < 1e-6
+
+
+def test_orientation_points_along_the_flight_path(live_drop):
+    last_air = [m for m in live_drop["poses"]["j01"] if m.pose.position.z > 5.0][-1]
+    q = last_air.pose.orientation
+    pitch = 2.0 * np.arctan2(q.y, q.w)  # rotation about +y
+    assert pitch == pytest.approx(np.pi / 2, abs=0.05)  # steady descent: x axis points down
+
+
+def test_phase_sequence(live_drop):
+    for j in IDS:
+        assert live_drop["phases"][j] == ["aboard", "deploying", "inflating", "descending", "landed"]
+
+
+def _wait_for_poses(node, store, n, timeout=30.0):
+    start = len(store)
+    return spin_until(node, lambda: len(store) >= start + n, timeout)
+
+
+@pytest.mark.parametrize(("args", "name"), [
+    (["-p", "stick.masses:=[-90.0]"], "stick.masses[0]"),
+    (["-p", "publish_rate_hz:=0.0"], "publish_rate_hz"),
+    (["-p", "parachute.colour:=red"], "parachute.colour"),
+])
+def test_bad_parameter_at_startup_exits_nonzero_with_one_line(tmp_path, args, name):
+    sim = NodeProcess("simulator", "--ros-args", *args, log_dir=tmp_path)
+    code = sim.proc.wait(timeout=30)
+    sim.stop()
+    errors = [ln for ln in sim.stderr().splitlines() if "ERROR" in ln]
+    assert code != 0
+    assert len(errors) == 1 and name in errors[0], sim.stderr()
+    assert "Traceback" not in sim.stderr()
+
+
+def test_runtime_change_is_refused_with_a_reason_and_the_drop_goes_on(ros_context, tmp_path):
+    cfg = write_params(tmp_path / "slow.yaml", **{**STICK, "real_time_factor": 1.0, "exit_when_landed": False,
+                                                   "aircraft.altitude": 300.0})
+    node = rclpy.create_node("param_client")
+    stamps = []
+    node.create_subscription(PoseStamped, "/airdrop/j01/pose", lambda m: stamps.append(_stamp(m)), RELIABLE)
+    node.create_subscription(PoseArray, "/airdrop/poses", lambda m: None, RELIABLE)
+    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
+    try:
+        assert _wait_for_poses(node, stamps, 10), sim.stderr()
+        from rclpy.parameter_client import AsyncParameterClient
+
+        client = AsyncParameterClient(node, "simulator")
+        assert client.wait_for_services(timeout_sec=10.0)
+        for bad in (Parameter("stick.masses", value=[-1.0, 90.0, 90.0]), Parameter("publish_rate_hz", value=0.0),
+                    Parameter("aircraft.speed", value=float("nan"))):
+            future = client.set_parameters([bad])
+            assert spin_until(node, future.done, 10.0)
+            result = future.result().results[0]
+            assert not result.successful and result.reason, bad.name
+        future = client.get_parameters(["stick.masses", "publish_rate_hz"])
+        assert spin_until(node, future.done, 10.0)
+        values = future.result().values
+        assert list(values[0].double_array_value) == [90.0, 120.0, 70.0] and values[1].double_value == 50.0
+        before = stamps[-1]
+        assert _wait_for_poses(node, stamps, 10)
+        assert stamps[-1] > before  # the drop continues
+        assert np.all(np.diff(stamps) > 0)
+    finally:
+        code = sim.stop()
+        node.destroy_node()
+    assert code == 0, sim.stderr()

@@ -28,9 +28,8 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) -m pip install --quiet --no-deps --force-reinstall .
-	$(VENV)/bin/para-sim jump --config config/two_queue_stick.yaml --plot $(OUT)/stick.png --json > $(OUT).json.tmp || (rm -f $(OUT).json.tmp; exit 2)
-	mkdir -p $(OUT) && mv $(OUT).json.tmp $(OUT)/jump.json
-	$(VENV)/bin/para-sim jump --config config/two_queue_stick.yaml
+	$(VENV)/bin/para-sim live --config config/two_queue_stick.yaml --out $(OUT)
+	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick.mcap --out $(OUT)/analysis
 
 bench: $(STAMP)
 	$(PY) bench/bench_engine.py

@@ -27,6 +27,7 @@ setup(
             "para-sim = para_sim_ros.cli:entry",
             "simulator = para_sim_ros.ros.simulator:entry",
             "monitor = para_sim_ros.ros.monitor:entry",
+            "recorder = para_sim_ros.ros.recorder:entry",
         ],
     },
 )

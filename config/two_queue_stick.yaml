@@ -32,5 +32,5 @@
       dt: 0.001
       dt_descent: 0.1
       start_phase: deploying
-    publish_rate_hz: 50.0
-    real_time_factor: 0.0
+    publish_rate_hz: 100.0   # Hz
+    real_time_factor: 10.0   # 10 × real time at 100 Hz: 0.1 s of sim per tick

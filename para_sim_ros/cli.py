@@ -200,6 +200,56 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_live(args: argparse.Namespace) -> int:
+    """`para-sim live`: simulator + monitor + recorder on a real ROS graph; DIR/<name>.mcap, summary.md."""
+    from para_sim_ros.fileio import check_writable_dir
+    from para_sim_ros.resources import config_dir
+
+    config = Path(args.config) if args.config else config_dir() / "two_queue_stick.yaml"
+    Scenario.load(config)  # bad input stops here, before any process starts
+    out = check_writable_dir(args.out, field="--out")
+    from para_sim_ros.ros.live import print_summary, run_live
+
+    result = run_live(config.resolve(), out.resolve(), name=config.stem)
+    print_summary(result)
+    bad = {k: v for k, v in result.codes.items() if v != 0}
+    if bad:
+        print(f"para-sim: error: node exit codes {bad}; logs in {out / 'logs'}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """`para-sim analyze`: playback analysis of a recording."""
+    from para_sim_ros.analysis import playback, report
+    from para_sim_ros.fileio import check_writable_dir
+    from para_sim_ros.recording.reader import RecordingError, check_file
+
+    try:
+        check_file(args.recording)
+    except RecordingError as exc:
+        raise ConfigError("RUN.mcap", str(exc)) from None
+    out = check_writable_dir(args.out or Path(args.recording).with_suffix(""), field="--out")
+    try:
+        pb = playback.load(args.recording, recover=args.recover)
+    except RecordingError as exc:
+        raise ConfigError("RUN.mcap", str(exc)) from None
+    result = report.write(pb, out, Path(args.recording).name)
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
+    for p in result["pairs"]:
+        crit = p["critical_distance"]
+        print(f"  {p['leader']}-{p['follower']}: critical {crit if crit is None else round(crit, 2)} m at "
+              f"{p['critical_time']} s vs Eq. 6 {p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}")
+    agree = all(w["agree"] for w in result["warnings"])
+    print(f"monitor warnings {'agree' if agree else 'DISAGREE'} with the offline breaches "
+          f"({len(result['breaching_pairs_monitor'])} vs {len(result['breaching_pairs_offline'])} pairs)")
+    print(f"wrote {out}/analysis.md, analysis.json, trajectories.csv and figures")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = _Parser(prog="para-sim", description="Airdrop stick simulator (paper Eq. 1-6).")
@@ -225,6 +275,16 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--config", help="ROS 2 parameter YAML for the canopy (default: built-in Section 3 values)")
     pl.add_argument("--json", action="store_true", help="print JSON (DESIGN §7 fields)")
     pl.set_defaults(func=cmd_plan)
+    lv = sub.add_parser("live", help="simulator + monitor + recorder on a real ROS 2 graph")
+    lv.add_argument("--config", help="ROS 2 parameter YAML (default: config/two_queue_stick.yaml)")
+    lv.add_argument("--out", default="live_out", help="output directory (default: live_out)")
+    lv.set_defaults(func=cmd_live)
+    an = sub.add_parser("analyze", help="playback analysis of a recording")
+    an.add_argument("recording", metavar="RUN.mcap", help="a recording made by `para-sim live` or the recorder")
+    an.add_argument("--out", help="output directory (default: next to the recording, named after it)")
+    an.add_argument("--json", action="store_true", help="print JSON")
+    an.add_argument("--recover", action="store_true", help="read the complete chunks of an unfinished file")
+    an.set_defaults(func=cmd_analyze)
     return parser
 
 
@@ -240,6 +300,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("para-sim: interrupted", file=sys.stderr)
         return 130
+    except RuntimeError as exc:
+        print(f"para-sim: failed: {exc}", file=sys.stderr)
+        return 1
     except BrokenPipeError:
         return 0
 

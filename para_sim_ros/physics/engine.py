@@ -51,6 +51,9 @@ INFLATION_STEP_FACTOR = 5
 SETTLE_TIME = 2.0
 #: Root-finding tolerance on an event function (m), and its iteration cap.
 EVENT_TOL = 1e-10
+#: An exit within this time of a step's end happens at the step's end, s (so 3 × 0.4 s is
+#: the 1.2 s tick, not 2e-16 s after it; ROS stamps carry whole nanoseconds).
+EXIT_TOL = 1e-9
 EVENT_ITERATIONS = 40
 
 
@@ -345,7 +348,7 @@ class Engine:
         self._forces(slice(None), r1)
         airborne = (ph != ABOARD) & (ph != LANDED)
         hit = airborne & ((_event_function(x1, ph, self.p) >= 0.0) | (_landing_function(x1, ph, self.p) >= 0.0))
-        exiting = (ph == ABOARD) & (self.p.exit_time <= t1)
+        exiting = (ph == ABOARD) & (self.p.exit_time <= t1 + EXIT_TOL)
         redo = hit | exiting
         keep = ~redo
         self.x[:, keep] = x1[:, keep]
@@ -373,12 +376,12 @@ class Engine:
 
     def _board(self, idx: np.ndarray, t_cur: np.ndarray, t1: float) -> None:
         """Jumpers aboard ride with the aircraft; those whose exit time falls in the step jump."""
-        jump = idx[self.p.exit_time[idx] <= t1]
-        stay = idx[self.p.exit_time[idx] > t1]
+        soon = self.p.exit_time[idx] <= t1 + EXIT_TOL
+        jump, stay = idx[soon], idx[~soon]
         t_cur[stay] = t1
         if jump.size == 0:
             return
-        te = np.maximum(self.p.exit_time[jump], t_cur[jump])
+        te = np.minimum(np.maximum(self.p.exit_time[jump], t_cur[jump]), t1)
         self.x[:, jump] = 0.0
         self.x[X, jump] = self.p.speed[jump] * te
         self.x[Y, jump] = self.p.y0[jump]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,7 @@ class Monitor(Node):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.breaching: dict[tuple[str, str], float] = {}
         self.evaluated = -np.inf
+        self.published: Counter[str] = Counter()
         self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0}
         self.create_timer(0.5, self._discover)
         self.create_timer(1.0 / self.values["diagnostics_rate_hz"], self._health)
@@ -122,6 +124,7 @@ class Monitor(Node):
         self.breaching = now
         if statuses:
             self.warn_pub.publish(DiagnosticArray(header=messages.header(t), status=statuses))
+            self.published["/airdrop/interaction_warnings"] += 1
 
     def _health(self) -> None:
         """Summary status on /diagnostics."""
@@ -132,6 +135,11 @@ class Monitor(Node):
         st = messages.status(level, "airdrop/monitor", msg, tracked=len(self.tracks), airborne=active,
                              breaching_now=len(self.breaching), last_stamp=t, **self.stats)
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))
+        self.published["/diagnostics"] += 1
+
+    def report(self) -> str:
+        """One line with the messages published per topic."""
+        return "published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items()))
 
 
 def main(args: list[str] | None = None) -> int:
@@ -149,6 +157,7 @@ def main(args: list[str] | None = None) -> int:
         pass
     finally:
         if node is not None:
+            node.get_logger().info(node.report())
             node.destroy_node()
         rclpy.try_shutdown()
     return code

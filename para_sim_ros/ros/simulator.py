@@ -7,6 +7,8 @@ from collections import Counter
 from typing import Any
 
 import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
@@ -25,6 +27,7 @@ from para_sim_ros.ros import messages, params
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+EVENTS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
 FASTEST_PERIOD = 1e-4
 #: Wall time to hold after the subscribers have matched, s: discovery completes on the
@@ -52,6 +55,9 @@ class Simulator(Node):
         self.poses_pub = self.create_publisher(PoseArray, "/airdrop/poses", RELIABLE)
         self.markers_pub = self.create_publisher(MarkerArray, "/airdrop/markers", RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", BEST_EFFORT)
+        # The scenario (for playback analysis) and every phase event at its exact sim time.
+        self.scenario_pub = self.create_publisher(String, "/airdrop/scenario", LATCHED)
+        self.events_pub = self.create_publisher(DiagnosticArray, "/airdrop/events", EVENTS)
         self.create_service(Trigger, "~/reset", self._reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = None
@@ -63,6 +69,7 @@ class Simulator(Node):
         self.waiting_since = time.monotonic()
         self.matched_at: float | None = None
         self.running = self.values["wait_for_subscribers"] == 0
+        self._publish_scenario()
         self._publish_phases()
         self.get_logger().info(
             f"{len(self.ids)} systems, {self.values['publish_rate_hz']:g} Hz, real-time factor "
@@ -100,6 +107,7 @@ class Simulator(Node):
         self.scenario, self.engine, self.k, self.fresh = scenario, self._new_engine(scenario), 0, True
         self.last_phase = [None] * len(self.ids)
         self.event_cursor = 0
+        self._publish_scenario()
         self._publish_phases()
         response.success, response.message = True, "drop restarted at t = 0"
         return response
@@ -144,10 +152,24 @@ class Simulator(Node):
         if self.engine.done:
             self.get_logger().info(f"all {len(self.ids)} systems landed at t = {self.engine.t:.2f} s")
 
+    def _publish_scenario(self) -> None:
+        """The validated parameters as a ROS parameter YAML, latched (recordings carry their scenario)."""
+        text = yaml.safe_dump({"/**": {"ros__parameters": self.values}}, sort_keys=True)
+        self.scenario_pub.publish(String(data=text))
+        self.published["/airdrop/scenario"] += 1
+
     def _publish_phases(self) -> None:
         """Publish every phase change since the last tick, in order (even two in one tick)."""
-        for ev in self.engine.events[self.event_cursor:]:
+        new = self.engine.events[self.event_cursor:]
+        for ev in new:
             self._send_phase(ev.jumper, ev.phase.label)
+        if new:
+            self.events_pub.publish(DiagnosticArray(header=messages.header(new[-1].time), status=[
+                messages.status(DiagnosticStatus.OK, f"airdrop/{self.ids[ev.jumper]}/phase", ev.phase.label,
+                                jumper=self.ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
+                                x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
+                                speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
+            self.published["/airdrop/events"] += 1
         self.event_cursor = len(self.engine.events)
         for k, label in enumerate(self.engine.phase_labels()):
             if label != self.last_phase[k]:

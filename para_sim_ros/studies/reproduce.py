@@ -20,9 +20,9 @@ from para_sim_ros.physics.atmosphere import G0, density
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import Run, simulate
 from para_sim_ros.physics.systems import System
+from para_sim_ros.resources import config_dir
 from para_sim_ros.studies.calibration import C9_EXPERIMENT_SPEED, C9_PAPER_MODEL_SPEED
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 #: A magnitude further than this from the paper's (relative) is flagged (CLAIMS.md).
 MAGNITUDE_FLAG = 0.5
 
@@ -407,9 +407,10 @@ def reproduce(out: Path, *, progress: Callable[[float, str], None] | None = None
     import time
 
     start = time.monotonic()
-    base = Scenario.load(CONFIG_DIR / "paper_section3.yaml")
-    v1 = Scenario.load(CONFIG_DIR / "validation_deployment.yaml")
-    v2 = Scenario.load(CONFIG_DIR / "validation_c9.yaml")
+    configs = config_dir()
+    base = Scenario.load(configs / "paper_section3.yaml")
+    v1 = Scenario.load(configs / "validation_deployment.yaml")
+    v2 = Scenario.load(configs / "validation_c9.yaml")
     batch, plan = build_batch(base, v1, v2)
     # Expected end: the highest system at its sea-level descent speed.
     v_t = min(np.sqrt(2 * s.mass * G0 / (density(0.0) * (s.parachute.drag_area + s.jumper_drag_area)))

@@ -1,0 +1,148 @@
+"""`para-sim analyze`: pair report, warnings comparison, figures and a trajectory CSV of a recording."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from para_sim_ros.analysis.playback import Playback, tick_breaches
+from para_sim_ros.cluster.pairs import pair_reports, separations
+from para_sim_ros.fileio import atomic_write, atomic_write_text
+from para_sim_ros.physics.engine import PHASE_LABELS, Phase
+
+JUMPER_FIELDS = ("exit_time", "line_stretch_time", "full_inflation_time", "landing_time", "landing_speed",
+                 "landing_x", "landing_y")
+
+
+def _num(v: Any) -> Any:
+    """JSON-safe float (NaN -> None)."""
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def summarize(pb: Playback) -> dict[str, Any]:
+    """Jumpers, adjacent pairs (critical and minimum distances vs Eq. 6), warnings vs offline breaches."""
+    run, s = pb.run, pb.run.summary
+    jumpers = [{"id": sys_.id, "mass": sys_.mass, "phases": pb.phases.get(sys_.id, []),
+                **{f: _num(getattr(s, f)[k]) for f in JUMPER_FIELDS}} for k, sys_ in enumerate(run.systems)]
+    pairs = [{k: (_num(v) if isinstance(v, float) else v) for k, v in p.as_dict().items()} for p in pair_reports(run)]
+    offline = tick_breaches(pb)
+    monitor = {k: sorted(v) for k, v in pb.warnings.items()}
+    compare = []
+    for key in sorted(set(offline) | set(monitor)):
+        a, b = set(offline.get(key, [])), set(monitor.get(key, []))
+        compare.append({"leader": key[0], "follower": key[1], "offline_ticks": len(a), "monitor_ticks": len(b),
+                        "first": _num(min(a | b)), "last": _num(max(a | b)), "agree": a == b,
+                        "only_offline": len(a - b), "only_monitor": len(b - a)})
+    return {"jumpers": jumpers, "pairs": pairs, "warnings": compare,
+            "breaching_pairs_offline": [list(k) for k in sorted(offline)],
+            "breaching_pairs_monitor": [list(k) for k in sorted(monitor)],
+            "topics": dict(sorted(pb.counts.items())), "ticks": int(pb.ticks.size)}
+
+
+def trajectory_csv(pb: Playback) -> str:
+    """id, t, x, y, z, vx, vz, speed, phase for every jumper at every recorded tick."""
+    tr = pb.run.trajectory
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["id", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vz_mps", "speed_mps", "phase"])
+    for k, sys_ in enumerate(pb.run.systems):
+        for i, t in enumerate(tr.t):
+            w.writerow([sys_.id, f"{t:.6f}", f"{tr.x[i, k]:.6f}", f"{tr.y[i, k]:.6f}", f"{tr.z[i, k]:.6f}",
+                        f"{tr.vx[i, k]:.6f}", f"{tr.vz[i, k]:.6f}", f"{tr.speed[i, k]:.6f}",
+                        PHASE_LABELS[tr.phase[i, k]]])
+    return buf.getvalue()
+
+
+def figures(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
+    """Side view x-z, separation vs time per adjacent pair with its threshold, plan view x-y."""
+    import matplotlib.pyplot as plt
+
+    from para_sim_ros.plots import _save
+
+    run, tr = pb.run, pb.run.trajectory
+    end = float(np.nanmax(run.summary.exit_time)) + window
+    keep = tr.t <= end
+    names = []
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for k, s in enumerate(run.systems):
+        air = keep & (tr.phase[:, k] != Phase.ABOARD)
+        ax.plot(tr.x[air, k], tr.z[air, k], label=f"{s.id} {s.mass:g} kg")
+        t2 = run.summary.line_stretch_time[k]
+        if np.isfinite(t2):
+            p = tr.position_at(k, t2)
+            ax.plot(p[0], p[2], "k|", ms=10)
+    ax.set(xlabel="x along track (m)", ylabel="height above drop zone z (m)",
+           title=f"Side view of the stick, first {window:g} s after the last exit (|: line stretch)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    names.append(_save(fig, out / "side_view.png").name)
+
+    pairs = [(k, k + 1) for k in range(len(run.systems) - 1)]
+    if pairs:
+        sep = separations(run, np.array(pairs))
+        fig, ax = plt.subplots(figsize=(9, 4.5))
+        for col, (a, b) in enumerate(pairs):
+            line, = ax.plot(tr.t[keep], sep[keep, col], label=f"{run.systems[a].id}-{run.systems[b].id}")
+            rep = [r for r in pair_reports(run, pairs=[(a, b)])][0]
+            ax.axhline(rep.safety_distance, color=line.get_color(), ls="--", lw=1.0, alpha=0.7)
+            if np.isfinite(rep.critical_time):
+                ax.plot(rep.critical_time, rep.critical_distance, "o", color=line.get_color(), ms=5)
+        ax.set(xlabel="sim time t (s)", ylabel="separation (m)",
+               title="Adjacent-pair separation; dashed: Eq. 6 threshold; dots: critical distance at line stretch")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, ncol=3)
+        names.append(_save(fig, out / "separation.png").name)
+
+    fig, ax = plt.subplots(figsize=(9, 4.5))
+    for k, s in enumerate(run.systems):
+        air = tr.phase[:, k] != Phase.ABOARD
+        line, = ax.plot(tr.x[air, k], tr.y[air, k], "-", lw=3, alpha=0.5, label=s.id)
+        ax.plot(tr.x[air, k][0], tr.y[air, k][0], "o", color=line.get_color())
+        ax.plot(run.summary.landing_x[k], run.summary.landing_y[k], "X", ms=10, color=line.get_color())
+    ax.set(xlabel="x along track (m)", ylabel="y left of track (m)",
+           title="Plan view: exit points (o), ground tracks and landing points (X)")
+    ax.set_ylim(-3.0 * max(1.0, np.nanmax(np.abs(tr.y))), 3.0 * max(1.0, np.nanmax(np.abs(tr.y))))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=3)
+    names.append(_save(fig, out / "plan_view.png").name)
+    return names
+
+
+def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
+    """analysis.md: pairs against Eq. 6 and the monitor's warnings against the offline breaches."""
+    lines = [f"# Analysis of {source}", "", f"{result['ticks']} recorded ticks; topics: "
+             + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
+             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | min m | at s |",
+             "|---|---|---|---|---|---|---|---|"]
+    for p in result["pairs"]:
+        crit = "-" if p["critical_distance"] is None else f"{p['critical_distance']:.2f}"
+        ct = "-" if p["critical_time"] is None else f"{p['critical_time']:.3f}"
+        lines.append(f"| {p['leader']} | {p['follower']} | {ct} | {crit} | {p['safety_distance']:.2f} | "
+                     f"{'yes' if p['safe'] else '**no**'} | {p['min_distance']:.2f} | {p['min_distance_time']:.2f} |")
+    lines += ["", "## Monitor warnings vs offline breaches (all pairs)", "",
+              "| pair | offline ticks | monitor ticks | first s | last s | agree |", "|---|---|---|---|---|---|"]
+    for w in result["warnings"]:
+        lines.append(f"| {w['leader']}-{w['follower']} | {w['offline_ticks']} | {w['monitor_ticks']} | "
+                     f"{w['first']:.2f} | {w['last']:.2f} | {'yes' if w['agree'] else '**no**'} |")
+    if not result["warnings"]:
+        lines.append("| (none) | 0 | 0 | - | - | yes |")
+    lines += [""] + [f"![{f}]({f})" for f in figs]
+    return "\n".join(lines) + "\n"
+
+
+def write(pb: Playback, out: Path, source: str) -> dict[str, Any]:
+    """Write figures, trajectories.csv, analysis.md and analysis.json into out; return the summary."""
+    import json
+
+    result = summarize(pb)
+    figs = figures(pb, out)
+    atomic_write_text(out / "trajectories.csv", trajectory_csv(pb))
+    atomic_write_text(out / "analysis.md", markdown(result, source, figs))
+    atomic_write(out / "analysis.json", lambda p: p.write_text(json.dumps(result, indent=2) + "\n"))
+    return result

@@ -1,0 +1,177 @@
+"""`para-sim live`: recorder, monitor and simulator as separate processes on one DDS graph.
+
+This is what a launch file would do: start the recorder and the monitor first, the
+simulator holding sim time 0 until both have matched its pose topics, print warnings
+as they happen, stop everything once all have landed, and summarise.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+
+from para_sim_ros.fileio import atomic_write_text
+from para_sim_ros.ros.messages import seconds
+from para_sim_ros.ros.simulator import RELIABLE
+
+COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
+
+
+@dataclass
+class PairLog:
+    """What the monitor said about one pair: first and last WARN stamp, closest separation."""
+
+    first: float
+    last: float
+    closest: float
+    threshold: float
+    warnings: int = 0
+    open: bool = True
+
+
+@dataclass
+class LiveResult:
+    """Where the run went and what each process reported."""
+
+    recording: Path
+    summary: Path
+    pairs: dict[tuple[str, str], PairLog] = field(default_factory=dict)
+    published: dict[str, int] = field(default_factory=dict)
+    recorded: dict[str, int] = field(default_factory=dict)
+    codes: dict[str, int] = field(default_factory=dict)
+
+
+class WarningPrinter(Node):
+    """Prints each breach when it starts and when it clears."""
+
+    def __init__(self, pairs: dict[tuple[str, str], PairLog]) -> None:
+        super().__init__("live_console")
+        self.pairs = pairs
+        self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE)
+
+    def _on(self, msg: DiagnosticArray) -> None:
+        t = seconds(msg.header.stamp)
+        for st in msg.status:
+            kv = {v.key: v.value for v in st.values}
+            key = (kv["leader"], kv["follower"])
+            sep = float(kv["separation_m"])
+            log = self.pairs.get(key)
+            if st.level == DiagnosticStatus.WARN:
+                thr = float(kv["threshold_m"])
+                if log is None or not log.open:
+                    print(f"  t = {t:7.3f} s  WARN  {key[0]}-{key[1]}: {sep:5.2f} m < {thr:.2f} m "
+                          f"({kv['leader_phase']} / {kv['follower_phase']})", flush=True)
+                if log is None:
+                    log = self.pairs[key] = PairLog(first=t, last=t, closest=sep, threshold=thr)
+                log.open, log.last, log.closest = True, t, min(log.closest, sep)
+                log.warnings += 1
+            elif log is not None and log.open:
+                log.open = False
+                print(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m", flush=True)
+
+
+def _counts(log: Path, verb: str) -> dict[str, int]:
+    """The per-topic counts a node logged at exit ('published a=1 b=2' or 'recorded ...')."""
+    out: dict[str, int] = {}
+    for line in log.read_text(errors="replace").splitlines():
+        m = COUNTS.search(line)
+        if m and m.group(1) == verb:
+            out.update({k: int(v) for k, v in (item.rsplit("=", 1) for item in m.group(2).split())})
+    return out
+
+
+def _start(name: str, args: list[str], logs: Path) -> subprocess.Popen:
+    """Start an installed node executable with its log in logs/<name>.log."""
+    exe = Path(sys.executable).parent / name
+    log = (logs / f"{name}.log").open("w")
+    return subprocess.Popen([str(exe), "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT,
+                            env=os.environ.copy(), start_new_session=True)
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 30.0) -> int:
+    """SIGINT and wait (the recorder finishes its file); SIGKILL only if it hangs."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
+
+
+def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> LiveResult:
+    """Run the live airdrop; the scenario was validated by the caller."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
+    logs = out / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    recording = out / f"{name}.mcap"
+    result = LiveResult(recording=recording, summary=out / "summary.md")
+    params = ["--params-file", str(config)]
+    print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
+          f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
+    procs = {"recorder": _start("recorder", ["-p", f"output:={recording}"], logs),
+             "monitor": _start("monitor", params, logs)}
+    procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
+                                              "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
+    rclpy.init()
+    node = WarningPrinter(result.pairs)
+    start = time.monotonic()
+    try:
+        while procs["simulator"].poll() is None and time.monotonic() - start < timeout:
+            rclpy.spin_once(node, timeout_sec=0.05)
+            for other in ("recorder", "monitor"):
+                if procs[other].poll() is not None:
+                    raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:  # the last warnings and diagnostics
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        # Ctrl-C lands here too: the recorder is stopped last so it finishes the file with everything.
+        for name_ in ("simulator", "monitor", "recorder"):
+            result.codes[name_] = _stop(procs[name_])
+        node.destroy_node()
+        rclpy.try_shutdown()
+    result.published = {**_counts(logs / "simulator.log", "published"), **_counts(logs / "monitor.log", "published")}
+    result.recorded = _counts(logs / "recorder.log", "recorded")
+    atomic_write_text(result.summary, summary_markdown(result, config))
+    return result
+
+
+def summary_markdown(result: LiveResult, config: Path) -> str:
+    """summary.md: per-pair warnings and the published-vs-recorded message counts."""
+    lines = [f"# Live airdrop: {config.name}", "", f"Recording: `{result.recording.name}`", "",
+             "## Interaction warnings (monitor, Eq. 6)", ""]
+    if result.pairs:
+        lines += ["| pair | first s | last s | closest m | threshold m | warnings |", "|---|---|---|---|---|---|"]
+        for (a, b), p in sorted(result.pairs.items()):
+            lines.append(f"| {a}-{b} | {p.first:.3f} | {p.last:.3f} | {p.closest:.2f} | {p.threshold:.2f} "
+                         f"| {p.warnings} |")
+    else:
+        lines.append("No pair came within its Eq. 6 safety distance.")
+    lines += ["", "## Messages", "", "| topic | published | recorded |", "|---|---|---|"]
+    for topic in sorted(set(result.published) | set(result.recorded)):
+        lines.append(f"| `{topic}` | {result.published.get(topic, '-')} | {result.recorded.get(topic, '-')} |")
+    lines += ["", "Exit codes: " + ", ".join(f"{k} {v}" for k, v in result.codes.items())]
+    return "\n".join(lines) + "\n"
+
+
+def print_summary(result: LiveResult) -> None:
+    """The per-pair summary at the end of a live run."""
+    if not result.pairs:
+        print("no pair came within its Eq. 6 safety distance")
+    for (a, b), p in sorted(result.pairs.items()):
+        print(f"{a}-{b}: below {p.threshold:.2f} m from {p.first:.2f} to {p.last:.2f} s, closest {p.closest:.2f} m")
+    lost = {t: n - result.recorded.get(t, 0) for t, n in result.published.items() if result.recorded.get(t, 0) != n}
+    print(f"wrote {result.recording} and {result.summary}"
+          + (f"; recorded counts differ from published: {lost}" if lost else "; every published message recorded"))

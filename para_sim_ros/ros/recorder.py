@@ -1,0 +1,114 @@
+"""Recorder node: raw subscriptions to matching topics written to one MCAP (`ros2 bag record -s mcap`)."""
+
+from __future__ import annotations
+
+import importlib
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from para_sim_ros.recording.writer import INFINITE, McapWriter
+
+DEFAULT_TOPICS = ["/airdrop/.*", "/clock", "/diagnostics"]
+#: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.
+DEPTH = 1000
+
+
+def message_class(type_name: str) -> type:
+    """The Python message class of 'pkg/msg/Type'."""
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def _duration(d: Duration) -> dict[str, int]:
+    """A QoS duration in rosbag2's sec/nsec form (infinite stays rosbag2's infinite)."""
+    ns = d.nanoseconds
+    if ns <= 0 or ns >= 2**63 - 1 or ns // 1_000_000_000 >= INFINITE["sec"]:
+        return dict(INFINITE)
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def offered(profile: QoSProfile) -> dict[str, Any]:
+    """A publisher's QoS as the integers rosbag2 writes in offered_qos_profiles."""
+    return {"history": int(profile.history.value), "depth": int(profile.depth),
+            "reliability": int(profile.reliability.value), "durability": int(profile.durability.value),
+            "deadline": _duration(profile.deadline), "lifespan": _duration(profile.lifespan),
+            "liveliness": int(profile.liveliness.value),
+            "liveliness_lease_duration": _duration(profile.liveliness_lease_duration),
+            "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions)}
+
+
+class Recorder(Node):
+    """Subscribes raw to every topic matching `topics` (regexes), also those that appear later."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        self.patterns = [re.compile(p) for p in self.declare_parameter("topics", DEFAULT_TOPICS).value]
+        out = Path(self.declare_parameter("output", "recording.mcap").value)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = McapWriter(out)
+        self.output = out
+        self.channels: dict[str, int] = {}
+        self.create_timer(0.2, self._discover)
+        self._discover()
+        self.get_logger().info(f"recording {[p.pattern for p in self.patterns]} to {out}")
+
+    def _discover(self) -> None:
+        """Subscribe to matching topics not yet recorded, with QoS compatible with their publishers."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.channels or not any(p.fullmatch(topic) for p in self.patterns):
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue
+            type_name = types[0]
+            profiles = [offered(i.qos_profile) for i in infos]
+            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+            qos = QoSProfile(depth=DEPTH,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            cid = self.writer.add_channel(topic, type_name, qos=profiles)
+            self.channels[topic] = cid
+            self.create_subscription(message_class(type_name), topic,
+                                     lambda data, c=cid: self.writer.write(c, data, log_time_ns=time.time_ns()),
+                                     qos, raw=True)
+            self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def finish(self) -> None:
+        """Finish the file (summary, indexes) and report what was written."""
+        self.writer.finish()
+        self.get_logger().info("recorded " + " ".join(f"{t}={n}" for t, n in sorted(self.writer.counts.items())))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Record until SIGINT or SIGTERM, then finish the file; exit 0."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = Recorder()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def entry() -> None:
+    """Console script `recorder`."""
+    raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    entry()

@@ -1,0 +1,122 @@
+"""`para-sim live` end to end on a real DDS graph, then `para-sim analyze` of its recording."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run_cli, write_params
+from mcap.reader import make_reader
+from test_recording import typestore_from
+
+from para_sim_ros.analysis import playback
+from para_sim_ros.cli import jump_result
+from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.recording.reader import read, topics
+
+STICK = {"aircraft.speed": 60.0, "aircraft.altitude": 80.0, "stick.masses": [90.0, 120.0, 70.0, 145.0],
+         "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 4.0}
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("live")
+    cfg = write_params(tmp / "unsafe_stick.yaml", **STICK)
+    out = tmp / "out"
+    r = run_cli("live", "--config", str(cfg), "--out", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    return cfg, out, out / "unsafe_stick.mcap", r
+
+
+def _logged_counts(path, verb):
+    for line in path.read_text().splitlines():
+        if f"]: {verb} " in line:
+            return {k: int(v) for k, v in (i.rsplit("=", 1) for i in line.split(f"]: {verb} ", 1)[1].split())}
+    raise AssertionError(f"no '{verb}' line in {path}")
+
+
+def test_every_published_message_is_in_the_file(live):
+    _, out, mcap, r = live
+    published = {**_logged_counts(out / "logs" / "simulator.log", "published"),
+                 **_logged_counts(out / "logs" / "monitor.log", "published")}
+    recorded = {t: v["count"] for t, v in topics(mcap).items()}
+    assert published == recorded
+    assert published["/airdrop/j01/pose"] > 100 and published["/airdrop/interaction_warnings"] > 0
+    assert "every published message recorded" in r.stdout
+    assert "WARN" in r.stdout and (out / "summary.md").read_text().count("| j0") >= 1
+
+
+def test_channels_carry_qos_and_schemas_parse(live):
+    _, _, mcap, _ = live
+    with mcap.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    by_topic = {c.topic: c for c in summary.channels.values()}
+    assert "durability: 1" in by_topic["/airdrop/j01/phase"].metadata["offered_qos_profiles"]  # transient local
+    assert "reliability: 2" in by_topic["/clock"].metadata["offered_qos_profiles"]  # best effort
+    for sc in summary.schemas.values():
+        typestore_from(sc.name, sc.data.decode())
+
+
+def test_file_decodes_completely_with_two_independent_readers(live):
+    _, _, mcap, _ = live
+    with mcap.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    stores = {sc.name: typestore_from(sc.name, sc.data.decode()) for sc in summary.schemas.values()}
+    n = 0
+    for m in read(mcap):
+        other = stores[m.type_name].deserialize_cdr(m.data, m.type_name)
+        if m.type_name == "geometry_msgs/msg/PoseStamped":
+            assert other.pose.position.x == m.message.pose.position.x
+            assert m.publish_time == m.message.header.stamp.sec * 10**9 + m.message.header.stamp.nanosec
+        n += 1
+    assert n == summary.statistics.message_count
+
+
+def test_analyze_finds_the_monitors_pairs_and_jumps_critical_distances(live, tmp_path):
+    cfg, _, mcap, _ = live
+    r = run_cli("analyze", str(mcap), "--out", str(tmp_path / "an"), "--json")
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout)
+    assert result["breaching_pairs_offline"] == result["breaching_pairs_monitor"] != []
+    assert all(w["agree"] for w in result["warnings"])
+    offline, _ = jump_result(Scenario.load(cfg))
+    for a, b in zip(result["pairs"], offline["pairs"], strict=True):
+        assert (a["leader"], a["follower"]) == (b["leader"], b["follower"])
+        assert a["critical_distance"] == pytest.approx(b["critical_distance"], abs=0.01)
+        assert a["critical_time"] == pytest.approx(b["critical_time"], abs=1e-9)
+    for name in ("side_view.png", "separation.png", "plan_view.png"):
+        assert (tmp_path / "an" / name).read_bytes()[:4] == b"\x89PNG"
+    rows = (tmp_path / "an" / "trajectories.csv").read_text().splitlines()
+    assert rows[0].startswith("id,t_s,x_m") and len(rows) == 1 + 4 * result["ticks"]
+    pb = playback.load(mcap)
+    assert [pb.phases[j] for j in ("j01", "j04")] == [["aboard", "deploying", "inflating", "descending", "landed"]] * 2
+    assert np.all(np.diff(pb.ticks) > 0)
+
+
+def test_analyze_bad_input_exits_2_with_one_line(live, tmp_path):
+    _, _, mcap, _ = live
+    cut = tmp_path / "cut.mcap"
+    data = mcap.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    (tmp_path / "text.mcap").write_text("no")
+    from para_sim_ros.recording.writer import McapWriter
+
+    with McapWriter(tmp_path / "other.mcap") as w:
+        w.add_channel("/chatter", "std_msgs/msg/String")
+    cases = [tmp_path / "missing.mcap", tmp_path / "empty.mcap", tmp_path / "text.mcap", cut, tmp_path / "other.mcap"]
+    for path in cases:
+        r = run_cli("analyze", str(path), "--out", str(tmp_path / "x"))
+        assert r.returncode == 2, (path, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr, r.stderr
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = run_cli("analyze", str(mcap), "--out", str(blocker / "sub"))
+    assert r.returncode == 2 and "--out" in r.stderr
+    assert not (tmp_path / "x").exists() or not any((tmp_path / "x").iterdir())
+
+
+def test_live_bad_config_exits_2_before_anything_runs(tmp_path):
+    cfg = write_params(tmp_path / "bad.yaml", **{**STICK, "stick.masses": [-90.0]})
+    r = run_cli("live", "--config", str(cfg), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and "stick.masses[0]" in r.stderr
+    assert not (tmp_path / "out").exists()

@@ -1,0 +1,73 @@
+"""The recorder under SIGINT (a finished, indexed file) and SIGKILL (all but the open chunk readable)."""
+
+import signal
+import time
+
+import numpy as np
+from conftest import NodeProcess, write_params
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+
+from para_sim_ros.recording.reader import RecordingError, read
+
+STICK = {"aircraft.speed": 100.0, "aircraft.altitude": 1000.0, "stick.masses": [90.0, 90.0],
+         "publish_rate_hz": 50.0, "real_time_factor": 2.0, "wait_for_subscribers": 1, "wait_timeout": 30.0}
+
+
+def _record(tmp_path, sig):
+    cfg = write_params(tmp_path / "stick.yaml", **STICK)
+    out = tmp_path / "rec.mcap"
+    rec = NodeProcess("recorder", "--ros-args", "-p", f"output:={out}", log_dir=tmp_path)
+    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
+    try:
+        deadline = time.monotonic() + 60
+        while "recording /airdrop/poses" not in rec.stderr() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(6.0)  # a few seconds of a live drop
+        rec.proc.send_signal(sig)
+        code = rec.proc.wait(timeout=30)
+    finally:
+        sim.stop()
+        rec.stop()
+    return out, code
+
+
+def _pose_stamps(msgs):
+    return np.array([m.message.header.stamp.sec + m.message.header.stamp.nanosec * 1e-9
+                     for m in msgs if m.topic == "/airdrop/j01/pose"])
+
+
+def test_sigint_leaves_a_finished_indexed_file(tmp_path):
+    out, code = _record(tmp_path, signal.SIGINT)
+    assert code == 0
+    with out.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and summary.chunk_indexes and summary.statistics.message_count > 100
+    stamps = _pose_stamps(list(read(out)))
+    assert stamps.size > 100 and np.allclose(np.diff(stamps), 2.0 / 50.0)
+
+
+def test_sigkill_leaves_every_complete_chunk_readable(tmp_path):
+    out, code = _record(tmp_path, signal.SIGKILL)
+    assert code == -signal.SIGKILL
+    try:
+        list(read(out))
+        raise AssertionError("an unfinished file must be refused without --recover")
+    except RecordingError as exc:
+        assert "truncated" in str(exc)
+    msgs = list(read(out, recover=True))
+    stamps = _pose_stamps(msgs)
+    assert stamps.size > 50
+    assert stamps[0] == 0.0 and np.allclose(np.diff(stamps), 2.0 / 50.0)  # a contiguous prefix: nothing inside lost
+    # What is lost is at most the open chunk, which never reached the file: the file ends on a
+    # record boundary, every byte of it belongs to a complete record.
+    consumed = 0
+    with out.open("rb") as f:
+        reader = StreamReader(f, skip_magic=False)
+        try:
+            for _ in reader.records:
+                consumed = f.tell()
+        except Exception:  # noqa: BLE001 - the end of an unfinished file
+            pass
+    assert consumed == out.stat().st_size
+    assert sum(len(m.data) for m in msgs) > 64 * 1024

@@ -1,0 +1,127 @@
+"""MCAP writer and reader: round trips through BytesIO and files, two independent decoders, bad files."""
+
+import io
+
+import pytest
+from mcap.reader import make_reader
+from rclpy.serialization import serialize_message
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from std_msgs.msg import String
+from visualization_msgs.msg import MarkerArray
+
+from para_sim_ros.recording import schemas
+from para_sim_ros.recording.reader import RecordingError, read, topics
+from para_sim_ros.recording.writer import McapWriter, qos_yaml
+from para_sim_ros.ros import messages
+
+QOS = [{"history": 1, "depth": 10, "reliability": 1, "durability": 2}]
+
+
+def _poses(n):
+    return [messages.pose_stamped(0.1 * k, (k, 2.0 * k, 1000.0 - k), -0.01 * k) for k in range(n)]
+
+
+def _write(target, poses):
+    with McapWriter(target) as w:
+        cid = w.add_channel("/airdrop/j01/pose", "geometry_msgs/msg/PoseStamped", qos=QOS)
+        sid = w.add_channel("/airdrop/j01/phase", "std_msgs/msg/String", qos=QOS)
+        for k, p in enumerate(poses):
+            w.write(cid, serialize_message(p), log_time_ns=1_000_000 + k)
+        w.write(sid, serialize_message(String(data="landed")), log_time_ns=5_000_000)
+    return w
+
+
+def typestore_from(schema_name, text):
+    """Register every type of a ros2msg schema with rosbags (an independent parser and CDR decoder)."""
+    store = get_typestore(Stores.EMPTY)
+    parts = text.split("\n" + schemas.SEPARATOR + "\n")
+    types = get_types_from_msg(parts[0], schema_name)
+    for part in parts[1:]:
+        head, _, body = part.partition("\n")
+        pkg, name = head.removeprefix("MSG: ").split("/")
+        types.update(get_types_from_msg(body, f"{pkg}/msg/{name}"))
+    store.register(types)
+    return store
+
+
+def test_round_trip_through_bytesio_with_the_mcap_library():
+    buf = io.BytesIO()
+    poses = _poses(50)
+    _write(buf, poses)
+    buf.seek(0)
+    reader = make_reader(buf)
+    summary = reader.get_summary()
+    assert reader.get_header().profile == "ros2"
+    chans = {c.topic: c for c in summary.channels.values()}
+    assert chans["/airdrop/j01/pose"].message_encoding == "cdr"
+    assert "reliability: 1" in chans["/airdrop/j01/pose"].metadata["offered_qos_profiles"]
+    schema = summary.schemas[chans["/airdrop/j01/pose"].schema_id]
+    assert schema.name == "geometry_msgs/msg/PoseStamped" and schema.encoding == "ros2msg"
+    assert summary.chunk_indexes, "the file is chunked"
+    msgs = [m for _, _, m in reader.iter_messages(topics=["/airdrop/j01/pose"])]
+    assert [m.data for m in msgs] == [serialize_message(p) for p in poses]  # the bytes as given
+    assert [m.publish_time for m in msgs] == [int(round(0.1 * k * 1e9)) for k in range(50)]  # header stamps
+    assert [m.log_time for m in msgs] == [1_000_000 + k for k in range(50)]
+
+
+def test_file_decodes_with_our_reader_and_with_rosbags(tmp_path):
+    path = tmp_path / "r.mcap"
+    poses = _poses(20)
+    _write(path, poses)
+    got = list(read(path))
+    assert [m.topic for m in got][-1] == "/airdrop/j01/phase" and got[-1].message.data == "landed"
+    for m, p in zip([g for g in got if g.topic.endswith("pose")], poses, strict=True):
+        assert m.message.pose.position.x == p.pose.position.x and m.message.header.stamp.nanosec == p.header.stamp.nanosec
+    with path.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    for ch in summary.channels.values():
+        sc = summary.schemas[ch.schema_id]
+        store = typestore_from(sc.name, sc.data.decode())
+        for m in (g for g in got if g.topic == ch.topic):
+            decoded = store.deserialize_cdr(m.data, sc.name)
+            if sc.name.endswith("PoseStamped"):
+                assert decoded.pose.position.z == m.message.pose.position.z
+                assert decoded.header.frame_id == "map"
+            else:
+                assert decoded.data == "landed"
+    assert topics(path)["/airdrop/j01/pose"]["count"] == 20
+
+
+def test_schema_text_holds_each_dependency_once():
+    text = schemas.definition("visualization_msgs/msg/MarkerArray")
+    names = [ln for ln in text.splitlines() if ln.startswith("MSG: ")]
+    assert len(names) == len(set(names))
+    assert "MSG: std_msgs/Header" in names and "MSG: builtin_interfaces/Time" in names
+    assert all(sep == "=" * 80 for sep in (ln for ln in text.splitlines() if ln.startswith("===")))
+    typestore_from("visualization_msgs/msg/MarkerArray", text)  # parses
+    data = serialize_message(MarkerArray(markers=messages.system_markers(1.0, 0, (1, 2, 3), (1, 2, 10), 8.0)))
+    store = typestore_from("visualization_msgs/msg/MarkerArray", text)
+    assert len(store.deserialize_cdr(data, "visualization_msgs/msg/MarkerArray").markers) == 3
+
+
+def test_qos_yaml_is_rosbag2s_layout():
+    text = qos_yaml(QOS)
+    assert text.startswith("- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 2147483647")
+
+
+def test_bad_files_are_refused_with_one_clear_reason(tmp_path):
+    with pytest.raises(RecordingError, match="no such file"):
+        list(read(tmp_path / "missing.mcap"))
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(b"")
+    with pytest.raises(RecordingError, match="empty"):
+        list(read(empty))
+    text = tmp_path / "notes.mcap"
+    text.write_text("hello, not a recording\n")
+    with pytest.raises(RecordingError, match="not an MCAP"):
+        list(read(text))
+    good = tmp_path / "good.mcap"
+    _write(good, _poses(2000))
+    cut = tmp_path / "cut.mcap"
+    data = good.read_bytes()
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    with pytest.raises(RecordingError, match="truncated"):
+        list(read(cut))
+    recovered = list(read(cut, recover=True))
+    assert 0 < len(recovered) < 2001
+    assert all(m.message.header.frame_id == "map" for m in recovered)

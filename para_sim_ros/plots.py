@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from para_sim_ros.fileio import atomic_write  # noqa: E402
-from para_sim_ros.physics.engine import Phase  # noqa: E402
+from para_sim_ros.physics.dynamics import Phase  # noqa: E402
 from para_sim_ros.physics.run import Run  # noqa: E402
 
 

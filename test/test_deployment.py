@@ -6,7 +6,8 @@ import pytest
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics import canopy, deployment
 from para_sim_ros.physics.atmosphere import G0
-from para_sim_ros.physics.engine import DEPLOYING, ELL, Engine
+from para_sim_ros.physics.dynamics import DEPLOYING, ELL
+from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
 
 rng = np.random.default_rng(7)

@@ -31,6 +31,9 @@ def _fly(tmp, name, interval):
     node.create_subscription(DiagnosticArray, "/diagnostics", health.append, RELIABLE)
     node.create_subscription(PoseArray, "/airdrop/poses", lambda m: ticks.append(_stamp(m)), RELIABLE)
     mon = NodeProcess("monitor", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
+    # Hear the monitor before the drop begins (discovery of its publisher, then a settle).
+    assert spin_until(node, lambda: node.count_publishers("/airdrop/interaction_warnings") > 0, 60.0)
+    spin_until(node, lambda: False, 0.5)
     # The simulator holds t = 0 until every pose topic has a subscriber: the monitor's
     # per-jumper ones, and the monitor's and this listener's /airdrop/poses.
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
@@ -74,7 +77,9 @@ def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context,
                 live.setdefault((kv["leader"], kv["follower"]), set()).add(_stamp(arr))
                 assert float(kv["separation_m"]) < float(kv["threshold_m"])
                 assert kv["leader_phase"] and kv["follower_phase"]
-    offline = _offline_breaches(cfg, ticks)
+    # The simulator's tick grid (not the ticks this listener happened to receive).
+    grid = [round(k * 2.0 / 50.0, 6) for k in range(int(round(max(ticks) / 0.04)) + 1)]
+    offline = _offline_breaches(cfg, grid)
     assert offline, "the 60 m/s, 0.4 s stick is unsafe"
     assert set(live) == set(offline)
     for pair, stamps in offline.items():
@@ -87,7 +92,8 @@ def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context,
 
 def test_safe_stick_gets_no_warning(ros_context, tmp_path):
     cfg, warnings, ticks, health = _fly(tmp_path, "safe", 2.0)
-    assert not _offline_breaches(cfg, ticks)
+    grid = [round(k * 2.0 / 50.0, 6) for k in range(int(round(max(ticks) / 0.04)) + 1)]
+    assert not _offline_breaches(cfg, grid)
     assert not any(st.level == DiagnosticStatus.WARN for arr in warnings for st in arr.status)
     values = {v.key: v.value for v in health[-1].status[0].values}
     assert int(values["evaluations"]) > 10 and health[-1].status[0].level == DiagnosticStatus.OK

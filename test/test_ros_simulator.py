@@ -17,7 +17,7 @@ from para_sim_ros.physics.parameters import Scenario
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 STICK = {"aircraft.speed": 60.0, "aircraft.altitude": 80.0, "stick.masses": [90.0, 120.0, 70.0],
-         "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 4.0,
+         "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 2.0,
          "wait_for_subscribers": 1, "wait_timeout": 20.0, "exit_when_landed": True}
 IDS = ["j01", "j02", "j03"]
 
@@ -70,7 +70,7 @@ def test_stamps_strictly_increase_and_advance_by_rtf_over_rate(live_drop):
     for j in IDS:
         t = np.array([_stamp(m) for m in live_drop["poses"][j]])
         assert np.all(np.diff(t) > 0)
-        assert np.allclose(np.diff(t), 4.0 / 50.0, atol=1e-6)
+        assert np.allclose(np.diff(t), 2.0 / 50.0, atol=1e-6)
         assert live_drop["poses"][j][0].header.frame_id == "map"
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.engine import DEPLOYING, Engine
+from para_sim_ros.physics.dynamics import DEPLOYING
+from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.studies.calibration import (
     C9_EXPERIMENT_SPEED,

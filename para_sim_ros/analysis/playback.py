@@ -11,7 +11,8 @@ import numpy as np
 import yaml
 
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.engine import Event, Phase, Summary
+from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.engine import Event, Summary
 from para_sim_ros.physics.parameters import ConfigError, Scenario, flatten
 from para_sim_ros.physics.run import Run, Trajectory
 from para_sim_ros.recording.reader import RecordingError, read

@@ -13,7 +13,7 @@ import numpy as np
 from para_sim_ros.analysis.playback import Playback, tick_breaches
 from para_sim_ros.cluster.pairs import pair_reports, separations
 from para_sim_ros.fileio import atomic_write, atomic_write_text
-from para_sim_ros.physics.engine import PHASE_LABELS, Phase
+from para_sim_ros.physics.dynamics import PHASE_LABELS, Phase
 
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "full_inflation_time", "landing_time", "landing_speed",
                  "landing_x", "landing_y")

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from para_sim_ros.physics.engine import Phase
+from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.run import Run
 

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from para_sim_ros.physics.engine import Engine, Event, Phase, Summary
+from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.engine import Engine, Event, Summary
 from para_sim_ros.physics.systems import System
 
 

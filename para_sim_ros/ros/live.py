@@ -109,6 +109,28 @@ def _stop(proc: subprocess.Popen, timeout: float = 30.0) -> int:
         return proc.wait()
 
 
+#: Wall time allowed for the recorder and monitor to come up, s.
+STARTUP_TIMEOUT = 60.0
+
+
+def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path) -> None:
+    """Before the drop starts: the recorder records the monitor's topics and this console hears it."""
+    wanted = ("recording /airdrop/interaction_warnings", "recording /diagnostics")
+    deadline = time.monotonic() + STARTUP_TIMEOUT
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        for name, proc in procs.items():
+            if proc.poll() is not None:
+                raise RuntimeError(f"{name} exited at start-up; see {logs / (name + '.log')}")
+        text = (logs / "recorder.log").read_text(errors="replace")
+        if all(w in text for w in wanted) and node.count_publishers("/airdrop/interaction_warnings") > 0:
+            end = time.monotonic() + 0.5  # let the subscriptions' side of discovery settle
+            while time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            return
+    raise RuntimeError(f"recorder and monitor not ready after {STARTUP_TIMEOUT:g} s; see {logs}")
+
+
 def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> LiveResult:
     """Run the live airdrop; the scenario was validated by the caller."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -122,12 +144,13 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
           f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
     procs = {"recorder": _start("recorder", ["-p", f"output:={recording}"], logs),
              "monitor": _start("monitor", params, logs)}
-    procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
-                                              "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
     rclpy.init()
     node = WarningPrinter(result.pairs)
     start = time.monotonic()
     try:
+        _await_listeners(node, procs, logs)
+        procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
+                                                  "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
         while procs["simulator"].poll() is None and time.monotonic() - start < timeout:
             rclpy.spin_once(node, timeout_sec=0.05)
             for other in ("recorder", "monitor"):
@@ -139,7 +162,8 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     finally:
         # Ctrl-C lands here too: the recorder is stopped last so it finishes the file with everything.
         for name_ in ("simulator", "monitor", "recorder"):
-            result.codes[name_] = _stop(procs[name_])
+            if name_ in procs:
+                result.codes[name_] = _stop(procs[name_])
         node.destroy_node()
         rclpy.try_shutdown()
     result.published = {**_counts(logs / "simulator.log", "published"), **_counts(logs / "monitor.log", "published")}

@@ -2,23 +2,24 @@
 
 from __future__ import annotations
 
+import bisect
 import re
+import time
 from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from std_msgs.msg import String
 
 from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.parameters import ConfigError, Parachute
+from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import LATCHED, RELIABLE
+from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
+from para_sim_ros.ros.spin import spin
 
 POSE_TOPIC = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
 AIRBORNE = ("deploying", "inflating", "descending")
@@ -26,17 +27,29 @@ AIRBORNE = ("deploying", "inflating", "descending")
 
 @dataclass
 class Track:
-    """The latest of one jumper: pose stamp (s), position (m), phase, exit-order rank."""
+    """One jumper: exit-order rank, parachute, newest pose stamp (s), phase events (time s, phase)."""
 
     rank: int
     parachute: Parachute
     stamp: float = -np.inf
-    position: np.ndarray = field(default_factory=lambda: np.zeros(3))
     phase: str = "aboard"
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+    def phase_at(self, t: float) -> str:
+        """The phase at sim time t: from the exact phase events, else the latest phase message."""
+        if not self.events:
+            return self.phase
+        k = bisect.bisect_right([e[0] for e in self.events], t + 1e-9)
+        return self.events[k - 1][1] if k else "aboard"
 
 
 class Monitor(Node):
-    """Evaluates all pairs whenever a complete set of poses at one stamp has arrived."""
+    """Evaluates all pairs at every tick once every fresh jumper's pose of that tick has arrived.
+
+    Poses are buffered per stamp, so callbacks served out of order across topics cannot
+    make the monitor skip a tick; a tick is evaluated when a later one has begun (its phase
+    events are in by then) or, for the last, after a short wait.
+    """
 
     def __init__(self) -> None:
         super().__init__("monitor")
@@ -45,6 +58,9 @@ class Monitor(Node):
         stick = build_stick(self.scenario)
         self.common = self.scenario.parachute
         self.tracks: dict[str, Track] = {}
+        self.pending: dict[float, dict[str, np.ndarray]] = {}
+        self.pending_since: dict[float, float] = {}
+        self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, EVENTS)
         for rank, s in enumerate(stick):
             self._track(s.id, rank, s.parachute)
         # Subscribed so a simulator waiting for its subscribers counts this monitor on every pose topic.
@@ -52,10 +68,12 @@ class Monitor(Node):
         self.warn_pub = self.create_publisher(DiagnosticArray, "/airdrop/interaction_warnings", RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
         self.breaching: dict[tuple[str, str], float] = {}
+        self.last_positions: dict[str, np.ndarray] = {}
         self.evaluated = -np.inf
         self.published: Counter[str] = Counter()
-        self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0}
+        self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "skipped_ticks": 0}
         self.create_timer(0.5, self._discover)
+        self.create_timer(0.1, lambda: self._flush(final=True))
         self.create_timer(1.0 / self.values["diagnostics_rate_hz"], self._health)
         self.get_logger().info(f"monitoring {len(self.tracks)} configured systems (and any discovered)")
 
@@ -75,49 +93,78 @@ class Monitor(Node):
                 self.get_logger().info(f"discovered {m.group(1)} (exit rank {rank}, common parachute)")
 
     def _phase(self, jid: str, msg: String) -> None:
-        """Keep the latest phase."""
+        """Keep the latest phase message (used where no phase events arrive)."""
         self.tracks[jid].phase = msg.data
 
-    def _pose(self, jid: str, msg: PoseStamped) -> None:
-        """Keep the latest pose; evaluate once every fresh jumper has reached this stamp."""
-        tr = self.tracks[jid]
-        tr.stamp = messages.seconds(msg.header.stamp)
-        p = msg.pose.position
-        tr.position = np.array([p.x, p.y, p.z])
-        newest = max(t.stamp for t in self.tracks.values())
-        fresh = [t for t in self.tracks.values() if t.stamp >= newest - self.values["stale_after_s"]]
-        if tr.stamp > self.evaluated and all(t.stamp == tr.stamp for t in fresh):
-            self._evaluate(tr.stamp, fresh)
+    def _events(self, msg: DiagnosticArray) -> None:
+        """Phase events at their exact sim time (the simulator's /airdrop/events)."""
+        for st in msg.status:
+            kv = {v.key: v.value for v in st.values}
+            tr = self.tracks.get(kv.get("jumper", ""))
+            if tr is not None and "time_s" in kv:
+                tr.events.append((float(kv["time_s"]), kv["phase"]))
+                tr.events.sort()
 
-    def _evaluate(self, t: float, fresh: list[Track]) -> None:
-        """All pairs of airborne, fresh jumpers at stamp t: WARN each breach, OK each cleared one."""
+    def _pose(self, jid: str, msg: PoseStamped) -> None:
+        """Buffer the pose under its stamp, then evaluate every tick that is complete."""
+        t = messages.seconds(msg.header.stamp)
+        if t <= self.evaluated:
+            return
+        p = msg.pose.position
+        self.pending.setdefault(t, {})[jid] = np.array([p.x, p.y, p.z])
+        self.pending_since.setdefault(t, time.monotonic())
+        tr = self.tracks[jid]
+        tr.stamp = max(tr.stamp, t)
+        self._flush(final=False)
+
+    def _flush(self, *, final: bool) -> None:
+        """Evaluate complete ticks in order; drop ticks that can no longer complete."""
+        if not self.pending:
+            return
+        newest = max(tr.stamp for tr in self.tracks.values())
+        stale = self.values["stale_after_s"]
+        for t in sorted(self.pending):
+            fresh = [jid for jid, tr in self.tracks.items() if tr.stamp >= newest - stale]
+            have = self.pending[t]
+            complete = all(jid in have for jid in fresh)
+            waited = time.monotonic() - self.pending_since[t] > 0.2
+            if complete and (t < newest or (final and waited)):
+                self._evaluate(t, {jid: have[jid] for jid in fresh})
+            elif not complete and t < newest - stale:
+                self.stats["skipped_ticks"] += 1
+            else:
+                break  # later ticks wait for this one
+            del self.pending[t], self.pending_since[t]
+
+    def _evaluate(self, t: float, positions: dict[str, np.ndarray]) -> None:
+        """All pairs of airborne jumpers at stamp t: WARN each breach, OK each cleared one."""
         self.evaluated = t
-        names = {id(tr): jid for jid, tr in self.tracks.items()}
-        active = sorted((tr for tr in fresh if tr.phase in AIRBORNE), key=lambda tr: tr.rank)
-        ids = [names[id(tr)] for tr in active]
+        self.last_positions.update(positions)
+        phases = {jid: self.tracks[jid].phase_at(t) for jid in positions}
+        ids = sorted((jid for jid in positions if phases[jid] in AIRBORNE), key=lambda j: self.tracks[j].rank)
         statuses = []
         now: dict[tuple[str, str], float] = {}
-        if len(active) >= 2:
-            pos = np.array([tr.position for tr in active])
-            thr = threshold_matrix([tr.parachute for tr in active])
+        if len(ids) >= 2:
+            pos = np.array([positions[j] for j in ids])
+            thr = threshold_matrix([self.tracks[j].parachute for j in ids])
             ii, jj, dd = close_pairs(pos, thr)
-            self.stats["pairs_checked"] += len(active) * (len(active) - 1) // 2
+            self.stats["pairs_checked"] += len(ids) * (len(ids) - 1) // 2
             for i, j, d in zip(ii, jj, dd, strict=True):
-                lead, follow = active[i], active[j]
                 key = (ids[i], ids[j])
                 now[key] = float(d)
                 statuses.append(messages.status(
                     DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
                     f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr[i, j]:.2f} m",
                     leader=key[0], follower=key[1], separation_m=float(d), threshold_m=float(thr[i, j]),
-                    leader_phase=lead.phase, follower_phase=follow.phase, stamp=t))
+                    leader_phase=phases[key[0]], follower_phase=phases[key[1]], stamp=t))
         for key in sorted(set(self.breaching) - set(now)):
-            a, b = self.tracks[key[0]], self.tracks[key[1]]
-            sep = float(np.linalg.norm(a.position - b.position))
+            a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
+            sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
             statuses.append(messages.status(
                 DiagnosticStatus.OK, f"airdrop/pair/{key[0]}-{key[1]}", f"{key[0]}-{key[1]} clear ({sep:.2f} m)",
                 leader=key[0], follower=key[1], separation_m=sep, threshold_m=float("nan"),
-                leader_phase=a.phase, follower_phase=b.phase, stamp=t))
+                leader_phase=self.tracks[key[0]].phase_at(t), follower_phase=self.tracks[key[1]].phase_at(t),
+                stamp=t))
             self.stats["cleared"] += 1
         self.stats["evaluations"] += 1
         self.stats["warnings"] += len(now)
@@ -127,8 +174,11 @@ class Monitor(Node):
             self.published["/airdrop/interaction_warnings"] += 1
 
     def _health(self) -> None:
-        """Summary status on /diagnostics."""
-        active = sum(1 for tr in self.tracks.values() if tr.phase in AIRBORNE)
+        """Summary status on /diagnostics, once the drop is under way (a pose has arrived)."""
+        if not np.isfinite(max((tr.stamp for tr in self.tracks.values()), default=-np.inf)):
+            return
+        t_now = self.evaluated if np.isfinite(self.evaluated) else 0.0
+        active = sum(1 for tr in self.tracks.values() if tr.phase_at(t_now) in AIRBORNE)
         level = DiagnosticStatus.WARN if self.breaching else DiagnosticStatus.OK
         msg = f"{len(self.breaching)} pair(s) below the Eq. 6 distance" if self.breaching else "no pair below Eq. 6"
         t = self.evaluated if np.isfinite(self.evaluated) else 0.0
@@ -137,30 +187,14 @@ class Monitor(Node):
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))
         self.published["/diagnostics"] += 1
 
-    def report(self) -> str:
-        """One line with the messages published per topic."""
-        return "published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items()))
+    def close(self) -> None:
+        """Log the messages published per topic."""
+        self.get_logger().info("published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items())))
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the monitor until Ctrl-C (exit 0); a bad parameter exits 2 with one log line."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Monitor()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        rclpy.logging.get_logger("monitor").error(f"bad parameter {exc}")
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.get_logger().info(node.report())
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin(Monitor, "monitor", args)
 
 
 def entry() -> None:

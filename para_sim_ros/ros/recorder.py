@@ -8,13 +8,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from para_sim_ros.recording.writer import INFINITE, McapWriter
+from para_sim_ros.ros.spin import spin
 
 DEFAULT_TOPICS = ["/airdrop/.*", "/clock", "/diagnostics"]
 #: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.
@@ -82,7 +81,7 @@ class Recorder(Node):
                                      qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
-    def finish(self) -> None:
+    def close(self) -> None:
         """Finish the file (summary, indexes) and report what was written."""
         self.writer.finish()
         self.get_logger().info("recorded " + " ".join(f"{t}={n}" for t, n in sorted(self.writer.counts.items())))
@@ -90,19 +89,7 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Record until SIGINT or SIGTERM, then finish the file; exit 0."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = Recorder()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.finish()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin(Recorder, "recorder", args)
 
 
 def entry() -> None:

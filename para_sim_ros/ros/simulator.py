@@ -6,12 +6,10 @@ import time
 from collections import Counter
 from typing import Any
 
-import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -23,8 +21,11 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import ConfigError, Scenario
 from para_sim_ros.ros import messages, params
+from para_sim_ros.ros.spin import spin
 
-RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+#: Reliable, keep last 100: DESIGN §5 says depth 10, but a Python recorder or monitor on a loaded
+#: 2-core machine can lag more than 10 ticks at 10× real time, and keep-last then drops samples.
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 EVENTS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -206,32 +207,14 @@ class Simulator(Node):
             self.clock_pub.publish(ClockMsg(clock=messages.stamp(t)))
             self.published["/clock"] += 1
 
-    def report(self) -> str:
-        """One line with the messages published per topic (for recordings to be checked against)."""
-        return "published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items()))
+    def close(self) -> None:
+        """Log the messages published per topic (what a recording is checked against)."""
+        self.get_logger().info("published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items())))
 
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulator node until Ctrl-C (exit 0), or until all have landed with exit_when_landed."""
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        node = Simulator()
-        rclpy.spin(node)
-    except ConfigError as exc:
-        rclpy.logging.get_logger("simulator").error(f"bad parameter {exc}")
-        code = 2
-    except Finished:
-        pass
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.get_logger().info(node.report())
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return spin(Simulator, "simulator", args, done=(Finished,))
 
 
 def entry() -> None:

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import replace
 
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.engine import Engine, Phase
+from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
 
 #: Experiment's speed at full inflation of the C-9 case, m/s (paper §2.3, from Heinrich & Saari [23]).

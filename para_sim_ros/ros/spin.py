@@ -1,0 +1,36 @@
+"""The Jazzy node lifecycle every executable shares: init, spin, clean exit 0 on SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from para_sim_ros.physics.parameters import ConfigError
+
+
+def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
+         done: Sequence[type[BaseException]] = ()) -> int:
+    """Run one node: 0 on Ctrl-C, SIGTERM or a `done` exception; 2 with one log line on a bad parameter.
+
+    The node's close() runs before it is destroyed (log its counts, finish its file).
+    """
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        rclpy.logging.get_logger(name).error(f"bad parameter {exc}")
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException, *done):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -49,7 +49,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 def jump_result(scenario: Scenario) -> tuple[dict[str, Any], Any]:
     """Simulate the scenario's stick; the DESIGN §7 JSON object and the Run."""
-    from para_sim_ros.cluster.pairs import pair_reports
+    from para_sim_ros.cluster.pairs import breach_spans, pair_reports
     from para_sim_ros.cluster.schedule import build_stick
     from para_sim_ros.physics.run import simulate
 
@@ -60,7 +60,9 @@ def jump_result(scenario: Scenario) -> tuple[dict[str, Any], Any]:
         for k, sys_ in enumerate(run.systems)
     ]
     pairs = [{k: _clean(v) for k, v in p.as_dict().items()} for p in pair_reports(run)]
-    return {"jumpers": jumpers, "pairs": pairs}, run
+    # Every pair, not only adjacent ones: each span spent closer than its Eq. 6 distance.
+    breaches = [{k: _clean(v) for k, v in b.as_dict().items()} for b in breach_spans(run)]
+    return {"jumpers": jumpers, "pairs": pairs, "breaches": breaches}, run
 
 
 def _fmt(v: Any, width: int, prec: int = 2) -> str:
@@ -99,6 +101,11 @@ def format_jump(result: dict[str, Any]) -> str:
         lines.append("  ".join(h.rjust(w) for _, h, w, _ in pc))
         for p in result["pairs"]:
             lines.append("  ".join(_fmt(p[k], w, prec) for k, _, w, prec in pc))
+    if result.get("breaches"):
+        lines += ["", "closer than Eq. 6 (all pairs):"]
+        for b in result["breaches"]:
+            lines.append(f"  {b['leader']}-{b['follower']}: {b['start']:.3f}-{b['end']:.3f} s, "
+                         f"closest {b['min_distance']:.2f} m < {b['threshold']:.2f} m")
     return "\n".join(lines)
 
 

@@ -24,6 +24,8 @@ def test_jump_json_has_the_design_fields(config_dir):
     assert j1["landing_y"] == pytest.approx(1.25) and j2["landing_y"] == pytest.approx(-1.25)
     assert out["pairs"][0]["safety_distance"] == pytest.approx(13.85)
     assert j1["peak_opening_force"] > j1["peak_snatch_force"] > 0
+    assert out["breaches"] and {b["leader"] for b in out["breaches"]} == {"j01"}
+    assert all(b["min_distance"] < b["threshold"] and b["start"] < b["end"] for b in out["breaches"])
 
 
 def test_jump_table_and_plot(tmp_path, config_dir):

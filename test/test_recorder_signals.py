@@ -4,6 +4,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 from conftest import NodeProcess, write_params
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
@@ -37,8 +38,9 @@ def _pose_stamps(msgs):
                      for m in msgs if m.topic == "/airdrop/j01/pose"])
 
 
-def test_sigint_leaves_a_finished_indexed_file(tmp_path):
-    out, code = _record(tmp_path, signal.SIGINT)
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_and_sigterm_leave_a_finished_indexed_file(tmp_path, sig):
+    out, code = _record(tmp_path, sig)
     assert code == 0
     with out.open("rb") as f:
         summary = make_reader(f).get_summary()

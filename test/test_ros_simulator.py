@@ -148,6 +148,17 @@ def test_runtime_change_is_refused_with_a_reason_and_the_drop_goes_on(ros_contex
         assert _wait_for_poses(node, stamps, 10)
         assert stamps[-1] > before  # the drop continues
         assert np.all(np.diff(stamps) > 0)
+        # ~/reset restarts the drop at t = 0.
+        from std_srvs.srv import Trigger
+
+        reset = node.create_client(Trigger, "/simulator/reset")
+        assert reset.wait_for_service(timeout_sec=10.0)
+        n_before = len(stamps)
+        future = reset.call_async(Trigger.Request())
+        assert spin_until(node, future.done, 10.0) and future.result().success
+        assert _wait_for_poses(node, stamps, 5)
+        after = stamps[n_before:]
+        assert min(after) <= 0.02 + 1e-9 < before  # back to the first ticks of a new drop
     finally:
         code = sim.stop()
         node.destroy_node()

@@ -113,7 +113,7 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
     field = {Phase.DEPLOYING: "exit_time", Phase.INFLATING: "line_stretch_time",
              Phase.DESCENDING: "full_inflation_time", Phase.LANDED: "landing_time"}
     for e in events:
-        if e.get("jumper") not in ids or e.get("phase") not in PHASES:
+        if e.get("jumper") not in ids or e.get("phase") not in PHASES or "time_s" not in e:
             continue
         k, ph, t = ids.index(e["jumper"]), PHASES[e["phase"]], float(e["time_s"])
         ev_objs.append(Event(k, ph, t, (float(e["x"]), float(e["y"]), float(e["z"])), float(e["speed"]),

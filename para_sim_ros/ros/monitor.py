@@ -18,7 +18,7 @@ from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
+from para_sim_ros.ros.simulator import LATCHED, RELIABLE
 from para_sim_ros.ros.spin import spin
 
 POSE_TOPIC = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
@@ -33,6 +33,7 @@ class Track:
     parachute: Parachute
     stamp: float = -np.inf
     phase: str = "aboard"
+    phase_messages: int = 0
     events: list[tuple[float, str]] = field(default_factory=list)
 
     def phase_at(self, t: float) -> str:
@@ -60,7 +61,8 @@ class Monitor(Node):
         self.tracks: dict[str, Track] = {}
         self.pending: dict[float, dict[str, np.ndarray]] = {}
         self.pending_since: dict[float, float] = {}
-        self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, EVENTS)
+        self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
+        self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, RELIABLE)
         for rank, s in enumerate(stick):
             self._track(s.id, rank, s.parachute)
         # Subscribed so a simulator waiting for its subscribers counts this monitor on every pose topic.
@@ -93,11 +95,16 @@ class Monitor(Node):
                 self.get_logger().info(f"discovered {m.group(1)} (exit rank {rank}, common parachute)")
 
     def _phase(self, jid: str, msg: String) -> None:
-        """Keep the latest phase message (used where no phase events arrive)."""
-        self.tracks[jid].phase = msg.data
+        """Keep the latest phase message; the first one (latched) is the phase before any event."""
+        tr = self.tracks[jid]
+        if tr.phase_messages == 0 and not tr.events:
+            tr.events.append((-np.inf, msg.data))
+        tr.phase_messages += 1
+        tr.phase = msg.data
 
     def _events(self, msg: DiagnosticArray) -> None:
-        """Phase events at their exact sim time (the simulator's /airdrop/events)."""
+        """Phase events at their exact sim time; the stamp says all events up to it are in."""
+        self.events_through = max(self.events_through, messages.seconds(msg.header.stamp))
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
             tr = self.tracks.get(kv.get("jumper", ""))
@@ -126,7 +133,7 @@ class Monitor(Node):
         for t in sorted(self.pending):
             fresh = [jid for jid, tr in self.tracks.items() if tr.stamp >= newest - stale]
             have = self.pending[t]
-            complete = all(jid in have for jid in fresh)
+            complete = all(jid in have for jid in fresh) and self._events_in(t)
             waited = time.monotonic() - self.pending_since[t] > 0.2
             if complete and (t < newest or (final and waited)):
                 self._evaluate(t, {jid: have[jid] for jid in fresh})
@@ -135,6 +142,10 @@ class Monitor(Node):
             else:
                 break  # later ticks wait for this one
             del self.pending[t], self.pending_since[t]
+
+    def _events_in(self, t: float) -> bool:
+        """Whether every phase event up to t has arrived (or no simulator publishes events)."""
+        return self.events_through >= t - 1e-9 or self.count_publishers("/airdrop/events") == 0
 
     def _evaluate(self, t: float, positions: dict[str, np.ndarray]) -> None:
         """All pairs of airborne jumpers at stamp t: WARN each breach, OK each cleared one."""

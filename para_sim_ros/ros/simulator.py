@@ -18,7 +18,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.engine import Engine
+from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import ConfigError, Scenario
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import spin
@@ -28,7 +28,6 @@ from para_sim_ros.ros.spin import spin
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-EVENTS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
 FASTEST_PERIOD = 1e-4
 #: Wall time to hold after the subscribers have matched, s: discovery completes on the
@@ -56,9 +55,10 @@ class Simulator(Node):
         self.poses_pub = self.create_publisher(PoseArray, "/airdrop/poses", RELIABLE)
         self.markers_pub = self.create_publisher(MarkerArray, "/airdrop/markers", RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", BEST_EFFORT)
-        # The scenario (for playback analysis) and every phase event at its exact sim time.
+        # The scenario (for playback analysis), and each tick the phase events since the last
+        # tick at their exact sim times (an empty array says "none up to this tick").
         self.scenario_pub = self.create_publisher(String, "/airdrop/scenario", LATCHED)
-        self.events_pub = self.create_publisher(DiagnosticArray, "/airdrop/events", EVENTS)
+        self.events_pub = self.create_publisher(DiagnosticArray, "/airdrop/events", RELIABLE)
         self.create_service(Trigger, "~/reset", self._reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = None
@@ -71,7 +71,7 @@ class Simulator(Node):
         self.matched_at: float | None = None
         self.running = self.values["wait_for_subscribers"] == 0
         self._publish_scenario()
-        self._publish_phases()
+        self._publish_phases(tick=False)
         self.get_logger().info(
             f"{len(self.ids)} systems, {self.values['publish_rate_hz']:g} Hz, real-time factor "
             f"{self.values['real_time_factor']:g}; waiting for {self.values['wait_for_subscribers']} subscriber(s)")
@@ -109,7 +109,7 @@ class Simulator(Node):
         self.last_phase = [None] * len(self.ids)
         self.event_cursor = 0
         self._publish_scenario()
-        self._publish_phases()
+        self._publish_phases(tick=False)
         response.success, response.message = True, "drop restarted at t = 0"
         return response
 
@@ -159,22 +159,26 @@ class Simulator(Node):
         self.scenario_pub.publish(String(data=text))
         self.published["/airdrop/scenario"] += 1
 
-    def _publish_phases(self) -> None:
-        """Publish every phase change since the last tick, in order (even two in one tick)."""
+    def _publish_phases(self, *, tick: bool = True) -> None:
+        """Publish every changed phase and, on a tick, the tick's phase events (always, stamped)."""
         new = self.engine.events[self.event_cursor:]
         for ev in new:
             self._send_phase(ev.jumper, ev.phase.label)
-        if new:
-            self.events_pub.publish(DiagnosticArray(header=messages.header(new[-1].time), status=[
-                messages.status(DiagnosticStatus.OK, f"airdrop/{self.ids[ev.jumper]}/phase", ev.phase.label,
-                                jumper=self.ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
-                                x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
-                                speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
-            self.published["/airdrop/events"] += 1
+        if tick:
+            self._publish_events(new)
         self.event_cursor = len(self.engine.events)
         for k, label in enumerate(self.engine.phase_labels()):
             if label != self.last_phase[k]:
                 self._send_phase(k, label)
+
+    def _publish_events(self, new: list[Event]) -> None:
+        """The phase events since the last tick, stamped with this tick (empty: none)."""
+        self.events_pub.publish(DiagnosticArray(header=messages.header(self.engine.t), status=[
+            messages.status(DiagnosticStatus.OK, f"airdrop/{self.ids[ev.jumper]}/phase", ev.phase.label,
+                            jumper=self.ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
+                            x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
+                            speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
+        self.published["/airdrop/events"] += 1
 
     def _send_phase(self, k: int, label: str) -> None:
         """One phase message (transient local: late joiners get the last)."""

@@ -19,7 +19,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.simulator import LATCHED, RELIABLE
-from para_sim_ros.ros.spin import spin
+from para_sim_ros.ros.spin import counts_line, spin
 
 POSE_TOPIC = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
 AIRBORNE = ("deploying", "inflating", "descending")
@@ -200,7 +200,7 @@ class Monitor(Node):
 
     def close(self) -> None:
         """Log the messages published per topic."""
-        self.get_logger().info("published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items())))
+        self.get_logger().info(counts_line("published", self.published))
 
 
 def main(args: list[str] | None = None) -> int:

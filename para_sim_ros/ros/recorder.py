@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from para_sim_ros.recording.writer import INFINITE, McapWriter
-from para_sim_ros.ros.spin import spin
+from para_sim_ros.ros.spin import counts_line, spin
 
 DEFAULT_TOPICS = ["/airdrop/.*", "/clock", "/diagnostics"]
 #: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.
@@ -84,7 +84,7 @@ class Recorder(Node):
     def close(self) -> None:
         """Finish the file (summary, indexes) and report what was written."""
         self.writer.finish()
-        self.get_logger().info("recorded " + " ".join(f"{t}={n}" for t, n in sorted(self.writer.counts.items())))
+        self.get_logger().info(counts_line("recorded", self.writer.counts))
 
 
 def main(args: list[str] | None = None) -> int:

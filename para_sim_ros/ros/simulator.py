@@ -21,7 +21,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import ConfigError, Scenario
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.spin import spin
+from para_sim_ros.ros.spin import counts_line, spin
 
 #: Reliable, keep last 100: DESIGN §5 says depth 10, but a Python recorder or monitor on a loaded
 #: 2-core machine can lag more than 10 ticks at 10× real time, and keep-last then drops samples.
@@ -213,7 +213,7 @@ class Simulator(Node):
 
     def close(self) -> None:
         """Log the messages published per topic (what a recording is checked against)."""
-        self.get_logger().info("published " + " ".join(f"{k}={v}" for k, v in sorted(self.published.items())))
+        self.get_logger().info(counts_line("published", self.published))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -34,3 +34,8 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def counts_line(verb: str, counts: dict[str, int]) -> str:
+    """'published /a=3 /b=5': the per-topic counts a node logs at exit (`para-sim live` reads them)."""
+    return f"{verb} " + " ".join(f"{k}={v}" for k, v in sorted(counts.items()))

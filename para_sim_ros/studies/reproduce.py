@@ -122,6 +122,8 @@ FLAG_REASONS = {
           "before S = S_m, so the slow tail of the fill dominates and depends little on the deplaning speed.",
     "S5": "The crossing time follows from the same fill behaviour (see S4).",
     "S2": "The speed lost during deployment depends on the bag and pilot-chute masses, which the paper does not give.",
+    "S7": "Every sub-claim has the paper's sign; the horizontal gain is larger because the heavier system keeps its "
+          "speed through a longer part of the constant-distance fill (see S4), where most of the throw is made.",
 }
 
 

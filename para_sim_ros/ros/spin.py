@@ -6,6 +6,7 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from para_sim_ros.physics.parameters import ConfigError
@@ -28,6 +29,11 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException, *done):
         pass
+    except _rclpy.RCLError:
+        # A SIGINT/SIGTERM that shuts the context down while the executor builds its wait
+        # set surfaces as "context is not valid": a clean shutdown all the same.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.close()

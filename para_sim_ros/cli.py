@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,14 +28,6 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(self.prog, message)
 
 
-def _clean(value: Any) -> Any:
-    """JSON-safe value: NaN and inf become null, numpy scalars plain floats."""
-    if isinstance(value, float) or hasattr(value, "dtype"):
-        f = float(value)
-        return f if math.isfinite(f) else None
-    return value
-
-
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """Load --config and apply every --set override (names as in DESIGN §5)."""
     overrides = {}
@@ -55,13 +46,10 @@ def jump_result(scenario: Scenario) -> tuple[dict[str, Any], Any]:
 
     run = simulate(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent)
     s = run.summary
-    jumpers = [
-        {"id": sys_.id, "mass": sys_.mass, **{f: _clean(getattr(s, f)[k]) for f in JUMPER_FIELDS}}
-        for k, sys_ in enumerate(run.systems)
-    ]
-    pairs = [{k: _clean(v) for k, v in p.as_dict().items()} for p in pair_reports(run)]
+    jumpers = [{"id": sys_.id, "mass": sys_.mass, **s.row(k, JUMPER_FIELDS)} for k, sys_ in enumerate(run.systems)]
+    pairs = [p.as_dict() for p in pair_reports(run)]
     # Every pair, not only adjacent ones: each span spent closer than its Eq. 6 distance.
-    breaches = [{k: _clean(v) for k, v in b.as_dict().items()} for b in breach_spans(run)]
+    breaches = [b.as_dict() for b in breach_spans(run)]
     return {"jumpers": jumpers, "pairs": pairs, "breaches": breaches}, run
 
 
@@ -173,15 +161,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for key, value in overrides.items():
         check_value(key, value)
     scenario = Scenario.load(args.config, overrides)
-    if not args.margin > 0 or not math.isfinite(args.margin):
-        raise ConfigError("--margin", f"{args.margin:g} must be a finite number > 0 (multiple of the Eq. 6 distance)")
-    if not args.min_interval >= 0 or not math.isfinite(args.min_interval):
-        raise ConfigError("--min-interval", f"{args.min_interval:g} must be a finite number of seconds >= 0")
     planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
 
     def describe(schedule):  # noqa: ANN001, ANN202 - local
         run = simulate(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent)
-        pairs = [{k: _clean(v) for k, v in p.as_dict().items()} for p in pair_reports(run)]
+        pairs = [p.as_dict() for p in pair_reports(run)]
         worst = min(pairs, key=lambda p: p["critical_distance"] / p["safety_distance"], default=None)
         return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),
                 "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}

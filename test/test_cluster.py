@@ -78,4 +78,14 @@ def test_breach_spans_check_all_pairs_and_match_the_separation(stick_run):
         inside = (run.trajectory.t > b.start + 1e-9) & (run.trajectory.t < b.end - 1e-9)
         assert np.all(sep[inside, col] < b.threshold)
         assert b.min_distance == pytest.approx(np.nanmin(sep[inside | (run.trajectory.t == b.start), col]), abs=1e-9)
-    assert ("j01", "j03") not in seen or any(s.leader == "j01" and s.follower == "j03" for s in spans)
+
+
+def test_breach_spans_find_non_adjacent_pairs():
+    # At 60 m/s the stick stays bunched: systems two apart come within Eq. 6 too (as the live run shows).
+    sc = Scenario.from_values({"aircraft.speed": 60.0, "aircraft.altitude": 80.0,
+                               "stick.masses": [90.0, 120.0, 70.0, 145.0]})
+    run = simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent)
+    seen = {(b.leader, b.follower) for b in breach_spans(run)}
+    assert {("j01", "j03"), ("j02", "j04")} <= seen
+    adjacent_only = {(b.leader, b.follower) for b in breach_spans(run, pairs=[(0, 1), (1, 2), (2, 3)])}
+    assert adjacent_only < seen

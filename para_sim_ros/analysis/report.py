@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from pathlib import Path
 from typing import Any
 
@@ -14,30 +13,25 @@ from para_sim_ros.analysis.playback import Playback, tick_breaches
 from para_sim_ros.cluster.pairs import pair_reports, separations
 from para_sim_ros.fileio import atomic_write, atomic_write_text
 from para_sim_ros.physics.dynamics import PHASE_LABELS, Phase
+from para_sim_ros.physics.engine import finite_or_none
 
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "full_inflation_time", "landing_time", "landing_speed",
                  "landing_x", "landing_y")
 
 
-def _num(v: Any) -> Any:
-    """JSON-safe float (NaN -> None)."""
-    f = float(v)
-    return f if math.isfinite(f) else None
-
-
 def summarize(pb: Playback) -> dict[str, Any]:
     """Jumpers, adjacent pairs (critical and minimum distances vs Eq. 6), warnings vs offline breaches."""
     run, s = pb.run, pb.run.summary
-    jumpers = [{"id": sys_.id, "mass": sys_.mass, "phases": pb.phases.get(sys_.id, []),
-                **{f: _num(getattr(s, f)[k]) for f in JUMPER_FIELDS}} for k, sys_ in enumerate(run.systems)]
-    pairs = [{k: (_num(v) if isinstance(v, float) else v) for k, v in p.as_dict().items()} for p in pair_reports(run)]
+    jumpers = [{"id": sys_.id, "mass": sys_.mass, "phases": pb.phases.get(sys_.id, []), **s.row(k, JUMPER_FIELDS)}
+               for k, sys_ in enumerate(run.systems)]
+    pairs = [p.as_dict() for p in pair_reports(run)]
     offline = tick_breaches(pb)
     monitor = {k: sorted(v) for k, v in pb.warnings.items()}
     compare = []
     for key in sorted(set(offline) | set(monitor)):
         a, b = set(offline.get(key, [])), set(monitor.get(key, []))
         compare.append({"leader": key[0], "follower": key[1], "offline_ticks": len(a), "monitor_ticks": len(b),
-                        "first": _num(min(a | b)), "last": _num(max(a | b)), "agree": a == b,
+                        "first": finite_or_none(min(a | b)), "last": finite_or_none(max(a | b)), "agree": a == b,
                         "only_offline": len(a - b), "only_monitor": len(b - a)})
     return {"jumpers": jumpers, "pairs": pairs, "warnings": compare,
             "breaching_pairs_offline": [list(k) for k in sorted(offline)],

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.engine import finite_or_none
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.run import Run
 
@@ -30,8 +31,13 @@ class PairReport:
     min_distance_time: float
 
     def as_dict(self) -> dict[str, object]:
-        """JSON-ready fields (DESIGN §7 names)."""
-        return asdict(self)
+        """JSON-ready fields (DESIGN §7 names; an unknown distance is None)."""
+        return _json_ready(asdict(self))
+
+
+def _json_ready(fields: dict[str, object]) -> dict[str, object]:
+    """Floats as JSON allows them (NaN -> None); everything else as it is."""
+    return {k: finite_or_none(v) if isinstance(v, float) else v for k, v in fields.items()}
 
 
 def critical_distance(run: Run, *, leader: int, follower: int) -> tuple[float, float]:
@@ -95,7 +101,7 @@ class Breach:
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields."""
-        return asdict(self)
+        return _json_ready(asdict(self))
 
 
 def all_pairs(n: int) -> list[tuple[int, int]]:
@@ -140,11 +146,16 @@ def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None, chunk:
 
 
 def threshold_matrix(parachutes: list[Parachute]) -> np.ndarray:
-    """(n, n) Eq. 6 distances for systems in exit order: [a, b] = D0_a/2 + L0_b for a < b (symmetric)."""
-    d0 = np.array([c.nominal_diameter for c in parachutes])
-    l0 = np.array([c.system_length for c in parachutes])
-    upper = d0[:, None] / 2.0 + l0[None, :]
-    return np.triu(upper, 1) + np.triu(upper, 1).T
+    """(n, n) Eq. 6 distances for systems in exit order, [a, b] with a the leader (symmetric).
+
+    Built once per set of systems (the monitor caches it), so a Python loop over Eq. 6 is fine.
+    """
+    n = len(parachutes)
+    out = np.zeros((n, n))
+    for a in range(n):
+        for b in range(a + 1, n):
+            out[a, b] = out[b, a] = safety_distance_eq6(leader=parachutes[a], follower=parachutes[b])
+    return out
 
 
 def close_pairs(positions: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -12,13 +12,14 @@ solved exactly (Held-Karp over distinct masses) for the stick sizes of a pass.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from para_sim_ros.cluster.pairs import safety_distance_eq6
-from para_sim_ros.cluster.schedule import exit_schedule
+from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.parameters import ConfigError, Scenario
 from para_sim_ros.physics.run import Run, simulate
 from para_sim_ros.physics.systems import System
@@ -151,10 +152,10 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float,
     """The planned schedule and the baselines it is compared with (fixed 0.4 s, heavy last, best fixed)."""
     if not masses:
         raise PlanError("--masses", "give at least one mass, kg")
-    if margin <= 0:
-        raise PlanError("--margin", f"{margin:g} must be > 0 (a multiple of the Eq. 6 distance)")
-    if min_interval < 0:
-        raise PlanError("--min-interval", f"{min_interval:g} s must be >= 0")
+    if not (margin > 0 and math.isfinite(margin)):
+        raise PlanError("--margin", f"{margin:g} must be a finite number > 0 (a multiple of the Eq. 6 distance)")
+    if not (min_interval >= 0 and math.isfinite(min_interval)):
+        raise PlanError("--min-interval", f"{min_interval:g} must be a finite number of seconds >= 0")
     flights = fly_distinct(scenario, masses)
     idx = {m: k for k, m in enumerate(flights.masses)}
     labels = [idx[float(m)] for m in masses]
@@ -181,11 +182,6 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float,
 
 
 def stick_for(scenario: Scenario, schedule: Schedule) -> list[System]:
-    """The systems of a schedule, ready to re-simulate from scratch."""
-    times, offsets = exit_schedule(len(schedule.order), queues=scenario.queues, interval=scenario.interval,
-                                   exit_width=scenario.exit_width, exit_times=schedule.exit_times)
-    base = System(id="", mass=1.0, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
-                  exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
-                  elevation=scenario.elevation)
-    return [replace(base, id=f"j{k + 1:02d}", mass=m, exit_time=t, lateral_offset=y)
-            for k, (m, t, y) in enumerate(zip(schedule.order, times, offsets, strict=True))]
+    """The systems of a schedule, ready to re-simulate from scratch (the scenario's common canopy)."""
+    return build_stick(scenario, masses=schedule.order, exit_times=schedule.exit_times,
+                       parachutes=[scenario.parachute] * len(schedule.order))

@@ -53,6 +53,17 @@ SETTLE_TIME = 2.0
 EXIT_TOL = 1e-9
 
 
+def _event_values(x1: np.ndarray, ph: np.ndarray, p: SystemArrays) -> tuple[np.ndarray, np.ndarray]:
+    """Phase-event and landing functions at trial states (>= 0: the event lies inside the step)."""
+    return event_function(x1, ph, p), landing_function(x1, ph, p)
+
+
+def finite_or_none(value: float) -> float | None:
+    """A float for JSON: NaN and inf (an event that has not happened) become None."""
+    f = float(value)
+    return f if np.isfinite(f) else None
+
+
 @dataclass
 class Summary:
     """Per-jumper results, NaN where an event has not happened (yet)."""
@@ -68,6 +79,10 @@ class Summary:
     landing_speed: np.ndarray
     landing_x: np.ndarray
     landing_y: np.ndarray
+
+    def row(self, k: int, fields: Sequence[str]) -> dict[str, float | None]:
+        """Jumper k's results for the given fields, JSON-ready."""
+        return {f: finite_or_none(getattr(self, f)[k]) for f in fields}
 
     @classmethod
     def empty(cls, exit_time: np.ndarray) -> Summary:
@@ -105,9 +120,7 @@ class Engine:
         self.tick = 0
         n = len(self.systems)
         self.x = np.zeros((N_STATE, n))
-        self.x[Y] = self.p.y0
-        self.x[Z] = self.p.altitude
-        self.x[V] = self.x[VB] = self.p.speed
+        self._place_at_exit(np.arange(n), np.zeros(n))
         self.phase = np.full(n, ABOARD, dtype=int)
         self.summary = Summary.empty(self.p.exit_time)
         self.events: list[Event] = []
@@ -125,14 +138,14 @@ class Engine:
         """True once every system has landed."""
         return bool(np.all(self.phase == LANDED))
 
+    def speed(self) -> np.ndarray:
+        """(N,) speed, m/s: the aircraft's aboard, the jumper's in the air, 0 landed."""
+        return np.where(self.phase == ABOARD, self.p.speed, np.where(self.phase == LANDED, 0.0, self.x[V]))
+
     def velocity(self) -> np.ndarray:
-        """(3, N) velocity in the map frame, m/s (aboard: the aircraft's)."""
-        v, th = self.x[V], self.x[TH]
-        aboard = self.phase == ABOARD
-        landed = self.phase == LANDED
-        vx = np.where(landed, 0.0, np.where(aboard, self.p.speed, v * np.cos(th)))
-        vz = np.where(landed | aboard, 0.0, v * np.sin(th))
-        return np.vstack([vx, np.zeros_like(vx), vz])
+        """(3, N) velocity in the map frame, m/s: the speed along the flight path."""
+        v, th = self.speed(), self.path_angle()
+        return np.vstack([v * np.cos(th), np.zeros_like(v), v * np.sin(th)])
 
     def position(self) -> np.ndarray:
         """(3, N) jumper positions in the map frame, m."""
@@ -216,8 +229,8 @@ class Engine:
         ph = self.phase
         x1, r1 = rk4(self.x, ph, self.p, np.full(ph.size, t1 - t0))
         self._forces(slice(None), r1)
-        airborne = (ph != ABOARD) & (ph != LANDED)
-        hit = airborne & ((event_function(x1, ph, self.p) >= 0.0) | (landing_function(x1, ph, self.p) >= 0.0))
+        g_ev, g_land = _event_values(x1, ph, self.p)
+        hit = (ph != ABOARD) & (ph != LANDED) & ((g_ev >= 0.0) | (g_land >= 0.0))
         exiting = (ph == ABOARD) & (self.p.exit_time <= t1 + EXIT_TOL)
         redo = hit | exiting
         keep = ~redo
@@ -252,11 +265,7 @@ class Engine:
         if jump.size == 0:
             return
         te = np.minimum(np.maximum(self.p.exit_time[jump], t_cur[jump]), t1)
-        self.x[:, jump] = 0.0
-        self.x[X, jump] = self.p.speed[jump] * te
-        self.x[Y, jump] = self.p.y0[jump]
-        self.x[Z, jump] = self.p.altitude[jump]
-        self.x[V, jump] = self.x[VB, jump] = self.p.speed[jump]
+        self._place_at_exit(jump, te)
         inflate = self.p.inflate_at_exit[jump]
         self.phase[jump] = np.where(inflate, INFLATING, DEPLOYING)
         t_cur[jump] = te
@@ -266,6 +275,14 @@ class Engine:
                 self.summary.line_stretch_time[j] = t
                 self.summary.line_stretch_speed[j] = self.p.speed[j]
 
+    def _place_at_exit(self, idx: np.ndarray, t: np.ndarray) -> None:
+        """State of jumpers idx leaving the aircraft at times t: at the door, at the aircraft's speed, θ = 0."""
+        self.x[:, idx] = 0.0
+        self.x[X, idx] = self.p.speed[idx] * t
+        self.x[Y, idx] = self.p.y0[idx]
+        self.x[Z, idx] = self.p.altitude[idx]
+        self.x[V, idx] = self.x[VB, idx] = self.p.speed[idx]
+
     def _fly(self, idx: np.ndarray, t_cur: np.ndarray, t1: float) -> None:
         """RK4 from t_cur to t1 for airborne jumpers, stopping at the first event of each."""
         p = self.p.take(idx)
@@ -273,8 +290,7 @@ class Engine:
         h = t1 - t_cur[idx]
         x1, r1 = rk4(x0, ph, p, h)
         self._forces(idx, r1)
-        g_ev = event_function(x1, ph, p)
-        g_land = landing_function(x1, ph, p)
+        g_ev, g_land = _event_values(x1, ph, p)
         hit_ev, hit_land = g_ev >= 0.0, g_land >= 0.0
         quiet = ~(hit_ev | hit_land)
         self.x[:, idx[quiet]] = x1[:, quiet]
@@ -294,9 +310,8 @@ class Engine:
         if la.size:
             h_land[la] = locate(xs[:, la], phs[la], ps.take(la), hs[la], g_land[hit][la], landing_function)
         h_star = np.minimum(h_ev, h_land)
-        xe, re = rk4(xs, phs, ps, h_star)
-        re = rates(xe, phs, ps)
-        self._forces(sub, re)
+        xe, _ = rk4(xs, phs, ps, h_star)
+        self._forces(sub, rates(xe, phs, ps))  # the forces at the event itself (peak F_L is here)
         self.x[:, sub] = xe
         t_cur[sub] = t_cur[sub] + h_star
         for k, j in enumerate(sub):

@@ -81,8 +81,7 @@ def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float 
         cols["z"].append(e.x[2].copy())
         cols["vx"].append(vel[0])
         cols["vz"].append(vel[2])
-        cols["speed"].append(np.where(e.phase == Phase.ABOARD, e.p.speed,
-                                      np.where(e.phase == Phase.LANDED, 0.0, e.x[3])))
+        cols["speed"].append(e.speed())
         cols["phase"].append(e.phase.copy())
         cols["ca"].append(e.canopy_drag_area.copy())
 

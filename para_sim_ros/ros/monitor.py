@@ -32,16 +32,16 @@ class Track:
     rank: int
     parachute: Parachute
     stamp: float = -np.inf
-    phase: str = "aboard"
-    phase_messages: int = 0
+    initial: str | None = None  # the first phase message (latched): the phase before any event heard
+    latest: str | None = None   # the latest phase message
     events: list[tuple[float, str]] = field(default_factory=list)
 
     def phase_at(self, t: float) -> str:
         """The phase at sim time t: from the exact phase events, else the latest phase message."""
         if not self.events:
-            return self.phase
+            return self.latest or "aboard"
         k = bisect.bisect_right([e[0] for e in self.events], t + 1e-9)
-        return self.events[k - 1][1] if k else "aboard"
+        return self.events[k - 1][1] if k else self.initial or "aboard"
 
 
 class Monitor(Node):
@@ -59,6 +59,7 @@ class Monitor(Node):
         stick = build_stick(self.scenario)
         self.common = self.scenario.parachute
         self.tracks: dict[str, Track] = {}
+        self.thresholds = np.zeros((0, 0))  # Eq. 6 for every pair of tracks, by exit rank
         self.pending: dict[float, dict[str, np.ndarray]] = {}
         self.pending_since: dict[float, float] = {}
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
@@ -97,10 +98,8 @@ class Monitor(Node):
     def _phase(self, jid: str, msg: String) -> None:
         """Keep the latest phase message; the first one (latched) is the phase before any event."""
         tr = self.tracks[jid]
-        if tr.phase_messages == 0 and not tr.events:
-            tr.events.append((-np.inf, msg.data))
-        tr.phase_messages += 1
-        tr.phase = msg.data
+        tr.initial = tr.initial or msg.data
+        tr.latest = msg.data
 
     def _events(self, msg: DiagnosticArray) -> None:
         """Phase events at their exact sim time; the stamp says all events up to it are in."""
@@ -130,8 +129,8 @@ class Monitor(Node):
             return
         newest = max(tr.stamp for tr in self.tracks.values())
         stale = self.values["stale_after_s"]
+        fresh = [jid for jid, tr in self.tracks.items() if tr.stamp >= newest - stale]
         for t in sorted(self.pending):
-            fresh = [jid for jid, tr in self.tracks.items() if tr.stamp >= newest - stale]
             have = self.pending[t]
             complete = all(jid in have for jid in fresh) and self._events_in(t)
             waited = time.monotonic() - self.pending_since[t] > 0.2
@@ -157,7 +156,10 @@ class Monitor(Node):
         now: dict[tuple[str, str], float] = {}
         if len(ids) >= 2:
             pos = np.array([positions[j] for j in ids])
-            thr = threshold_matrix([self.tracks[j].parachute for j in ids])
+            if self.thresholds.shape[0] != len(self.tracks):  # built once per set of jumpers (ranks in order)
+                self.thresholds = threshold_matrix([tr.parachute for tr in self.tracks.values()])
+            ranks = [self.tracks[j].rank for j in ids]
+            thr = self.thresholds[np.ix_(ranks, ranks)]
             ii, jj, dd = close_pairs(pos, thr)
             self.stats["pairs_checked"] += len(ids) * (len(ids) - 1) // 2
             for i, j, d in zip(ii, jj, dd, strict=True):
@@ -188,11 +190,10 @@ class Monitor(Node):
         """Summary status on /diagnostics, once the drop is under way (a pose has arrived)."""
         if not np.isfinite(max((tr.stamp for tr in self.tracks.values()), default=-np.inf)):
             return
-        t_now = self.evaluated if np.isfinite(self.evaluated) else 0.0
-        active = sum(1 for tr in self.tracks.values() if tr.phase_at(t_now) in AIRBORNE)
+        t = self.evaluated if np.isfinite(self.evaluated) else 0.0
+        active = sum(1 for tr in self.tracks.values() if tr.phase_at(t) in AIRBORNE)
         level = DiagnosticStatus.WARN if self.breaching else DiagnosticStatus.OK
         msg = f"{len(self.breaching)} pair(s) below the Eq. 6 distance" if self.breaching else "no pair below Eq. 6"
-        t = self.evaluated if np.isfinite(self.evaluated) else 0.0
         st = messages.status(level, "airdrop/monitor", msg, tracked=len(self.tracks), airborne=active,
                              breaching_now=len(self.breaching), last_stamp=t, **self.stats)
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))

@@ -11,6 +11,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
@@ -19,7 +20,7 @@ from visualization_msgs.msg import MarkerArray
 
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine, Event
-from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 
@@ -47,8 +48,7 @@ class Simulator(Node):
         self.scenario, self.values = params.load_scenario(self)
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.published: Counter[str] = Counter()
-        self.engine = self._new_engine(self.scenario)
-        self.ids = [s.id for s in self.engine.systems]
+        self.ids = [s.id for s in build_stick(self.scenario)]
         self.pose_pubs = [self.create_publisher(PoseStamped, f"/airdrop/{i}/pose", RELIABLE) for i in self.ids]
         self.twist_pubs = [self.create_publisher(TwistStamped, f"/airdrop/{i}/twist", RELIABLE) for i in self.ids]
         self.phase_pubs = [self.create_publisher(String, f"/airdrop/{i}/phase", LATCHED) for i in self.ids]
@@ -63,15 +63,10 @@ class Simulator(Node):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = None
         self._start_timer()
-        self.k = 0
-        self.fresh = True  # the t = 0 state has not been published yet
-        self.last_phase: list[str | None] = [None] * len(self.ids)
-        self.event_cursor = 0
         self.waiting_since = time.monotonic()
         self.matched_at: float | None = None
         self.running = self.values["wait_for_subscribers"] == 0
-        self._publish_scenario()
-        self._publish_phases(tick=False)
+        self._begin_drop(self.scenario)
         self.get_logger().info(
             f"{len(self.ids)} systems, {self.values['publish_rate_hz']:g} Hz, real-time factor "
             f"{self.values['real_time_factor']:g}; waiting for {self.values['wait_for_subscribers']} subscriber(s)")
@@ -95,21 +90,23 @@ class Simulator(Node):
         self._start_timer()
         self.get_logger().info("parameters accepted; physics changes apply at the next ~/reset")
 
-    def _reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        """Restart the drop from t = 0 with the current parameters."""
-        try:
-            scenario = Scenario.from_values(self.values)
-        except ConfigError as exc:  # runtime_guard makes this unreachable; keep the old drop
-            response.success, response.message = False, str(exc)
-            return response
-        if len(scenario.masses) != len(self.ids):
-            response.success, response.message = False, "the number of systems cannot change at runtime"
-            return response
-        self.scenario, self.engine, self.k, self.fresh = scenario, self._new_engine(scenario), 0, True
-        self.last_phase = [None] * len(self.ids)
+    def _begin_drop(self, scenario: Scenario) -> None:
+        """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
+        self.scenario, self.engine = scenario, self._new_engine(scenario)
+        self.k = 0
+        self.fresh = True  # the t = 0 state has not been published yet
+        self.last_phase: list[str | None] = [None] * len(self.ids)
         self.event_cursor = 0
         self._publish_scenario()
         self._publish_phases(tick=False)
+
+    def _reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Restart the drop from t = 0 with the current parameters (validated when they were set)."""
+        scenario = Scenario.from_values(self.values)
+        if len(scenario.masses) != len(self.ids):
+            response.success, response.message = False, "the number of systems cannot change at runtime"
+            return response
+        self._begin_drop(scenario)
         response.success, response.message = True, "drop restarted at t = 0"
         return response
 
@@ -156,8 +153,7 @@ class Simulator(Node):
     def _publish_scenario(self) -> None:
         """The validated parameters as a ROS parameter YAML, latched (recordings carry their scenario)."""
         text = yaml.safe_dump({"/**": {"ros__parameters": self.values}}, sort_keys=True)
-        self.scenario_pub.publish(String(data=text))
-        self.published["/airdrop/scenario"] += 1
+        self._send(self.scenario_pub, String(data=text))
 
     def _publish_phases(self, *, tick: bool = True) -> None:
         """Publish every changed phase and, on a tick, the tick's phase events (always, stamped)."""
@@ -168,24 +164,26 @@ class Simulator(Node):
             self._publish_events(new)
         self.event_cursor = len(self.engine.events)
         for k, label in enumerate(self.engine.phase_labels()):
-            if label != self.last_phase[k]:
-                self._send_phase(k, label)
+            self._send_phase(k, label)
 
     def _publish_events(self, new: list[Event]) -> None:
         """The phase events since the last tick, stamped with this tick (empty: none)."""
-        self.events_pub.publish(DiagnosticArray(header=messages.header(self.engine.t), status=[
+        self._send(self.events_pub, DiagnosticArray(header=messages.header(self.engine.t), status=[
             messages.status(DiagnosticStatus.OK, f"airdrop/{self.ids[ev.jumper]}/phase", ev.phase.label,
                             jumper=self.ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
                             x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
                             speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
-        self.published["/airdrop/events"] += 1
 
     def _send_phase(self, k: int, label: str) -> None:
         """One phase message (transient local: late joiners get the last)."""
         if label != self.last_phase[k]:
             self.last_phase[k] = label
-            self.phase_pubs[k].publish(String(data=label))
-            self.published[f"/airdrop/{self.ids[k]}/phase"] += 1
+            self._send(self.phase_pubs[k], String(data=label))
+
+    def _send(self, publisher: Publisher, msg: object) -> None:
+        """Publish and count (the counts are what a recording is checked against)."""
+        publisher.publish(msg)
+        self.published[publisher.topic_name] += 1
 
     def _publish(self) -> None:
         """Publish poses, twists, phases, the PoseArray, markers and /clock at the engine's time."""
@@ -195,21 +193,16 @@ class Simulator(Node):
         self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
         array = PoseArray(header=messages.header(t))
         markers = MarkerArray()
-        for k, name in enumerate(self.ids):
+        for k in range(len(self.ids)):
             msg = messages.pose_stamped(t, pos[:, k], th[k])
-            self.pose_pubs[k].publish(msg)
-            self.twist_pubs[k].publish(messages.twist_stamped(t, vel[:, k]))
+            self._send(self.pose_pubs[k], msg)
+            self._send(self.twist_pubs[k], messages.twist_stamped(t, vel[:, k]))
             array.poses.append(msg.pose)
             markers.markers.extend(messages.system_markers(t, k, pos[:, k], canopy[:, k], diameter[k]))
-            self.published[f"/airdrop/{name}/pose"] += 1
-            self.published[f"/airdrop/{name}/twist"] += 1
-        self.poses_pub.publish(array)
-        self.markers_pub.publish(markers)
-        self.published["/airdrop/poses"] += 1
-        self.published["/airdrop/markers"] += 1
+        self._send(self.poses_pub, array)
+        self._send(self.markers_pub, markers)
         if self.values["real_time_factor"] != 1.0:
-            self.clock_pub.publish(ClockMsg(clock=messages.stamp(t)))
-            self.published["/clock"] += 1
+            self._send(self.clock_pub, ClockMsg(clock=messages.stamp(t)))
 
     def close(self) -> None:
         """Log the messages published per topic (what a recording is checked against)."""

@@ -38,18 +38,18 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     return Scenario.load(args.config, overrides)
 
 
-def jump_result(scenario: Scenario) -> tuple[dict[str, Any], Any]:
-    """Simulate the scenario's stick; the DESIGN §7 JSON object and the Run."""
-    from para_sim_ros.cluster.pairs import breach_spans, pair_reports
+def jump_result(scenario: Scenario, *, trajectory: bool = False) -> tuple[dict[str, Any], Any]:
+    """Simulate the scenario's stick; the DESIGN §7 JSON object and the Run (trajectory if asked)."""
+    from para_sim_ros.cluster.pairs import fly_stick
     from para_sim_ros.cluster.schedule import build_stick
-    from para_sim_ros.physics.run import simulate
 
-    run = simulate(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent)
+    run, tracker = fly_stick(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent,
+                             trajectory=trajectory)
     s = run.summary
     jumpers = [{"id": sys_.id, "mass": sys_.mass, **s.row(k, JUMPER_FIELDS)} for k, sys_ in enumerate(run.systems)]
-    pairs = [p.as_dict() for p in pair_reports(run)]
+    pairs = [p.as_dict() for p in tracker.reports()]
     # Every pair, not only adjacent ones: each span spent closer than its Eq. 6 distance.
-    breaches = [b.as_dict() for b in breach_spans(run)]
+    breaches = [b.as_dict() for b in tracker.breaches()]
     return {"jumpers": jumpers, "pairs": pairs, "breaches": breaches}, run
 
 
@@ -104,7 +104,7 @@ def cmd_jump(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     if args.plot:
         check_writable_file(args.plot, field="--plot")
-    result, run = jump_result(scenario)
+    result, run = jump_result(scenario, trajectory=bool(args.plot))
     if args.plot:
         from para_sim_ros.plots import velocity_and_trajectory
 
@@ -148,9 +148,8 @@ def _masses(text: str) -> list[float]:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """`para-sim plan`: an order and gaps keeping adjacent pairs beyond margin × Eq. 6."""
-    from para_sim_ros.cluster.pairs import pair_reports
+    from para_sim_ros.cluster.pairs import fly_stick
     from para_sim_ros.cluster.planner import plan, stick_for
-    from para_sim_ros.physics.run import simulate
 
     masses = _masses(args.masses)
     overrides = {"stick.masses": masses, "stick.queues": args.queues, "stick.exit_width": args.exit_width}
@@ -164,8 +163,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
 
     def describe(schedule):  # noqa: ANN001, ANN202 - local
-        run = simulate(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent)
-        pairs = [p.as_dict() for p in pair_reports(run)]
+        _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent)
+        pairs = [p.as_dict() for p in tracker.reports()]
         worst = min(pairs, key=lambda p: p["critical_distance"] / p["safety_distance"], default=None)
         return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),
                 "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}

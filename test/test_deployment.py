@@ -57,15 +57,15 @@ def test_mass_is_conserved_and_lines_only_pull_through_a_real_deployment():
     def check(e):
         dep = e.phase == DEPLOYING
         if np.any(dep):
-            m_se = canopy.deployed_mass(e.x[ELL], canopy_mass=p.canopy_mass, length=p.length)
+            m_se = canopy.deployed_mass(e.state[:, ELL], canopy_mass=p.canopy_mass, length=p.length)
             total = (p.jumper_mass + m_se) + (p.pilot_mass + p.canopy_mass - m_se)
             assert np.allclose(total[dep], p.mass[dep])
             assert np.all(e.snatch_force[dep] >= p.f_ld[dep])
-            assert np.all(e.x[ELL][dep] <= p.length[dep] + 1e-9)
-            seen.append(float(e.x[ELL][0]))
+            assert np.all(e.state[:, ELL][dep] <= p.length[dep] + 1e-9)
+            seen.append(float(e.state[:, ELL][0]))
 
     while engine.phase[0] <= DEPLOYING:
-        engine.step()
+        engine.advance_to(engine.t + engine.dt)
         check(engine)
     assert len(seen) > 100 and seen == sorted(seen)  # lines only pay out
     assert engine.summary.peak_snatch_force[0] > 10 * p.f_ld[0]

@@ -2,6 +2,7 @@
 
 import io
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
@@ -18,7 +19,7 @@ QOS = [{"history": 1, "depth": 10, "reliability": 1, "durability": 2}]
 
 
 def _poses(n):
-    return [messages.pose_stamped(0.1 * k, (k, 2.0 * k, 1000.0 - k), -0.01 * k) for k in range(n)]
+    return [messages.pose_stamped(0.1 * k, (k, 2.0 * k, 1000.0 - k), (np.cos(0.01 * k), 0.0, -np.sin(0.01 * k))) for k in range(n)]
 
 
 def _write(target, poses):

@@ -51,7 +51,7 @@ def _fly(tmp, name, interval):
 
 def _offline_breaches(cfg, ticks):
     """{(leader, follower): set of tick stamps} where the offline separation is below Eq. 6."""
-    _, run = jump_result(Scenario.load(cfg))
+    _, run = jump_result(Scenario.load(cfg), trajectory=True)
     s = run.summary
     pairs = all_pairs(len(run.systems))
     thr = pair_thresholds(run, pairs)

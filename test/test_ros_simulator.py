@@ -75,7 +75,7 @@ def test_stamps_strictly_increase_and_advance_by_rtf_over_rate(live_drop):
 
 
 def test_positions_equal_the_offline_jump_trajectory(live_drop):
-    _, run = jump_result(Scenario.load(live_drop["cfg"]))
+    _, run = jump_result(Scenario.load(live_drop["cfg"]), trajectory=True)
     worst = 0.0
     for k, j in enumerate(IDS):
         for m in live_drop["poses"][j]:

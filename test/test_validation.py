@@ -18,7 +18,7 @@ from para_sim_ros.studies.calibration import (
 def _line_stretch(sc):
     e = Engine(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent)
     while e.phase[0] <= DEPLOYING:
-        e.step()
+        e.advance_to(e.t + 0.01)
     return float(e.summary.line_stretch_time[0]), float(e.summary.line_stretch_speed[0])
 
 

@@ -116,8 +116,12 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
         if e.get("jumper") not in ids or e.get("phase") not in PHASES or "time_s" not in e:
             continue
         k, ph, t = ids.index(e["jumper"]), PHASES[e["phase"]], float(e["time_s"])
-        ev_objs.append(Event(k, ph, t, (float(e["x"]), float(e["y"]), float(e["z"])), float(e["speed"]),
-                             float(e["path_angle"])))
+        speed, angle = float(e["speed"]), float(e["path_angle"])
+        if "vx" in e:
+            velocity = (float(e["vx"]), float(e["vy"]), float(e["vz"]))
+        else:  # recorded before version 2: the path lies in the x-z plane
+            velocity = (speed * np.cos(angle), 0.0, speed * np.sin(angle))
+        ev_objs.append(Event(k, ph, t, (float(e["x"]), float(e["y"]), float(e["z"])), velocity, speed, angle))
         if ph in field:
             getattr(summary, field[ph])[k] = t
         if ph == Phase.LANDED:
@@ -127,7 +131,8 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
     for ev in sorted(ev_objs, key=lambda e: e.time):
         phase[ticks >= ev.time - 1e-9, ev.jumper] = int(ev.phase)
     speed = np.linalg.norm(vel, axis=2)
-    traj = Trajectory(t=ticks, x=pos[:, :, 0], y=pos[:, :, 1], z=pos[:, :, 2], vx=vel[:, :, 0], vz=vel[:, :, 2],
+    traj = Trajectory(t=ticks, x=pos[:, :, 0], y=pos[:, :, 1], z=pos[:, :, 2], vx=vel[:, :, 0], vy=vel[:, :, 1],
+                      vz=vel[:, :, 2],
                       speed=speed, phase=phase, canopy_drag_area=np.zeros((n, m)), events=tuple(ev_objs))
     return Run(tuple(systems), summary, traj), ticks
 

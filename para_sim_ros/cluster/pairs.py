@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
+from para_sim_ros.physics.atmosphere import G0
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import finite_or_none
 from para_sim_ros.physics.parameters import Parachute
-from para_sim_ros.physics.run import Run
+from para_sim_ros.physics.run import Run, Sample, position_between, simulate
+from para_sim_ros.physics.systems import System
 
 
 def safety_distance_eq6(*, leader: Parachute, follower: Parachute) -> float:
@@ -61,33 +65,6 @@ def separations(run: Run, pairs: np.ndarray) -> np.ndarray:
     return np.where(airborne[:, i] & airborne[:, j], d, np.nan)
 
 
-def pair_reports(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[PairReport]:
-    """Reports for the given pairs (default: every adjacent pair in exit order)."""
-    n = len(run.systems)
-    if pairs is None:
-        pairs = [(k, k + 1) for k in range(n - 1)]
-    if not pairs:
-        return []
-    sep = separations(run, np.array(pairs, dtype=int))
-    out = []
-    for col, (a, b) in enumerate(pairs):
-        sa, sb = run.systems[a], run.systems[b]
-        safety = safety_distance_eq6(leader=sa.parachute, follower=sb.parachute)
-        t2, crit = critical_distance(run, leader=a, follower=b)
-        column = sep[:, col]
-        if np.all(np.isnan(column)):
-            dmin, tmin = float("nan"), float("nan")
-        else:
-            k = int(np.nanargmin(column))
-            dmin, tmin = float(column[k]), float(run.trajectory.t[k])
-        if np.isfinite(crit) and crit < dmin:
-            dmin, tmin = crit, t2
-        out.append(PairReport(leader=sa.id, follower=sb.id, critical_time=t2, critical_distance=crit,
-                              safety_distance=safety, safe=bool(crit >= safety), min_distance=dmin,
-                              min_distance_time=tmin))
-    return out
-
-
 @dataclass(frozen=True)
 class Breach:
     """A time span in which a pair is closer than its Eq. 6 safety distance (m, s)."""
@@ -120,29 +97,189 @@ def _crossing(t0: float, d0: float, t1: float, d1: float, level: float) -> float
     return t0 if d1 == d0 else t0 + (level - d0) * (t1 - t0) / (d1 - d0)
 
 
-def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None, chunk: int = 256) -> list[Breach]:
+#: Sim time between rebuilds of the breach search's neighbour list, s.
+NEIGHBOUR_WINDOW = 0.5
+
+
+class PairTracker:
+    """Adjacent-pair reports and all-pair breach spans from samples streamed in time order.
+
+    Memory is O(N + breaching pairs): nothing is kept per sample. Critical distances are
+    taken at each follower's line-stretch event, the leader placed by cubic Hermite between
+    the two samples around it; minimum separations and breach spans are evaluated on the
+    samples (crossings interpolated linearly between them). The all-pair breach search uses
+    a neighbour list (scipy cKDTree) rebuilt every NEIGHBOUR_WINDOW s with a skin of the
+    largest relative displacement possible in that window, so it checks exactly the pairs
+    an all-pairs scan would flag.
+    """
+
+    def __init__(self, systems: Sequence[System], *, report_pairs: Sequence[tuple[int, int]] | None = None,
+                 breach_pairs: Sequence[tuple[int, int]] | None = None) -> None:
+        """report_pairs default: adjacent pairs in exit order; breach_pairs default: every pair."""
+        self.systems = list(systems)
+        n = len(self.systems)
+        self.radius = np.array([s.parachute.nominal_diameter / 2.0 for s in self.systems])
+        self.length = np.array([s.parachute.system_length for s in self.systems])
+        self.exit_time = np.array([s.exit_time for s in self.systems])
+        pairs = [(k, k + 1) for k in range(n - 1)] if report_pairs is None else list(report_pairs)
+        self.rep = np.array(pairs, dtype=int).reshape(-1, 2)
+        self.rep_safety = np.array([safety_distance_eq6(leader=self.systems[a].parachute,
+                                                        follower=self.systems[b].parachute) for a, b in pairs])
+        m = len(pairs)
+        self.t2, self.crit = np.full(m, np.nan), np.full(m, np.nan)
+        self.dmin, self.tmin = np.full(m, np.inf), np.full(m, np.nan)
+        self.explicit = None if breach_pairs is None else np.array(list(breach_pairs), dtype=int).reshape(-1, 2)
+        self.cand = np.zeros((0, 2), dtype=int)
+        self.cand_until = -np.inf
+        self.prev_d = np.zeros(0)
+        self.open: dict[tuple[int, int], list[float]] = {}
+        self.spans: list[Breach] = []
+        self.prev: Sample | None = None
+
+    def _threshold(self, cand: np.ndarray) -> np.ndarray:
+        """Eq. 6 distance of each (leader, follower) row, m (the same sum as safety_distance_eq6)."""
+        return self.radius[cand[:, 0]] + self.length[cand[:, 1]]
+
+    def _position(self, j: int, t: float, s: Sample) -> np.ndarray:
+        """Jumper j's position at t in (prev.t, s.t], m."""
+        p = self.prev
+        if p is None or t >= s.t:
+            return s.position[j].copy()
+        return position_between(j, t, p.t, p.position[j], p.velocity[j], s.t, s.position[j], s.velocity[j],
+                                s.events)
+
+    def _distances(self, cand: np.ndarray, s: Sample) -> np.ndarray:
+        """Separation of each pair, m; NaN unless both are airborne."""
+        air = (s.phase > Phase.ABOARD) & (s.phase < Phase.LANDED)
+        a, b = cand[:, 0], cand[:, 1]
+        d = np.linalg.norm(s.position[a] - s.position[b], axis=1)
+        return np.where(air[a] & air[b], d, np.nan)
+
+    def _neighbours(self, s: Sample) -> None:
+        """Rebuild the candidate pairs for the next window (open spans always stay candidates)."""
+        air = (s.phase > Phase.ABOARD) & (s.phase < Phase.LANDED)
+        soon = (s.phase == Phase.ABOARD) & (self.exit_time <= s.t + NEIGHBOUR_WINDOW)
+        idx = np.flatnonzero(air | soon)
+        found = np.zeros((0, 2), dtype=int)
+        if idx.size >= 2:
+            vmax = float(np.max(np.linalg.norm(s.velocity[idx], axis=1))) + G0 * NEIGHBOUR_WINDOW
+            reach = float(np.max(self.radius) + np.max(self.length)) + 2.0 * vmax * NEIGHBOUR_WINDOW
+            found = idx[cKDTree(s.position[idx]).query_pairs(reach, output_type="ndarray")]
+            found.sort(axis=1)
+        if self.open:
+            found = np.vstack([found, np.array(list(self.open), dtype=int)])
+        self.cand = np.unique(found, axis=0) if found.size else found
+        self.prev_d = (self._distances(self.cand, self.prev) if self.prev is not None
+                       else np.full(len(self.cand), np.nan))
+        self.cand_until = s.t + NEIGHBOUR_WINDOW
+
+    def update(self, s: Sample) -> None:
+        """Take the next sample (time order)."""
+        for ev in s.events:  # critical distance at each follower's line stretch
+            if ev.phase != Phase.INFLATING:
+                continue
+            for col in np.flatnonzero(self.rep[:, 1] == ev.jumper):
+                lead = self.rep[col, 0]
+                self.t2[col] = ev.time
+                self.crit[col] = float(np.linalg.norm(self._position(lead, ev.time, s) - np.array(ev.position)))
+        if len(self.rep):
+            d = self._distances(self.rep, s)
+            closer = d < self.dmin
+            self.dmin[closer], self.tmin[closer] = d[closer], s.t
+        self._breaches(s)
+        self.prev = s
+
+    def _breaches(self, s: Sample) -> None:
+        """Open, extend and close the spans closer than Eq. 6 at this sample."""
+        if self.explicit is not None:
+            if self.cand is not self.explicit:
+                self.cand, self.prev_d = self.explicit, np.full(len(self.explicit), np.nan)
+        elif s.t >= self.cand_until:
+            self._neighbours(s)
+        if not len(self.cand):
+            return
+        thr = self._threshold(self.cand)
+        d = self._distances(self.cand, s)
+        inside, was = d < thr, self.prev_d < thr
+        t0 = self.prev.t if self.prev is not None else s.t
+        for c in np.flatnonzero(inside):
+            key = (int(self.cand[c, 0]), int(self.cand[c, 1]))
+            if key not in self.open:
+                start = _crossing(t0, self.prev_d[c], s.t, d[c], thr[c]) if np.isfinite(self.prev_d[c]) else s.t
+                self.open[key] = [start, d[c]]
+            else:
+                self.open[key][1] = min(self.open[key][1], d[c])
+        for c in np.flatnonzero(was & ~inside):
+            key = (int(self.cand[c, 0]), int(self.cand[c, 1]))
+            end = _crossing(t0, self.prev_d[c], s.t, d[c], thr[c]) if np.isfinite(d[c]) else t0
+            self._close(key, end, thr[c])
+        self.prev_d = d
+
+    def _close(self, key: tuple[int, int], end: float, threshold: float) -> None:
+        start, dmin = self.open.pop(key)
+        self.spans.append(Breach(leader=self.systems[key[0]].id, follower=self.systems[key[1]].id,
+                                 start=float(start), end=float(end), min_distance=float(dmin),
+                                 threshold=float(threshold)))
+
+    def reports(self) -> list[PairReport]:
+        """One PairReport per report pair (critical distance at line stretch, minimum over the descent)."""
+        out = []
+        for col, (a, b) in enumerate(self.rep):
+            crit, t2 = float(self.crit[col]), float(self.t2[col])
+            dmin, tmin = (float(self.dmin[col]), float(self.tmin[col])) if np.isfinite(self.dmin[col]) \
+                else (float("nan"), float("nan"))
+            if np.isfinite(crit) and not crit >= dmin:
+                dmin, tmin = crit, t2
+            safety = float(self.rep_safety[col])
+            out.append(PairReport(leader=self.systems[a].id, follower=self.systems[b].id, critical_time=t2,
+                                  critical_distance=crit, safety_distance=safety, safe=bool(crit >= safety),
+                                  min_distance=dmin, min_distance_time=tmin))
+        return out
+
+    def breaches(self) -> list[Breach]:
+        """Every span closer than Eq. 6 so far (open spans end at the last sample), in time order."""
+        last = self.prev.t if self.prev is not None else 0.0
+        spans = list(self.spans)
+        thr = {key: float(self.radius[key[0]] + self.length[key[1]]) for key in self.open}
+        spans += [Breach(leader=self.systems[a].id, follower=self.systems[b].id, start=float(v[0]), end=last,
+                         min_distance=float(v[1]), threshold=thr[(a, b)]) for (a, b), v in self.open.items()]
+        return sorted(spans, key=lambda br: (br.start, br.leader, br.follower))
+
+
+def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,
+          breach_pairs: Sequence[tuple[int, int]] | None = None) -> PairTracker:
+    """A PairTracker fed with a run's trajectory samples (playback, studies, small runs)."""
+    tr = run.trajectory
+    if tr is None:
+        raise ValueError("the run was simulated without a trajectory; pass a PairTracker as an observer")
+    tracker = PairTracker(run.systems, report_pairs=report_pairs, breach_pairs=breach_pairs)
+    ev = sorted(tr.events, key=lambda e: e.time)
+    times = np.array([e.time for e in ev])
+    pos = np.stack([tr.x, tr.y, tr.z], axis=2)
+    vel = np.stack([tr.vx, tr.vy, tr.vz], axis=2)
+    lo = 0
+    for i, t in enumerate(tr.t):
+        hi = int(np.searchsorted(times, t, side="right")) if i < tr.t.size - 1 else len(ev)
+        tracker.update(Sample(float(t), pos[i], vel[i], tr.phase[i], tuple(ev[lo:hi])))
+        lo = hi
+    return tracker
+
+
+def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float,
+              trajectory: bool = False) -> tuple[Run, PairTracker]:
+    """Fly a stick with the pair analysis streaming alongside (memory O(N) unless trajectory)."""
+    tracker = PairTracker(systems)
+    return simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=trajectory, observers=[tracker]), tracker
+
+
+def pair_reports(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[PairReport]:
+    """Reports for the given pairs (default: every adjacent pair in exit order)."""
+    return track(run, report_pairs=pairs, breach_pairs=[]).reports()
+
+
+def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[Breach]:
     """Every span in which any pair (default: all pairs) is closer than its Eq. 6 distance."""
-    pairs = all_pairs(len(run.systems)) if pairs is None else pairs
-    t = run.trajectory.t
-    out: list[Breach] = []
-    for lo in range(0, len(pairs), chunk):
-        block = pairs[lo:lo + chunk]
-        sep = separations(run, np.array(block, dtype=int))
-        limit = pair_thresholds(run, block)
-        inside = sep < limit  # NaN (not both airborne) compares False
-        for col in np.flatnonzero(inside.any(axis=0)):
-            a, b = block[col]
-            flag = np.concatenate([[False], inside[:, col], [False]])
-            starts = np.flatnonzero(~flag[:-1] & flag[1:])
-            ends = np.flatnonzero(flag[:-1] & ~flag[1:])
-            d, th = sep[:, col], limit[col]
-            for k0, k1 in zip(starts, ends, strict=True):  # samples k0 .. k1-1 are inside
-                t_start = t[k0] if k0 == 0 or np.isnan(d[k0 - 1]) else _crossing(t[k0 - 1], d[k0 - 1], t[k0], d[k0], th)
-                last = k1 - 1
-                t_end = t[last] if k1 >= t.size or np.isnan(d[k1]) else _crossing(t[last], d[last], t[k1], d[k1], th)
-                out.append(Breach(leader=run.systems[a].id, follower=run.systems[b].id, start=float(t_start),
-                                  end=float(t_end), min_distance=float(np.min(d[k0:k1])), threshold=float(th)))
-    return sorted(out, key=lambda br: (br.start, br.leader, br.follower))
+    return track(run, report_pairs=[], breach_pairs=pairs).breaches()
 
 
 def threshold_matrix(parachutes: list[Parachute]) -> np.ndarray:

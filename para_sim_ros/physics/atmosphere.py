@@ -7,7 +7,6 @@ The maintained library ``ambiance`` (ICAO 1993) is the reference; it costs about
 from __future__ import annotations
 
 import numpy as np
-import numpy.typing as npt
 
 #: Standard gravity g0, m/s² (ICAO 1993; also used as g in the equations of motion).
 G0 = 9.80665
@@ -33,14 +32,15 @@ class AtmosphereRangeError(ValueError):
     """An altitude lies outside the troposphere model (MIN_ALTITUDE..MAX_ALTITUDE)."""
 
 
-def density(altitude_msl: npt.ArrayLike) -> np.ndarray:
+def density(altitude_msl: float | np.ndarray) -> float | np.ndarray:
     """Air density rho, kg/m³, at geometric altitude above mean sea level, m.
 
     ISA troposphere: T = T0 - L·H with H = r0·h/(r0 + h) the geopotential altitude,
     rho = rho0·(T/T0)^(g0/(R·L) - 1). Valid for MIN_ALTITUDE <= h <= MAX_ALTITUDE; the
-    loop does not check (a landed jumper never goes below 0 m above the drop zone).
+    loop does not check (a landed jumper never goes below 0 m above the drop zone). Plain
+    arithmetic on a float or an array, so the compiled kernel uses this very function.
     """
-    h = np.asarray(altitude_msl, dtype=float)
+    h = altitude_msl
     geopotential = EARTH_RADIUS * h / (EARTH_RADIUS + h)
     return RHO0 * (1.0 - LAPSE * geopotential / T0) ** _EXPONENT
 

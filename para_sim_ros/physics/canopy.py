@@ -1,5 +1,7 @@
 """Canopy geometry laws: Eq. 5 drag area, added mass, and the deploying system's mass.
 
+Plain arithmetic (numpy or compiled by ``dynamics``); call with keywords (see ``deployment``).
+
 All functions are vectorised over jumpers: every argument may be a numpy array.
 """
 
@@ -8,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def filling_drag_area(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray) -> np.ndarray:
+def filling_drag_area(s: np.ndarray, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray) -> np.ndarray:
     """The filling branches of Eq. 5, m²: k1·S, plus beta·(S-S1)^4 past S1.
 
     The integrator uses this smooth law while a canopy inflates (the S_m event ends the
@@ -18,12 +20,12 @@ def filling_drag_area(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, beta: np
     return k1 * s + beta * np.maximum(s - s1, 0.0) ** 4
 
 
-def filling_drag_area_slope(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray) -> np.ndarray:
+def filling_drag_area_slope(s: np.ndarray, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray) -> np.ndarray:
     """d(CA)s/dS, m²/m, of the filling branches of Eq. 5."""
     return k1 + 4.0 * beta * np.maximum(s - s1, 0.0) ** 3
 
 
-def drag_area_eq5(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, sm: np.ndarray,
+def drag_area_eq5(s: np.ndarray, k1: np.ndarray, s1: np.ndarray, sm: np.ndarray,
                   beta: np.ndarray, ca0: np.ndarray) -> np.ndarray:
     """(CA)s(S), m², of Eq. 5: k1·S up to S1, + beta·(S-S1)^4 up to S_m, then (CA)0.
 
@@ -33,7 +35,7 @@ def drag_area_eq5(s: np.ndarray, *, k1: np.ndarray, s1: np.ndarray, sm: np.ndarr
     return np.where(s >= sm, ca0, filling_drag_area(s, k1=k1, s1=s1, beta=beta))
 
 
-def added_mass(ca: np.ndarray, rho: np.ndarray, *, ca0: np.ndarray, d0: np.ndarray,
+def added_mass(ca: np.ndarray, rho: np.ndarray, ca0: np.ndarray, d0: np.ndarray,
                dp_ratio: np.ndarray, k_a: np.ndarray) -> np.ndarray:
     """Added (apparent) mass m_f, kg, of the canopy at drag area ca (m²) in air of density rho.
 
@@ -44,14 +46,14 @@ def added_mass(ca: np.ndarray, rho: np.ndarray, *, ca0: np.ndarray, d0: np.ndarr
     return k_a * rho * (2.0 / 3.0) * np.pi * r**3
 
 
-def added_mass_slope(ca: np.ndarray, rho: np.ndarray, *, ca0: np.ndarray, d0: np.ndarray,
+def added_mass_slope(ca: np.ndarray, rho: np.ndarray, ca0: np.ndarray, d0: np.ndarray,
                      dp_ratio: np.ndarray, k_a: np.ndarray) -> np.ndarray:
     """dm_f/d(CA), kg/m², the derivative of ``added_mass`` (m_f ∝ ca^1.5)."""
     r0 = 0.5 * dp_ratio * d0
     return 1.5 * k_a * rho * (2.0 / 3.0) * np.pi * r0**3 * np.sqrt(np.maximum(ca, 0.0)) / ca0**1.5
 
 
-def deployed_mass(ell: np.ndarray, *, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
+def deployed_mass(ell: np.ndarray, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
     """m_s,e, kg: canopy and line mass already out of the bag at deployed length ell (m).
 
     The linear density m' grows linearly along the system to its maximum at the
@@ -61,6 +63,6 @@ def deployed_mass(ell: np.ndarray, *, canopy_mass: np.ndarray, length: np.ndarra
     return canopy_mass * (ell / length) ** 2
 
 
-def linear_density(ell: np.ndarray, *, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
+def linear_density(ell: np.ndarray, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
     """m'(l), kg/m: the linear density leaving the bag at deployed length ell (m)."""
     return 2.0 * canopy_mass * ell / length**2

@@ -1,4 +1,9 @@
-"""Line-first deployment stage, paper Eq. 1-2: jumper W and pilot chute + bag B on one path."""
+"""Line-first deployment stage, paper Eq. 1-2: jumper W and pilot chute + bag B on one path.
+
+Plain arithmetic on floats or arrays: numpy runs it as it is, ``dynamics`` compiles it with
+numba. Call with keywords; the parameters are not keyword-only because numba 0.68 cannot
+bind a call to a function whose parameters are all keyword-only.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ import numpy as np
 from para_sim_ros.physics.atmosphere import G0
 
 
-def snatch_force_eq2(*, linear_density: np.ndarray, v_rel: np.ndarray,
+def snatch_force_eq2(linear_density: np.ndarray, v_rel: np.ndarray,
                      deployment_force: np.ndarray) -> np.ndarray:
     """Snatch force F_L = m'·v_R² + F_LD, N (Eq. 2).
 
@@ -17,7 +22,7 @@ def snatch_force_eq2(*, linear_density: np.ndarray, v_rel: np.ndarray,
     return linear_density * v_rel**2 + deployment_force
 
 
-def deployment_accelerations_eq1(*, sin_theta: np.ndarray, q_w: np.ndarray, q_ys: np.ndarray,
+def deployment_accelerations_eq1(sin_theta: np.ndarray, q_w: np.ndarray, q_ys: np.ndarray,
                                  f_l: np.ndarray, f_ld: np.ndarray, m_front: np.ndarray,
                                  m_back: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """dv_w/dt and dv_ys/dt, m/s², of Eq. 1.
@@ -30,20 +35,11 @@ def deployment_accelerations_eq1(*, sin_theta: np.ndarray, q_w: np.ndarray, q_ys
     a_w = -G0 * sin_theta - (q_w + f_l) / m_front
     a_b = -G0 * sin_theta - (q_ys - f_ld) / m_back
     a_one = -G0 * sin_theta - (q_w + q_ys) / (m_front + m_back)
-    held = (v_rel <= 0.0) & (a_w <= a_b)
-    return np.where(held, a_one, a_w), np.where(held, a_one, a_b)
+    held = (v_rel <= 0.0) * (a_w <= a_b)  # 1 where held, 0 where free (arithmetic: numpy and numba alike)
+    return a_w + held * (a_one - a_w), a_b + held * (a_one - a_b)
 
 
-def path_angle_rate(*, cos_theta: np.ndarray, momentum_per_mass: np.ndarray) -> np.ndarray:
-    """dθ/dt, rad/s: gravity turns the path, dθ/dt = -g·cosθ/v.
-
-    While deploying the two bodies share one straight path (the paper's assumption), so
-    v is the mass-weighted speed Σm·v/Σm of the normal-momentum balance of both bodies.
-    """
-    return -G0 * cos_theta / momentum_per_mass
-
-
-def merge_at_line_stretch(*, m_front: np.ndarray, v_w: np.ndarray, m_back: np.ndarray,
+def merge_at_line_stretch(m_front: np.ndarray, v_w: np.ndarray, m_back: np.ndarray,
                           v_ys: np.ndarray) -> np.ndarray:
     """Common speed, m/s, after the inextensible lines snap taut: momentum is conserved."""
     return (m_front * v_w + m_back * v_ys) / (m_front + m_back)

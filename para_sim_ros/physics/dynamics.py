@@ -1,20 +1,28 @@
-"""Equations of motion of every phase, one vectorised RK4 step, and event location inside a step.
+"""The compiled kernel: equations of motion of every phase, RK4, events, each jumper on its own step.
 
-The state of N jumpers is an (8, N) array (rows X..S below) and their phases an (N,) array;
-each phase's equations are selected by mask, so one code path serves 1 and 10,000 jumpers.
+One jumper is integrated at a time on its own step schedule (fine while deploying,
+medium while inflating and settling, coarse in steady descent); steps end on
+multiples of their own length on the global fine-tick grid, so solo and stick runs
+share a grid. The paper's equations are the plain functions of ``deployment``,
+``inflation``, ``canopy`` and ``atmosphere``, compiled here by numba (pvlib's
+``spa.py`` pattern: one source, run as numpy or compiled). The state is 3-D: the
+jumper's position in the world frame and its velocity relative to the air, so drag
+acts on the air-relative velocity and wind is a table lookup (calm: an empty table).
+
+Layouts (column constants below): state (N, N_STATE), parameters (N, N_PARAM), summary
+(N, N_SUMMARY), events (N, 4 slots, N_EVENT), current forces (N, 3).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+import math
 from enum import IntEnum
 
+import numba
 import numpy as np
 
-from para_sim_ros.physics import canopy, deployment, inflation
-from para_sim_ros.physics.atmosphere import density
-from para_sim_ros.physics.systems import SystemArrays
+from para_sim_ros.physics import atmosphere, canopy, deployment, inflation
+from para_sim_ros.physics.atmosphere import G0
 
 
 class Phase(IntEnum):
@@ -34,138 +42,370 @@ class Phase(IntEnum):
 
 #: Published phase names, indexed by phase code.
 PHASE_LABELS = tuple(p.label for p in Phase)
-# Phase codes as plain ints for the loop (enum attribute access costs microseconds).
 ABOARD, DEPLOYING, INFLATING, DESCENDING, LANDED = (int(p) for p in Phase)
-# Rows of the state array.
-X, Y, Z, V, VB, TH, ELL, S = range(8)
-N_STATE = 8
-#: Root-finding tolerance on an event function (m), and its iteration cap.
+
+#: State columns: position (m, world frame), air-relative velocity of the jumper (m/s),
+#: bag speed along the path (m/s, air-relative), deployed length ℓ (m), path distance S (m).
+X, Y, Z, UX, UY, UZ, VB, ELL, S = range(9)
+N_STATE = 9
+#: Parameter columns (per jumper; units as in SystemArrays).
+(P_MASS, P_JUMPER_MASS, P_CANOPY_MASS, P_PILOT_MASS, P_CA_W, P_CA_YS, P_CA0, P_D0, P_LENGTH, P_F_LD,
+ P_S1, P_SM, P_K1, P_BETA, P_KA, P_DP_RATIO, P_EXIT_TIME, P_X0, P_Y0, P_Z0, P_GX, P_GY, P_UX0, P_UY0,
+ P_ELEVATION, P_INFLATE_AT_EXIT) = range(26)
+N_PARAM = 26
+#: Summary columns (NaN until the event has happened).
+(S_EXIT, S_T2, S_V2, S_TFI, S_VFI, S_PEAK_FL, S_PEAK_FK, S_TLAND, S_VLAND, S_XLAND, S_YLAND) = range(11)
+N_SUMMARY = 11
+#: Event slots (one per transition) and the fields of each.
+EV_EXIT, EV_STRETCH, EV_INFLATED, EV_LANDED = range(4)
+E_TIME, E_PHASE, E_X, E_Y, E_Z, E_VX, E_VY, E_VZ, E_SPEED, E_PATH = range(10)
+N_EVENT = 10
+#: Status codes per jumper.
+OK, NON_FINITE = 0, 1
+
+#: Root-finding tolerance on an event function (m), and the iteration cap.
 EVENT_TOL = 1e-10
 EVENT_ITERATIONS = 40
+#: An exit within this time of a grid point happens at the grid point, s (so 3 × 0.4 s is the
+#: 1.2 s tick, not 2e-16 s after it; ROS stamps carry whole nanoseconds).
+EXIT_TOL = 1e-9
+
+_jit = numba.njit(cache=True)
+# The paper's equations, compiled from their plain sources (one source of each equation).
+_density = _jit(atmosphere.density)
+_filling_drag_area = _jit(canopy.filling_drag_area)
+_filling_drag_area_slope = _jit(canopy.filling_drag_area_slope)
+_added_mass = _jit(canopy.added_mass)
+_added_mass_slope = _jit(canopy.added_mass_slope)
+_deployed_mass = _jit(canopy.deployed_mass)
+_linear_density = _jit(canopy.linear_density)
+_snatch_force_eq2 = _jit(deployment.snatch_force_eq2)
+_deployment_accelerations_eq1 = _jit(deployment.deployment_accelerations_eq1)
+_merge_at_line_stretch = _jit(deployment.merge_at_line_stretch)
+_inflation_acceleration_eq3 = _jit(inflation.inflation_acceleration_eq3)
+_opening_force_eq4 = _jit(inflation.opening_force_eq4)
 
 
+@_jit
+def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[float, float, float, float]:
+    """Wind (east, north, m/s) and its height gradient (1/s) at height z (m): linear in a table.
 
-@dataclass(frozen=True)
-class Rates:
-    """Time derivatives of the state and the forces reported alongside."""
-
-    d: np.ndarray            # (8, n) dX/dt
-    snatch_force: np.ndarray  # F_L, N (deploying; 0 otherwise)
-    opening_force: np.ndarray  # F_k, N (inflating and descending; 0 otherwise)
-    canopy_drag_area: np.ndarray  # (CA)s, m²
-
-
-def rates(x: np.ndarray, phase: np.ndarray, p: SystemArrays) -> Rates:
-    """Right-hand side of the equations of motion for every phase, selected by mask."""
-    z, v, th = x[Z], x[V], x[TH]
-    rho_half = 0.5 * density(z + p.elevation)
-    sin_t, cos_t = np.sin(th), np.cos(th)
-    dep = phase == DEPLOYING
-    fly = (phase == INFLATING) | (phase == DESCENDING)
-    d = np.zeros_like(x)
-    zero = np.zeros_like(v)
-    f_l = f_k = ca_s = zero
-    if dep.any():
-        # Deployment, Eq. 1-2.
-        vb, ell = x[VB], x[ELL]
-        m_se = canopy.deployed_mass(ell, canopy_mass=p.canopy_mass, length=p.length)
-        m_front = p.jumper_mass + m_se
-        m_back = p.pilot_mass + p.canopy_mass - m_se
-        v_rel = v - vb
-        f_l = deployment.snatch_force_eq2(
-            linear_density=canopy.linear_density(ell, canopy_mass=p.canopy_mass, length=p.length),
-            v_rel=v_rel, deployment_force=p.f_ld)
-        a_w, a_b = deployment.deployment_accelerations_eq1(
-            sin_theta=sin_t, q_w=rho_half * v * v * p.ca_w, q_ys=rho_half * vb * vb * p.ca_ys,
-            f_l=f_l, f_ld=p.f_ld, m_front=m_front, m_back=m_back, v_rel=v_rel)
-        th_dep = deployment.path_angle_rate(cos_theta=cos_t, momentum_per_mass=(m_front * v + m_back * vb) / p.mass)
-        d[V], d[VB], d[TH], d[ELL] = a_w, a_b, th_dep, v_rel
-        f_l = np.where(dep, f_l, 0.0)
-    if fly.any():
-        # Inflation and descent, Eq. 3-5.
-        rho = 2.0 * rho_half
-        if np.any(phase == INFLATING):
-            s = x[S]
-            # Eq. 5: the filling law while inflating (the S_m event ends it), (CA)0 after.
-            full = phase == DESCENDING
-            ca_s = np.where(full, p.ca0, canopy.filling_drag_area(s, k1=p.k1, s1=p.s1, beta=p.beta))
-            slope = np.where(full, 0.0, canopy.filling_drag_area_slope(s, k1=p.k1, s1=p.s1, beta=p.beta))
-            m_f = canopy.added_mass(ca_s, rho, ca0=p.ca0, d0=p.d0, dp_ratio=p.dp_ratio, k_a=p.k_a)
-            dmf_ds = canopy.added_mass_slope(ca_s, rho, ca0=p.ca0, d0=p.d0, dp_ratio=p.dp_ratio, k_a=p.k_a) * slope
-        else:  # all fully inflated: Eq. 5 is (CA)0 and the added mass no longer grows
-            ca_s, dmf_ds = p.ca0, 0.0
-            m_f = canopy.added_mass(ca_s, rho, ca0=p.ca0, d0=p.d0, dp_ratio=p.dp_ratio, k_a=p.k_a)
-        q = rho_half * v * v
-        q_s = q * (ca_s + p.ca_ys)
-        a_fl = inflation.inflation_acceleration_eq3(
-            sin_theta=sin_t, v=v, mass=p.mass, m_f=m_f, dmf_ds=dmf_ds, q_w=q * p.ca_w, q_s=q_s)
-        f_k = inflation.opening_force_eq4(
-            sin_theta=sin_t, v=v, dv_dt=a_fl, canopy_mass=p.canopy_mass + p.pilot_mass,
-            m_f=m_f, dmf_ds=dmf_ds, q_s=q_s)
-        th_fl = deployment.path_angle_rate(cos_theta=cos_t, momentum_per_mass=v)
-        if dep.any():
-            d[V], d[VB], d[TH] = np.where(fly, a_fl, d[V]), np.where(fly, a_fl, d[VB]), np.where(fly, th_fl, d[TH])
-            d[ELL] = np.where(fly, 0.0, d[ELL])
-        else:
-            d[V] = d[VB] = a_fl
-            d[TH] = th_fl
-        d[S] = v
-        f_k, ca_s = np.where(fly, f_k, 0.0), np.where(fly, ca_s, 0.0)
-    air = dep | fly
-    if air.all():
-        d[X], d[Z] = v * cos_t, v * sin_t
-    else:
-        d[X] = np.where(air, v * cos_t, np.where(phase == ABOARD, p.speed, 0.0))
-        d[Z] = np.where(air, v * sin_t, 0.0)
-        d[V:] = np.where(air, d[V:], 0.0)
-        d[S] = np.where(fly, d[S], 0.0)
-    return Rates(d, f_l, f_k, ca_s)
-
-
-def rk4(x: np.ndarray, phase: np.ndarray, p: SystemArrays, h: np.ndarray) -> tuple[np.ndarray, Rates]:
-    """One classical RK4 step of length h (s, per jumper); also returns the stage-1 rates."""
-    r1 = rates(x, phase, p)
-    k1 = r1.d
-    k2 = rates(x + 0.5 * h * k1, phase, p).d
-    k3 = rates(x + 0.5 * h * k2, phase, p).d
-    k4 = rates(x + h * k3, phase, p).d
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4), r1
-
-
-def event_function(x: np.ndarray, phase: np.ndarray, p: SystemArrays) -> np.ndarray:
-    """Phase-end function, negative before the event: l - L0 deploying, S - S_m inflating."""
-    return np.where(phase == DEPLOYING, x[ELL] - p.length,
-                    np.where(phase == INFLATING, x[S] - p.sm, -np.inf))
-
-
-def landing_function(x: np.ndarray, phase: np.ndarray, p: SystemArrays) -> np.ndarray:
-    """Landing function, negative while above the drop zone: -z."""
-    return -x[Z]
-
-
-def locate(x0: np.ndarray, phase: np.ndarray, p: SystemArrays, h: np.ndarray,
-            g1: np.ndarray, fn: Callable[[np.ndarray, np.ndarray, SystemArrays], np.ndarray]) -> np.ndarray:
-    """Step length in (0, h] where fn(rk4(x0, h*)) = 0, by the Illinois method (vectorised).
-
-    Returns the bracket end whose true |fn| is smaller, so a root approached from one
-    side only is still found.
+    The table (heights wz ascending, m; components we, wn, m/s) is held constant beyond its
+    ends; an empty table is calm air.
     """
-    lo, hi = np.zeros_like(h), h.copy()
-    g_lo, g_hi = fn(x0, phase, p), g1.copy()
-    true_lo, true_hi = g_lo.copy(), g_hi.copy()
-    side = np.zeros(h.shape, dtype=int)
+    k = wz.size
+    if k == 0:
+        return 0.0, 0.0, 0.0, 0.0
+    if z <= wz[0]:
+        return we[0], wn[0], 0.0, 0.0
+    if z >= wz[k - 1]:
+        return we[k - 1], wn[k - 1], 0.0, 0.0
+    i = np.searchsorted(wz, z) - 1
+    h = wz[i + 1] - wz[i]
+    f = (z - wz[i]) / h
+    de, dn = (we[i + 1] - we[i]) / h, (wn[i + 1] - wn[i]) / h
+    return we[i] + f * (we[i + 1] - we[i]), wn[i] + f * (wn[i + 1] - wn[i]), de, dn
+
+
+@_jit
+def rhs(s: np.ndarray, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
+        d: np.ndarray) -> tuple[float, float, float]:
+    """Time derivatives of one airborne jumper's state into d; returns (F_L, F_k, (CA)s) (N, N, m²).
+
+    Along the air-relative path ê = u/|u| the speed obeys Eq. 1 (deploying) or Eq. 3 with
+    Eq. 4 substituted (inflating, descending); across it gravity turns the path,
+    dê/dt = g_⊥/v (the paper's dθ/dt = -g·cosθ/v), with v the mass-weighted speed of both
+    bodies while deploying. Position moves with u + w(z); in a shear the air-relative
+    velocity also changes by -dw/dz·u_z.
+    """
+    ux, uy, uz = s[UX], s[UY], s[UZ]
+    v = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ex, ey, ez = ux / v, uy / v, uz / v
+    sin_t = ez
+    rho = _density(s[Z] + p[P_ELEVATION])
+    w_e, w_n, dwe, dwn = wind_at(s[Z], wz, we, wn)
+    f_l = 0.0
+    f_k = 0.0
+    ca_s = 0.0
+    if phase == DEPLOYING:
+        vb, ell = s[VB], s[ELL]
+        m_se = _deployed_mass(ell, canopy_mass=p[P_CANOPY_MASS], length=p[P_LENGTH])
+        m_front = p[P_JUMPER_MASS] + m_se
+        m_back = p[P_PILOT_MASS] + p[P_CANOPY_MASS] - m_se
+        v_rel = v - vb
+        f_l = _snatch_force_eq2(
+            linear_density=_linear_density(ell, canopy_mass=p[P_CANOPY_MASS], length=p[P_LENGTH]),
+            v_rel=v_rel, deployment_force=p[P_F_LD])
+        a_w, a_b = _deployment_accelerations_eq1(
+            sin_theta=sin_t, q_w=0.5 * rho * v * v * p[P_CA_W], q_ys=0.5 * rho * vb * vb * p[P_CA_YS],
+            f_l=f_l, f_ld=p[P_F_LD], m_front=m_front, m_back=m_back, v_rel=v_rel)
+        turn = v * p[P_MASS] / (m_front * v + m_back * vb)  # v / (Σm·v/Σm)
+        tangential = a_w
+        d[VB] = a_b
+        d[ELL] = v_rel
+        d[S] = 0.0
+    else:
+        if phase == INFLATING:
+            sd = s[S]
+            ca_s = _filling_drag_area(sd, k1=p[P_K1], s1=p[P_S1], beta=p[P_BETA])
+            slope = _filling_drag_area_slope(sd, k1=p[P_K1], s1=p[P_S1], beta=p[P_BETA])
+            m_f = _added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+            dmf_ds = _added_mass_slope(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO],
+                                       k_a=p[P_KA]) * slope
+        else:  # descending: Eq. 5 is (CA)0 and the added mass no longer grows
+            ca_s = p[P_CA0]
+            m_f = _added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+            dmf_ds = 0.0
+        q = 0.5 * rho * v * v
+        q_s = q * (ca_s + p[P_CA_YS])
+        tangential = _inflation_acceleration_eq3(
+            sin_theta=sin_t, v=v, mass=p[P_MASS], m_f=m_f, dmf_ds=dmf_ds, q_w=q * p[P_CA_W], q_s=q_s)
+        f_k = _opening_force_eq4(sin_theta=sin_t, v=v, dv_dt=tangential,
+                                 canopy_mass=p[P_CANOPY_MASS] + p[P_PILOT_MASS], m_f=m_f, dmf_ds=dmf_ds, q_s=q_s)
+        turn = 1.0
+        d[VB] = tangential
+        d[ELL] = 0.0
+        d[S] = v
+    shear = ex * dwe + ey * dwn
+    d[VB] -= shear * uz
+    d[X] = ux + w_e
+    d[Y] = uy + w_n
+    d[Z] = uz
+    g_t = G0 * ez  # g_⊥ = (0, 0, -g) + g·sinθ·ê
+    d[UX] = tangential * ex + turn * g_t * ex - dwe * uz
+    d[UY] = tangential * ey + turn * g_t * ey - dwn * uz
+    d[UZ] = tangential * ez + turn * (g_t * ez - G0)
+    return f_l, f_k, ca_s
+
+
+@_jit
+def rk4(s: np.ndarray, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
+        out: np.ndarray, work: np.ndarray) -> tuple[float, float, float]:
+    """One classical RK4 step of length h (s) from s into out; returns the stage-1 forces."""
+    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
+    forces = rhs(s, phase, p, wz, we, wn, k1)
+    for i in range(N_STATE):
+        tmp[i] = s[i] + 0.5 * h * k1[i]
+    rhs(tmp, phase, p, wz, we, wn, k2)
+    for i in range(N_STATE):
+        tmp[i] = s[i] + 0.5 * h * k2[i]
+    rhs(tmp, phase, p, wz, we, wn, k3)
+    for i in range(N_STATE):
+        tmp[i] = s[i] + h * k3[i]
+    rhs(tmp, phase, p, wz, we, wn, k4)
+    for i in range(N_STATE):
+        out[i] = s[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return forces
+
+
+@_jit
+def event_function(s: np.ndarray, phase: int, p: np.ndarray) -> float:
+    """Phase-end function, negative before the event: ℓ - L0 deploying, S - S_m inflating."""
+    if phase == DEPLOYING:
+        return s[ELL] - p[P_LENGTH]
+    if phase == INFLATING:
+        return s[S] - p[P_SM]
+    return -np.inf
+
+
+@_jit
+def _event_value(s: np.ndarray, phase: int, p: np.ndarray, landing: bool) -> float:
+    """The phase-end function, or the landing function -z."""
+    return -s[Z] if landing else event_function(s, phase, p)
+
+
+@_jit
+def locate(s0: np.ndarray, phase: int, p: np.ndarray, h: float, g1: float, landing: bool,
+           wz: np.ndarray, we: np.ndarray, wn: np.ndarray, trial: np.ndarray, work: np.ndarray) -> float:
+    """Step length in (0, h] at which the event function of rk4(s0, h*) is zero (Illinois method).
+
+    Returns the bracket end whose true |g| is smaller, so a root approached from one side
+    only is still found.
+    """
+    lo, hi = 0.0, h
+    g_lo, g_hi = _event_value(s0, phase, p, landing), g1
+    true_lo, true_hi = g_lo, g_hi
+    side = 0
     for _ in range(EVENT_ITERATIONS):
         mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-        mid = np.where(np.isfinite(mid) & (mid > lo) & (mid < hi), mid, 0.5 * (lo + hi))
-        g_mid = fn(rk4(x0, phase, p, mid)[0], phase, p)
-        after = g_mid >= 0.0
-        hi, g_hi, true_hi = (np.where(after, mid, hi), np.where(after, g_mid, g_hi),
-                             np.where(after, g_mid, true_hi))
-        lo, g_lo, true_lo = (np.where(after, lo, mid), np.where(after, g_lo, g_mid),
-                             np.where(after, true_lo, g_mid))
-        g_lo = np.where(after & (side == 1), 0.5 * g_lo, g_lo)
-        g_hi = np.where(~after & (side == -1), 0.5 * g_hi, g_hi)
-        side = np.where(after, 1, -1)
-        if np.all((np.abs(g_mid) < EVENT_TOL) | (hi - lo < 1e-13)):
+        if not (math.isfinite(mid) and lo < mid < hi):
+            mid = 0.5 * (lo + hi)
+        rk4(s0, phase, p, mid, wz, we, wn, trial, work)
+        g_mid = _event_value(trial, phase, p, landing)
+        if g_mid >= 0.0:
+            hi, g_hi, true_hi = mid, g_mid, g_mid
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+        else:
+            lo, g_lo, true_lo = mid, g_mid, g_mid
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+        if abs(g_mid) < EVENT_TOL or hi - lo < 1e-13:
             break
-    return np.where(np.abs(true_lo) < np.abs(true_hi), lo, hi)
+    return lo if abs(true_lo) < abs(true_hi) else hi
+
+
+@_jit
+def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float, float, float]) -> None:
+    """Keep the current forces and the peak F_L, F_k of jumper j."""
+    current[j, 0], current[j, 1], current[j, 2] = forces
+    summary[j, S_PEAK_FL] = max(summary[j, S_PEAK_FL], forces[0])
+    summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], forces[1])
+
+
+@_jit
+def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: np.ndarray,
+            wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> None:
+    """Store an event: time, phase entered, position and velocity (ground) just before the transition."""
+    w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn)
+    v = math.sqrt(s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2)
+    e = events[j, slot]
+    e[E_TIME], e[E_PHASE] = t, phase
+    e[E_X], e[E_Y], e[E_Z] = s[X], s[Y], s[Z]
+    e[E_VX], e[E_VY], e[E_VZ] = s[UX] + w_e, s[UY] + w_n, s[UZ]
+    e[E_SPEED], e[E_PATH] = v, math.asin(max(-1.0, min(1.0, s[UZ] / v))) if v > 0.0 else 0.0
+
+
+@_jit
+def place_at_exit(s: np.ndarray, p: np.ndarray, t: float) -> None:
+    """State of a jumper leaving the aircraft at time t: at its door, at the aircraft's airspeed."""
+    s[:] = 0.0
+    s[X] = p[P_X0] + p[P_GX] * t
+    s[Y] = p[P_Y0] + p[P_GY] * t
+    s[Z] = p[P_Z0]
+    s[UX], s[UY] = p[P_UX0], p[P_UY0]
+    s[VB] = math.sqrt(p[P_UX0] ** 2 + p[P_UY0] ** 2)
+
+
+@_jit
+def _step_ticks(phase: int, t: float, tfi: float, medium: int, coarse: int, settle: float) -> int:
+    """Step length in fine ticks: deploying 1, inflating or settling `medium`, steady descent `coarse`."""
+    if phase == DEPLOYING:
+        return 1
+    if phase == INFLATING or t < tfi + settle:
+        return medium
+    return coarse
+
+
+@_jit
+def _transition(j: int, phase: int, landing: bool, t: float, s: np.ndarray, p: np.ndarray, summary: np.ndarray,
+                events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> int:
+    """Apply the event just reached at time t (s) to jumper j; returns the new phase."""
+    if landing:
+        _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn)
+        s[Z] = 0.0
+        summary[j, S_TLAND] = t
+        summary[j, S_VLAND] = events[j, EV_LANDED, E_SPEED]
+        summary[j, S_XLAND], summary[j, S_YLAND] = s[X], s[Y]
+        return LANDED
+    if phase == DEPLOYING:  # line stretch: the lines snap taut, momentum is conserved
+        _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn)
+        s[ELL] = p[P_LENGTH]
+        v = events[j, EV_STRETCH, E_SPEED]
+        m_front = p[P_JUMPER_MASS] + p[P_CANOPY_MASS]
+        v_new = _merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
+        f = v_new / v
+        s[UX], s[UY], s[UZ] = s[UX] * f, s[UY] * f, s[UZ] * f
+        s[VB] = v_new
+        s[S] = 0.0
+        summary[j, S_T2], summary[j, S_V2] = t, v_new
+        return INFLATING
+    # full inflation at S = S_m: steady canopy from here on
+    s[S] = p[P_SM]
+    _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn)
+    summary[j, S_TFI], summary[j, S_VFI] = t, events[j, EV_INFLATED, E_SPEED]
+    return DESCENDING
+
+
+@_jit
+def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
+                   params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
+                   medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
+                   current: np.ndarray, status: np.ndarray) -> None:
+    """Bring jumper j to fine tick `target` on its own step schedule, locating its events."""
+    s, p = state[j], params[j]
+    work = np.empty((8, N_STATE))
+    x1, trial = work[5], work[6]
+    tick = ticks[j]
+    ph = phase[j]
+    while tick < target and ph != LANDED and status[j] == OK:
+        t0 = tick * dt
+        if ph == ABOARD:
+            te = p[P_EXIT_TIME]
+            exit_tick = int(math.floor((te + EXIT_TOL) / dt))
+            if exit_tick >= target:
+                break
+            if te - exit_tick * dt <= EXIT_TOL:
+                te = exit_tick * dt
+            place_at_exit(s, p, te)
+            ph = INFLATING if p[P_INFLATE_AT_EXIT] > 0.5 else DEPLOYING
+            _record(events, j, EV_EXIT, ph, te, s, wz, we, wn)
+            summary[j, S_EXIT] = te
+            if ph == INFLATING:
+                summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
+            tick, t0 = exit_tick, te
+        k = _step_ticks(ph, t0, summary[j, S_TFI], medium, coarse, settle)
+        end = min((tick // k + 1) * k, target)
+        t1 = end * dt
+        for _ in range(8):  # at most stretch, inflation, landing in one step
+            h = t1 - t0
+            forces = rk4(s, ph, p, h, wz, we, wn, x1, work)
+            _peaks(summary, current, j, forces)
+            g_ev = event_function(x1, ph, p)
+            g_land = -x1[Z]
+            if g_ev < 0.0 and g_land < 0.0:
+                s[:] = x1
+                t0 = t1
+            else:
+                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn, trial, work) if g_ev >= 0.0 else np.inf
+                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn, trial, work) if g_land >= 0.0 else np.inf
+                landing = h_land <= h_ev
+                h_star = h_land if landing else h_ev
+                rk4(s, ph, p, h_star, wz, we, wn, x1, work)
+                s[:] = x1
+                _peaks(summary, current, j, rhs(s, ph, p, wz, we, wn, work[7]))  # the forces at the event
+                t0 = t0 + h_star
+                ph = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn)
+            for i in range(N_STATE):
+                if not math.isfinite(s[i]):
+                    status[j] = NON_FINITE
+            if ph == LANDED or status[j] != OK or t0 >= t1 - 1e-12:
+                break
+        tick = end
+    if ph == LANDED:
+        current[j, 0] = current[j, 1] = current[j, 2] = 0.0
+    elif ph == ABOARD:
+        tick = target
+        s[X] = p[P_X0] + p[P_GX] * tick * dt
+        s[Y] = p[P_Y0] + p[P_GY] * tick * dt
+        s[Z] = p[P_Z0]
+    ticks[j] = max(tick, target) if ph == LANDED else tick
+    phase[j] = ph
+
+
+@_jit
+def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
+                   wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
+                   settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
+                   status: np.ndarray) -> None:
+    """Every jumper to fine tick `target`, one after another (small sticks: no thread start-up)."""
+    for j in range(state.shape[0]):
+        advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                       summary, events, current, status)
+
+
+@numba.njit(cache=True, parallel=True)
+def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
+                     wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
+                     settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
+                     status: np.ndarray) -> None:
+    """Every jumper to fine tick `target`, spread over the cores (jumpers are independent)."""
+    for j in numba.prange(state.shape[0]):
+        advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                       summary, events, current, status)
+
+
+#: Sticks at least this large use the parallel driver.
+PARALLEL_FROM = 64

@@ -1,4 +1,7 @@
-"""Inflation and descent stages, paper Eq. 3-4: one body decelerated by the filling canopy."""
+"""Inflation and descent stages, paper Eq. 3-4: one body decelerated by the filling canopy.
+
+Plain arithmetic (numpy or compiled by ``dynamics``); call with keywords (see ``deployment``).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +10,7 @@ import numpy as np
 from para_sim_ros.physics.atmosphere import G0
 
 
-def inflation_acceleration_eq3(*, sin_theta: np.ndarray, v: np.ndarray, mass: np.ndarray,
+def inflation_acceleration_eq3(sin_theta: np.ndarray, v: np.ndarray, mass: np.ndarray,
                                m_f: np.ndarray, dmf_ds: np.ndarray, q_w: np.ndarray,
                                q_s: np.ndarray) -> np.ndarray:
     """dv/dt = v·dv/dS, m/s², from Eq. 3 with Eq. 4 substituted.
@@ -19,7 +22,7 @@ def inflation_acceleration_eq3(*, sin_theta: np.ndarray, v: np.ndarray, mass: np
     return (-mass * G0 * sin_theta - q_w - q_s - v**2 * dmf_ds) / (mass + m_f)
 
 
-def opening_force_eq4(*, sin_theta: np.ndarray, v: np.ndarray, dv_dt: np.ndarray,
+def opening_force_eq4(sin_theta: np.ndarray, v: np.ndarray, dv_dt: np.ndarray,
                       canopy_mass: np.ndarray, m_f: np.ndarray, dmf_ds: np.ndarray,
                       q_s: np.ndarray) -> np.ndarray:
     """Dynamic load F_k, N, of Eq. 4: the riser force between canopy and jumper.

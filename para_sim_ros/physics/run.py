@@ -1,23 +1,56 @@
-"""Offline runs: integrate a stick to the ground and keep its trajectories."""
+"""Offline runs: fly a stick to the ground, sampling it only for the callers that ask.
+
+``simulate`` advances the engine sample by sample on a global grid (every medium step
+while anyone exits, deploys, inflates or settles, every coarse step otherwise; both are
+multiples of the jumpers' own steps, so sampling never changes a result). Each sample
+goes to the observers (the streaming pair analysis) and, if asked, into a Trajectory:
+memory is O(N) without it, O(N × samples) with it.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
-from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.dynamics import LANDED
 from para_sim_ros.physics.engine import Engine, Event, Summary
 from para_sim_ros.physics.systems import System
 
 
+def hermite(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray,
+            vb: np.ndarray) -> np.ndarray:
+    """Cubic Hermite position at t between (ta, pa, va) and (tb, pb, vb) (s, m, m/s)."""
+    h = tb - ta
+    if h <= 0.0:
+        return pa.copy()
+    s = (t - ta) / h
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    return h00 * pa + h10 * h * va + h01 * pb + h11 * h * vb
+
+
+def position_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float,
+                     pb: np.ndarray, vb: np.ndarray, events: Sequence[Event]) -> np.ndarray:
+    """Jumper j's position at t from the samples bracketing it; its events inside are exact samples."""
+    for ev in events:
+        if ev.jumper == j and ta < ev.time < tb:
+            if t <= ev.time:
+                tb, pb, vb = ev.time, np.array(ev.position), np.array(ev.velocity)
+            else:
+                ta, pa, va = ev.time, np.array(ev.position), np.array(ev.velocity)
+    return hermite(t, ta, pa, va, tb, pb, vb)
+
+
 @dataclass(frozen=True)
 class Trajectory:
-    """Samples of every jumper on the engine's step grid (n samples × N jumpers).
+    """Samples of every jumper (n samples × N jumpers) on the sampling grid.
 
-    t (s); x, y, z (m, map frame); vx, vz (m/s); speed (m/s); phase (Phase codes);
-    canopy_drag_area (CA)s (m²); events: the exact phase changes between samples.
+    t (s); x, y, z (m, map frame); vx, vy, vz (m/s, over the ground); speed (m/s,
+    air-relative); phase (Phase codes); canopy_drag_area (CA)s (m²); events: the exact
+    phase changes between samples.
     """
 
     t: np.ndarray
@@ -25,6 +58,7 @@ class Trajectory:
     y: np.ndarray
     z: np.ndarray
     vx: np.ndarray
+    vy: np.ndarray
     vz: np.ndarray
     speed: np.ndarray
     phase: np.ndarray
@@ -34,69 +68,105 @@ class Trajectory:
     def position_at(self, j: int, t: float) -> np.ndarray:
         """Jumper j's position (3,), m, at time t (s): cubic Hermite between samples."""
         k = int(np.clip(np.searchsorted(self.t, t) - 1, 0, self.t.size - 2))
-        ta, tb = self.t[k], self.t[k + 1]
-        pa = np.array([self.x[k, j], self.y[k, j], self.z[k, j]])
-        pb = np.array([self.x[k + 1, j], self.y[k + 1, j], self.z[k + 1, j]])
-        va = np.array([self.vx[k, j], 0.0, self.vz[k, j]])
-        vb = np.array([self.vx[k + 1, j], 0.0, self.vz[k + 1, j]])
-        for ev in self.events:  # an event inside the bracket is an exact sample
-            if ev.jumper == j and ta < ev.time < tb:
-                ve = ev.speed * np.array([np.cos(ev.path_angle), 0.0, np.sin(ev.path_angle)])
-                if t <= ev.time:
-                    tb, pb, vb = ev.time, np.array(ev.position), ve
-                else:
-                    ta, pa, va = ev.time, np.array(ev.position), ve
-        h = tb - ta
-        if h <= 0.0:
-            return pa
-        s = (t - ta) / h
-        h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-        h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-        return h00 * pa + h10 * h * va + h01 * pb + h11 * h * vb
+        if self.t.size < 2:
+            return np.array([self.x[0, j], self.y[0, j], self.z[0, j]])
+        a, b = k, k + 1
+        return position_between(
+            j, t, self.t[a], np.array([self.x[a, j], self.y[a, j], self.z[a, j]]),
+            np.array([self.vx[a, j], self.vy[a, j], self.vz[a, j]]), self.t[b],
+            np.array([self.x[b, j], self.y[b, j], self.z[b, j]]),
+            np.array([self.vx[b, j], self.vy[b, j], self.vz[b, j]]), self.events)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """The stick at one sample time.
+
+    t (s); position and velocity over the ground (N, 3), m and m/s; phase (N,); events: the
+    phase changes since the previous sample.
+    """
+
+    t: float
+    position: np.ndarray
+    velocity: np.ndarray
+    phase: np.ndarray
+    events: tuple[Event, ...]
+
+
+class Observer(Protocol):
+    """Anything that consumes samples in time order (the streaming pair analysis)."""
+
+    def update(self, sample: Sample) -> None:
+        """Take the next sample."""
 
 
 @dataclass(frozen=True)
 class Run:
-    """A finished offline run: the systems, their results and trajectories."""
+    """A finished offline run: the systems, their results, events and (if asked) trajectories."""
 
     systems: tuple[System, ...]
     summary: Summary
-    trajectory: Trajectory
+    trajectory: Trajectory | None
+    events: tuple[Event, ...] = ()
+
+
+class _Recorder:
+    """Keeps every sample: the Trajectory of a run."""
+
+    def __init__(self) -> None:
+        self.cols: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "p", "v", "speed", "phase", "ca")}
+
+    def add(self, s: Sample, engine: Engine) -> None:
+        c = self.cols
+        c["t"].append(np.array(s.t))
+        c["p"].append(s.position)
+        c["v"].append(s.velocity)
+        c["speed"].append(engine.speed())
+        c["phase"].append(s.phase)
+        c["ca"].append(engine.canopy_drag_area.copy())
+
+    def trajectory(self, events: Sequence[Event]) -> Trajectory:
+        c = self.cols
+        p, v = np.array(c["p"]), np.array(c["v"])
+        return Trajectory(t=np.array(c["t"]), x=p[:, :, 0], y=p[:, :, 1], z=p[:, :, 2], vx=v[:, :, 0],
+                          vy=v[:, :, 1], vz=v[:, :, 2], speed=np.array(c["speed"]), phase=np.array(c["phase"]),
+                          canopy_drag_area=np.array(c["ca"]), events=tuple(events))
 
 
 def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.1,
-             t_max: float = 36_000.0, progress: Callable[[float, float], None] | None = None) -> Run:
-    """Integrate every system from t = 0 until all have landed (or t_max, s); sample each step.
+             t_max: float = 36_000.0, progress: Callable[[float, float], None] | None = None,
+             trajectory: bool = True, observers: Sequence[Observer] = ()) -> Run:
+    """Fly every system from t = 0 until all have landed (or t_max, s), sampling as asked.
 
-    progress, if given, is called now and then with (sim time s, fraction landed).
+    trajectory: keep every sample (plots, playback-style analysis); observers: each sample is
+    passed to their ``update``; progress, if given, is called now and then with (sim time s,
+    fraction landed). Without trajectory or observers the engine runs to the end in one call.
     """
     engine = Engine(systems, dt=dt, dt_descent=dt_descent)
-    cols: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "x", "y", "z", "vx", "vz", "speed", "phase", "ca")}
-
-    def sample(e: Engine) -> None:
-        vel = e.velocity()
-        cols["t"].append(np.array(e.t))
-        cols["x"].append(e.x[0].copy())
-        cols["y"].append(e.x[1].copy())
-        cols["z"].append(e.x[2].copy())
-        cols["vx"].append(vel[0])
-        cols["vz"].append(vel[2])
-        cols["speed"].append(e.speed())
-        cols["phase"].append(e.phase.copy())
-        cols["ca"].append(e.canopy_drag_area.copy())
-
-    def on_step(e: Engine) -> None:
-        sample(e)
-        if progress is not None and e.tick % 1000 == 0:
-            progress(e.t, float(np.mean(e.phase == Phase.LANDED)))
-
-    sample(engine)
-    engine.run(t_max=t_max, on_step=on_step)
+    if not trajectory and not observers:
+        engine.run(t_max=t_max)
+        if progress is not None:
+            progress(engine.t, float(np.mean(engine.phase == LANDED)))
+        return Run(tuple(systems), engine.summary, None, tuple(engine.events))
+    keep = _Recorder() if trajectory else None
+    limit = round(t_max / dt)
+    fine, coarse = engine.medium_ticks, engine.coarse_ticks
+    new: list[Event] = engine.advance_to(0.0)
+    count = 0
+    while True:
+        s = Sample(engine.t, engine.position().T, engine.velocity().T, engine.phase.copy(), tuple(new))
+        for obs in observers:
+            obs.update(s)
+        if keep is not None:
+            keep.add(s, engine)
+        if engine.done or engine.tick >= limit:
+            break
+        step = fine if engine.busy(coarse * dt) else coarse
+        count += 1
+        if progress is not None and count % 1000 == 0:
+            progress(engine.t, float(np.mean(engine.phase == LANDED)))
+        new = engine.advance_to(min((engine.tick // step + 1) * step, limit) * dt)
     if progress is not None:
-        progress(engine.t, float(np.mean(engine.phase == Phase.LANDED)))
-    traj = Trajectory(
-        t=np.array(cols["t"]), x=np.array(cols["x"]), y=np.array(cols["y"]), z=np.array(cols["z"]),
-        vx=np.array(cols["vx"]), vz=np.array(cols["vz"]), speed=np.array(cols["speed"]),
-        phase=np.array(cols["phase"]), canopy_drag_area=np.array(cols["ca"]), events=tuple(engine.events),
-    )
-    return Run(tuple(systems), engine.summary, traj)
+        progress(engine.t, float(np.mean(engine.phase == LANDED)))
+    events = tuple(engine.events)
+    return Run(tuple(systems), engine.summary, keep.trajectory(events) if keep else None, events)

@@ -18,7 +18,8 @@ class System:
     parachute: its Parachute; jumper_drag_area (CA)w, m²; exit_time t_k, s from the
     first exit; lateral_offset y_k, m (REP 103: +y left of track); speed V, m/s;
     altitude h, m above the drop zone; elevation of the drop zone, m above MSL;
-    start_phase ``deploying`` (exit at the aircraft) or ``inflating`` (at line stretch).
+    start_phase ``deploying`` (exit at the aircraft) or ``inflating`` (at line stretch);
+    heading: the aircraft's track, degrees true (90 = east = +x of the REP 103 ENU frame).
     """
 
     id: str
@@ -31,6 +32,7 @@ class System:
     altitude: float
     elevation: float = 0.0
     start_phase: str = "deploying"
+    heading: float = 90.0
 
 
 @dataclass(frozen=True)
@@ -59,6 +61,7 @@ class SystemArrays:
     altitude: np.ndarray      # m above the drop zone
     elevation: np.ndarray     # m above MSL
     inflate_at_exit: np.ndarray  # bool: start at line stretch
+    heading: np.ndarray       # track, rad from north, clockwise
 
     @classmethod
     def from_systems(cls, systems: Sequence[System]) -> SystemArrays:
@@ -93,7 +96,32 @@ class SystemArrays:
             altitude=col(lambda s: s.altitude),
             elevation=col(lambda s: s.elevation),
             inflate_at_exit=np.array([s.start_phase == "inflating" for s in systems], dtype=bool),
+            heading=np.radians(col(lambda s: s.heading)),
         )
+
+    def track(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit vectors (E, N components, each (2, N)) along the track and to its left."""
+        along = np.vstack([np.sin(self.heading), np.cos(self.heading)])
+        along[np.abs(along) < 1e-12] = 0.0  # 90° is exactly east, not 6e-17 north
+        return along, np.vstack([-along[1], along[0]])
+
+    def matrix(self) -> np.ndarray:
+        """The (N, N_PARAM) parameter rows the compiled kernel reads (columns: dynamics.P_*)."""
+        from para_sim_ros.physics import dynamics as d
+
+        along, left = self.track()
+        m = np.zeros((self.mass.size, d.N_PARAM))
+        cols = {d.P_MASS: self.mass, d.P_JUMPER_MASS: self.jumper_mass, d.P_CANOPY_MASS: self.canopy_mass,
+                d.P_PILOT_MASS: self.pilot_mass, d.P_CA_W: self.ca_w, d.P_CA_YS: self.ca_ys, d.P_CA0: self.ca0,
+                d.P_D0: self.d0, d.P_LENGTH: self.length, d.P_F_LD: self.f_ld, d.P_S1: self.s1, d.P_SM: self.sm,
+                d.P_K1: self.k1, d.P_BETA: self.beta, d.P_KA: self.k_a, d.P_DP_RATIO: self.dp_ratio,
+                d.P_EXIT_TIME: self.exit_time, d.P_X0: self.y0 * left[0], d.P_Y0: self.y0 * left[1],
+                d.P_Z0: self.altitude, d.P_GX: self.speed * along[0], d.P_GY: self.speed * along[1],
+                d.P_UX0: self.speed * along[0], d.P_UY0: self.speed * along[1], d.P_ELEVATION: self.elevation,
+                d.P_INFLATE_AT_EXIT: self.inflate_at_exit.astype(float)}
+        for c, v in cols.items():
+            m[:, c] = v
+        return m
 
     def take(self, idx: np.ndarray) -> SystemArrays:
         """The same constants for a subset of jumpers."""

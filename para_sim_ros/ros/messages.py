@@ -33,21 +33,24 @@ def header(t: float) -> Header:
     return Header(stamp=stamp(t), frame_id=FRAME)
 
 
-def path_orientation(path_angle: float) -> Quaternion:
-    """Orientation whose x axis points along the flight path (pitch -θ about y, REP 103)."""
-    half = -0.5 * path_angle
-    return Quaternion(x=0.0, y=math.sin(half), z=0.0, w=math.cos(half))
+def path_orientation(direction: Sequence[float]) -> Quaternion:
+    """Orientation whose x axis points along the unit direction: yaw ψ about z, then pitch -θ about y (REP 103)."""
+    dx, dy, dz = (float(c) for c in direction)
+    yaw = 0.5 * math.atan2(dy, dx)
+    pitch = -0.5 * math.asin(max(-1.0, min(1.0, dz)))
+    sz, cz, sy, cy = math.sin(yaw), math.cos(yaw), math.sin(pitch), math.cos(pitch)
+    return Quaternion(x=-sz * sy, y=cz * sy, z=sz * cy, w=cz * cy)
 
 
-def pose(position: Sequence[float], path_angle: float) -> Pose:
-    """A Pose at position (m) oriented along the flight path."""
+def pose(position: Sequence[float], direction: Sequence[float]) -> Pose:
+    """A Pose at position (m) oriented along the flight-path direction (unit vector)."""
     return Pose(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),
-                orientation=path_orientation(path_angle))
+                orientation=path_orientation(direction))
 
 
-def pose_stamped(t: float, position: Sequence[float], path_angle: float) -> PoseStamped:
+def pose_stamped(t: float, position: Sequence[float], direction: Sequence[float]) -> PoseStamped:
     """A PoseStamped in `map` at sim time t."""
-    return PoseStamped(header=header(t), pose=pose(position, path_angle))
+    return PoseStamped(header=header(t), pose=pose(position, direction))
 
 
 def twist_stamped(t: float, velocity: Sequence[float]) -> TwistStamped:

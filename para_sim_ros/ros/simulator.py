@@ -172,6 +172,7 @@ class Simulator(Node):
             messages.status(DiagnosticStatus.OK, f"airdrop/{self.ids[ev.jumper]}/phase", ev.phase.label,
                             jumper=self.ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
                             x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
+                            vx=repr(ev.velocity[0]), vy=repr(ev.velocity[1]), vz=repr(ev.velocity[2]),
                             speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
 
     def _send_phase(self, k: int, label: str) -> None:
@@ -188,13 +189,13 @@ class Simulator(Node):
     def _publish(self) -> None:
         """Publish poses, twists, phases, the PoseArray, markers and /clock at the engine's time."""
         e, t = self.engine, self.engine.t
-        pos, vel, th = e.position(), e.velocity(), e.path_angle()
+        pos, vel, direction = e.position(), e.velocity(), e.path_direction()
         canopy, diameter = e.canopy_position(), e.canopy_diameter()
         self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
         array = PoseArray(header=messages.header(t))
         markers = MarkerArray()
         for k in range(len(self.ids)):
-            msg = messages.pose_stamped(t, pos[:, k], th[k])
+            msg = messages.pose_stamped(t, pos[:, k], direction[:, k])
             self._send(self.pose_pubs[k], msg)
             self._send(self.twist_pubs[k], messages.twist_stamped(t, vel[:, k]))
             array.poses.append(msg.pose)

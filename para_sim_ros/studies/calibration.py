@@ -21,7 +21,7 @@ def full_inflation_speed(scenario: Scenario, *, fill_constant: float | None = No
     engine = Engine(build_stick(scenario, parachutes=[chute] * len(scenario.masses)),
                     dt=scenario.dt, dt_descent=scenario.dt_descent)
     while engine.phase[0] < Phase.DESCENDING:
-        engine.step()
+        engine.advance_to(engine.t + 1.0)
     return float(engine.summary.full_inflation_speed[0]), float(engine.summary.full_inflation_time[0])
 
 

@@ -32,6 +32,7 @@ demo: $(STAMP)
 	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick.mcap --out $(OUT)/analysis
 
 bench: $(STAMP)
+	$(PY) -m pip install --quiet --no-deps --force-reinstall .
 	$(PY) bench/bench_engine.py
 
 lint: $(STAMP)

@@ -148,12 +148,23 @@ def simulator_cpu(n: int, *, ticks: int = 150) -> dict[str, float]:
 
 
 def rocketpy_flight() -> tuple[float | None, str]:
-    """RocketPy's Flight for the nearest case it models (95 kg point mass, 90 m² canopy), s; or why not."""
+    """RocketPy's Flight for the nearest case it models (95 kg point mass, 90 m² canopy), s; or why not.
+
+    Runs in this interpreter if rocketpy imports, else in $ROCKETPY_PYTHON (a venv with rocketpy) if set.
+    """
     try:
-        import rocketpy  # noqa: F401
+        from rocketpy_baseline import rocketpy_flight_time
+
+        seconds, info = rocketpy_flight_time()
+        return seconds, info["note"]
     except ImportError:
-        return None, "RocketPy is not installed (optional: pip install rocketpy==1.13.0); not measured"
-    return None, "RocketPy is installed but has no point-mass case here; not measured"
+        other = os.environ.get("ROCKETPY_PYTHON")
+        if not other:
+            return None, ("RocketPy is not installed (optional: pip install rocketpy==1.13.0, or set "
+                          "ROCKETPY_PYTHON to a venv's python that has it); not measured")
+        out = subprocess.run([other, str(HERE / "rocketpy_baseline.py")], capture_output=True, text=True, check=True)
+        info = json.loads(out.stdout.strip().splitlines()[-1])
+        return info["seconds"], f"{info['note']} (RocketPy {info['rocketpy_version']}, in {other})"
 
 
 def main() -> None:
@@ -207,7 +218,11 @@ def main() -> None:
     ivp = median_time(lambda: reference_jump(system), repeat=3)
     row("baseline: scipy solve_ivp DOP853 (rtol 1e-10) with events, 1 jump", 1e3 * ivp, "ms")
     rp, rp_note = rocketpy_flight()
-    print(f"baseline: RocketPy Flight: {rp_note}")
+    if rp is None:
+        print(f"baseline: RocketPy Flight: {rp_note}")
+    else:
+        row("baseline: RocketPy Flight, nearest case (1 descent)", 1e3 * rp, "ms")
+        row("ratio: RocketPy Flight / engine jump (time)", rp / one, "x")
     row("ratio: engine / numpy batch throughput at 10,000", rates[10_000] / (10_000 / np10k), "x", ">= 5 x")
     row("ratio: solve_ivp jump / engine jump (time)", ivp / one, "x")
 

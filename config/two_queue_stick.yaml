@@ -30,7 +30,7 @@
       drag_area: 0.5
     physics:
       dt: 0.001
-      dt_descent: 0.1
+      dt_descent: 0.5
       start_phase: deploying
     publish_rate_hz: 100.0   # Hz
     real_time_factor: 10.0   # 10 × real time at 100 Hz: 0.1 s of sim per tick

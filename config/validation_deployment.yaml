@@ -28,8 +28,8 @@
     jumper:
       drag_area: 0.5        # m², (CA)w: derived from the ≈ 54 m/s belly-to-earth terminal speed of an 80 kg skydiver (0.44 m²) plus equipment
     physics:
-      dt: 0.001             # s, RK4 step while deploying (5 × while inflating)
-      dt_descent: 0.1       # s, RK4 step in steady descent
+      dt: 0.001             # s, RK4 step while deploying (10 × while inflating and settling)
+      dt_descent: 0.5       # s, RK4 step in steady descent (the kernel shortens it where a jumper relaxes faster)
       start_phase: deploying
     publish_rate_hz: 50.0
     real_time_factor: 1.0

@@ -47,10 +47,13 @@ def test_critical_distance_is_the_distance_at_the_followers_line_stretch(stick_r
     sc, run = stick_run
     t2, d = critical_distance(run, leader=0, follower=1)
     assert t2 == pytest.approx(run.summary.line_stretch_time[1])
-    # Hermite interpolation agrees with the nearest grid sample to well below a cm.
-    k = int(np.argmin(np.abs(run.trajectory.t - t2)))
-    sep = separations(run, np.array([[0, 1]]))[k, 0]
-    assert d == pytest.approx(sep, abs=0.1)
+    # Hermite interpolation agrees with the nearest sample carried to t2 at its relative velocity
+    # (error a·δt² ≈ 30 m/s² × (10 ms)² = 3 mm).
+    tr = run.trajectory
+    k = int(np.argmin(np.abs(tr.t - t2)))
+    rel_p = np.array([tr.x[k, 0] - tr.x[k, 1], tr.y[k, 0] - tr.y[k, 1], tr.z[k, 0] - tr.z[k, 1]])
+    rel_v = np.array([tr.vx[k, 0] - tr.vx[k, 1], tr.vy[k, 0] - tr.vy[k, 1], tr.vz[k, 0] - tr.vz[k, 1]])
+    assert d == pytest.approx(np.linalg.norm(rel_p + rel_v * (t2 - tr.t[k])), abs=0.01)
     follower_at = run.trajectory.position_at(1, t2)
     assert follower_at[1] == pytest.approx(-1.25)
 

@@ -50,7 +50,7 @@ def added_mass_slope(ca: np.ndarray, rho: np.ndarray, ca0: np.ndarray, d0: np.nd
                      dp_ratio: np.ndarray, k_a: np.ndarray) -> np.ndarray:
     """dm_f/d(CA), kg/m², the derivative of ``added_mass`` (m_f ∝ ca^1.5)."""
     r0 = 0.5 * dp_ratio * d0
-    return 1.5 * k_a * rho * (2.0 / 3.0) * np.pi * r0**3 * np.sqrt(np.maximum(ca, 0.0)) / ca0**1.5
+    return 1.5 * k_a * rho * (2.0 / 3.0) * np.pi * r0**3 * np.sqrt(np.maximum(ca, 0.0)) / (ca0 * np.sqrt(ca0))
 
 
 def deployed_mass(ell: np.ndarray, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:

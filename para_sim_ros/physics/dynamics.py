@@ -10,7 +10,7 @@ jumper's position in the world frame and its velocity relative to the air, so dr
 acts on the air-relative velocity and wind is a table lookup (calm: an empty table).
 
 Layouts (column constants below): state (N, N_STATE), parameters (N, N_PARAM), summary
-(N, N_SUMMARY), events (N, 4 slots, N_EVENT), current forces (N, 3).
+(N, N_SUMMARY), events (N, 4 slots, N_EVENT), current forces (N, N_CURRENT).
 """
 
 from __future__ import annotations
@@ -60,8 +60,20 @@ N_SUMMARY = 11
 EV_EXIT, EV_STRETCH, EV_INFLATED, EV_LANDED = range(4)
 E_TIME, E_PHASE, E_X, E_Y, E_Z, E_VX, E_VY, E_VZ, E_SPEED, E_PATH = range(10)
 N_EVENT = 10
-#: Status codes per jumper.
-OK, NON_FINITE = 0, 1
+#: Columns of the current-force array: F_L (N), F_k (N), (CA)s (m²), then the last two
+#: step-start (time s, F_k N) pairs for the peak refinement.
+C_FL, C_FK, C_CA, C_T1, C_F1, C_T2, C_F2 = range(7)
+N_CURRENT = 7
+#: Steady descent takes the coarse step only while coarse step × the jumper's fastest rate
+#: (speed relaxation 2gM/((M+m_f)v), path turning g/v near the vertical) stays below this;
+#: else the medium or fine step. RK4's stability limit on a decaying mode is 2.785; in
+#: steady descent the modes are barely excited, and 2 is converged to 1e-5 m on landing
+#: (test_engine, test_reference).
+COARSE_STABILITY = 2.0
+#: Status codes per jumper: fine; a state that stopped being finite; a speed that no drag
+#: law allows (air-relative kinetic energy above twice the exit's plus the height fallen:
+#: drag only removes energy, so only a step too long for the system gets there).
+OK, NON_FINITE, IMPLAUSIBLE = 0, 1, 2
 
 #: Root-finding tolerance on an event function (m), and the iteration cap.
 EVENT_TOL = 1e-10
@@ -70,7 +82,7 @@ EVENT_ITERATIONS = 40
 #: 1.2 s tick, not 2e-16 s after it; ROS stamps carry whole nanoseconds).
 EXIT_TOL = 1e-9
 
-_jit = numba.njit(cache=True)
+_jit = numba.njit(cache=True, error_model="numpy")
 # The paper's equations, compiled from their plain sources (one source of each equation).
 _density = _jit(atmosphere.density)
 _filling_drag_area = _jit(canopy.filling_drag_area)
@@ -84,6 +96,23 @@ _deployment_accelerations_eq1 = _jit(deployment.deployment_accelerations_eq1)
 _merge_at_line_stretch = _jit(deployment.merge_at_line_stretch)
 _inflation_acceleration_eq3 = _jit(inflation.inflation_acceleration_eq3)
 _opening_force_eq4 = _jit(inflation.opening_force_eq4)
+
+
+#: The ISA density tabulated once from atmosphere.density every DENSITY_STEP m over the model's
+#: range: linear interpolation is within 2e-9 (relative) of the closed form (test_atmosphere)
+#: and saves its power function (a quarter of an RHS evaluation).
+DENSITY_STEP = 1.0
+_DENSITY_TABLE = atmosphere.density(atmosphere.MIN_ALTITUDE + DENSITY_STEP * np.arange(
+    int((atmosphere.MAX_ALTITUDE - atmosphere.MIN_ALTITUDE) / DENSITY_STEP) + 2))
+
+
+@_jit
+def _density(altitude_msl: float) -> float:
+    """ISA density, kg/m³, at an altitude above MSL (m): the tabulated closed form, linearly interpolated."""
+    x = (altitude_msl - atmosphere.MIN_ALTITUDE) / DENSITY_STEP
+    i = min(max(int(x), 0), _DENSITY_TABLE.size - 2)
+    f = x - i
+    return _DENSITY_TABLE[i] + f * (_DENSITY_TABLE[i + 1] - _DENSITY_TABLE[i])
 
 
 @_jit
@@ -107,10 +136,21 @@ def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[f
     return we[i] + f * (we[i + 1] - we[i]), wn[i] + f * (wn[i + 1] - wn[i]), de, dn
 
 
+#: A jumper's state as the kernel carries it: a tuple of N_STATE floats (in registers, not memory).
+State = tuple
+
+
 @_jit
-def rhs(s: np.ndarray, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
-        d: np.ndarray) -> tuple[float, float, float]:
-    """Time derivatives of one airborne jumper's state into d; returns (F_L, F_k, (CA)s) (N, N, m²).
+def _axpy(s: State, h: float, k: State) -> State:
+    """The 9-tuple s + h·k."""
+    return (s[0] + h * k[0], s[1] + h * k[1], s[2] + h * k[2], s[3] + h * k[3], s[4] + h * k[4],
+            s[5] + h * k[5], s[6] + h * k[6], s[7] + h * k[7], s[8] + h * k[8])
+
+
+@_jit
+def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
+        wn: np.ndarray) -> tuple[State, float, float, float]:
+    """Time derivatives of one airborne jumper's state, and (F_L, F_k, (CA)s) (N, N, m²).
 
     Along the air-relative path ê = u/|u| the speed obeys Eq. 1 (deploying) or Eq. 3 with
     Eq. 4 substituted (inflating, descending); across it gravity turns the path,
@@ -141,9 +181,7 @@ def rhs(s: np.ndarray, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray
             f_l=f_l, f_ld=p[P_F_LD], m_front=m_front, m_back=m_back, v_rel=v_rel)
         turn = v * p[P_MASS] / (m_front * v + m_back * vb)  # v / (Σm·v/Σm)
         tangential = a_w
-        d[VB] = a_b
-        d[ELL] = v_rel
-        d[S] = 0.0
+        d_vb, d_ell, d_s = a_b, v_rel, 0.0
     else:
         if phase == INFLATING:
             sd = s[S]
@@ -163,43 +201,39 @@ def rhs(s: np.ndarray, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray
         f_k = _opening_force_eq4(sin_theta=sin_t, v=v, dv_dt=tangential,
                                  canopy_mass=p[P_CANOPY_MASS] + p[P_PILOT_MASS], m_f=m_f, dmf_ds=dmf_ds, q_s=q_s)
         turn = 1.0
-        d[VB] = tangential
-        d[ELL] = 0.0
-        d[S] = v
-    shear = ex * dwe + ey * dwn
-    d[VB] -= shear * uz
-    d[X] = ux + w_e
-    d[Y] = uy + w_n
-    d[Z] = uz
+        d_vb, d_ell, d_s = tangential, 0.0, v
     g_t = G0 * ez  # g_⊥ = (0, 0, -g) + g·sinθ·ê
-    d[UX] = tangential * ex + turn * g_t * ex - dwe * uz
-    d[UY] = tangential * ey + turn * g_t * ey - dwn * uz
-    d[UZ] = tangential * ez + turn * (g_t * ez - G0)
-    return f_l, f_k, ca_s
+    d = (ux + w_e, uy + w_n, uz,
+         tangential * ex + turn * g_t * ex - dwe * uz,
+         tangential * ey + turn * g_t * ey - dwn * uz,
+         tangential * ez + turn * (g_t * ez - G0),
+         d_vb - (ex * dwe + ey * dwn) * uz, d_ell, d_s)
+    return d, f_l, f_k, ca_s
 
 
 @_jit
-def rk4(s: np.ndarray, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
-        out: np.ndarray, work: np.ndarray) -> tuple[float, float, float]:
-    """One classical RK4 step of length h (s) from s into out; returns the stage-1 forces."""
-    k1, k2, k3, k4, tmp = work[0], work[1], work[2], work[3], work[4]
-    forces = rhs(s, phase, p, wz, we, wn, k1)
-    for i in range(N_STATE):
-        tmp[i] = s[i] + 0.5 * h * k1[i]
-    rhs(tmp, phase, p, wz, we, wn, k2)
-    for i in range(N_STATE):
-        tmp[i] = s[i] + 0.5 * h * k2[i]
-    rhs(tmp, phase, p, wz, we, wn, k3)
-    for i in range(N_STATE):
-        tmp[i] = s[i] + h * k3[i]
-    rhs(tmp, phase, p, wz, we, wn, k4)
-    for i in range(N_STATE):
-        out[i] = s[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return forces
+def rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray,
+        wn: np.ndarray) -> tuple[State, tuple[float, float, float]]:
+    """One classical RK4 step of length h (s) from s; returns the new state and the stage-1 forces."""
+    k1, f_l, f_k, ca = rhs(s, phase, p, wz, we, wn)
+    k2 = rhs(_axpy(s, 0.5 * h, k1), phase, p, wz, we, wn)[0]
+    k3 = rhs(_axpy(s, 0.5 * h, k2), phase, p, wz, we, wn)[0]
+    k4 = rhs(_axpy(s, h, k3), phase, p, wz, we, wn)[0]
+    c = h / 6.0
+    out = (s[0] + c * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
+           s[1] + c * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
+           s[2] + c * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]),
+           s[3] + c * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]),
+           s[4] + c * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]),
+           s[5] + c * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]),
+           s[6] + c * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6]),
+           s[7] + c * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]),
+           s[8] + c * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8]))
+    return out, (f_l, f_k, ca)
 
 
 @_jit
-def event_function(s: np.ndarray, phase: int, p: np.ndarray) -> float:
+def event_function(s: State, phase: int, p: np.ndarray) -> float:
     """Phase-end function, negative before the event: ℓ - L0 deploying, S - S_m inflating."""
     if phase == DEPLOYING:
         return s[ELL] - p[P_LENGTH]
@@ -209,14 +243,14 @@ def event_function(s: np.ndarray, phase: int, p: np.ndarray) -> float:
 
 
 @_jit
-def _event_value(s: np.ndarray, phase: int, p: np.ndarray, landing: bool) -> float:
+def _event_value(s: State, phase: int, p: np.ndarray, landing: bool) -> float:
     """The phase-end function, or the landing function -z."""
     return -s[Z] if landing else event_function(s, phase, p)
 
 
 @_jit
-def locate(s0: np.ndarray, phase: int, p: np.ndarray, h: float, g1: float, landing: bool,
-           wz: np.ndarray, we: np.ndarray, wn: np.ndarray, trial: np.ndarray, work: np.ndarray) -> float:
+def locate(s0: State, phase: int, p: np.ndarray, h: float, g1: float, landing: bool,
+           wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> float:
     """Step length in (0, h] at which the event function of rk4(s0, h*) is zero (Illinois method).
 
     Returns the bracket end whose true |g| is smaller, so a root approached from one side
@@ -230,8 +264,7 @@ def locate(s0: np.ndarray, phase: int, p: np.ndarray, h: float, g1: float, landi
         mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
         if not (math.isfinite(mid) and lo < mid < hi):
             mid = 0.5 * (lo + hi)
-        rk4(s0, phase, p, mid, wz, we, wn, trial, work)
-        g_mid = _event_value(trial, phase, p, landing)
+        g_mid = _event_value(rk4(s0, phase, p, mid, wz, we, wn)[0], phase, p, landing)
         if g_mid >= 0.0:
             hi, g_hi, true_hi = mid, g_mid, g_mid
             if side == 1:
@@ -248,15 +281,36 @@ def locate(s0: np.ndarray, phase: int, p: np.ndarray, h: float, g1: float, landi
 
 
 @_jit
-def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float, float, float]) -> None:
-    """Keep the current forces and the peak F_L, F_k of jumper j."""
-    current[j, 0], current[j, 1], current[j, 2] = forces
+def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float, float, float], t: float,
+           smooth: bool) -> None:
+    """Keep the current forces and the peak F_L, F_k of jumper j (evaluated at time t, s).
+
+    F_k is evaluated at the start of every step; where the middle of the last three such
+    values is a local maximum, the peak is the vertex of the parabola through them (exact to
+    third order in the step), so the reported peak does not depend on the step. Events
+    (smooth=False) restart that history: F_k jumps where dm_f/dS does.
+    """
+    c = current[j]
+    c[C_FL], c[C_FK], c[C_CA] = forces
     summary[j, S_PEAK_FL] = max(summary[j, S_PEAK_FL], forces[0])
-    summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], forces[1])
+    f = forces[1]
+    summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], f)
+    if not smooth:
+        c[C_T1] = c[C_T2] = np.nan
+        return
+    t1, f1, t2, f2 = c[C_T1], c[C_F1], c[C_T2], c[C_F2]
+    if math.isfinite(t2) and f1 >= f2 and f1 >= f and t > t1 > t2:
+        d01 = (f1 - f2) / (t1 - t2)
+        a = ((f - f1) / (t - t1) - d01) / (t - t2)
+        if a < 0.0:
+            ts = 0.5 * (t2 + t1) - d01 / (2.0 * a)
+            if t2 <= ts <= t:
+                summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], f2 + d01 * (ts - t2) + a * (ts - t2) * (ts - t1))
+    c[C_T2], c[C_F2], c[C_T1], c[C_F1] = t1, f1, t, f
 
 
 @_jit
-def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: np.ndarray,
+def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: State,
             wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> None:
     """Store an event: time, phase entered, position and velocity (ground) just before the transition."""
     w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn)
@@ -269,54 +323,66 @@ def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: np.n
 
 
 @_jit
-def place_at_exit(s: np.ndarray, p: np.ndarray, t: float) -> None:
+def place_at_exit(p: np.ndarray, t: float) -> State:
     """State of a jumper leaving the aircraft at time t: at its door, at the aircraft's airspeed."""
-    s[:] = 0.0
-    s[X] = p[P_X0] + p[P_GX] * t
-    s[Y] = p[P_Y0] + p[P_GY] * t
-    s[Z] = p[P_Z0]
-    s[UX], s[UY] = p[P_UX0], p[P_UY0]
-    s[VB] = math.sqrt(p[P_UX0] ** 2 + p[P_UY0] ** 2)
+    return (p[P_X0] + p[P_GX] * t, p[P_Y0] + p[P_GY] * t, p[P_Z0], p[P_UX0], p[P_UY0], 0.0,
+            math.sqrt(p[P_UX0] ** 2 + p[P_UY0] ** 2), 0.0, 0.0)
 
 
 @_jit
-def _step_ticks(phase: int, t: float, tfi: float, medium: int, coarse: int, settle: float) -> int:
-    """Step length in fine ticks: deploying 1, inflating or settling `medium`, steady descent `coarse`."""
+def _step_ticks(phase: int, t: float, tfi: float, medium: int, coarse: int, settle: float, s: State,
+                p: np.ndarray, dt: float) -> int:
+    """Step length in fine ticks: deploying 1, inflating or settling `medium`, steady descent `coarse`.
+
+    The coarse (then medium) step is refused where it would exceed COARSE_STABILITY times the
+    jumper's relaxation rate (a light system under a large canopy relaxes in milliseconds).
+    """
     if phase == DEPLOYING:
         return 1
-    if phase == INFLATING or t < tfi + settle:
-        return medium
-    return coarse
+    v = math.sqrt(s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2)
+    rho = _density(s[Z] + p[P_ELEVATION])
+    m_f = _added_mass(p[P_CA0], rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+    rate = max(2.0 * G0 * p[P_MASS] / ((p[P_MASS] + m_f) * v), G0 / v)
+    k = medium if (phase == INFLATING or t < tfi + settle) else coarse
+    while k > 1 and k * dt * rate > COARSE_STABILITY:
+        k = medium if k > medium else 1
+    return k
 
 
 @_jit
-def _transition(j: int, phase: int, landing: bool, t: float, s: np.ndarray, p: np.ndarray, summary: np.ndarray,
-                events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> int:
-    """Apply the event just reached at time t (s) to jumper j; returns the new phase."""
+def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.ndarray, summary: np.ndarray,
+                events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[int, State]:
+    """Apply the event just reached at time t (s) to jumper j; returns the new phase and state."""
     if landing:
         _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn)
-        s[Z] = 0.0
         summary[j, S_TLAND] = t
         summary[j, S_VLAND] = events[j, EV_LANDED, E_SPEED]
         summary[j, S_XLAND], summary[j, S_YLAND] = s[X], s[Y]
-        return LANDED
+        return LANDED, (s[X], s[Y], 0.0, s[UX], s[UY], s[UZ], s[VB], s[ELL], s[S])
     if phase == DEPLOYING:  # line stretch: the lines snap taut, momentum is conserved
         _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn)
-        s[ELL] = p[P_LENGTH]
         v = events[j, EV_STRETCH, E_SPEED]
         m_front = p[P_JUMPER_MASS] + p[P_CANOPY_MASS]
         v_new = _merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
         f = v_new / v
-        s[UX], s[UY], s[UZ] = s[UX] * f, s[UY] * f, s[UZ] * f
-        s[VB] = v_new
-        s[S] = 0.0
         summary[j, S_T2], summary[j, S_V2] = t, v_new
-        return INFLATING
+        return INFLATING, (s[X], s[Y], s[Z], s[UX] * f, s[UY] * f, s[UZ] * f, v_new, p[P_LENGTH], 0.0)
     # full inflation at S = S_m: steady canopy from here on
-    s[S] = p[P_SM]
+    s = (s[X], s[Y], s[Z], s[UX], s[UY], s[UZ], s[VB], s[ELL], p[P_SM])
     _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn)
     summary[j, S_TFI], summary[j, S_VFI] = t, events[j, EV_INFLATED, E_SPEED]
-    return DESCENDING
+    return DESCENDING, s
+
+
+@_jit
+def _check(s: State, p: np.ndarray) -> int:
+    """OK, NON_FINITE or IMPLAUSIBLE (see the status codes) for a state just computed."""
+    for i in range(N_STATE):
+        if not math.isfinite(s[i]):
+            return NON_FINITE
+    v2 = s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2
+    budget = p[P_UX0] ** 2 + p[P_UY0] ** 2 + 2.0 * G0 * max(p[P_Z0] - s[Z], 0.0)
+    return IMPLAUSIBLE if v2 > 2.0 * budget + 100.0 else OK
 
 
 @_jit
@@ -325,9 +391,8 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
                    medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
                    current: np.ndarray, status: np.ndarray) -> None:
     """Bring jumper j to fine tick `target` on its own step schedule, locating its events."""
-    s, p = state[j], params[j]
-    work = np.empty((8, N_STATE))
-    x1, trial = work[5], work[6]
+    p, row = params[j], state[j]
+    s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
     tick = ticks[j]
     ph = phase[j]
     while tick < target and ph != LANDED and status[j] == OK:
@@ -339,48 +404,47 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
                 break
             if te - exit_tick * dt <= EXIT_TOL:
                 te = exit_tick * dt
-            place_at_exit(s, p, te)
+            s = place_at_exit(p, te)
             ph = INFLATING if p[P_INFLATE_AT_EXIT] > 0.5 else DEPLOYING
             _record(events, j, EV_EXIT, ph, te, s, wz, we, wn)
             summary[j, S_EXIT] = te
             if ph == INFLATING:
                 summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
             tick, t0 = exit_tick, te
-        k = _step_ticks(ph, t0, summary[j, S_TFI], medium, coarse, settle)
+        k = _step_ticks(ph, t0, summary[j, S_TFI], medium, coarse, settle, s, p, dt)
         end = min((tick // k + 1) * k, target)
         t1 = end * dt
         for _ in range(8):  # at most stretch, inflation, landing in one step
             h = t1 - t0
-            forces = rk4(s, ph, p, h, wz, we, wn, x1, work)
-            _peaks(summary, current, j, forces)
+            x1, forces = rk4(s, ph, p, h, wz, we, wn)
+            _peaks(summary, current, j, forces, t0, t0 == tick * dt)
             g_ev = event_function(x1, ph, p)
             g_land = -x1[Z]
             if g_ev < 0.0 and g_land < 0.0:
-                s[:] = x1
+                s = x1
                 t0 = t1
             else:
-                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn, trial, work) if g_ev >= 0.0 else np.inf
-                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn, trial, work) if g_land >= 0.0 else np.inf
+                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn) if g_ev >= 0.0 else np.inf
+                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn) if g_land >= 0.0 else np.inf
                 landing = h_land <= h_ev
                 h_star = h_land if landing else h_ev
-                rk4(s, ph, p, h_star, wz, we, wn, x1, work)
-                s[:] = x1
-                _peaks(summary, current, j, rhs(s, ph, p, wz, we, wn, work[7]))  # the forces at the event
+                s = rk4(s, ph, p, h_star, wz, we, wn)[0]
+                _, f_l, f_k, ca = rhs(s, ph, p, wz, we, wn)
+                _peaks(summary, current, j, (f_l, f_k, ca), t0 + h_star, False)  # the forces at the event
                 t0 = t0 + h_star
-                ph = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn)
-            for i in range(N_STATE):
-                if not math.isfinite(s[i]):
-                    status[j] = NON_FINITE
+                ph, s = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn)
+            status[j] = _check(s, p)
             if ph == LANDED or status[j] != OK or t0 >= t1 - 1e-12:
                 break
         tick = end
     if ph == LANDED:
-        current[j, 0] = current[j, 1] = current[j, 2] = 0.0
+        current[j, C_FL] = current[j, C_FK] = current[j, C_CA] = 0.0
     elif ph == ABOARD:
         tick = target
-        s[X] = p[P_X0] + p[P_GX] * tick * dt
-        s[Y] = p[P_Y0] + p[P_GY] * tick * dt
-        s[Z] = p[P_Z0]
+        s = (p[P_X0] + p[P_GX] * tick * dt, p[P_Y0] + p[P_GY] * tick * dt, p[P_Z0], s[3], s[4], s[5], s[6],
+             s[7], s[8])
+    for i in range(N_STATE):
+        row[i] = s[i]
     ticks[j] = max(tick, target) if ph == LANDED else tick
     phase[j] = ph
 

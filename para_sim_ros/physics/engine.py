@@ -21,7 +21,7 @@ from para_sim_ros.physics.systems import System, SystemArrays
 #: Inflation and the post-opening transient are stepped at this multiple of physics.dt:
 #: their time scale (~0.1 s) is 100 times the deployment's snatch (engineering choice,
 #: checked by the step-halving and reference tests).
-INFLATION_STEP_FACTOR = 5
+INFLATION_STEP_FACTOR = 20
 #: Time after full inflation during which the medium step is kept, s. The post-opening
 #: transient decays with tau = v_t/g ≈ 0.6 s; three time constants (engineering choice).
 SETTLE_TIME = 2.0
@@ -93,8 +93,14 @@ class Event:
 class Engine:
     """Integrates a stick of systems in time; ``advance_to`` is what a timer calls."""
 
-    def __init__(self, systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.1) -> None:
-        """Set up all jumpers aboard at t = 0; dt and dt_descent (s) are the fine and coarse steps."""
+    def __init__(self, systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.5,
+                 wind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
+        """Set up all jumpers aboard at t = 0; dt and dt_descent (s) are the fine and coarse steps.
+
+        wind: a table (heights m ascending, east m/s, north m/s) of the wind the air moves with,
+        linear between rows and constant beyond; None is calm. The aircraft keeps its airspeed
+        and heading, so it moves over the ground with its airspeed plus the wind at its height.
+        """
         if not systems:
             raise ValueError("a stick needs at least one system")
         self.systems = list(systems)
@@ -115,10 +121,17 @@ class Engine:
         self.summary = Summary.of_matrix(self._summary)
         self._events = np.full((n, 4, k.N_EVENT), np.nan)
         self._seen = np.zeros((n, 4), dtype=bool)
-        self.current = np.zeros((n, 3))
+        self.current = np.zeros((n, k.N_CURRENT))
+        self.current[:, k.C_T1:] = np.nan
         self.status = np.zeros(n, dtype=np.int64)
-        # Wind table (heights m, east and north m/s): empty is calm air.
-        self.wind = (np.zeros(0), np.zeros(0), np.zeros(0))
+        self.wind = tuple(np.ascontiguousarray(w, dtype=float) for w in wind) if wind is not None else (
+            np.zeros(0), np.zeros(0), np.zeros(0))
+        if self.wind[0].size:
+            wz, we, wn = self.wind
+            if np.any(np.diff(wz) <= 0.0) or not (we.size == wn.size == wz.size):
+                raise ValueError("wind table: heights must increase and every row needs east and north")
+            self.params[:, k.P_GX] += np.interp(self.p.altitude, wz, we)
+            self.params[:, k.P_GY] += np.interp(self.p.altitude, wz, wn)
         self.events: list[Event] = []
         self._driver = k.advance_parallel if n >= k.PARALLEL_FROM else k.advance_serial
 
@@ -143,9 +156,11 @@ class Engine:
         bad = np.flatnonzero(self.status != k.OK)
         if bad.size:
             j = int(bad[0])
+            what = ("the state stopped being finite" if self.status[j] == k.NON_FINITE
+                    else "the speed grew beyond what drag allows (the step is too long for this system)")
             raise NumericalError(
-                f"{self.systems[j].id}: the state stopped being finite near t = {self.ticks[j] * self.dt:.3f} s "
-                f"while {PHASE_LABELS[self.phase[j]]} (check physics.dt, the masses and canopy sizes)")
+                f"{self.systems[j].id}: {what} near t = {self.ticks[j] * self.dt:.3f} s while "
+                f"{PHASE_LABELS[self.phase[j]]}; lower physics.dt or check the mass and canopy sizes")
         return self._collect()
 
     def run(self, *, t_max: float = 36_000.0) -> None:
@@ -220,17 +235,17 @@ class Engine:
     @property
     def snatch_force(self) -> np.ndarray:
         """(N,) current snatch force F_L (Eq. 2), N."""
-        return self.current[:, 0]
+        return self.current[:, k.C_FL]
 
     @property
     def opening_force(self) -> np.ndarray:
         """(N,) current opening load F_k (Eq. 4), N."""
-        return self.current[:, 1]
+        return self.current[:, k.C_FK]
 
     @property
     def canopy_drag_area(self) -> np.ndarray:
         """(N,) current canopy drag area (CA)s (Eq. 5), m²."""
-        return self.current[:, 2]
+        return self.current[:, k.C_CA]
 
     def canopy_position(self) -> np.ndarray:
         """(3, N) position of the canopy (bag while deploying), m: trailing the jumper along the path.

@@ -85,7 +85,7 @@ SPECS: dict[str, Spec] = {
     "parachute.projected_diameter_ratio": Spec(0.7, "", "inflated projected / nominal diameter Dp/D0 (Knacke, unverified)", 0.0, 1.0, low_open=True),
     "jumper.drag_area": Spec(0.5, "m²", "jumper and equipment drag area (CA)w (see config)", 0.0, 10.0, low_open=True),
     "physics.dt": Spec(0.001, "s", "RK4 step while deploying and inflating", 0.0, 0.1, low_open=True),
-    "physics.dt_descent": Spec(0.1, "s", "RK4 step in steady descent (a whole multiple of physics.dt)", 0.0, 1.0, low_open=True),
+    "physics.dt_descent": Spec(0.5, "s", "RK4 step in steady descent (a whole multiple of physics.dt; shortened per jumper where its relaxation time needs it)", 0.0, 1.0, low_open=True),
     "physics.start_phase": Spec("deploying", "", "deploying: exit at the aircraft; inflating: start at line stretch (Table 1 C-9 case)", choices=("deploying", "inflating")),
     "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until every pose topic (and /airdrop/poses) has this many subscribers", 0, 1000),
     "wait_timeout": Spec(10.0, "s", "simulator: start anyway after this wall time waiting for subscribers", 0.0, 3600.0),

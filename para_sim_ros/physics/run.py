@@ -133,16 +133,18 @@ class _Recorder:
                           canopy_drag_area=np.array(c["ca"]), events=tuple(events))
 
 
-def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.1,
+def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.5,
              t_max: float = 36_000.0, progress: Callable[[float, float], None] | None = None,
-             trajectory: bool = True, observers: Sequence[Observer] = ()) -> Run:
+             trajectory: bool = True, observers: Sequence[Observer] = (),
+             wind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Run:
     """Fly every system from t = 0 until all have landed (or t_max, s), sampling as asked.
 
     trajectory: keep every sample (plots, playback-style analysis); observers: each sample is
     passed to their ``update``; progress, if given, is called now and then with (sim time s,
-    fraction landed). Without trajectory or observers the engine runs to the end in one call.
+    fraction landed); wind: the Engine's wind table. Without trajectory or observers the engine
+    runs to the end in one call.
     """
-    engine = Engine(systems, dt=dt, dt_descent=dt_descent)
+    engine = Engine(systems, dt=dt, dt_descent=dt_descent, wind=wind)
     if not trajectory and not observers:
         engine.run(t_max=t_max)
         if progress is not None:

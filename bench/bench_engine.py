@@ -109,7 +109,11 @@ print(json.dumps({"wall_s": time.perf_counter() - t0, "pairs": len(result["pairs
 
 
 def simulator_cpu(n: int, *, ticks: int = 150) -> dict[str, float]:
-    """CPU per tick of the real simulator node (50 Hz, 10× real time, no subscribers), ms."""
+    """CPU per tick of the real simulator node (50 Hz, 10× real time, no subscribers), ms.
+
+    The first `ticks` ticks of the drop after a warm-up tick: the exits, deployments and
+    inflations of the first jumpers, the busiest part of a drop for the engine.
+    """
     import rclpy
 
     from para_sim_ros.ros.simulator import Simulator
@@ -132,6 +136,8 @@ def simulator_cpu(n: int, *, ticks: int = 150) -> dict[str, float]:
                 engine_cpu += time.process_time() - c0
                 return out
 
+            node._tick()  # warm-up: the t = 0 tick, then one that loads the compiled kernel
+            node._tick()
             node.engine.advance_to = timed_advance
             per = []
             for _ in range(ticks):
@@ -184,7 +190,8 @@ def main() -> None:
     row("first call, warm cache: serial kernel load + 1 jump", warm["serial_first_call_s"], "s")
     row("first call, warm cache: parallel kernel load + 64 jumps", warm["parallel_first_call_s"], "s")
 
-    one = median_time(lambda: engine_jump(scenario()), repeat=30)
+    solo = scenario()
+    one = median_time(lambda: engine_jump(solo), repeat=30)
     row("one complete jump (Section 3, Engine.run)", 1e3 * one, "ms", "<= 5 ms")
     rates = {}
     for n in (1, 100, 10_000):

@@ -83,3 +83,35 @@ def test_the_compiled_kernel_is_cached_for_the_installed_package(tmp_path):
             for _ in range(2)]
     assert "site-packages" in runs[1]["file"]
     assert runs[1]["hits"] == 2 and runs[1]["misses"] == 0, runs
+
+
+def test_hermite_is_exact_for_a_cubic_and_its_velocity_is_the_derivative():
+    from para_sim_ros.physics.interpolation import hermite
+
+    def p(t):
+        return np.array([2.0 * t**3 - t + 1.0, -t**2, 0.5 * t**3])
+
+    def v(t):
+        return np.array([6.0 * t**2 - 1.0, -2.0 * t, 1.5 * t**2])
+
+    for t in (0.3, 0.77, 1.2):
+        pos, vel = hermite(t, 0.2, p(0.2), v(0.2), 1.5, p(1.5), v(1.5))
+        assert np.allclose(pos, p(t), atol=1e-12) and np.allclose(vel, v(t), atol=1e-12)
+
+
+def test_what_a_timer_sees_equals_the_offline_run_at_any_tick():
+    # Ticks of 0.04 s never cut a jumper's own steps (20 ms inflating, 0.5 s descending):
+    # the state at a tick is interpolated, so live and offline runs take the same steps.
+    sc, stick = _stick()
+    run = simulate(stick, dt=sc.dt, dt_descent=sc.dt_descent)
+    e = Engine(stick, dt=sc.dt, dt_descent=sc.dt_descent)
+    worst, k = 0.0, 0
+    while not e.done:
+        k += 1
+        e.advance_to(0.04 * k)
+        pos = e.position()
+        for j in range(3):
+            t = min(e.t, run.summary.landing_time[j])
+            worst = max(worst, float(np.max(np.abs(pos[:, j] - run.trajectory.position_at(j, t)))))
+    assert worst < 1e-6
+    assert np.array_equal(e.summary.landing_time, run.summary.landing_time)

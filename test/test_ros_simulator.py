@@ -85,9 +85,7 @@ def test_positions_equal_the_offline_jump_trajectory(live_drop):
             p = m.pose.position
             offline = run.trajectory.position_at(k, t)
             worst = max(worst, float(np.max(np.abs(np.array([p.x, p.y, p.z]) - offline))))
-    # The live 0.04 s ticks cut the 0.5 s steady-descent step that the offline run takes whole:
-    # the two RK4 solutions differ by their truncation errors (both < 1e-5 m from DOP853).
-    assert worst < 1e-4
+    assert worst < 1e-6
 
 
 def test_orientation_points_along_the_flight_path(live_drop):

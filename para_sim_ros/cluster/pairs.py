@@ -151,9 +151,12 @@ class PairTracker:
     def _distances(self, cand: np.ndarray, s: Sample) -> np.ndarray:
         """Separation of each pair, m; NaN unless both are airborne."""
         air = (s.phase > Phase.ABOARD) & (s.phase < Phase.LANDED)
-        a, b = cand[:, 0], cand[:, 1]
-        d = np.linalg.norm(s.position[a] - s.position[b], axis=1)
-        return np.where(air[a] & air[b], d, np.nan)
+        both = np.flatnonzero(air[cand[:, 0]] & air[cand[:, 1]])
+        d = np.full(len(cand), np.nan)
+        if both.size:
+            diff = s.position[cand[both, 0]] - s.position[cand[both, 1]]
+            d[both] = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        return d
 
     def _neighbours(self, s: Sample) -> None:
         """Rebuild the candidate pairs for the next window (open spans always stay candidates)."""

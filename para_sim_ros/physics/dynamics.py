@@ -10,7 +10,8 @@ jumper's position in the world frame and its velocity relative to the air, so dr
 acts on the air-relative velocity and wind is a table lookup (calm: an empty table).
 
 Layouts (column constants below): state (N, N_STATE), parameters (N, N_PARAM), summary
-(N, N_SUMMARY), events (N, 4 slots, N_EVENT), current forces (N, N_CURRENT).
+(N, N_SUMMARY), events (N, 4 slots, N_EVENT), current forces (N, N_CURRENT), the state at
+the start of the last step with its time (N, N_STATE + 1).
 """
 
 from __future__ import annotations
@@ -389,8 +390,14 @@ def _check(s: State, p: np.ndarray) -> int:
 def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
                    params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
                    medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
-                   current: np.ndarray, status: np.ndarray) -> None:
-    """Bring jumper j to fine tick `target` on its own step schedule, locating its events."""
+                   current: np.ndarray, status: np.ndarray, prev: np.ndarray) -> None:
+    """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
+
+    Steps are never cut short for a caller: the jumper ends on its own grid, possibly past
+    `target`, and prev[j] keeps the state (and, in its last column, the time) at the start of
+    its last step, so the caller interpolates to `target` (``Engine``). A result therefore never
+    depends on the ticks or samples at which it was looked at.
+    """
     p, row = params[j], state[j]
     s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
     tick = ticks[j]
@@ -412,8 +419,11 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
                 summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
             tick, t0 = exit_tick, te
         k = _step_ticks(ph, t0, summary[j, S_TFI], medium, coarse, settle, s, p, dt)
-        end = min((tick // k + 1) * k, target)
+        end = (tick // k + 1) * k
         t1 = end * dt
+        for i in range(N_STATE):
+            prev[j, i] = s[i]
+        prev[j, N_STATE] = t0
         for _ in range(8):  # at most stretch, inflation, landing in one step
             h = t1 - t0
             x1, forces = rk4(s, ph, p, h, wz, we, wn)
@@ -445,7 +455,7 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
              s[7], s[8])
     for i in range(N_STATE):
         row[i] = s[i]
-    ticks[j] = max(tick, target) if ph == LANDED else tick
+    ticks[j] = tick
     phase[j] = ph
 
 
@@ -453,23 +463,25 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
 def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
                    wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
                    settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
-                   status: np.ndarray) -> None:
-    """Every jumper to fine tick `target`, one after another (small sticks: no thread start-up)."""
-    for j in range(state.shape[0]):
+                   status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
+    """Jumpers idx to fine tick `target`, one after another (few to step: no thread start-up)."""
+    for n in range(idx.size):
+        j = idx[n]
         advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status)
+                       summary, events, current, status, prev)
 
 
 @numba.njit(cache=True, parallel=True)
 def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
                      wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
                      settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
-                     status: np.ndarray) -> None:
-    """Every jumper to fine tick `target`, spread over the cores (jumpers are independent)."""
-    for j in numba.prange(state.shape[0]):
+                     status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
+    """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent)."""
+    for n in numba.prange(idx.size):
+        j = idx[n]
         advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status)
+                       summary, events, current, status, prev)
 
 
-#: Sticks at least this large use the parallel driver.
+#: At least this many jumpers to step in one call use the parallel driver.
 PARALLEL_FROM = 64

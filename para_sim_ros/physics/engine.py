@@ -16,6 +16,7 @@ import numpy as np
 
 from para_sim_ros.physics import dynamics as k
 from para_sim_ros.physics.dynamics import ABOARD, DEPLOYING, DESCENDING, INFLATING, LANDED, PHASE_LABELS, Phase
+from para_sim_ros.physics.interpolation import hermite
 from para_sim_ros.physics.systems import System, SystemArrays
 
 #: Inflation and the post-opening transient are stepped at this multiple of physics.dt:
@@ -25,6 +26,8 @@ INFLATION_STEP_FACTOR = 20
 #: Time after full inflation during which the medium step is kept, s. The post-opening
 #: transient decays with tau = v_t/g ≈ 0.6 s; three time constants (engineering choice).
 SETTLE_TIME = 2.0
+#: Two times closer than this are the same instant, s (ROS stamps carry whole nanoseconds).
+TIME_TOL = 1e-12
 
 
 class NumericalError(RuntimeError):
@@ -114,8 +117,9 @@ class Engine:
         self.state = np.zeros((n, k.N_STATE))
         self.state[:, k.X], self.state[:, k.Y] = self.params[:, k.P_X0], self.params[:, k.P_Y0]
         self.state[:, k.Z] = self.params[:, k.P_Z0]
-        self.phase = np.full(n, ABOARD, dtype=np.int64)
+        self._kernel_phase = np.full(n, ABOARD, dtype=np.int64)  # each jumper's phase on its own grid
         self.ticks = np.zeros(n, dtype=np.int64)
+        self.prev = np.zeros((n, k.N_STATE + 1))
         self._summary = blank_summary(n)
         self._summary[:, k.S_EXIT] = self.p.exit_time
         self.summary = Summary.of_matrix(self._summary)
@@ -133,7 +137,7 @@ class Engine:
             self.params[:, k.P_GX] += np.interp(self.p.altitude, wz, we)
             self.params[:, k.P_GY] += np.interp(self.p.altitude, wz, wn)
         self.events: list[Event] = []
-        self._driver = k.advance_parallel if n >= k.PARALLEL_FROM else k.advance_serial
+        self._view()
 
     # -- time ----------------------------------------------------------------------------
     @property
@@ -143,15 +147,23 @@ class Engine:
 
     @property
     def done(self) -> bool:
-        """True once every system has landed."""
+        """True once every system has landed (at the engine's time t)."""
         return bool(np.all(self.phase == LANDED))
 
     def advance_to(self, t: float) -> list[Event]:
-        """Bring every jumper to sim time t, s (rounded to the fine grid); returns the new events."""
+        """Bring every jumper to sim time t, s (rounded to the fine grid); returns the new events.
+
+        Each jumper steps on its own grid to the first grid point at or after t; the state at
+        t is interpolated (cubic Hermite on position and velocity, events as exact knots). So
+        what a caller sees never changes what the engine computes: ticks and samples are free.
+        """
         target = max(self.tick, round(t / self.dt))
-        self._driver(target, self.state, self.phase, self.ticks, self.params, *self.wind, self.dt,
-                     self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events,
-                     self.current, self.status)
+        idx = np.flatnonzero((self.ticks < target) & (self._kernel_phase != LANDED))
+        active = np.count_nonzero((self._kernel_phase[idx] != ABOARD) | (self.p.exit_time[idx] <= t))
+        driver = k.advance_parallel if active >= k.PARALLEL_FROM else k.advance_serial
+        driver(target, self.state, self._kernel_phase, self.ticks, self.params, *self.wind, self.dt,
+               self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events,
+               self.current, self.status, self.prev, idx)
         self.tick = target
         bad = np.flatnonzero(self.status != k.OK)
         if bad.size:
@@ -160,69 +172,139 @@ class Engine:
                     else "the speed grew beyond what drag allows (the step is too long for this system)")
             raise NumericalError(
                 f"{self.systems[j].id}: {what} near t = {self.ticks[j] * self.dt:.3f} s while "
-                f"{PHASE_LABELS[self.phase[j]]}; lower physics.dt or check the mass and canopy sizes")
+                f"{PHASE_LABELS[self._kernel_phase[j]]}; lower physics.dt or check the mass and canopy sizes")
+        self._view()
         return self._collect()
 
     def run(self, *, t_max: float = 36_000.0) -> None:
         """Fly until every system has landed (or t_max, s); afterwards t is the last landing."""
         self.advance_to(t_max)
-        if self.done:
-            self.tick = int(np.ceil(np.nanmax(self.summary.landing_time) / self.dt - 1e-9))
+        if np.all(self._kernel_phase == LANDED):
+            self.tick = min(self.tick, int(np.ceil(np.nanmax(self.summary.landing_time) / self.dt - 1e-9)))
+            self._view()
 
     def _collect(self) -> list[Event]:
-        """Events the kernel has stored since the last call, in time order."""
-        new = np.isfinite(self._events[:, :, k.E_TIME]) & ~self._seen
+        """Events up to the engine's time not yet handed out, in time order."""
+        with np.errstate(invalid="ignore"):
+            new = (self._events[:, :, k.E_TIME] <= self.t + TIME_TOL) & ~self._seen
         if not new.any():
             return []
         self._seen |= new
         js, slots = np.nonzero(new)
-        out = []
-        for j, slot in zip(js, slots, strict=True):
-            e = self._events[j, slot]
-            out.append(Event(int(j), Phase(int(e[k.E_PHASE])), float(e[k.E_TIME]),
-                             (float(e[k.E_X]), float(e[k.E_Y]), float(e[k.E_Z])),
-                             (float(e[k.E_VX]), float(e[k.E_VY]), float(e[k.E_VZ])),
-                             float(e[k.E_SPEED]), float(e[k.E_PATH])))
+        out = [self._event(int(j), int(slot)) for j, slot in zip(js, slots, strict=True)]
         out.sort(key=lambda ev: (ev.time, ev.jumper, ev.phase))
         self.events.extend(out)
         return out
 
-    # -- the state as the nodes and samplers read it ---------------------------------------
-    def _airborne(self) -> np.ndarray:
-        return (self.phase != ABOARD) & (self.phase != LANDED)
+    def _event(self, j: int, slot: int) -> Event:
+        e = self._events[j, slot]
+        return Event(j, Phase(int(e[k.E_PHASE])), float(e[k.E_TIME]), (float(e[k.E_X]), float(e[k.E_Y]),
+                     float(e[k.E_Z])), (float(e[k.E_VX]), float(e[k.E_VY]), float(e[k.E_VZ])),
+                     float(e[k.E_SPEED]), float(e[k.E_PATH]))
+
+    # -- the state at t, as the nodes and samplers read it ---------------------------------
+    def _wind(self, z: np.ndarray) -> np.ndarray:
+        """(2, n) wind (east, north), m/s, at heights z (m)."""
+        wz, we, wn = self.wind
+        if not wz.size:
+            return np.zeros((2, np.size(z)))
+        return np.vstack([np.interp(z, wz, we), np.interp(z, wz, wn)])
+
+    def _ground(self, x: np.ndarray) -> np.ndarray:
+        """(n, 3) ground velocity of (n, N_STATE) states: air-relative velocity plus the wind."""
+        v = x[:, k.UX:k.UZ + 1].copy()
+        v[:, :2] += self._wind(x[:, k.Z]).T
+        return v
+
+    def _view(self) -> None:
+        """Phases, positions, velocities and deployed lengths of every jumper at the engine's time."""
+        t = self.t
+        ev_t = self._events[:, :, k.E_TIME]
+        with np.errstate(invalid="ignore"):
+            happened = ev_t <= t + TIME_TOL
+        self.phase = np.where(happened, self._events[:, :, k.E_PHASE], ABOARD).max(axis=1).astype(np.int64)
+        pos, vel = self.state[:, k.X:k.Z + 1].copy(), self._ground(self.state)
+        ell = self.state[:, k.ELL].copy()
+        aboard, landed = self.phase == ABOARD, self.phase == LANDED
+        pos[aboard, 0] = self.params[aboard, k.P_X0] + self.params[aboard, k.P_GX] * t
+        pos[aboard, 1] = self.params[aboard, k.P_Y0] + self.params[aboard, k.P_GY] * t
+        pos[aboard, 2] = self.params[aboard, k.P_Z0]
+        vel[aboard] = np.column_stack([self.params[aboard, k.P_GX], self.params[aboard, k.P_GY],
+                                       np.zeros(int(aboard.sum()))])
+        pos[landed] = self._events[landed, k.EV_LANDED, k.E_X:k.E_Z + 1]
+        pos[landed, 2] = 0.0
+        vel[landed] = 0.0
+        t1 = np.where(self._kernel_phase == LANDED, self.summary.landing_time, self.ticks * self.dt)
+        ahead = np.flatnonzero(~aboard & ~landed & (t1 > t + TIME_TOL))
+        if ahead.size:
+            t0 = self.prev[ahead, k.N_STATE]
+            with np.errstate(invalid="ignore"):
+                inside = ((ev_t[ahead] > t0[:, None] + TIME_TOL) & (ev_t[ahead] <= t1[ahead, None] + TIME_TOL)).any(1)
+            plain, knotted = ahead[~inside], ahead[inside]
+            if plain.size:
+                a = self.prev[plain, :k.N_STATE]
+                p_t, v_t = hermite(t, self.prev[plain, k.N_STATE], a[:, k.X:k.Z + 1], self._ground(a), t1[plain],
+                                   pos[plain], vel[plain])
+                f = ((t - self.prev[plain, k.N_STATE]) / (t1[plain] - self.prev[plain, k.N_STATE]))
+                ell[plain] = a[:, k.ELL] + f * (ell[plain] - a[:, k.ELL])
+                pos[plain], vel[plain] = p_t, v_t
+            for j in knotted:
+                pos[j], vel[j] = self._piecewise(int(j), t, t1[j], pos[j], vel[j])
+        self._pos, self._vel, self._ell = pos, vel, ell
+
+    def _piecewise(self, j: int, t: float, t1: float, p1: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Jumper j at t inside a last step that holds events: Hermite between the knots around t."""
+        a = self.prev[j, :k.N_STATE]
+        knots = [(self.prev[j, k.N_STATE], a[k.X:k.Z + 1], self._ground(a[None])[0])]
+        for slot in range(4):
+            e = self._events[j, slot]
+            te = e[k.E_TIME]
+            if not knots[0][0] + TIME_TOL < te <= t1 + TIME_TOL:
+                continue
+            pe, ve = e[k.E_X:k.E_Z + 1], e[k.E_VX:k.E_VZ + 1]
+            knots.append((te, pe, ve))
+            if slot == k.EV_STRETCH:  # the merge changes the speed, not the direction
+                w = self._wind(np.array([pe[2]]))[:, 0]
+                air = ve - np.array([w[0], w[1], 0.0])
+                ve = air * (self._summary[j, k.S_V2] / e[k.E_SPEED]) + np.array([w[0], w[1], 0.0])
+            knots.append((te, pe, ve))
+        knots.append((t1, p1, v1))
+        i = max(n for n, kn in enumerate(knots[:-1]) if kn[0] <= t + TIME_TOL)
+        (ta, pa, va), (tb, pb, vb) = knots[i], knots[i + 1]
+        p_t, v_t = hermite(t, np.array([ta]), pa[None], va[None], np.array([tb]), pb[None], vb[None])
+        return p_t[0], v_t[0]
+
+    def velocity(self) -> np.ndarray:
+        """(3, N) velocity over the ground in the map frame, m/s (0 once landed)."""
+        return self._vel.T.copy()
+
+    def position(self) -> np.ndarray:
+        """(3, N) jumper positions in the map frame, m."""
+        return self._pos.T.copy()
 
     def air_velocity(self) -> np.ndarray:
-        """(3, N) the jumpers' velocity relative to the air, m/s (the aircraft's airspeed aboard)."""
-        u = self.state[:, k.UX:k.UZ + 1].T.copy()
+        """(3, N) velocity relative to the air, m/s (the aircraft's airspeed aboard, 0 landed)."""
+        u = self._vel.T.copy()
+        u[:2] -= self._wind(self._pos[:, 2])
         aboard = self.phase == ABOARD
         u[0, aboard], u[1, aboard], u[2, aboard] = self.params[aboard, k.P_UX0], self.params[aboard, k.P_UY0], 0.0
+        u[:, self.phase == LANDED] = 0.0
         return u
 
     def speed(self) -> np.ndarray:
         """(N,) air-relative speed, m/s: the aircraft's aboard, the jumper's in the air, 0 landed."""
-        v = np.linalg.norm(self.air_velocity(), axis=0)
-        return np.where(self.phase == LANDED, 0.0, v)
-
-    def velocity(self) -> np.ndarray:
-        """(3, N) velocity over the ground in the map frame, m/s (0 once landed)."""
-        v = self.air_velocity()
-        wz, we, wn = self.wind
-        if wz.size:
-            v[0] += np.interp(self.state[:, k.Z], wz, we)
-            v[1] += np.interp(self.state[:, k.Z], wz, wn)
-        aboard = self.phase == ABOARD
-        v[0, aboard], v[1, aboard] = self.params[aboard, k.P_GX], self.params[aboard, k.P_GY]
-        v[:, self.phase == LANDED] = 0.0
-        return v
-
-    def position(self) -> np.ndarray:
-        """(3, N) jumper positions in the map frame, m."""
-        return self.state[:, k.X:k.Z + 1].T.copy()
+        return np.linalg.norm(self.air_velocity(), axis=0)
 
     def path_direction(self) -> np.ndarray:
         """(3, N) unit vector along the air-relative flight path (the aircraft's track aboard)."""
         u = self.air_velocity()
+        landed = self.phase == LANDED
+        u[:, landed] = self.state[landed, k.UX:k.UZ + 1].T  # the path at touchdown
         return u / np.maximum(np.linalg.norm(u, axis=0), 1e-300)
+
+    def track_yaw(self) -> np.ndarray:
+        """(N,) direction of the aircraft's track, rad counter-clockwise from east (REP 103 yaw)."""
+        return np.arctan2(self.params[:, k.P_UY0], self.params[:, k.P_UX0])
 
     def path_angle(self) -> np.ndarray:
         """(N,) flight-path angle θ above the horizontal, rad (0 aboard, level flight)."""
@@ -254,7 +336,8 @@ class Engine:
         the deployed length behind the jumper, the canopy L0 behind it once stretched.
         """
         ph = self.phase
-        length = np.where(ph == DEPLOYING, self.state[:, k.ELL], np.where(self._airborne(), self.p.length, 0.0))
+        airborne = (ph != ABOARD) & (ph != LANDED)
+        length = np.where(ph == DEPLOYING, self._ell, np.where(airborne, self.p.length, 0.0))
         return self.position() - length * self.path_direction()
 
     def canopy_diameter(self) -> np.ndarray:

@@ -17,19 +17,8 @@ import numpy as np
 
 from para_sim_ros.physics.dynamics import LANDED
 from para_sim_ros.physics.engine import Engine, Event, Summary
+from para_sim_ros.physics.interpolation import hermite
 from para_sim_ros.physics.systems import System
-
-
-def hermite(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray,
-            vb: np.ndarray) -> np.ndarray:
-    """Cubic Hermite position at t between (ta, pa, va) and (tb, pb, vb) (s, m, m/s)."""
-    h = tb - ta
-    if h <= 0.0:
-        return pa.copy()
-    s = (t - ta) / h
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    return h00 * pa + h10 * h * va + h01 * pb + h11 * h * vb
 
 
 def position_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float,
@@ -41,7 +30,7 @@ def position_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray
                 tb, pb, vb = ev.time, np.array(ev.position), np.array(ev.velocity)
             else:
                 ta, pa, va = ev.time, np.array(ev.position), np.array(ev.velocity)
-    return hermite(t, ta, pa, va, tb, pb, vb)
+    return hermite(t, ta, pa, va, tb, pb, vb)[0]
 
 
 @dataclass(frozen=True)

@@ -33,24 +33,29 @@ def header(t: float) -> Header:
     return Header(stamp=stamp(t), frame_id=FRAME)
 
 
-def path_orientation(direction: Sequence[float]) -> Quaternion:
-    """Orientation whose x axis points along the unit direction: yaw ψ about z, then pitch -θ about y (REP 103)."""
+def path_orientation(direction: Sequence[float], yaw: float = 0.0) -> Quaternion:
+    """Orientation whose x axis points along the unit direction: yaw ψ about z, then pitch -θ about y (REP 103).
+
+    On a (numerically) vertical path the yaw is undefined; it is then `yaw` (rad), the track's.
+    """
     dx, dy, dz = (float(c) for c in direction)
-    yaw = 0.5 * math.atan2(dy, dx)
+    if math.hypot(dx, dy) > 1e-9:
+        yaw = math.atan2(dy, dx)
+    yaw *= 0.5
     pitch = -0.5 * math.asin(max(-1.0, min(1.0, dz)))
     sz, cz, sy, cy = math.sin(yaw), math.cos(yaw), math.sin(pitch), math.cos(pitch)
     return Quaternion(x=-sz * sy, y=cz * sy, z=sz * cy, w=cz * cy)
 
 
-def pose(position: Sequence[float], direction: Sequence[float]) -> Pose:
-    """A Pose at position (m) oriented along the flight-path direction (unit vector)."""
+def pose(position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> Pose:
+    """A Pose at position (m) oriented along the flight-path direction (unit vector; `yaw` if vertical)."""
     return Pose(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),
-                orientation=path_orientation(direction))
+                orientation=path_orientation(direction, yaw))
 
 
-def pose_stamped(t: float, position: Sequence[float], direction: Sequence[float]) -> PoseStamped:
+def pose_stamped(t: float, position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> PoseStamped:
     """A PoseStamped in `map` at sim time t."""
-    return PoseStamped(header=header(t), pose=pose(position, direction))
+    return PoseStamped(header=header(t), pose=pose(position, direction, yaw))
 
 
 def twist_stamped(t: float, velocity: Sequence[float]) -> TwistStamped:

@@ -189,13 +189,13 @@ class Simulator(Node):
     def _publish(self) -> None:
         """Publish poses, twists, phases, the PoseArray, markers and /clock at the engine's time."""
         e, t = self.engine, self.engine.t
-        pos, vel, direction = e.position(), e.velocity(), e.path_direction()
+        pos, vel, direction, yaw = e.position(), e.velocity(), e.path_direction(), e.track_yaw()
         canopy, diameter = e.canopy_position(), e.canopy_diameter()
         self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
         array = PoseArray(header=messages.header(t))
         markers = MarkerArray()
         for k in range(len(self.ids)):
-            msg = messages.pose_stamped(t, pos[:, k], direction[:, k])
+            msg = messages.pose_stamped(t, pos[:, k], direction[:, k], yaw[k])
             self._send(self.pose_pubs[k], msg)
             self._send(self.twist_pubs[k], messages.twist_stamped(t, vel[:, k]))
             array.poses.append(msg.pose)

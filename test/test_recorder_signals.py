@@ -10,6 +10,7 @@ from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 
 from para_sim_ros.recording.reader import RecordingError, read
+from para_sim_ros.recording.writer import CHUNK_SIZE
 
 STICK = {"aircraft.speed": 100.0, "aircraft.altitude": 1000.0, "stick.masses": [90.0, 90.0],
          "publish_rate_hz": 50.0, "real_time_factor": 2.0, "wait_for_subscribers": 1, "wait_timeout": 30.0}
@@ -21,10 +22,13 @@ def _record(tmp_path, sig):
     rec = NodeProcess("recorder", "--ros-args", "-p", f"output:={out}", log_dir=tmp_path)
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
     try:
-        deadline = time.monotonic() + 60
-        while "recording /airdrop/poses" not in rec.stderr() and time.monotonic() < deadline:
+        # Wait for a file state, not for wall time: four chunks' worth of bytes on disk (compressed) hold a
+        # few hundred ticks of the drop, however busy the machine is (the drop lasts ~2 min).
+        deadline = time.monotonic() + 150
+        while time.monotonic() < deadline and not (out.exists() and out.stat().st_size >= 4 * CHUNK_SIZE):
+            assert rec.proc.poll() is None and sim.proc.poll() is None, rec.stderr() + sim.stderr()
             time.sleep(0.2)
-        time.sleep(6.0)  # a few seconds of a live drop
+        assert out.stat().st_size >= 4 * CHUNK_SIZE, "the recorder wrote less than four chunks in 150 s"
         rec.proc.send_signal(sig)
         code = rec.proc.wait(timeout=30)
     finally:

@@ -22,6 +22,16 @@ def _stamp(msg):
     return round(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, 6)
 
 
+def _evaluated(health) -> float:
+    """The last tick the monitor reports as evaluated (its /diagnostics health), s."""
+    for arr in reversed(health):
+        for st in arr.status:
+            kv = {v.key: v.value for v in st.values}
+            if "last_stamp" in kv:
+                return float(kv["last_stamp"])
+    return -1.0
+
+
 def _fly(tmp, name, interval):
     """Run monitor + simulator on one stick; every warning array and pose-array stamp received."""
     cfg = write_params(tmp / f"{name}.yaml", **{**BASE, "stick.interval": interval})
@@ -39,7 +49,10 @@ def _fly(tmp, name, interval):
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
     try:
         assert spin_until(node, lambda: sim.proc.poll() is not None, 120.0), sim.stderr()
-        spin_until(node, lambda: False, 1.0)
+        # Wait for a state, not for wall time: the monitor's health reports the last tick it has
+        # evaluated; on a busy machine it may lag the simulator by seconds.
+        assert spin_until(node, lambda: _evaluated(health) >= max(ticks) - 1e-3, 90.0), (max(ticks), mon.stderr())
+        spin_until(node, lambda: False, 0.5)
     finally:
         sim_code = sim.stop()
         mon_code = mon.stop()

@@ -44,7 +44,7 @@ def jump_result(scenario: Scenario, *, trajectory: bool = False) -> tuple[dict[s
     from para_sim_ros.cluster.schedule import build_stick
 
     run, tracker = fly_stick(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent,
-                             trajectory=trajectory)
+                             trajectory=trajectory, wind=scenario.wind)
     s = run.summary
     jumpers = [{"id": sys_.id, "mass": sys_.mass, **s.row(k, JUMPER_FIELDS)} for k, sys_ in enumerate(run.systems)]
     pairs = [p.as_dict() for p in tracker.reports()]
@@ -163,7 +163,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
 
     def describe(schedule):  # noqa: ANN001, ANN202 - local
-        _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent)
+        _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent,
+                               wind=scenario.wind)
         pairs = [p.as_dict() for p in tracker.reports()]
         worst = min(pairs, key=lambda p: p["critical_distance"] / p["safety_distance"], default=None)
         return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),

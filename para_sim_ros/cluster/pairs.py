@@ -14,6 +14,7 @@ from para_sim_ros.physics.engine import finite_or_none
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.run import Run, Sample, position_between, simulate
 from para_sim_ros.physics.systems import System
+from para_sim_ros.physics.wind import WindTable
 
 
 def safety_distance_eq6(*, leader: Parachute, follower: Parachute) -> float:
@@ -268,11 +269,12 @@ def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,
     return tracker
 
 
-def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float,
-              trajectory: bool = False) -> tuple[Run, PairTracker]:
+def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float, trajectory: bool = False,
+              wind: WindTable | None = None) -> tuple[Run, PairTracker]:
     """Fly a stick with the pair analysis streaming alongside (memory O(N) unless trajectory)."""
     tracker = PairTracker(systems)
-    return simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=trajectory, observers=[tracker]), tracker
+    run = simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=trajectory, observers=[tracker], wind=wind)
+    return run, tracker
 
 
 def pair_reports(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[PairReport]:

@@ -55,8 +55,24 @@ class Flights:
         tr = self.run.trajectory
         fpos = tr.position_at(follower, t2)
         lead = np.array([tr.position_at(leader, g + t2) for g in gaps])
-        rel = lead - (fpos + np.array([self.scenario.speed, 0.0, 0.0]) * gaps[:, None] + np.array([0.0, dy, 0.0]))
+        ground, left = aircraft_axes(self.scenario)
+        rel = lead - (fpos + ground * gaps[:, None] + left * dy)
         return np.linalg.norm(rel, axis=1)
+
+
+def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The aircraft's ground velocity and the unit vector to the left of its track (map frame, (3,)).
+
+    The ground velocity (m/s) is the airspeed along the heading plus the wind at its height.
+    """
+    psi = np.radians(scenario.heading)
+    along = np.array([np.sin(psi), np.cos(psi), 0.0])
+    along[np.abs(along) < 1e-12] = 0.0
+    ground = scenario.speed * along
+    if scenario.wind is not None:
+        wz, we, wn = scenario.wind
+        ground = ground + np.array([np.interp(scenario.altitude, wz, we), np.interp(scenario.altitude, wz, wn), 0.0])
+    return ground, np.array([-along[1], along[0], 0.0])
 
 
 def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:
@@ -64,9 +80,9 @@ def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:
     distinct = tuple(sorted(set(float(m) for m in masses)))
     systems = [System(id=f"m{m:g}", mass=m, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
                       exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
-                      elevation=scenario.elevation) for m in distinct]
+                      elevation=scenario.elevation, heading=scenario.heading) for m in distinct]
     horizon = MAX_GAP + 2.0
-    run = simulate(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, t_max=horizon)
+    run = simulate(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, t_max=horizon, wind=scenario.wind)
     return Flights(distinct, run, scenario)
 
 

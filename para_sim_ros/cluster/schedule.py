@@ -51,6 +51,7 @@ def build_stick(scenario: Scenario, *, masses: Sequence[float] | None = None,
     return [
         System(id=jumper_id(k), mass=m, parachute=chutes[k], jumper_drag_area=scenario.jumper_drag_area,
                exit_time=times[k], lateral_offset=offsets[k], speed=scenario.speed,
-               altitude=scenario.altitude, elevation=scenario.elevation, start_phase=scenario.start_phase)
+               altitude=scenario.altitude, elevation=scenario.elevation, start_phase=scenario.start_phase,
+               heading=scenario.heading, release=scenario.release)
         for k, m in enumerate(masses)
     ]

@@ -39,6 +39,7 @@ class Spec:
     low_open: bool = False
     high_open: bool = False
     choices: tuple[str, ...] | None = None
+    row: int = 1  # a list given in rows of this many numbers (nested in YAML, flat for ROS)
 
     @property
     def kind(self) -> type:
@@ -62,6 +63,16 @@ class Spec:
 SPECS: dict[str, Spec] = {
     "aircraft.speed": Spec(100.0, "m/s", "deplaning velocity V (paper Table 2)", 0.0, 250.0, low_open=True),
     "aircraft.altitude": Spec(1000.0, "m", "exit height above the drop zone h (paper Table 2)", 0.0, 11000.0, low_open=True),
+    "aircraft.heading": Spec(90.0, "deg", "track over the ground, degrees true (90 = east: the map frame's +x)", 0.0, 360.0, high_open=True),
+    "aircraft.release": Spec([0.0, 0.0], "m", "[east, north] ground point of the first exit, from the drop-zone target", -1e6, 1e6),
+    "wind.profile": Spec("constant", "", "wind profile: constant, power law, log law, or a table", choices=("constant", "power", "log", "table")),
+    "wind.speed": Spec(0.0, "m/s", "wind speed at wind.reference_height (constant, power, log)", 0.0, 100.0),
+    "wind.direction": Spec(270.0, "deg", "direction the wind blows FROM, degrees true (meteorological)", 0.0, 360.0, high_open=True),
+    "wind.reference_height": Spec(10.0, "m", "height of wind.speed above the drop zone (power, log)", 0.0, 11000.0, low_open=True),
+    "wind.exponent": Spec(0.143, "", "power-law exponent alpha in u = u_ref·(z/z_ref)^alpha (1/7: open terrain)", 0.0, 1.0),
+    "wind.roughness": Spec(0.03, "m", "log-law roughness length z0 in u = u_ref·ln(z/z0)/ln(z_ref/z0)", 0.0, 10.0, low_open=True),
+    "wind.table": Spec([], "m, m/s, deg", "sounding rows [height above the drop zone, speed, from-direction], heights increasing", row=3),
+    "wind.table_file": Spec("", "", "CSV sounding (height_m, speed_m_s, from_deg per row); used when wind.profile is table and wind.table is empty"),
     "drop_zone.elevation": Spec(0.0, "m", "drop-zone elevation above MSL (air density at z + elevation)", -500.0, 5000.0),
     "stick.masses": Spec([90.0, 90.0], "kg", "airborne mass per system in exit order (paper Table 3)", 0.0, 1000.0, low_open=True),
     "stick.queues": Spec(2, "", "exit queues: 1, or 2 alternating sides of the exit (paper §4.1)", 1, 2),
@@ -111,6 +122,18 @@ def _number(name: str, value: Any, spec: Spec) -> float:
     return x
 
 
+def _rows(name: str, value: list | tuple, spec: Spec) -> list[float]:
+    """A table given as rows of spec.row numbers, nested or flat; returned flat (ROS-friendly)."""
+    if all(isinstance(r, (list, tuple)) for r in value):
+        for i, r in enumerate(value):
+            if len(r) != spec.row:
+                raise ConfigError(f"{name}[{i}]", f"expected {spec.row} numbers ({spec.unit}), got {len(r)}")
+        value = [x for r in value for x in r]
+    if len(value) % spec.row:
+        raise ConfigError(name, f"expected rows of {spec.row} numbers ({spec.unit}), got {len(value)} numbers")
+    return [_number(f"{name}[{i // spec.row}][{i % spec.row}]", v, spec) for i, v in enumerate(value)]
+
+
 def check_value(name: str, value: Any) -> Any:
     """Validate and normalise one parameter value; raise ConfigError naming the field."""
     spec = SPECS.get(name)
@@ -122,6 +145,10 @@ def check_value(name: str, value: Any) -> Any:
         if value not in spec.choices:
             raise ConfigError(name, f"{value!r} is not {spec.range_text()}")
         return value
+    if spec.kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(name, f"expected a string, got {value!r}")
+        return value
     if spec.kind is bool:
         if not isinstance(value, bool):
             raise ConfigError(name, f"expected true or false, got {value!r}")
@@ -131,6 +158,8 @@ def check_value(name: str, value: Any) -> Any:
             return []
         if not isinstance(value, (list, tuple)):
             raise ConfigError(name, f"expected a list of numbers in {spec.range_text()}, got {value!r}")
+        if spec.row > 1:
+            return _rows(name, value, spec)
         return [_number(f"{name}[{i}]", v, spec) for i, v in enumerate(value)]
     if spec.kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -257,7 +286,10 @@ class Scenario:
     dt: float
     dt_descent: float
     start_phase: str
-    values: dict[str, Any] = field(repr=False, compare=False)
+    heading: float = 90.0
+    release: tuple[float, float] = (0.0, 0.0)
+    wind: Any = field(default=None, repr=False, compare=False)  # physics.wind.WindTable or None (calm)
+    values: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> Scenario:
@@ -266,6 +298,8 @@ class Scenario:
         for name, value in values.items():
             v[name] = check_value(name, value)
         _check_consistency(v)
+        from para_sim_ros.physics.wind import wind_table
+
         chute = Parachute(**{k.split(".", 1)[1]: v[k] for k in SPECS if k.startswith("parachute.")})
         return cls(
             speed=v["aircraft.speed"],
@@ -282,6 +316,9 @@ class Scenario:
             dt=v["physics.dt"],
             dt_descent=v["physics.dt_descent"],
             start_phase=v["physics.start_phase"],
+            heading=v["aircraft.heading"],
+            release=(v["aircraft.release"][0], v["aircraft.release"][1]),
+            wind=wind_table(v, top=v["aircraft.altitude"]),
             values=v,
         )
 
@@ -338,6 +375,8 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
     ratio = v["physics.dt_descent"] / v["physics.dt"]
     if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise ConfigError("physics.dt_descent", f"must be a whole multiple of physics.dt ({v['physics.dt']:g} s)")
+    if len(v["aircraft.release"]) != 2:
+        raise ConfigError("aircraft.release", f"expected [east, north] in m, got {len(v['aircraft.release'])} numbers")
     frac = v["parachute.initial_drag_fraction"] / v["parachute.initial_fill_fraction"]
     if frac >= 1.0:
         raise ConfigError(

@@ -19,7 +19,8 @@ class System:
     first exit; lateral_offset y_k, m (REP 103: +y left of track); speed V, m/s;
     altitude h, m above the drop zone; elevation of the drop zone, m above MSL;
     start_phase ``deploying`` (exit at the aircraft) or ``inflating`` (at line stretch);
-    heading: the aircraft's track, degrees true (90 = east = +x of the REP 103 ENU frame).
+    heading: the aircraft's track, degrees true (90 = east = +x of the REP 103 ENU frame);
+    release: (east, north) m, the ground point of the first exit from the drop-zone target.
     """
 
     id: str
@@ -33,6 +34,7 @@ class System:
     elevation: float = 0.0
     start_phase: str = "deploying"
     heading: float = 90.0
+    release: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,8 @@ class SystemArrays:
     elevation: np.ndarray     # m above MSL
     inflate_at_exit: np.ndarray  # bool: start at line stretch
     heading: np.ndarray       # track, rad from north, clockwise
+    release_e: np.ndarray     # first exit's ground point, east, m
+    release_n: np.ndarray     # first exit's ground point, north, m
 
     @classmethod
     def from_systems(cls, systems: Sequence[System]) -> SystemArrays:
@@ -97,6 +101,8 @@ class SystemArrays:
             elevation=col(lambda s: s.elevation),
             inflate_at_exit=np.array([s.start_phase == "inflating" for s in systems], dtype=bool),
             heading=np.radians(col(lambda s: s.heading)),
+            release_e=col(lambda s: s.release[0]),
+            release_n=col(lambda s: s.release[1]),
         )
 
     def track(self) -> tuple[np.ndarray, np.ndarray]:
@@ -115,7 +121,8 @@ class SystemArrays:
                 d.P_PILOT_MASS: self.pilot_mass, d.P_CA_W: self.ca_w, d.P_CA_YS: self.ca_ys, d.P_CA0: self.ca0,
                 d.P_D0: self.d0, d.P_LENGTH: self.length, d.P_F_LD: self.f_ld, d.P_S1: self.s1, d.P_SM: self.sm,
                 d.P_K1: self.k1, d.P_BETA: self.beta, d.P_KA: self.k_a, d.P_DP_RATIO: self.dp_ratio,
-                d.P_EXIT_TIME: self.exit_time, d.P_X0: self.y0 * left[0], d.P_Y0: self.y0 * left[1],
+                d.P_EXIT_TIME: self.exit_time, d.P_X0: self.release_e + self.y0 * left[0],
+                d.P_Y0: self.release_n + self.y0 * left[1],
                 d.P_Z0: self.altitude, d.P_GX: self.speed * along[0], d.P_GY: self.speed * along[1],
                 d.P_UX0: self.speed * along[0], d.P_UY0: self.speed * along[1], d.P_ELEVATION: self.elevation,
                 d.P_INFLATE_AT_EXIT: self.inflate_at_exit.astype(float)}

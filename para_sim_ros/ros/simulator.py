@@ -75,7 +75,7 @@ class Simulator(Node):
     @staticmethod
     def _new_engine(scenario: Scenario) -> Engine:
         """A fresh engine with every system aboard at t = 0."""
-        return Engine(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent)
+        return Engine(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent, wind=scenario.wind)
 
     def _start_timer(self) -> None:
         """(Re)create the steady-clock timer at publish_rate_hz (or flat out for rtf 0)."""

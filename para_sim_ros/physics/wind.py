@@ -1,0 +1,113 @@
+"""The wind the air moves with: profiles of DESIGN §8 tabulated for the kernel's lookup.
+
+Directions are meteorological (the wind blows FROM `direction`, degrees true); the table
+the kernel reads holds east and north components (m/s) against height above the drop zone
+(m), interpolated linearly and held constant beyond its ends (``dynamics.wind_at``).
+Profiles: constant; power law u = u_ref·(z/z_ref)^α (α ≈ 1/7 over open terrain);
+log law u = u_ref·ln(z/z0)/ln(z_ref/z0) (0 below z0); a sounding table (YAML rows or CSV).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from para_sim_ros.physics.parameters import ConfigError
+
+#: Largest CSV sounding read, bytes (a sounding is a few hundred rows).
+MAX_TABLE_BYTES = 1 << 20
+#: Heights (m) at which the power and log laws are tabulated below 200 m, then every 25 m.
+_NEAR_GROUND = np.geomspace(0.05, 200.0, 60)
+
+WindTable = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def components(speed: np.ndarray | float, from_deg: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """(east, north) m/s of a wind of `speed` m/s blowing FROM `from_deg` degrees true."""
+    a = np.radians(from_deg)
+    return -np.asarray(speed) * np.sin(a), -np.asarray(speed) * np.cos(a)
+
+
+def check_rows(rows: Sequence[float], *, field: str) -> np.ndarray:
+    """A sounding as an (n, 3) array [height m, speed m/s, from deg], checked; raises ConfigError."""
+    t = np.asarray(rows, dtype=float).reshape(-1, 3)
+    for i, (h, v, d) in enumerate(t):
+        if h < 0.0:
+            raise ConfigError(f"{field}[{i}]", f"height {h:g} m is below the drop zone; heights are >= 0 m")
+        if i and h <= t[i - 1, 0]:
+            raise ConfigError(f"{field}[{i}]", f"height {h:g} m is not above the previous row's {t[i - 1, 0]:g} m "
+                              "(rows must be sorted by increasing height)")
+        if not 0.0 <= v <= 100.0:
+            raise ConfigError(f"{field}[{i}]", f"speed {v:g} m/s is outside [0, 100] m/s")
+        if not 0.0 <= d < 360.0:
+            raise ConfigError(f"{field}[{i}]", f"direction {d:g} deg is outside [0, 360) deg true")
+    return t
+
+
+def read_csv(path: str | Path, *, field: str = "wind.table_file") -> np.ndarray:
+    """A CSV sounding: rows of height_m, speed_m_s, from_deg (a header line is allowed)."""
+    p = Path(path)
+    try:
+        if not p.is_file():
+            raise ConfigError(field, f"{path} is not a regular file")
+        if p.stat().st_size > MAX_TABLE_BYTES:
+            raise ConfigError(field, f"{path} is larger than {MAX_TABLE_BYTES} bytes: not a sounding")
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(field, f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(field, f"{path} is not UTF-8 text") from None
+    rows: list[float] = []
+    for n, line in enumerate(csv.reader(text.splitlines()), start=1):
+        if not line or line[0].strip().startswith("#"):
+            continue
+        try:
+            values = [float(x) for x in line]
+        except ValueError:
+            if not rows and n == 1:
+                continue  # a header
+            raise ConfigError(field, f"{path} line {n}: {','.join(line)!r} is not three numbers") from None
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            raise ConfigError(field, f"{path} line {n}: expected height_m, speed_m_s, from_deg")
+        rows += values
+    if not rows:
+        raise ConfigError(field, f"{path} holds no rows of height_m, speed_m_s, from_deg")
+    return check_rows(rows, field=field)
+
+
+def wind_table(values: Mapping[str, Any], *, top: float) -> WindTable | None:
+    """The kernel's (heights, east, north) table for validated parameter values; None for calm air.
+
+    top: the highest height the stick reaches, m (the laws are tabulated up to it).
+    """
+    profile = values["wind.profile"]
+    if profile == "table":
+        rows = values["wind.table"]
+        t = check_rows(rows, field="wind.table") if rows else (
+            read_csv(values["wind.table_file"]) if values["wind.table_file"] else None)
+        if t is None:
+            raise ConfigError("wind.table", "wind.profile is table: give wind.table rows or wind.table_file")
+        e, n = components(t[:, 1], t[:, 2])
+        return t[:, 0].copy(), e, n
+    speed, direction = values["wind.speed"], values["wind.direction"]
+    if speed == 0.0:
+        return None
+    if profile == "constant":
+        e, n = components(speed, direction)
+        return np.array([0.0]), np.array([float(e)]), np.array([float(n)])
+    z = np.unique(np.concatenate([[0.0], _NEAR_GROUND, np.arange(200.0, top + 50.0, 25.0)]))
+    zr = values["wind.reference_height"]
+    if profile == "power":
+        u = speed * (z / zr) ** values["wind.exponent"]
+    else:  # log law
+        z0 = values["wind.roughness"]
+        u = speed * np.log(np.maximum(z, z0) / z0) / math.log(zr / z0)
+        if zr <= z0:
+            raise ConfigError("wind.reference_height", f"must be above wind.roughness ({z0:g} m) for the log law")
+    e, n = components(u, direction)
+    return z, e, n

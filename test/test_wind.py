@@ -1,0 +1,91 @@
+"""Wind, heading and release point: profiles, Galilean invariance, shear drift, rotation, bad tables."""
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from para_sim_ros.cli import jump_result
+from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.wind import components, wind_table
+
+BASE = {"aircraft.altitude": 400.0, "stick.masses": [70.0, 145.0], "stick.queues": 1, "stick.interval": 0.4}
+
+
+def _jump(**values):
+    result, run = jump_result(Scenario.from_values({**BASE, **values}))
+    return result, run.summary
+
+
+def test_directions_are_meteorological():
+    e, n = components(10.0, 270.0)  # from the west: blows toward the east
+    assert (float(e), float(n)) == pytest.approx((10.0, 0.0), abs=1e-12)
+    e, n = components(10.0, 0.0)  # from the north: blows toward the south
+    assert (float(e), float(n)) == pytest.approx((0.0, -10.0), abs=1e-12)
+
+
+def test_zero_wind_gives_the_calm_results_exactly():
+    calm, _ = _jump()
+    still, _ = _jump(**{"wind.profile": "table", "wind.table": [[0.0, 0.0, 90.0], [2000.0, 0.0, 180.0]]})
+    assert still == calm
+
+
+def test_a_constant_wind_drifts_each_landing_by_wind_times_time_since_the_first_exit():
+    _, calm = _jump()
+    windy, s = _jump(**{"wind.speed": 5.0, "wind.direction": 270.0})
+    # The aircraft flies in the same air: everything, aboard or not, moves with the wind.
+    assert np.allclose(s.landing_x - calm.landing_x, 5.0 * calm.landing_time, atol=1e-6)
+    assert np.allclose(s.landing_y, calm.landing_y, atol=1e-9)
+    assert np.allclose(s.landing_time, calm.landing_time, atol=1e-9)
+    calm_pairs, _ = _jump()
+    assert [p["critical_distance"] for p in windy["pairs"]] == pytest.approx(
+        [p["critical_distance"] for p in calm_pairs["pairs"]], abs=1e-6)
+
+
+def test_in_a_shear_the_heavier_system_drifts_less_by_the_wind_along_its_own_descent():
+    _, calm = _jump()
+    shear = {"wind.profile": "power", "wind.speed": 8.0, "wind.reference_height": 10.0, "wind.exponent": 0.143,
+             "wind.direction": 0.0}
+    _, s = _jump(**shear)
+    drift = -(s.landing_y - calm.landing_y)  # from the north: toward -y
+    assert np.all(drift > 0.0)
+    assert drift[1] < drift[0]  # 145 kg lands sooner than 70 kg: less time in the wind
+    # The drift is the wind along the jumper's own (calm) descent, integrated over time.
+    _, run = jump_result(Scenario.from_values(BASE), trajectory=True)
+    z, e, n = wind_table(Scenario.from_values({**BASE, **shear}).values, top=400.0)
+    tr = run.trajectory
+    for j in range(2):
+        air = (tr.t >= run.summary.exit_time[j]) & (tr.t <= run.summary.landing_time[j])
+        expected = -np.trapezoid(np.interp(tr.z[air, j], z, n), tr.t[air])
+        assert drift[j] == pytest.approx(expected, rel=0.03)
+
+
+def test_heading_rotates_the_drop_and_release_places_it():
+    _, east = _jump()
+    _, north = _jump(**{"aircraft.heading": 0.0, "aircraft.release": [100.0, -50.0]})
+    assert np.allclose(north.landing_y + 50.0, east.landing_x, atol=1e-9)
+    assert np.allclose(north.landing_x - 100.0, -east.landing_y, atol=1e-9)
+
+
+@pytest.mark.parametrize(("table", "field", "text"), [
+    ([[0.0, 2.0, 90.0], [500.0, 3.0, 90.0], [300.0, 4.0, 90.0]], "wind.table[2]", "sorted by increasing height"),
+    ([[0.0, -2.0, 90.0]], "wind.table[0]", "speed -2 m/s is outside"),
+    ([[0.0, 2.0, 360.0]], "wind.table[0]", "outside [0, 360)"),
+    ([[0.0, 2.0]], "wind.table[0]", "expected 3 numbers"),
+])
+def test_a_malformed_wind_table_is_refused_naming_the_row(table, field, text):
+    with pytest.raises(ConfigError, match=rf"^{field.replace('[', '.').replace(']', '.')}: .*{text.replace('[', '.').replace(')', '.')}"):
+        Scenario.from_values({"wind.profile": "table", "wind.table": table})
+
+
+def test_the_cli_refuses_a_bad_table_with_exit_2_and_reads_a_csv_sounding(tmp_path):
+    r = run_cli("jump", "--set", "wind.profile=table", "--set", "wind.table=[[0, 2, 90], [0, 3, 90]]")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "wind.table[1]" in r.stderr, r.stderr
+    sounding = tmp_path / "sounding.csv"
+    sounding.write_text("height_m,speed_m_s,from_deg\n0,4,270\n1000,4,270\n")
+    r = run_cli("jump", "--json", "--set", "aircraft.altitude=300", "--set", "stick.masses=[95]",
+                "--set", "wind.profile=table", "--set", f"wind.table_file={sounding}")
+    assert r.returncode == 0, r.stderr
+    bad = tmp_path / "bad.csv"
+    bad.write_text("0,4,270\n10,four,270\n")
+    r = run_cli("jump", "--set", "wind.profile=table", "--set", f"wind.table_file={bad}")
+    assert r.returncode == 2 and "wind.table_file" in r.stderr and "line 2" in r.stderr, r.stderr

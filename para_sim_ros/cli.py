@@ -114,6 +114,29 @@ def cmd_jump(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_carp(args: argparse.Namespace) -> int:
+    """`para-sim carp`: the release point, forward throw, drift, footprint and green light."""
+    from para_sim_ros.cluster.carp import compute_carp
+
+    c = compute_carp(scenario_from_args(args), dz_length=args.dz_length, dz_width=args.dz_width)
+    if args.json:
+        print(json.dumps(c.as_dict(), indent=2))
+        return 0
+    print(f"release (first exit) at E {c.release[0]:.1f} m, N {c.release[1]:.1f} m from the target")
+    print(f"forward throw {c.forward_throw:.1f} m along the track; wind drift E {c.drift[0]:.1f} m, "
+          f"N {c.drift[1]:.1f} m; mean time aloft {c.time_aloft:.1f} s; ground speed {c.ground_speed:.1f} m/s")
+    print(f"footprint {c.length:.1f} m along the track × {c.width:.1f} m across, centred on the target")
+    for jid, e, n in c.landings:
+        print(f"  {jid}: E {e:8.1f} m  N {n:8.1f} m")
+    if c.green_light is not None:
+        print(f"green light: {c.green_light[0]:+.2f} s to {c.green_light[1]:+.2f} s around the release time")
+    if c.jumpers_per_pass is not None:
+        print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")
+    if c.note:
+        print(f"note: {c.note}")
+    return 0
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """`para-sim reproduce`: the paper's validation and studies, figures, claims.json, report.md."""
     import tempfile
@@ -252,6 +275,13 @@ def build_parser() -> argparse.ArgumentParser:
     jump.add_argument("--plot", metavar="F.png", help="write velocity-time and trajectory figures")
     jump.add_argument("--plot-seconds", type=float, default=6.0, help="time span of --plot after exit, s")
     jump.set_defaults(func=cmd_jump)
+    cp = sub.add_parser("carp", help="computed air release point: where the first jumper leaves, in this wind")
+    cp.add_argument("--config", help="ROS 2 parameter YAML (default: built-in Section 3 values)")
+    cp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (YAML value)")
+    cp.add_argument("--dz-length", type=float, help="drop-zone length along the track, m")
+    cp.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
+    cp.add_argument("--json", action="store_true", help="print JSON (DESIGN §8 fields)")
+    cp.set_defaults(func=cmd_carp)
     rep = sub.add_parser("reproduce", help="the paper's validation and studies: figures, claims.json, report.md")
     rep.add_argument("--out", default="reproduce_out", help="output directory (default: reproduce_out)")
     rep.set_defaults(func=cmd_reproduce)

@@ -1,0 +1,123 @@
+"""The computed air release point (CARP): where the first jumper must leave so the stick lands on the target.
+
+Every system's flight is translation-invariant over the ground (the wind depends on height
+only), so the release that puts the centre of the stick's landing footprint on the
+drop-zone target (the map origin) is minus that centre as flown from a release at the
+origin. Forward throw is the calm-air travel along the track, drift the displacement the
+wind adds. Doctrinal anchors, for comparison only:
+
+* drift D = K·A·V (m; K = 3.0 for personnel, A = altitude in hundreds of feet, V = wind in
+  knots), seen in jumpmaster manuals (REFERENCES.md: quoted second-hand);
+* jumpers per pass T = (DZ length − 200 m)/(ground speed kt × 0.51), jumpers = ⌊T⌋ + 1
+  (US Army TC 3-21.220).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from para_sim_ros.cluster.planner import aircraft_axes
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.run import simulate
+
+#: Knot, m/s (international nautical mile per hour).
+KNOT = 1852.0 / 3600.0
+#: Foot, m.
+FOOT = 0.3048
+#: Personnel drift constant K of D = K·A·V (m per 100 ft per kt; jumpmaster manuals, second-hand).
+K_PERSONNEL = 3.0
+#: The DZ length the jumpers-per-pass rule keeps clear, m (TC 3-21.220).
+DZ_MARGIN = 200.0
+
+
+def doctrinal_drift(*, altitude_ft: float, wind_kt: float, k: float = K_PERSONNEL) -> float:
+    """Drift D = K·A·V, m, with A the drop altitude in hundreds of feet and V the wind in knots."""
+    return k * (altitude_ft / 100.0) * wind_kt
+
+
+def jumpers_per_pass(*, dz_length: float, ground_speed: float) -> int:
+    """⌊(DZ length − 200 m)/(ground speed kt × 0.51)⌋ + 1 (TC 3-21.220); 0 if the DZ is too short."""
+    if dz_length <= DZ_MARGIN:
+        return 0
+    return int(math.floor((dz_length - DZ_MARGIN) / (ground_speed / KNOT * 0.51))) + 1
+
+
+@dataclass(frozen=True)
+class Carp:
+    """The release point and what it rests on; lengths m (map frame, ENU), times s."""
+
+    release: tuple[float, float]
+    forward_throw: float
+    drift: tuple[float, float]
+    center: tuple[float, float]
+    length: float
+    width: float
+    landings: tuple[tuple[str, float, float], ...]
+    time_aloft: float
+    ground_speed: float
+    green_light: tuple[float, float] | None
+    jumpers_per_pass: int | None
+    note: str
+
+    def as_dict(self) -> dict[str, object]:
+        """DESIGN §8's JSON object of `para-sim carp`."""
+        return {"release": list(self.release), "forward_throw": self.forward_throw, "drift": list(self.drift),
+                "footprint": {"center": list(self.center), "length": self.length, "width": self.width,
+                              "landings": [{"id": i, "east": e, "north": n} for i, e, n in self.landings]},
+                "time_aloft": self.time_aloft, "ground_speed": self.ground_speed,
+                "green_light": list(self.green_light) if self.green_light else None,
+                "jumpers_per_pass": self.jumpers_per_pass, "note": self.note}
+
+
+def _landings(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, list]:
+    """(N, 2) landing points, (N,) landing times, and the stick, for a scenario."""
+    stick = build_stick(scenario)
+    run = simulate(stick, dt=scenario.dt, dt_descent=scenario.dt_descent, trajectory=False, wind=scenario.wind)
+    s = run.summary
+    if not np.all(np.isfinite(s.landing_time)):
+        raise ConfigError("aircraft.altitude", "a system did not land within the simulated time")
+    return np.column_stack([s.landing_x, s.landing_y]), s.landing_time - s.exit_time, stick
+
+
+def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width: float | None = None) -> Carp:
+    """The release point for the scenario's stick, wind, heading, speed and altitude."""
+    for name, value in (("--dz-length", dz_length), ("--dz-width", dz_width)):
+        if value is not None and not (math.isfinite(value) and 0.0 < value <= 100_000.0):
+            raise ConfigError(name, f"{value:g} is outside (0, 100000] m")
+    origin = replace(scenario, release=(0.0, 0.0))
+    windy, aloft, stick = _landings(origin)
+    calm, _, _ = _landings(replace(origin, wind=None))
+    ground, left = aircraft_axes(origin)
+    along = ground[:2] / np.linalg.norm(ground[:2])
+    track = np.array([left[1], -left[0]])  # the heading's unit vector (E, N)
+    throw = float(np.dot(calm[0] - np.array([stick[0].lateral_offset * left[0], stick[0].lateral_offset * left[1]]),
+                         track))
+    center = windy.mean(axis=0)
+    release = -center
+    landed = windy + release
+    rel = landed - landed.mean(axis=0)
+    length = float(np.ptp(rel @ along)) if len(stick) > 1 else 0.0
+    width = float(np.ptp(rel @ np.array([-along[1], along[0]]))) if len(stick) > 1 else 0.0
+    gs = float(np.linalg.norm(ground[:2]))
+    green = None
+    per_pass = None
+    note = ""
+    if dz_length is not None:
+        per_pass = jumpers_per_pass(dz_length=dz_length, ground_speed=gs)
+        slack = dz_length - length
+        if slack >= 0.0:
+            green = (-0.5 * slack / gs, 0.5 * slack / gs)
+        else:
+            note = f"the footprint ({length:.0f} m) is longer than the drop zone ({dz_length:g} m): no green light"
+    if dz_width is not None and width > dz_width:
+        note = (note + "; " if note else "") + f"the footprint ({width:.0f} m) is wider than the drop zone"
+    return Carp(release=(float(release[0]), float(release[1])), forward_throw=throw,
+                drift=tuple(float(x) for x in (windy - calm).mean(axis=0)), center=(0.0, 0.0), length=length,
+                width=width, landings=tuple((s.id, float(p[0]), float(p[1])) for s, p in zip(stick, landed,
+                                                                                            strict=True)),
+                time_aloft=float(np.mean(aloft)), ground_speed=gs, green_light=green, jumpers_per_pass=per_pass,
+                note=note)

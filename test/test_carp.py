@@ -1,0 +1,55 @@
+"""The computed air release point: doctrinal anchors and a release that lands the stick on the target."""
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from para_sim_ros.cluster.carp import FOOT, KNOT, compute_carp, doctrinal_drift, jumpers_per_pass
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.run import simulate
+
+STICK = {"stick.masses": [90.0, 120.0, 70.0, 145.0], "aircraft.altitude": 500.0}
+
+
+def test_doctrinal_anchors():
+    assert doctrinal_drift(altitude_ft=1250.0, wind_kt=3.0) == pytest.approx(112.5)
+    assert jumpers_per_pass(dz_length=750.0, ground_speed=90.0 * KNOT) == 12
+    assert jumpers_per_pass(dz_length=150.0, ground_speed=90.0 * KNOT) == 0
+
+
+def test_model_drift_is_wind_times_time_aloft_and_of_the_doctrines_order():
+    # 1,250 ft in a 3 kt wind: the doctrine's 112.5 m assumes ~17 ft/s (5.2 m/s) of descent;
+    # this canopy (90 m², 95 kg) descends at ~4.2 m/s, so it stays longer in the wind.
+    sc = Scenario.from_values({"stick.masses": [95.0], "aircraft.altitude": 1250.0 * FOOT,
+                               "wind.speed": 3.0 * KNOT, "wind.direction": 270.0})
+    c = compute_carp(sc)
+    assert c.drift[0] == pytest.approx(3.0 * KNOT * c.time_aloft, rel=1e-9)
+    assert 0.8 * 112.5 < c.drift[0] < 1.6 * 112.5
+
+
+@pytest.mark.parametrize("wind", [
+    {"wind.speed": 6.0, "wind.direction": 200.0},
+    {"wind.profile": "power", "wind.speed": 5.0, "wind.reference_height": 10.0, "wind.direction": 330.0},
+])
+def test_the_planned_release_lands_the_footprint_centre_on_the_target(wind):
+    sc = Scenario.from_values({**STICK, **wind, "aircraft.heading": 60.0})
+    c = compute_carp(sc, dz_length=1200.0, dz_width=800.0)
+    planned = Scenario.from_values({**STICK, **wind, "aircraft.heading": 60.0, "aircraft.release": list(c.release)})
+    s = simulate(build_stick(planned), dt=sc.dt, dt_descent=sc.dt_descent, trajectory=False, wind=planned.wind).summary
+    center = np.array([s.landing_x.mean(), s.landing_y.mean()])
+    assert np.linalg.norm(center) < 1.0
+    assert c.green_light is not None and c.green_light[0] < 0.0 < c.green_light[1]
+    assert c.length > 0.0 and c.width > 0.0
+
+
+def test_carp_cli_json_and_bad_input(tmp_path):
+    r = run_cli("carp", "--json", "--set", "wind.speed=4", "--dz-length", "750")
+    assert r.returncode == 0, r.stderr
+    import json
+
+    out = json.loads(r.stdout)
+    assert set(out) >= {"release", "forward_throw", "drift", "footprint", "green_light", "jumpers_per_pass"}
+    assert out["drift"][0] > 0.0 and out["release"][0] < 0.0  # wind from the west: release upwind
+    r = run_cli("carp", "--dz-length", "-5")
+    assert r.returncode == 2 and "--dz-length" in r.stderr and r.stderr.count("\n") == 1, r.stderr

@@ -89,3 +89,16 @@ def test_malformed_yaml_is_a_config_error(tmp_path):
     flat.write_text("aircraft: {speed: 3}\n")
     with pytest.raises(ConfigError, match="ros__parameters"):
         load_yaml(flat)
+
+
+@pytest.mark.parametrize(("name", "value"), [("physics.dt", 1e-7), ("publish_rate_hz", 1e-300)])
+def test_steps_and_rates_that_cannot_run_are_out_of_range(name, value):
+    with pytest.raises(ConfigError, match=rf"^{name}: .* is outside the allowed range"):
+        Scenario.from_values({name: value})
+
+
+def test_a_stick_larger_than_the_stated_limit_is_refused_before_anything_runs():
+    from para_sim_ros.physics.parameters import MAX_SYSTEMS
+
+    with pytest.raises(ConfigError, match=r"^stick.masses: 10001 systems: at most 10000"):
+        Scenario.from_values({"stick.masses": [90.0] * (MAX_SYSTEMS + 1)})

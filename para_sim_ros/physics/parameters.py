@@ -95,7 +95,7 @@ SPECS: dict[str, Spec] = {
     "parachute.added_mass_coefficient": Spec(1.0, "", "k_a in m_f = k_a·rho·(2/3)·pi·R_p³ (RocketPy form)", 0.0, 10.0),
     "parachute.projected_diameter_ratio": Spec(0.7, "", "inflated projected / nominal diameter Dp/D0 (Knacke, unverified)", 0.0, 1.0, low_open=True),
     "jumper.drag_area": Spec(0.5, "m²", "jumper and equipment drag area (CA)w (see config)", 0.0, 10.0, low_open=True),
-    "physics.dt": Spec(0.001, "s", "RK4 step while deploying and inflating", 0.0, 0.1, low_open=True),
+    "physics.dt": Spec(0.001, "s", "RK4 step while deploying (20 × while inflating and settling); below 1e-5 s a jump costs minutes", 1e-5, 0.1),
     "physics.dt_descent": Spec(0.5, "s", "RK4 step in steady descent (a whole multiple of physics.dt; shortened per jumper where its relaxation time needs it)", 0.0, 1.0, low_open=True),
     "physics.start_phase": Spec("deploying", "", "deploying: exit at the aircraft; inflating: start at line stretch (Table 1 C-9 case)", choices=("deploying", "inflating")),
     "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until every pose topic (and /airdrop/poses) has this many subscribers", 0, 1000),
@@ -103,7 +103,7 @@ SPECS: dict[str, Spec] = {
     "exit_when_landed": Spec(False, "", "simulator: exit with status 0 once every system has landed"),
     "stale_after_s": Spec(1.0, "s", "monitor: skip a jumper whose last pose is this much sim time older than the newest", 0.0, 3600.0, low_open=True),
     "diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the /diagnostics health summary", 0.0, 100.0, low_open=True),
-    "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate", 0.0, 1000.0, low_open=True),
+    "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate (below 0.1 Hz a live view stops being one)", 0.1, 1000.0),
     "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),
 }
 
@@ -344,11 +344,18 @@ def _per_system_parachutes(chute: Parachute, v: Mapping[str, Any]) -> tuple[Para
     return tuple(out)
 
 
+#: Largest stick, systems: the engine flies 10,000 in 226 MB and ~1 s (bench/results.json); a
+#: live graph or a pair analysis of more is not something this product has been measured at.
+MAX_SYSTEMS = 10_000
+
+
 def _check_consistency(v: Mapping[str, Any]) -> None:
     """Cross-field rules that single ranges cannot express."""
     masses = v["stick.masses"]
     if not masses:
         raise ConfigError("stick.masses", "must list at least one system mass (kg)")
+    if len(masses) > MAX_SYSTEMS:
+        raise ConfigError("stick.masses", f"{len(masses)} systems: at most {MAX_SYSTEMS} in one stick")
     rig = v["parachute.canopy_mass"] + v["parachute.pilot_mass"]
     for i, m in enumerate(masses):
         if m <= rig:

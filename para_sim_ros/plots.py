@@ -55,9 +55,9 @@ def _draw_trajectory(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float) -> 
     for label, run, j in curves:
         k, _ = airborne_window(run, j, t_end=t_end)
         tr = run.trajectory
-        x0 = run.systems[j].speed * run.summary.exit_time[j]
-        ax.plot(tr.x[k, j] - x0, tr.z[k, j] - run.systems[j].altitude, label=label)
-    ax.set(xlabel="horizontal distance from exit x (m)", ylabel="height change z (m)")
+        x0, y0, _ = tr.position_at(j, float(run.summary.exit_time[j]))  # the exit event: an exact knot
+        ax.plot(np.hypot(tr.x[k, j] - x0, tr.y[k, j] - y0), tr.z[k, j] - run.systems[j].altitude, label=label)
+    ax.set(xlabel="horizontal distance from the exit point (m)", ylabel="height change z (m)")
 
 
 def _finish(ax: plt.Axes, title: str) -> None:

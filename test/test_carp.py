@@ -53,3 +53,18 @@ def test_carp_cli_json_and_bad_input(tmp_path):
     assert out["drift"][0] > 0.0 and out["release"][0] < 0.0  # wind from the west: release upwind
     r = run_cli("carp", "--dz-length", "-5")
     assert r.returncode == 2 and "--dz-length" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_the_drift_of_a_stick_is_the_wind_times_each_time_aloft():
+    sc = Scenario.from_values({**STICK, "wind.speed": 4.0, "wind.direction": 270.0})
+    c = compute_carp(sc)
+    assert c.drift[0] == pytest.approx(4.0 * c.time_aloft, rel=1e-9)
+    assert c.drift[1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_no_track_no_release_point():
+    from para_sim_ros.physics.parameters import ConfigError
+
+    with pytest.raises(ConfigError, match="^wind.speed: the aircraft's ground speed"):
+        compute_carp(Scenario.from_values({**STICK, "aircraft.speed": 20.0, "wind.speed": 20.0,
+                                           "wind.direction": 90.0}))

@@ -115,3 +115,21 @@ def test_what_a_timer_sees_equals_the_offline_run_at_any_tick():
             worst = max(worst, float(np.max(np.abs(pos[:, j] - run.trajectory.position_at(j, t)))))
     assert worst < 1e-6
     assert np.array_equal(e.summary.landing_time, run.summary.landing_time)
+
+
+def test_an_exit_on_the_tick_is_seen_at_that_tick_and_the_canopy_stays_open_to_touchdown():
+    sc = Scenario.from_values({"stick.masses": [90.0, 90.0], "stick.interval": 0.4, "aircraft.altitude": 100.0})
+    e = Engine(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent)
+    first = e.advance_to(0.0)
+    assert [(ev.jumper, ev.phase.label, ev.time) for ev in first] == [(0, "deploying", 0.0)]
+    assert e.phase_labels() == ["deploying", "aboard"]
+    second = e.advance_to(0.4)
+    assert (1, "deploying", 0.4) in [(ev.jumper, ev.phase.label, ev.time) for ev in second]
+    assert e.phase_labels()[1] == "deploying"
+    landing = None
+    while not e.done:
+        e.advance_to(e.t + 0.04)
+        if e.phase_labels()[0] == "descending":
+            assert e.canopy_drag_area[0] == pytest.approx(sc.parachute.drag_area)
+        landing = e.summary.landing_time[0]
+    assert np.isfinite(landing) and e.canopy_drag_area[0] == 0.0

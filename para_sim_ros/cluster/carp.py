@@ -26,6 +26,8 @@ from para_sim_ros.physics.run import simulate
 
 #: Knot, m/s (international nautical mile per hour).
 KNOT = 1852.0 / 3600.0
+#: Slowest ground speed a release point is computed for, m/s.
+MIN_GROUND_SPEED = 1.0
 #: Foot, m.
 FOOT = 0.3048
 #: Personnel drift constant K of D = K·A·V (m per 100 ft per kt; jumpmaster manuals, second-hand).
@@ -92,10 +94,17 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
     windy, aloft, stick = _landings(origin)
     calm, _, _ = _landings(replace(origin, wind=None))
     ground, left = aircraft_axes(origin)
+    if np.linalg.norm(ground[:2]) < MIN_GROUND_SPEED:
+        raise ConfigError("wind.speed", f"the aircraft's ground speed is {np.linalg.norm(ground[:2]):.2g} m/s "
+                          f"(airspeed into an equal headwind): below {MIN_GROUND_SPEED:g} m/s there is no track")
     along = ground[:2] / np.linalg.norm(ground[:2])
     track = np.array([left[1], -left[0]])  # the heading's unit vector (E, N)
     throw = float(np.dot(calm[0] - np.array([stick[0].lateral_offset * left[0], stick[0].lateral_offset * left[1]]),
                          track))
+    # The wind's share of each landing: the aircraft's own wind drift up to each exit is not
+    # the jumper's drift (it is in the release offset all the same).
+    w_exit = ground[:2] - origin.speed * track
+    drift = windy - calm - np.outer([s.exit_time for s in stick], w_exit)
     center = windy.mean(axis=0)
     release = -center
     landed = windy + release
@@ -116,7 +125,7 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
     if dz_width is not None and width > dz_width:
         note = (note + "; " if note else "") + f"the footprint ({width:.0f} m) is wider than the drop zone"
     return Carp(release=(float(release[0]), float(release[1])), forward_throw=throw,
-                drift=tuple(float(x) for x in (windy - calm).mean(axis=0)), center=(0.0, 0.0), length=length,
+                drift=tuple(float(x) for x in drift.mean(axis=0)), center=(0.0, 0.0), length=length,
                 width=width, landings=tuple((s.id, float(p[0]), float(p[1])) for s, p in zip(stick, landed,
                                                                                             strict=True)),
                 time_aloft=float(np.mean(aloft)), ground_speed=gs, green_light=green, jumpers_per_pass=per_pass,

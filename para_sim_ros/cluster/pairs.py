@@ -115,9 +115,15 @@ class PairTracker:
     """
 
     def __init__(self, systems: Sequence[System], *, report_pairs: Sequence[tuple[int, int]] | None = None,
-                 breach_pairs: Sequence[tuple[int, int]] | None = None) -> None:
-        """report_pairs default: adjacent pairs in exit order; breach_pairs default: every pair."""
+                 breach_pairs: Sequence[tuple[int, int]] | None = None, wind_max: float = 0.0) -> None:
+        """report_pairs default: adjacent pairs in exit order; breach_pairs default: every pair.
+
+        wind_max: the largest wind speed of the run, m/s. Drag acts on the air-relative
+        velocity, so in a wind the ground speed can grow by up to 4·wind_max (headwind turned
+        to tailwind, a shear crossed) beyond the g·t that bounds it in calm air.
+        """
         self.systems = list(systems)
+        self.wind_max = float(wind_max)
         n = len(self.systems)
         self.radius = np.array([s.parachute.nominal_diameter / 2.0 for s in self.systems])
         self.length = np.array([s.parachute.system_length for s in self.systems])
@@ -129,7 +135,8 @@ class PairTracker:
         m = len(pairs)
         self.t2, self.crit = np.full(m, np.nan), np.full(m, np.nan)
         self.dmin, self.tmin = np.full(m, np.inf), np.full(m, np.nan)
-        self.explicit = None if breach_pairs is None else np.array(list(breach_pairs), dtype=int).reshape(-1, 2)
+        self.explicit = None if breach_pairs is None else np.unique(
+            np.array(list(breach_pairs), dtype=int).reshape(-1, 2), axis=0)
         self.cand = np.zeros((0, 2), dtype=int)
         self.cand_until = -np.inf
         self.prev_d = np.zeros(0)
@@ -166,7 +173,8 @@ class PairTracker:
         idx = np.flatnonzero(air | soon)
         found = np.zeros((0, 2), dtype=int)
         if idx.size >= 2:
-            vmax = float(np.max(np.linalg.norm(s.velocity[idx], axis=1))) + G0 * NEIGHBOUR_WINDOW
+            vmax = (float(np.max(np.linalg.norm(s.velocity[idx], axis=1))) + G0 * NEIGHBOUR_WINDOW
+                    + 4.0 * self.wind_max)
             reach = float(np.max(self.radius) + np.max(self.length)) + 2.0 * vmax * NEIGHBOUR_WINDOW
             found = idx[cKDTree(s.position[idx]).query_pairs(reach, output_type="ndarray")]
             found.sort(axis=1)
@@ -220,6 +228,8 @@ class PairTracker:
         self.prev_d = d
 
     def _close(self, key: tuple[int, int], end: float, threshold: float) -> None:
+        if key not in self.open:  # inside at the previous sample before it was a candidate: cannot happen
+            return                # with a valid skin; never raise over it
         start, dmin = self.open.pop(key)
         self.spans.append(Breach(leader=self.systems[key[0]].id, follower=self.systems[key[1]].id,
                                  start=float(start), end=float(end), min_distance=float(dmin),
@@ -272,7 +282,8 @@ def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,
 def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float, trajectory: bool = False,
               wind: WindTable | None = None) -> tuple[Run, PairTracker]:
     """Fly a stick with the pair analysis streaming alongside (memory O(N) unless trajectory)."""
-    tracker = PairTracker(systems)
+    w = 0.0 if wind is None else float(np.max(np.hypot(wind[1], wind[2])))
+    tracker = PairTracker(systems, wind_max=w)
     run = simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=trajectory, observers=[tracker], wind=wind)
     return run, tracker
 

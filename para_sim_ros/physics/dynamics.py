@@ -376,13 +376,16 @@ def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.nda
 
 
 @_jit
-def _check(s: State, p: np.ndarray) -> int:
-    """OK, NON_FINITE or IMPLAUSIBLE (see the status codes) for a state just computed."""
+def _check(s: State, p: np.ndarray, w2: float) -> int:
+    """OK, NON_FINITE or IMPLAUSIBLE (see the status codes) for a state just computed.
+
+    w2: the largest wind speed squared, m²/s² (crossing a shear adds up to 2|w| of air speed).
+    """
     for i in range(N_STATE):
         if not math.isfinite(s[i]):
             return NON_FINITE
     v2 = s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2
-    budget = p[P_UX0] ** 2 + p[P_UY0] ** 2 + 2.0 * G0 * max(p[P_Z0] - s[Z], 0.0)
+    budget = p[P_UX0] ** 2 + p[P_UY0] ** 2 + 2.0 * G0 * max(p[P_Z0] - s[Z], 0.0) + 4.0 * w2
     return IMPLAUSIBLE if v2 > 2.0 * budget + 100.0 else OK
 
 
@@ -402,13 +405,12 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
     s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
     tick = ticks[j]
     ph = phase[j]
-    while tick < target and ph != LANDED and status[j] == OK:
-        t0 = tick * dt
-        if ph == ABOARD:
-            te = p[P_EXIT_TIME]
-            exit_tick = int(math.floor((te + EXIT_TOL) / dt))
-            if exit_tick >= target:
-                break
+    t0 = tick * dt
+    first = False  # an exit at or before the target always takes its first step
+    if ph == ABOARD:
+        te = p[P_EXIT_TIME]
+        exit_tick = int(math.floor((te + EXIT_TOL) / dt))
+        if exit_tick <= target:
             if te - exit_tick * dt <= EXIT_TOL:
                 te = exit_tick * dt
             s = place_at_exit(p, te)
@@ -417,7 +419,14 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
             summary[j, S_EXIT] = te
             if ph == INFLATING:
                 summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
-            tick, t0 = exit_tick, te
+            tick, t0, first = exit_tick, te, True
+    w2 = 0.0  # the largest wind speed squared: shear can add that much air-relative energy
+    for i in range(we.size):
+        w2 = max(w2, we[i] ** 2 + wn[i] ** 2)
+    while (tick < target or first) and ph != ABOARD and ph != LANDED and status[j] == OK:
+        if not first:
+            t0 = tick * dt
+        first = False
         k = _step_ticks(ph, t0, summary[j, S_TFI], medium, coarse, settle, s, p, dt)
         end = (tick // k + 1) * k
         t1 = end * dt
@@ -443,13 +452,11 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
                 _peaks(summary, current, j, (f_l, f_k, ca), t0 + h_star, False)  # the forces at the event
                 t0 = t0 + h_star
                 ph, s = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn)
-            status[j] = _check(s, p)
+            status[j] = _check(s, p, w2)
             if ph == LANDED or status[j] != OK or t0 >= t1 - 1e-12:
                 break
         tick = end
-    if ph == LANDED:
-        current[j, C_FL] = current[j, C_FK] = current[j, C_CA] = 0.0
-    elif ph == ABOARD:
+    if ph == ABOARD:
         tick = target
         s = (p[P_X0] + p[P_GX] * tick * dt, p[P_Y0] + p[P_GY] * tick * dt, p[P_Z0], s[3], s[4], s[5], s[6],
              s[7], s[8])

@@ -158,8 +158,9 @@ class Engine:
         what a caller sees never changes what the engine computes: ticks and samples are free.
         """
         target = max(self.tick, round(t / self.dt))
-        idx = np.flatnonzero((self.ticks < target) & (self._kernel_phase != LANDED))
-        active = np.count_nonzero((self._kernel_phase[idx] != ABOARD) | (self.p.exit_time[idx] <= t))
+        kp = self._kernel_phase
+        idx = np.flatnonzero(((self.ticks < target) | (kp == ABOARD)) & (kp != LANDED))
+        active = np.count_nonzero((kp[idx] != ABOARD) | (self.p.exit_time[idx] <= t))
         driver = k.advance_parallel if active >= k.PARALLEL_FROM else k.advance_serial
         driver(target, self.state, self._kernel_phase, self.ticks, self.params, *self.wind, self.dt,
                self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events,
@@ -316,18 +317,18 @@ class Engine:
 
     @property
     def snatch_force(self) -> np.ndarray:
-        """(N,) current snatch force F_L (Eq. 2), N."""
-        return self.current[:, k.C_FL]
+        """(N,) snatch force F_L (Eq. 2), N, at the start of each jumper's current step (0 landed)."""
+        return np.where(self.phase == LANDED, 0.0, self.current[:, k.C_FL])
 
     @property
     def opening_force(self) -> np.ndarray:
-        """(N,) current opening load F_k (Eq. 4), N."""
-        return self.current[:, k.C_FK]
+        """(N,) opening load F_k (Eq. 4), N, at the start of each jumper's current step (0 landed)."""
+        return np.where(self.phase == LANDED, 0.0, self.current[:, k.C_FK])
 
     @property
     def canopy_drag_area(self) -> np.ndarray:
-        """(N,) current canopy drag area (CA)s (Eq. 5), m²."""
-        return self.current[:, k.C_CA]
+        """(N,) canopy drag area (CA)s (Eq. 5), m², at the start of each jumper's current step (0 landed)."""
+        return np.where(self.phase == LANDED, 0.0, self.current[:, k.C_CA])
 
     def canopy_position(self) -> np.ndarray:
         """(3, N) position of the canopy (bag while deploying), m: trailing the jumper along the path.

@@ -72,7 +72,7 @@ t0 = time.perf_counter()
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
-from para_sim_ros.physics import dynamics
+from para_sim_ros.physics import stepping
 t1 = time.perf_counter()
 sc = Scenario.load("config/paper_section3.yaml")
 e = Engine(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent); e.run()
@@ -81,8 +81,8 @@ sc = Scenario.load("config/paper_section3.yaml", {"stick.masses": [95.0] * 64, "
 e = Engine(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent); e.run()
 t3 = time.perf_counter()
 print(json.dumps({"import_s": t1 - t0, "serial_first_call_s": t2 - t1, "parallel_first_call_s": t3 - t2,
-                  "cache_hits": sum(dynamics.advance_serial.stats.cache_hits.values())
-                  + sum(dynamics.advance_parallel.stats.cache_hits.values())}))
+                  "cache_hits": sum(stepping.advance_serial.stats.cache_hits.values())
+                  + sum(stepping.advance_parallel.stats.cache_hits.values())}))
 """
 
 MEMORY = """

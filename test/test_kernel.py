@@ -71,7 +71,7 @@ def test_the_compiled_kernel_is_cached_for_the_installed_package(tmp_path):
     # must load every kernel from numba's cache instead of compiling it.
     code = ("import json\nfrom para_sim_ros.cluster.schedule import build_stick\n"
             "from para_sim_ros.physics.engine import Engine\nfrom para_sim_ros.physics.parameters import Scenario\n"
-            "from para_sim_ros.physics import dynamics as d\nimport para_sim_ros\n"
+            "from para_sim_ros.physics import stepping as d\nimport para_sim_ros\n"
             "for n in (1, 64):\n"
             "    sc = Scenario.from_values({'stick.masses': [95.0] * n, 'aircraft.altitude': 50.0})\n"
             "    Engine(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent).run()\n"

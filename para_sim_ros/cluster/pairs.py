@@ -137,9 +137,9 @@ class PairTracker:
         self.dmin, self.tmin = np.full(m, np.inf), np.full(m, np.nan)
         self.explicit = None if breach_pairs is None else np.unique(
             np.array(list(breach_pairs), dtype=int).reshape(-1, 2), axis=0)
-        self.cand = np.zeros((0, 2), dtype=int)
+        self.cand = self.explicit if self.explicit is not None else np.zeros((0, 2), dtype=int)
         self.cand_until = -np.inf
-        self.prev_d = np.zeros(0)
+        self.prev_d = np.full(len(self.cand), np.nan)
         self.open: dict[tuple[int, int], list[float]] = {}
         self.spans: list[Breach] = []
         self.prev: Sample | None = None
@@ -203,10 +203,7 @@ class PairTracker:
 
     def _breaches(self, s: Sample) -> None:
         """Open, extend and close the spans closer than Eq. 6 at this sample."""
-        if self.explicit is not None:
-            if self.cand is not self.explicit:
-                self.cand, self.prev_d = self.explicit, np.full(len(self.explicit), np.nan)
-        elif s.t >= self.cand_until:
+        if self.explicit is None and s.t >= self.cand_until:
             self._neighbours(s)
         if not len(self.cand):
             return

@@ -20,9 +20,10 @@ import numpy as np
 
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics import wind
 from para_sim_ros.physics.parameters import ConfigError, Scenario
 from para_sim_ros.physics.run import Run, simulate
-from para_sim_ros.physics.systems import System
+from para_sim_ros.physics.systems import System, track_axes
 
 #: Longest gap the planner considers between two exits, s (beyond any door cadence).
 MAX_GAP = 30.0
@@ -55,24 +56,19 @@ class Flights:
         tr = self.run.trajectory
         fpos = tr.position_at(follower, t2)
         lead = np.array([tr.position_at(leader, g + t2) for g in gaps])
-        ground, left = aircraft_axes(self.scenario)
+        ground, _, left = aircraft_axes(self.scenario)
         rel = lead - (fpos + ground * gaps[:, None] + left * dy)
         return np.linalg.norm(rel, axis=1)
 
 
-def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """The aircraft's ground velocity and the unit vector to the left of its track (map frame, (3,)).
+def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The aircraft's ground velocity, and unit vectors along and to the left of its heading (map frame, (3,)).
 
     The ground velocity (m/s) is the airspeed along the heading plus the wind at its height.
     """
-    psi = np.radians(scenario.heading)
-    along = np.array([np.sin(psi), np.cos(psi), 0.0])
-    along[np.abs(along) < 1e-12] = 0.0
-    ground = scenario.speed * along
-    if scenario.wind is not None:
-        wz, we, wn = scenario.wind
-        ground = ground + np.array([np.interp(scenario.altitude, wz, we), np.interp(scenario.altitude, wz, wn), 0.0])
-    return ground, np.array([-along[1], along[0], 0.0])
+    along, left = track_axes(scenario.heading)
+    ground = scenario.speed * along + wind.at(scenario.wind, scenario.altitude)
+    return np.append(ground, 0.0), np.append(along, 0.0), np.append(left, 0.0)
 
 
 def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:

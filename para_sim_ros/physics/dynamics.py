@@ -1,11 +1,9 @@
-"""The compiled kernel: equations of motion of every phase, RK4, events, each jumper on its own step.
+"""The compiled kernel's physics: equations of motion of every phase, RK4 and event location.
 
-One jumper is integrated at a time on its own step schedule (fine while deploying,
-medium while inflating and settling, coarse in steady descent); steps end on
-multiples of their own length on the global fine-tick grid, so solo and stick runs
-share a grid. The paper's equations are the plain functions of ``deployment``,
-``inflation``, ``canopy`` and ``atmosphere``, compiled here by numba (pvlib's
-``spa.py`` pattern: one source, run as numpy or compiled). The state is 3-D: the
+``stepping`` drives it, one jumper at a time on its own step schedule. The paper's
+equations are the plain functions of ``deployment``, ``inflation``, ``canopy`` and
+``atmosphere``, compiled here by numba (pvlib's ``spa.py`` pattern: one source, run as
+numpy or compiled). The state is 3-D: the
 jumper's position in the world frame and its velocity relative to the air, so drag
 acts on the air-relative velocity and wind is a table lookup (calm: an empty table).
 
@@ -65,23 +63,10 @@ N_EVENT = 10
 #: step-start (time s, F_k N) pairs for the peak refinement.
 C_FL, C_FK, C_CA, C_T1, C_F1, C_T2, C_F2 = range(7)
 N_CURRENT = 7
-#: Steady descent takes the coarse step only while coarse step × the jumper's fastest rate
-#: (speed relaxation 2gM/((M+m_f)v), path turning g/v near the vertical) stays below this;
-#: else the medium or fine step. RK4's stability limit on a decaying mode is 2.785; in
-#: steady descent the modes are barely excited, and 2 is converged to 1e-5 m on landing
-#: (test_engine, test_reference).
-COARSE_STABILITY = 2.0
-#: Status codes per jumper: fine; a state that stopped being finite; a speed that no drag
-#: law allows (air-relative kinetic energy above twice the exit's plus the height fallen:
-#: drag only removes energy, so only a step too long for the system gets there).
-OK, NON_FINITE, IMPLAUSIBLE = 0, 1, 2
 
 #: Root-finding tolerance on an event function (m), and the iteration cap.
 EVENT_TOL = 1e-10
 EVENT_ITERATIONS = 40
-#: An exit within this time of a grid point happens at the grid point, s (so 3 × 0.4 s is the
-#: 1.2 s tick, not 2e-16 s after it; ROS stamps carry whole nanoseconds).
-EXIT_TOL = 1e-9
 
 _jit = numba.njit(cache=True, error_model="numpy")
 # The paper's equations, compiled from their plain sources (one source of each equation).
@@ -101,7 +86,7 @@ _opening_force_eq4 = _jit(inflation.opening_force_eq4)
 
 #: The ISA density tabulated once from atmosphere.density every DENSITY_STEP m over the model's
 #: range: linear interpolation is within 2e-9 (relative) of the closed form (test_atmosphere)
-#: and saves its power function (a quarter of an RHS evaluation).
+#: and saves its power function (0.52 → 0.30 ms per jump, measured).
 DENSITY_STEP = 1.0
 _DENSITY_TABLE = atmosphere.density(atmosphere.MIN_ALTITUDE + DENSITY_STEP * np.arange(
     int((atmosphere.MAX_ALTITUDE - atmosphere.MIN_ALTITUDE) / DENSITY_STEP) + 2))
@@ -279,216 +264,3 @@ def locate(s0: State, phase: int, p: np.ndarray, h: float, g1: float, landing: b
         if abs(g_mid) < EVENT_TOL or hi - lo < 1e-13:
             break
     return lo if abs(true_lo) < abs(true_hi) else hi
-
-
-@_jit
-def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float, float, float], t: float,
-           smooth: bool) -> None:
-    """Keep the current forces and the peak F_L, F_k of jumper j (evaluated at time t, s).
-
-    F_k is evaluated at the start of every step; where the middle of the last three such
-    values is a local maximum, the peak is the vertex of the parabola through them (exact to
-    third order in the step), so the reported peak does not depend on the step. Events
-    (smooth=False) restart that history: F_k jumps where dm_f/dS does.
-    """
-    c = current[j]
-    c[C_FL], c[C_FK], c[C_CA] = forces
-    summary[j, S_PEAK_FL] = max(summary[j, S_PEAK_FL], forces[0])
-    f = forces[1]
-    summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], f)
-    if not smooth:
-        c[C_T1] = c[C_T2] = np.nan
-        return
-    t1, f1, t2, f2 = c[C_T1], c[C_F1], c[C_T2], c[C_F2]
-    if math.isfinite(t2) and f1 >= f2 and f1 >= f and t > t1 > t2:
-        d01 = (f1 - f2) / (t1 - t2)
-        a = ((f - f1) / (t - t1) - d01) / (t - t2)
-        if a < 0.0:
-            ts = 0.5 * (t2 + t1) - d01 / (2.0 * a)
-            if t2 <= ts <= t:
-                summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], f2 + d01 * (ts - t2) + a * (ts - t2) * (ts - t1))
-    c[C_T2], c[C_F2], c[C_T1], c[C_F1] = t1, f1, t, f
-
-
-@_jit
-def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: State,
-            wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> None:
-    """Store an event: time, phase entered, position and velocity (ground) just before the transition."""
-    w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn)
-    v = math.sqrt(s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2)
-    e = events[j, slot]
-    e[E_TIME], e[E_PHASE] = t, phase
-    e[E_X], e[E_Y], e[E_Z] = s[X], s[Y], s[Z]
-    e[E_VX], e[E_VY], e[E_VZ] = s[UX] + w_e, s[UY] + w_n, s[UZ]
-    e[E_SPEED], e[E_PATH] = v, math.asin(max(-1.0, min(1.0, s[UZ] / v))) if v > 0.0 else 0.0
-
-
-@_jit
-def place_at_exit(p: np.ndarray, t: float) -> State:
-    """State of a jumper leaving the aircraft at time t: at its door, at the aircraft's airspeed."""
-    return (p[P_X0] + p[P_GX] * t, p[P_Y0] + p[P_GY] * t, p[P_Z0], p[P_UX0], p[P_UY0], 0.0,
-            math.sqrt(p[P_UX0] ** 2 + p[P_UY0] ** 2), 0.0, 0.0)
-
-
-@_jit
-def _step_ticks(phase: int, t: float, tfi: float, medium: int, coarse: int, settle: float, s: State,
-                p: np.ndarray, dt: float) -> int:
-    """Step length in fine ticks: deploying 1, inflating or settling `medium`, steady descent `coarse`.
-
-    The coarse (then medium) step is refused where it would exceed COARSE_STABILITY times the
-    jumper's relaxation rate (a light system under a large canopy relaxes in milliseconds).
-    """
-    if phase == DEPLOYING:
-        return 1
-    v = math.sqrt(s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2)
-    rho = _density(s[Z] + p[P_ELEVATION])
-    m_f = _added_mass(p[P_CA0], rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
-    rate = max(2.0 * G0 * p[P_MASS] / ((p[P_MASS] + m_f) * v), G0 / v)
-    k = medium if (phase == INFLATING or t < tfi + settle) else coarse
-    while k > 1 and k * dt * rate > COARSE_STABILITY:
-        k = medium if k > medium else 1
-    return k
-
-
-@_jit
-def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.ndarray, summary: np.ndarray,
-                events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[int, State]:
-    """Apply the event just reached at time t (s) to jumper j; returns the new phase and state."""
-    if landing:
-        _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn)
-        summary[j, S_TLAND] = t
-        summary[j, S_VLAND] = events[j, EV_LANDED, E_SPEED]
-        summary[j, S_XLAND], summary[j, S_YLAND] = s[X], s[Y]
-        return LANDED, (s[X], s[Y], 0.0, s[UX], s[UY], s[UZ], s[VB], s[ELL], s[S])
-    if phase == DEPLOYING:  # line stretch: the lines snap taut, momentum is conserved
-        _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn)
-        v = events[j, EV_STRETCH, E_SPEED]
-        m_front = p[P_JUMPER_MASS] + p[P_CANOPY_MASS]
-        v_new = _merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
-        f = v_new / v
-        summary[j, S_T2], summary[j, S_V2] = t, v_new
-        return INFLATING, (s[X], s[Y], s[Z], s[UX] * f, s[UY] * f, s[UZ] * f, v_new, p[P_LENGTH], 0.0)
-    # full inflation at S = S_m: steady canopy from here on
-    s = (s[X], s[Y], s[Z], s[UX], s[UY], s[UZ], s[VB], s[ELL], p[P_SM])
-    _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn)
-    summary[j, S_TFI], summary[j, S_VFI] = t, events[j, EV_INFLATED, E_SPEED]
-    return DESCENDING, s
-
-
-@_jit
-def _check(s: State, p: np.ndarray, w2: float) -> int:
-    """OK, NON_FINITE or IMPLAUSIBLE (see the status codes) for a state just computed.
-
-    w2: the largest wind speed squared, m²/s² (crossing a shear adds up to 2|w| of air speed).
-    """
-    for i in range(N_STATE):
-        if not math.isfinite(s[i]):
-            return NON_FINITE
-    v2 = s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2
-    budget = p[P_UX0] ** 2 + p[P_UY0] ** 2 + 2.0 * G0 * max(p[P_Z0] - s[Z], 0.0) + 4.0 * w2
-    return IMPLAUSIBLE if v2 > 2.0 * budget + 100.0 else OK
-
-
-@_jit
-def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
-                   params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
-                   medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
-                   current: np.ndarray, status: np.ndarray, prev: np.ndarray) -> None:
-    """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
-
-    Steps are never cut short for a caller: the jumper ends on its own grid, possibly past
-    `target`, and prev[j] keeps the state (and, in its last column, the time) at the start of
-    its last step, so the caller interpolates to `target` (``Engine``). A result therefore never
-    depends on the ticks or samples at which it was looked at.
-    """
-    p, row = params[j], state[j]
-    s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
-    tick = ticks[j]
-    ph = phase[j]
-    t0 = tick * dt
-    first = False  # an exit at or before the target always takes its first step
-    if ph == ABOARD:
-        te = p[P_EXIT_TIME]
-        exit_tick = int(math.floor((te + EXIT_TOL) / dt))
-        if exit_tick <= target:
-            if te - exit_tick * dt <= EXIT_TOL:
-                te = exit_tick * dt
-            s = place_at_exit(p, te)
-            ph = INFLATING if p[P_INFLATE_AT_EXIT] > 0.5 else DEPLOYING
-            _record(events, j, EV_EXIT, ph, te, s, wz, we, wn)
-            summary[j, S_EXIT] = te
-            if ph == INFLATING:
-                summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
-            tick, t0, first = exit_tick, te, True
-    w2 = 0.0  # the largest wind speed squared: shear can add that much air-relative energy
-    for i in range(we.size):
-        w2 = max(w2, we[i] ** 2 + wn[i] ** 2)
-    while (tick < target or first) and ph != ABOARD and ph != LANDED and status[j] == OK:
-        if not first:
-            t0 = tick * dt
-        first = False
-        k = _step_ticks(ph, t0, summary[j, S_TFI], medium, coarse, settle, s, p, dt)
-        end = (tick // k + 1) * k
-        t1 = end * dt
-        for i in range(N_STATE):
-            prev[j, i] = s[i]
-        prev[j, N_STATE] = t0
-        for _ in range(8):  # at most stretch, inflation, landing in one step
-            h = t1 - t0
-            x1, forces = rk4(s, ph, p, h, wz, we, wn)
-            _peaks(summary, current, j, forces, t0, t0 == tick * dt)
-            g_ev = event_function(x1, ph, p)
-            g_land = -x1[Z]
-            if g_ev < 0.0 and g_land < 0.0:
-                s = x1
-                t0 = t1
-            else:
-                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn) if g_ev >= 0.0 else np.inf
-                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn) if g_land >= 0.0 else np.inf
-                landing = h_land <= h_ev
-                h_star = h_land if landing else h_ev
-                s = rk4(s, ph, p, h_star, wz, we, wn)[0]
-                _, f_l, f_k, ca = rhs(s, ph, p, wz, we, wn)
-                _peaks(summary, current, j, (f_l, f_k, ca), t0 + h_star, False)  # the forces at the event
-                t0 = t0 + h_star
-                ph, s = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn)
-            status[j] = _check(s, p, w2)
-            if ph == LANDED or status[j] != OK or t0 >= t1 - 1e-12:
-                break
-        tick = end
-    if ph == ABOARD:
-        tick = target
-        s = (p[P_X0] + p[P_GX] * tick * dt, p[P_Y0] + p[P_GY] * tick * dt, p[P_Z0], s[3], s[4], s[5], s[6],
-             s[7], s[8])
-    for i in range(N_STATE):
-        row[i] = s[i]
-    ticks[j] = tick
-    phase[j] = ph
-
-
-@_jit
-def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
-                   wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
-                   settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
-                   status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
-    """Jumpers idx to fine tick `target`, one after another (few to step: no thread start-up)."""
-    for n in range(idx.size):
-        j = idx[n]
-        advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status, prev)
-
-
-@numba.njit(cache=True, parallel=True)
-def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
-                     wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
-                     settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
-                     status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
-    """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent)."""
-    for n in numba.prange(idx.size):
-        j = idx[n]
-        advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status, prev)
-
-
-#: At least this many jumpers to step in one call use the parallel driver.
-PARALLEL_FROM = 64

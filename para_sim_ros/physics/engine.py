@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from para_sim_ros.physics import dynamics as k
+from para_sim_ros.physics import stepping
+from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.dynamics import ABOARD, DEPLOYING, DESCENDING, INFLATING, LANDED, PHASE_LABELS, Phase
 from para_sim_ros.physics.interpolation import hermite
 from para_sim_ros.physics.systems import System, SystemArrays
@@ -114,9 +116,7 @@ class Engine:
         self.medium_ticks = min(INFLATION_STEP_FACTOR, self.coarse_ticks)
         n = len(self.systems)
         self.tick = 0
-        self.state = np.zeros((n, k.N_STATE))
-        self.state[:, k.X], self.state[:, k.Y] = self.params[:, k.P_X0], self.params[:, k.P_Y0]
-        self.state[:, k.Z] = self.params[:, k.P_Z0]
+        self.state = np.zeros((n, k.N_STATE))  # each jumper's committed state (unused while aboard)
         self._kernel_phase = np.full(n, ABOARD, dtype=np.int64)  # each jumper's phase on its own grid
         self.ticks = np.zeros(n, dtype=np.int64)
         self.prev = np.zeros((n, k.N_STATE + 1))
@@ -134,8 +134,9 @@ class Engine:
             wz, we, wn = self.wind
             if np.any(np.diff(wz) <= 0.0) or not (we.size == wn.size == wz.size):
                 raise ValueError("wind table: heights must increase and every row needs east and north")
-            self.params[:, k.P_GX] += np.interp(self.p.altitude, wz, we)
-            self.params[:, k.P_GY] += np.interp(self.p.altitude, wz, wn)
+            w = air.at(self.wind, self.p.altitude)
+            self.params[:, k.P_GX] += w[0]
+            self.params[:, k.P_GY] += w[1]
         self.events: list[Event] = []
         self._view()
 
@@ -161,15 +162,15 @@ class Engine:
         kp = self._kernel_phase
         idx = np.flatnonzero(((self.ticks < target) | (kp == ABOARD)) & (kp != LANDED))
         active = np.count_nonzero((kp[idx] != ABOARD) | (self.p.exit_time[idx] <= t))
-        driver = k.advance_parallel if active >= k.PARALLEL_FROM else k.advance_serial
+        driver = stepping.advance_parallel if active >= stepping.PARALLEL_FROM else stepping.advance_serial
         driver(target, self.state, self._kernel_phase, self.ticks, self.params, *self.wind, self.dt,
                self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events,
                self.current, self.status, self.prev, idx)
         self.tick = target
-        bad = np.flatnonzero(self.status != k.OK)
+        bad = np.flatnonzero(self.status != stepping.OK)
         if bad.size:
             j = int(bad[0])
-            what = ("the state stopped being finite" if self.status[j] == k.NON_FINITE
+            what = ("the state stopped being finite" if self.status[j] == stepping.NON_FINITE
                     else "the speed grew beyond what drag allows (the step is too long for this system)")
             raise NumericalError(
                 f"{self.systems[j].id}: {what} near t = {self.ticks[j] * self.dt:.3f} s while "
@@ -206,10 +207,7 @@ class Engine:
     # -- the state at t, as the nodes and samplers read it ---------------------------------
     def _wind(self, z: np.ndarray) -> np.ndarray:
         """(2, n) wind (east, north), m/s, at heights z (m)."""
-        wz, we, wn = self.wind
-        if not wz.size:
-            return np.zeros((2, np.size(z)))
-        return np.vstack([np.interp(z, wz, we), np.interp(z, wz, wn)])
+        return air.at(self.wind, z)
 
     def _ground(self, x: np.ndarray) -> np.ndarray:
         """(n, 3) ground velocity of (n, N_STATE) states: air-relative velocity plus the wind."""
@@ -306,10 +304,6 @@ class Engine:
     def track_yaw(self) -> np.ndarray:
         """(N,) direction of the aircraft's track, rad counter-clockwise from east (REP 103 yaw)."""
         return np.arctan2(self.params[:, k.P_UY0], self.params[:, k.P_UX0])
-
-    def path_angle(self) -> np.ndarray:
-        """(N,) flight-path angle θ above the horizontal, rad (0 aboard, level flight)."""
-        return np.arcsin(np.clip(self.path_direction()[2], -1.0, 1.0))
 
     def phase_labels(self) -> list[str]:
         """Phase name of every jumper (``aboard`` ... ``landed``)."""

@@ -10,6 +10,14 @@ import numpy as np
 from para_sim_ros.physics.parameters import Parachute
 
 
+def track_axes(heading_deg: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit vectors (E, N) along a track of `heading_deg` degrees true and to its left, ((2,) or (2, N))."""
+    psi = np.radians(heading_deg)
+    along = np.array([np.sin(psi), np.cos(psi)])
+    along[np.abs(along) < 1e-12] = 0.0  # 90° is exactly east, not 6e-17 north
+    return along, np.array([-along[1], along[0]])
+
+
 @dataclass(frozen=True, kw_only=True)
 class System:
     """One parachute system of a stick.
@@ -107,9 +115,7 @@ class SystemArrays:
 
     def track(self) -> tuple[np.ndarray, np.ndarray]:
         """Unit vectors (E, N components, each (2, N)) along the track and to its left."""
-        along = np.vstack([np.sin(self.heading), np.cos(self.heading)])
-        along[np.abs(along) < 1e-12] = 0.0  # 90° is exactly east, not 6e-17 north
-        return along, np.vstack([-along[1], along[0]])
+        return track_axes(np.degrees(self.heading))
 
     def matrix(self) -> np.ndarray:
         """The (N, N_PARAM) parameter rows the compiled kernel reads (columns: dynamics.P_*)."""

@@ -33,6 +33,14 @@ def components(speed: np.ndarray | float, from_deg: np.ndarray | float) -> tuple
     return -np.asarray(speed) * np.sin(a), -np.asarray(speed) * np.cos(a)
 
 
+def at(table: WindTable | None, z: float | np.ndarray) -> np.ndarray:
+    """(2,) or (2, n) wind (east, north), m/s, at heights z (m) of a table (None: calm)."""
+    if table is None or not table[0].size:
+        return np.zeros((2, *np.shape(z)))
+    wz, we, wn = table
+    return np.array([np.interp(z, wz, we), np.interp(z, wz, wn)])
+
+
 def check_rows(rows: Sequence[float], *, field: str) -> np.ndarray:
     """A sounding as an (n, 3) array [height m, speed m/s, from deg], checked; raises ConfigError."""
     t = np.asarray(rows, dtype=float).reshape(-1, 3)

@@ -61,8 +61,11 @@ def engine_jump(sc: Scenario) -> Engine:
 
 def child(code: str, env: dict[str, str] | None = None) -> dict:
     """Run code in a fresh interpreter; it prints one JSON object."""
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
-                         env={**os.environ, **(env or {})}, cwd=ROOT)
+    # Run outside the repo, so the child imports the installed package (and its kernel cache).
+    code = code.replace('"config/', f'"{ROOT}/config/')
+    with tempfile.TemporaryDirectory() as cwd:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                             env={**os.environ, **(env or {})}, cwd=cwd)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 

@@ -224,13 +224,14 @@ def _check(s: State, p: np.ndarray, w2: float) -> int:
 def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
                    params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
                    medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
-                   current: np.ndarray, status: np.ndarray, prev: np.ndarray) -> None:
+                   current: np.ndarray, status: np.ndarray, prev: np.ndarray, w2: float) -> None:
     """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
 
     Steps are never cut short for a caller: the jumper ends on its own grid, possibly past
     `target`, and prev[j] keeps the state (and, in its last column, the time) at the start of
     its last step, so the caller interpolates to `target` (``Engine``). A result therefore never
-    depends on the ticks or samples at which it was looked at.
+    depends on the ticks or samples at which it was looked at. w2: the table's largest wind
+    speed squared, m²/s² (for the plausibility check).
     """
     p, row = params[j], state[j]
     s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
@@ -251,9 +252,6 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
             if ph == INFLATING:
                 summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
             tick, t0, first = exit_tick, te, True
-    w2 = 0.0  # the largest wind speed squared: shear can add that much air-relative energy
-    for i in range(we.size):
-        w2 = max(w2, we[i] ** 2 + wn[i] ** 2)
     while (tick < target or first) and ph != ABOARD and ph != LANDED and status[j] == OK:
         if not first:
             t0 = tick * dt
@@ -296,15 +294,25 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
 
 
 @_jit
+def _largest_wind_squared(we: np.ndarray, wn: np.ndarray) -> float:
+    """The largest wind speed squared of a table, m²/s² (crossing a shear adds up to that much air speed)."""
+    w2 = 0.0
+    for i in range(we.size):
+        w2 = max(w2, we[i] ** 2 + wn[i] ** 2)
+    return w2
+
+
+@_jit
 def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
                    wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
                    settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                    status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, one after another (few to step: no thread start-up)."""
+    w2 = _largest_wind_squared(we, wn)
     for n in range(idx.size):
         j = idx[n]
         advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status, prev)
+                       summary, events, current, status, prev, w2)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -313,10 +321,11 @@ def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: n
                      settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                      status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent)."""
+    w2 = _largest_wind_squared(we, wn)
     for n in numba.prange(idx.size):
         j = idx[n]
         advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status, prev)
+                       summary, events, current, status, prev, w2)
 
 
 #: At least this many jumpers to step in one call use the parallel driver.

@@ -47,11 +47,12 @@ ABOARD, DEPLOYING, INFLATING, DESCENDING, LANDED = (int(p) for p in Phase)
 #: bag speed along the path (m/s, air-relative), deployed length ℓ (m), path distance S (m).
 X, Y, Z, UX, UY, UZ, VB, ELL, S = range(9)
 N_STATE = 9
-#: Parameter columns (per jumper; units as in SystemArrays).
+#: Parameter columns (per jumper; units as in SystemArrays; P_WIND: the row of the wind tables
+#: the jumper flies in, so the runs of a Monte Carlo batch each have their own wind).
 (P_MASS, P_JUMPER_MASS, P_CANOPY_MASS, P_PILOT_MASS, P_CA_W, P_CA_YS, P_CA0, P_D0, P_LENGTH, P_F_LD,
  P_S1, P_SM, P_K1, P_BETA, P_KA, P_DP_RATIO, P_EXIT_TIME, P_X0, P_Y0, P_Z0, P_GX, P_GY, P_UX0, P_UY0,
- P_ELEVATION, P_INFLATE_AT_EXIT) = range(26)
-N_PARAM = 26
+ P_ELEVATION, P_INFLATE_AT_EXIT, P_WIND) = range(27)
+N_PARAM = 27
 #: Summary columns (NaN until the event has happened).
 (S_EXIT, S_T2, S_V2, S_TFI, S_VFI, S_PEAK_FL, S_PEAK_FK, S_TLAND, S_VLAND, S_XLAND, S_YLAND) = range(11)
 N_SUMMARY = 11

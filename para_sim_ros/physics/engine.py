@@ -99,12 +99,14 @@ class Engine:
     """Integrates a stick of systems in time; ``advance_to`` is what a timer calls."""
 
     def __init__(self, systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.5,
-                 wind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> None:
+                 wind: air.WindTable | air.WindSet | None = None, wind_index: np.ndarray | None = None) -> None:
         """Set up all jumpers aboard at t = 0; dt and dt_descent (s) are the fine and coarse steps.
 
         wind: a table (heights m ascending, east m/s, north m/s) of the wind the air moves with,
-        linear between rows and constant beyond; None is calm. The aircraft keeps its airspeed
-        and heading, so it moves over the ground with its airspeed plus the wind at its height.
+        linear between rows and constant beyond; None is calm. Or several tables on the same
+        heights (east and north (T, M)) with wind_index (N,) naming each jumper's row. The
+        aircraft keeps its airspeed and heading, so it moves over the ground with its airspeed
+        plus the wind at its height.
         """
         if not systems:
             raise ValueError("a stick needs at least one system")
@@ -128,13 +130,13 @@ class Engine:
         self.current = np.zeros((n, k.N_CURRENT))
         self.current[:, k.C_T1:] = np.nan
         self.status = np.zeros(n, dtype=np.int64)
-        self.wind = tuple(np.ascontiguousarray(w, dtype=float) for w in wind) if wind is not None else (
-            np.zeros(0), np.zeros(0), np.zeros(0))
+        self.wind = air.as_set(wind)
+        self.wind_index = np.zeros(n, dtype=np.int64) if wind_index is None else np.asarray(wind_index, dtype=np.int64)
+        if self.wind_index.shape != (n,) or np.any((self.wind_index < 0) | (self.wind_index >= self.wind[1].shape[0])):
+            raise ValueError(f"wind_index: one row of the {self.wind[1].shape[0]} wind tables per jumper")
+        self.params[:, k.P_WIND] = self.wind_index
         if self.wind[0].size:
-            wz, we, wn = self.wind
-            if np.any(np.diff(wz) <= 0.0) or not (we.size == wn.size == wz.size):
-                raise ValueError("wind table: heights must increase and every row needs east and north")
-            w = air.at(self.wind, self.p.altitude)
+            w = air.at_rows(self.wind, self.wind_index, self.p.altitude)
             self.params[:, k.P_GX] += w[0]
             self.params[:, k.P_GY] += w[1]
         self.events: list[Event] = []
@@ -205,14 +207,14 @@ class Engine:
                      float(e[k.E_SPEED]), float(e[k.E_PATH]))
 
     # -- the state at t, as the nodes and samplers read it ---------------------------------
-    def _wind(self, z: np.ndarray) -> np.ndarray:
-        """(2, n) wind (east, north), m/s, at heights z (m)."""
-        return air.at(self.wind, z)
+    def _wind(self, z: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """(2, n) wind (east, north), m/s, at heights z (m) of jumpers `rows` (default: all)."""
+        return air.at_rows(self.wind, self.wind_index if rows is None else self.wind_index[rows], z)
 
-    def _ground(self, x: np.ndarray) -> np.ndarray:
-        """(n, 3) ground velocity of (n, N_STATE) states: air-relative velocity plus the wind."""
+    def _ground(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """(n, 3) ground velocity of (n, N_STATE) states of jumpers `rows`: air-relative plus the wind."""
         v = x[:, k.UX:k.UZ + 1].copy()
-        v[:, :2] += self._wind(x[:, k.Z]).T
+        v[:, :2] += self._wind(x[:, k.Z], rows).T
         return v
 
     def _view(self) -> None:
@@ -242,7 +244,7 @@ class Engine:
             plain, knotted = ahead[~inside], ahead[inside]
             if plain.size:
                 a = self.prev[plain, :k.N_STATE]
-                p_t, v_t = hermite(t, self.prev[plain, k.N_STATE], a[:, k.X:k.Z + 1], self._ground(a), t1[plain],
+                p_t, v_t = hermite(t, self.prev[plain, k.N_STATE], a[:, k.X:k.Z + 1], self._ground(a, plain), t1[plain],
                                    pos[plain], vel[plain])
                 f = ((t - self.prev[plain, k.N_STATE]) / (t1[plain] - self.prev[plain, k.N_STATE]))
                 ell[plain] = a[:, k.ELL] + f * (ell[plain] - a[:, k.ELL])
@@ -254,7 +256,7 @@ class Engine:
     def _piecewise(self, j: int, t: float, t1: float, p1: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Jumper j at t inside a last step that holds events: Hermite between the knots around t."""
         a = self.prev[j, :k.N_STATE]
-        knots = [(self.prev[j, k.N_STATE], a[k.X:k.Z + 1], self._ground(a[None])[0])]
+        knots = [(self.prev[j, k.N_STATE], a[k.X:k.Z + 1], self._ground(a[None], np.array([j]))[0])]
         for slot in range(4):
             e = self._events[j, slot]
             te = e[k.E_TIME]
@@ -263,7 +265,7 @@ class Engine:
             pe, ve = e[k.E_X:k.E_Z + 1], e[k.E_VX:k.E_VZ + 1]
             knots.append((te, pe, ve))
             if slot == k.EV_STRETCH:  # the merge changes the speed, not the direction
-                w = self._wind(np.array([pe[2]]))[:, 0]
+                w = self._wind(np.array([pe[2]]), np.array([j]))[:, 0]
                 air = ve - np.array([w[0], w[1], 0.0])
                 ve = air * (self._summary[j, k.S_V2] / e[k.E_SPEED]) + np.array([w[0], w[1], 0.0])
             knots.append((te, pe, ve))

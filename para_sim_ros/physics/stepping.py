@@ -63,6 +63,7 @@ from para_sim_ros.physics.dynamics import (
     P_UY0,
     P_X0,
     P_Y0,
+    P_WIND,
     P_Z0,
     S_EXIT,
     S_PEAK_FK,
@@ -222,7 +223,7 @@ def _check(s: State, p: np.ndarray, w2: float) -> int:
 
 @_jit
 def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
-                   params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
+                   params: np.ndarray, wz: np.ndarray, we_rows: np.ndarray, wn_rows: np.ndarray, dt: float,
                    medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
                    current: np.ndarray, status: np.ndarray, prev: np.ndarray, w2: float) -> None:
     """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
@@ -230,10 +231,12 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
     Steps are never cut short for a caller: the jumper ends on its own grid, possibly past
     `target`, and prev[j] keeps the state (and, in its last column, the time) at the start of
     its last step, so the caller interpolates to `target` (``Engine``). A result therefore never
-    depends on the ticks or samples at which it was looked at. w2: the table's largest wind
-    speed squared, m²/s² (for the plausibility check).
+    depends on the ticks or samples at which it was looked at. Wind: heights wz (M,), east and
+    north components (T, M), the jumper flying in row params[j, P_WIND]; w2: the tables' largest
+    wind speed squared, m²/s² (for the plausibility check).
     """
     p, row = params[j], state[j]
+    we, wn = we_rows[int(p[P_WIND])], wn_rows[int(p[P_WIND])]
     s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
     tick = ticks[j]
     ph = phase[j]
@@ -295,10 +298,11 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
 
 @_jit
 def _largest_wind_squared(we: np.ndarray, wn: np.ndarray) -> float:
-    """The largest wind speed squared of a table, m²/s² (crossing a shear adds up to that much air speed)."""
+    """The largest wind speed squared of (T, M) tables, m²/s² (crossing a shear adds up to that much air speed)."""
     w2 = 0.0
-    for i in range(we.size):
-        w2 = max(w2, we[i] ** 2 + wn[i] ** 2)
+    for r in range(we.shape[0]):
+        for i in range(we.shape[1]):
+            w2 = max(w2, we[r, i] ** 2 + wn[r, i] ** 2)
     return w2
 
 

@@ -25,6 +25,34 @@ MAX_TABLE_BYTES = 1 << 20
 _NEAR_GROUND = np.geomspace(0.05, 200.0, 60)
 
 WindTable = tuple[np.ndarray, np.ndarray, np.ndarray]
+#: Several tables on shared heights: (heights (M,) m, east (T, M), north (T, M) m/s); each jumper
+#: flies in one row (the runs of a Monte Carlo batch, each with its own wind).
+WindSet = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def as_set(wind: WindTable | WindSet | None) -> WindSet:
+    """A table, a set of tables or calm (None) as a contiguous WindSet; raises ValueError if malformed."""
+    if wind is None:
+        return np.zeros(0), np.zeros((1, 0)), np.zeros((1, 0))
+    wz = np.ascontiguousarray(wind[0], dtype=float)
+    we, wn = (np.ascontiguousarray(np.atleast_2d(w), dtype=float) for w in wind[1:])
+    if wz.ndim != 1 or we.shape != wn.shape or we.shape[1] != wz.size or np.any(np.diff(wz) <= 0.0):
+        raise ValueError("wind table: heights must increase and every row needs east and north")
+    return wz, we, wn
+
+
+def at_rows(wind: WindSet, rows: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(2, n) wind (east, north), m/s, of table rows[i] at height z[i] (m): the kernel's lookup, vectorised."""
+    wz, we, wn = wind
+    z = np.asarray(z, dtype=float)
+    if not wz.size:
+        return np.zeros((2, z.size))
+    if wz.size == 1:
+        return np.array([we[rows, 0], wn[rows, 0]])
+    i = np.clip(np.searchsorted(wz, z) - 1, 0, wz.size - 2)
+    f = np.clip((z - wz[i]) / (wz[i + 1] - wz[i]), 0.0, 1.0)
+    return np.array([we[rows, i] + f * (we[rows, i + 1] - we[rows, i]),
+                     wn[rows, i] + f * (wn[rows, i + 1] - wn[rows, i])])
 
 
 def components(speed: np.ndarray | float, from_deg: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:

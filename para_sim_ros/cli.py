@@ -1,4 +1,4 @@
-"""`para-sim`: the offline command line (jump, reproduce, plan, live, analyze)."""
+"""`para-sim`: the offline command line (jump, carp, reproduce, plan, montecarlo, live, analyze)."""
 
 from __future__ import annotations
 
@@ -183,6 +183,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for key, value in overrides.items():
         check_value(key, value)
     scenario = Scenario.load(args.config, overrides)
+    if args.dispersion is not None or args.probability is not None:
+        return _plan_under_uncertainty(args, scenario, masses)
     planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
 
     def describe(schedule):  # noqa: ANN001, ANN202 - local
@@ -211,6 +213,96 @@ def cmd_plan(args: argparse.Namespace) -> int:
         needed = f"{args.margin * w['safety_distance']:8.2f}" if w else "       -"
         print(f"{item['name']:<40} {item['last_exit_time']:11.3f} {wp:>11} {crit} {needed}  "
               f"{'-'.join(f'{m:g}' for m in item['order'])} / {gaps}")
+    return 0
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask)."""
+    import os
+
+    from para_sim_ros.cluster import dispersion as disp
+    from para_sim_ros.cluster.mc_output import format_summary, write
+    from para_sim_ros.cluster.montecarlo import run_study
+    from para_sim_ros.cluster.pairs import safety_distance_eq6
+    from para_sim_ros.cluster.schedule import build_stick
+    from para_sim_ros.fileio import check_writable_dir
+    from para_sim_ros.progress import Progress
+
+    scenario = scenario_from_args(args)
+    source = args.dispersion or args.config
+    if source is None:
+        raise UsageError("--dispersion", "give --config with a dispersion: block, or --dispersion F")
+    dispersion = disp.load(source, field_="--dispersion" if args.dispersion else "--config")
+    if not 0 <= args.seed < 2**63:
+        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
+    for name, v in (("--dz-length", args.dz_length), ("--dz-width", args.dz_width)):
+        if v is not None and not 0.0 < v <= 1e5:
+            raise ConfigError(name, f"expected a length in (0, 100000] m, got {v}")
+    workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
+    out = check_writable_dir(args.out, field="--out")
+    study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
+                      scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
+                      progress=None if args.json else Progress("montecarlo"))
+    stick = build_stick(scenario)
+    safety = [safety_distance_eq6(leader=a.parachute, follower=b.parachute) for a, b in itertools.pairwise(stick)]
+    dz = (args.dz_length, args.dz_width) if args.dz_length and args.dz_width else None
+    result = write(study, scenario, out, ids=[s.id for s in stick], safety=safety, table_format=args.table,
+                   drop_zone=dz)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(format_summary(result))
+        print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
+    return 130 if study.interrupted else 0
+
+
+def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses: list[float]) -> int:
+    """`plan --dispersion F --probability P`: gaps from per-run pricing, checked by a Monte Carlo."""
+    from para_sim_ros.cluster import dispersion as disp
+    from para_sim_ros.cluster.montecarlo import run_study, summarize
+    from para_sim_ros.cluster.pairs import safety_distance_eq6
+    from para_sim_ros.cluster.planner import plan
+    from para_sim_ros.cluster.risk_plan import risk_plan
+
+    if args.dispersion is None or args.probability is None:
+        raise UsageError("--probability", "planning under uncertainty needs both --dispersion F and --probability P")
+    d = disp.load(args.dispersion)
+    if not 0 <= args.seed < 2**63:
+        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
+    schedule, cost = risk_plan(scenario, masses, d, probability=args.probability, margin=args.margin,
+                               min_interval=args.min_interval, runs=args.runs, seed=args.seed)
+    deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
+    need = args.margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
+
+    def check(s) -> dict[str, Any]:  # noqa: ANN001 - a Schedule
+        sc = Scenario.from_values({**scenario.values, "stick.masses": list(s.order),
+                                   "stick.exit_times": list(s.exit_times)})
+        study = run_study(sc, d, runs=args.runs, seed=args.seed + 1, batch=64, workers=args.workers)
+        ids = [f"j{k + 1:02d}" for k in range(len(s.order))]
+        mc = summarize(study, ids=ids, safety=[need] * (len(ids) - 1))
+        return {"name": s.name, "order": list(s.order), "exit_times": list(s.exit_times),
+                "last_exit_time": s.last_exit_time, "check_runs": mc["runs"], "check_seed": args.seed + 1,
+                "pairs": [{k: p[k] for k in ("leader", "follower", "p_breach", "p_breach_ci95")} for p in mc["pairs"]],
+                "p_any_breach": mc["p_any_breach"], "p_any_breach_ci95": mc["p_any_breach_ci95"]}
+
+    distinct = sorted(set(masses))
+    result = {"probability": args.probability, "margin": args.margin, "runs": args.runs, "seed": args.seed,
+              "gap_needed": {f"{a:g}->{b:g}": float(cost[i, j]) for i, a in enumerate(distinct)
+                             for j, b in enumerate(distinct)},
+              "planned": check(schedule), "deterministic": check(deterministic)}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"target P(closer than {args.margin:g} × Eq. 6) <= {args.probability:g} per adjacent pair; priced on "
+          f"{args.runs} runs (seed {args.seed}), checked on {args.runs} new runs (seed {args.seed + 1})")
+    for key in ("planned", "deterministic"):
+        item = result[key]
+        gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
+        worst = max(item["pairs"], key=lambda p: p["p_breach"] or 0.0, default=None)
+        w = f"{worst['leader']}-{worst['follower']} P {worst['p_breach']:.4f} [{worst['p_breach_ci95'][0]:.4f}, " \
+            f"{worst['p_breach_ci95'][1]:.4f}]" if worst else "-"
+        print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
+              f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}")
     return 0
 
 
@@ -294,8 +386,30 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--min-interval", type=float, default=0.4, help="door's minimum interval, s (default 0.4)")
     pl.add_argument("--margin", type=float, default=1.0, help="required critical distance / Eq. 6 distance (default 1)")
     pl.add_argument("--config", help="ROS 2 parameter YAML for the canopy (default: built-in Section 3 values)")
+    pl.add_argument("--dispersion", metavar="F", help="YAML with a dispersion: block: plan to --probability")
+    pl.add_argument("--probability", type=float, help="largest P(breach) per adjacent pair (with --dispersion)")
+    pl.add_argument("--runs", type=int, default=400, help="runs pricing each gap and checking the plan (default 400)")
+    pl.add_argument("--seed", type=int, default=0, help="seed of the pricing runs (the check uses seed + 1)")
+    pl.add_argument("--workers", type=int, default=0, help="Dask workers for the check (default 0: this process)")
     pl.add_argument("--json", action="store_true", help="print JSON (DESIGN §7 fields)")
     pl.set_defaults(func=cmd_plan)
+    mc = sub.add_parser("montecarlo", help="probability of a breach and landing footprints over dispersed runs")
+    mc.add_argument("--config", help="ROS 2 parameter YAML with a top-level dispersion: block (DESIGN §8)")
+    mc.add_argument("--dispersion", metavar="F", help="YAML file whose dispersion: block to use (default: --config's)")
+    mc.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (YAML value)")
+    mc.add_argument("--runs", type=int, required=True, help="number of runs (drops of the stick)")
+    mc.add_argument("--seed", type=int, default=0, help="study seed S: run i draws from SeedSequence([S, i])")
+    mc.add_argument("--workers", type=int, help="Dask LocalCluster worker processes (0: in this process)")
+    mc.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
+    mc.add_argument("--batch", type=int, default=64, help="runs flown together per task (default 64)")
+    mc.add_argument("--until-halfwidth", type=float, help="stop once every 95 %% interval is this narrow")
+    mc.add_argument("--table", choices=("parquet", "csv"), default="parquet", help="per-run table format")
+    mc.add_argument("--dz-length", type=float, help="drop-zone length along the track, m (drawn on the footprint)")
+    mc.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
+    mc.add_argument("--out", default="montecarlo_out", help="output directory (default: montecarlo_out)")
+    mc.add_argument("--json", action="store_true", help="print montecarlo.json")
+    mc.set_defaults(func=cmd_montecarlo)
+
     lv = sub.add_parser("live", help="simulator + monitor + recorder on a real ROS 2 graph")
     lv.add_argument("--config", help="ROS 2 parameter YAML (default: config/two_queue_stick.yaml)")
     lv.add_argument("--out", default="live_out", help="output directory (default: live_out)")

@@ -107,3 +107,65 @@ def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], pa
     ax.set(xlabel=xlabel, ylabel=ylabel)
     _finish(ax, title)
     return _save(fig, path)
+
+
+def histogram_figure(samples: Sequence[tuple[str, np.ndarray]], path: str | Path, *, title: str, xlabel: str,
+                     lines: Sequence[tuple[float, str]] = ()) -> Path:
+    """Overlaid histograms (one per label) with labelled vertical reference lines (Monte Carlo)."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    finite = [x[np.isfinite(x)] for _, x in samples]
+    allx = np.concatenate(finite) if finite else np.zeros(0)
+    bins = np.linspace(allx.min(), allx.max(), 41) if allx.size and allx.max() > allx.min() else 20
+    for (label, _), x in zip(samples, finite, strict=True):
+        if x.size:
+            ax.hist(x, bins=bins, histtype="step", lw=1.4, label=label)
+    for (x, label), style in zip(lines, ("--", ":", "-."), strict=False):
+        ax.axvline(x, color="red", ls=style, lw=1.2, label=label)
+    ax.set(xlabel=xlabel, ylabel="runs")
+    _finish(ax, title)
+    return _save(fig, path)
+
+
+def probability_figure(labels: Sequence[str], p: Sequence[float], ci: Sequence[tuple[float, float]],
+                       path: str | Path, *, title: str, ylabel: str) -> Path:
+    """Probabilities per pair with their 95 % intervals as error bars."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    x = np.arange(len(labels))
+    pv = np.asarray(p, dtype=float)
+    lo = np.maximum(pv - np.array([c[0] for c in ci]), 0.0)
+    hi = np.maximum(np.array([c[1] for c in ci]) - pv, 0.0)
+    ax.bar(x, pv, color="tab:blue", alpha=0.6)
+    ax.errorbar(x, pv, yerr=[lo, hi], fmt="none", ecolor="black", capsize=4, label="95 % Wilson interval")
+    ax.set_xticks(x, labels, rotation=45 if len(labels) > 8 else 0)
+    ax.set(ylabel=ylabel, ylim=(0.0, max(1e-3, float(np.max(pv + hi)) * 1.15) if pv.size else 1.0))
+    _finish(ax, title)
+    return _save(fig, path)
+
+
+def footprint_figure(points: Sequence[tuple[str, np.ndarray, np.ndarray]],
+                     ellipses: Sequence[Sequence[tuple[np.ndarray, dict[str, float], str]]], path: str | Path, *,
+                     title: str, drop_zone: tuple[float, float, float] | None = None) -> Path:
+    """Landing points per jumper (east, north, m) with their probability ellipses and the drop zone.
+
+    ellipses[j]: (centre, {semi_major, semi_minor, orientation_deg}, label) per level; drop_zone:
+    (length along the track m, width m, heading deg true), centred on the target at the origin.
+    """
+    from matplotlib.patches import Ellipse, Polygon
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    for (label, e, n), ells in zip(points, ellipses, strict=True):
+        (dots,) = ax.plot(e, n, ".", ms=2, alpha=0.35, label=label)
+        for centre, el, style in ells:
+            ax.add_patch(Ellipse(tuple(centre), 2 * el["semi_major"], 2 * el["semi_minor"], angle=el["orientation_deg"],
+                                 fill=False, ls=style, lw=1.3, color=dots.get_color()))
+    if drop_zone is not None:
+        length, width, heading = drop_zone
+        psi = np.radians(heading)
+        along, left = np.array([np.sin(psi), np.cos(psi)]), np.array([-np.cos(psi), np.sin(psi)])
+        corners = [s * along * length / 2 + t * left * width / 2 for s, t in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        ax.add_patch(Polygon(corners, closed=True, fill=False, color="black", lw=1.5, label="drop zone"))
+    ax.plot([0.0], [0.0], "k+", ms=12, mew=2, label="target")
+    ax.set(xlabel="east m", ylabel="north m", aspect="equal")
+    ax.autoscale_view()
+    _finish(ax, title)
+    return _save(fig, path)

@@ -10,7 +10,7 @@ from scipy.spatial import cKDTree
 
 from para_sim_ros.physics.atmosphere import G0
 from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.engine import finite_or_none
+from para_sim_ros.physics.engine import TIME_TOL, finite_or_none
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.run import Run, Sample, position_between, simulate
 from para_sim_ros.physics.systems import System
@@ -108,7 +108,8 @@ class PairTracker:
     Memory is O(N + breaching pairs): nothing is kept per sample. Critical distances are
     taken at each follower's line-stretch event, the leader placed by cubic Hermite between
     the two samples around it; minimum separations and breach spans are evaluated on the
-    samples (crossings interpolated linearly between them). The all-pair breach search uses
+    samples and at each exit instant between them (a follower is nearest as it leaves the
+    door), crossings interpolated linearly. The all-pair breach search uses
     a neighbour list (scipy cKDTree) rebuilt every NEIGHBOUR_WINDOW s with a skin of the
     largest relative displacement possible in that window, so it checks exactly the pairs
     an all-pairs scan would flag.
@@ -140,6 +141,8 @@ class PairTracker:
         self.cand = self.explicit if self.explicit is not None else np.zeros((0, 2), dtype=int)
         self.cand_until = -np.inf
         self.prev_d = np.full(len(self.cand), np.nan)
+        self.prev_td = np.full(len(self.cand), np.nan)  # when each prev_d was taken, s
+        self.exited = np.zeros(n, dtype=bool)
         self.open: dict[tuple[int, int], list[float]] = {}
         self.spans: list[Breach] = []
         self.prev: Sample | None = None
@@ -183,10 +186,61 @@ class PairTracker:
         self.cand = np.unique(found, axis=0) if found.size else found
         self.prev_d = (self._distances(self.cand, self.prev) if self.prev is not None
                        else np.full(len(self.cand), np.nan))
+        self.prev_td = np.full(len(self.cand), self.prev.t if self.prev is not None else np.nan)
         self.cand_until = s.t + NEIGHBOUR_WINDOW
+
+    def _phase_at(self, j: int, t: float, s: Sample) -> int:
+        """Jumper j's phase at t in (prev.t, s.t]: the previous sample's, advanced by its events up to t."""
+        ph = int(self.prev.phase[j])
+        for ev in s.events:
+            if ev.jumper == j and ev.time <= t:
+                ph = max(ph, int(ev.phase))
+        return ph
+
+    def _exits(self, s: Sample) -> None:
+        """Distances at each exit instant between samples: a follower is nearest its leader as it leaves.
+
+        At its exit a jumper is at the door and every later sample finds it farther away, so the
+        pairs of each jumper leaving are also evaluated at that instant (the others placed by
+        cubic Hermite, as for the critical distance).
+        """
+        first = [ev for ev in s.events if not self.exited[ev.jumper]]
+        for ev in first:
+            self.exited[ev.jumper] = True
+        if self.prev is None:
+            return
+        for ev in first:
+            j, te = ev.jumper, ev.time
+            if te >= s.t - TIME_TOL:
+                continue  # the sample itself is the exit instant
+            pe = np.array(ev.position)
+
+            def dist(o: int, te: float = te, pe: np.ndarray = pe) -> float:
+                ph = self._phase_at(o, te, s)
+                if not Phase.ABOARD < ph < Phase.LANDED:
+                    return float("nan")
+                return float(np.linalg.norm(self._position(o, te, s) - pe))
+
+            for col in np.flatnonzero((self.rep[:, 0] == j) | (self.rep[:, 1] == j)):
+                d = dist(int(self.rep[col, 0] + self.rep[col, 1] - j))
+                if d < self.dmin[col]:
+                    self.dmin[col], self.tmin[col] = d, te
+            for c in np.flatnonzero((self.cand[:, 0] == j) | (self.cand[:, 1] == j)):
+                d = dist(int(self.cand[c, 0] + self.cand[c, 1] - j))
+                key = (int(self.cand[c, 0]), int(self.cand[c, 1]))
+                thr = float(self.radius[key[0]] + self.length[key[1]])
+                if d < thr:
+                    if key in self.open:
+                        self.open[key][1] = min(self.open[key][1], d)
+                    else:
+                        self.open[key] = [te, d]
+                self.prev_d[c], self.prev_td[c] = d, te
 
     def update(self, s: Sample) -> None:
         """Take the next sample (time order)."""
+        if self.explicit is None and s.t >= self.cand_until:
+            self._neighbours(s)
+        self._exits(s)
         for ev in s.events:  # critical distance at each follower's line stretch
             if ev.phase != Phase.INFLATING:
                 continue
@@ -203,26 +257,26 @@ class PairTracker:
 
     def _breaches(self, s: Sample) -> None:
         """Open, extend and close the spans closer than Eq. 6 at this sample."""
-        if self.explicit is None and s.t >= self.cand_until:
-            self._neighbours(s)
         if not len(self.cand):
             return
         thr = self._threshold(self.cand)
         d = self._distances(self.cand, s)
-        inside, was = d < thr, self.prev_d < thr
-        t0 = self.prev.t if self.prev is not None else s.t
+        with np.errstate(invalid="ignore"):
+            inside, was = d < thr, self.prev_d < thr
+        t0 = np.where(np.isfinite(self.prev_td), self.prev_td, s.t)
         for c in np.flatnonzero(inside):
             key = (int(self.cand[c, 0]), int(self.cand[c, 1]))
             if key not in self.open:
-                start = _crossing(t0, self.prev_d[c], s.t, d[c], thr[c]) if np.isfinite(self.prev_d[c]) else s.t
+                start = _crossing(t0[c], self.prev_d[c], s.t, d[c], thr[c]) if np.isfinite(self.prev_d[c]) else s.t
                 self.open[key] = [start, d[c]]
             else:
                 self.open[key][1] = min(self.open[key][1], d[c])
         for c in np.flatnonzero(was & ~inside):
             key = (int(self.cand[c, 0]), int(self.cand[c, 1]))
-            end = _crossing(t0, self.prev_d[c], s.t, d[c], thr[c]) if np.isfinite(d[c]) else t0
+            end = _crossing(t0[c], self.prev_d[c], s.t, d[c], thr[c]) if np.isfinite(d[c]) else t0[c]
             self._close(key, end, thr[c])
         self.prev_d = d
+        self.prev_td = np.full(len(self.cand), s.t)
 
     def _close(self, key: tuple[int, int], end: float, threshold: float) -> None:
         if key not in self.open:  # inside at the previous sample before it was a candidate: cannot happen

@@ -99,14 +99,17 @@ class Engine:
     """Integrates a stick of systems in time; ``advance_to`` is what a timer calls."""
 
     def __init__(self, systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.5,
-                 wind: air.WindTable | air.WindSet | None = None, wind_index: np.ndarray | None = None) -> None:
+                 wind: air.WindTable | air.WindSet | None = None, wind_index: np.ndarray | None = None,
+                 strict: bool = True) -> None:
         """Set up all jumpers aboard at t = 0; dt and dt_descent (s) are the fine and coarse steps.
 
         wind: a table (heights m ascending, east m/s, north m/s) of the wind the air moves with,
         linear between rows and constant beyond; None is calm. Or several tables on the same
         heights (east and north (T, M)) with wind_index (N,) naming each jumper's row. The
         aircraft keeps its airspeed and heading, so it moves over the ground with its airspeed
-        plus the wind at its height.
+        plus the wind at its height. strict: a jumper whose state stops being finite or plausible
+        raises NumericalError; otherwise it is left where it stopped and flagged in ``status``
+        (a Monte Carlo batch reports that run as failed and goes on with the others).
         """
         if not systems:
             raise ValueError("a stick needs at least one system")
@@ -130,6 +133,7 @@ class Engine:
         self.current = np.zeros((n, k.N_CURRENT))
         self.current[:, k.C_T1:] = np.nan
         self.status = np.zeros(n, dtype=np.int64)
+        self.strict = strict
         self.wind = air.as_set(wind)
         self.wind_index = np.zeros(n, dtype=np.int64) if wind_index is None else np.asarray(wind_index, dtype=np.int64)
         if self.wind_index.shape != (n,) or np.any((self.wind_index < 0) | (self.wind_index >= self.wind[1].shape[0])):
@@ -170,7 +174,7 @@ class Engine:
                self.current, self.status, self.prev, idx)
         self.tick = target
         bad = np.flatnonzero(self.status != stepping.OK)
-        if bad.size:
+        if bad.size and self.strict:
             j = int(bad[0])
             what = ("the state stopped being finite" if self.status[j] == stepping.NON_FINITE
                     else "the speed grew beyond what drag allows (the step is too long for this system)")
@@ -345,9 +349,12 @@ class Engine:
 
     def busy(self, horizon: float) -> bool:
         """Whether any jumper deploys, inflates, settles or exits within `horizon` s from now."""
+        return bool(np.any(self.busy_each(horizon)))
+
+    def busy_each(self, horizon: float) -> np.ndarray:
+        """(N,) whether each jumper deploys, inflates, settles or exits within `horizon` s from now."""
         ph, t = self.phase, self.t
-        if np.any((ph == DEPLOYING) | (ph == INFLATING)):
-            return True
-        settling = (ph == DESCENDING) & (t < self.summary.full_inflation_time + SETTLE_TIME)
+        with np.errstate(invalid="ignore"):
+            settling = (ph == DESCENDING) & (t < self.summary.full_inflation_time + SETTLE_TIME)
         exiting = (ph == ABOARD) & (self.p.exit_time <= t + horizon)
-        return bool(np.any(settling | exiting))
+        return (ph == DEPLOYING) | (ph == INFLATING) | settling | exiting

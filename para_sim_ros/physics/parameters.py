@@ -72,6 +72,8 @@ SPECS: dict[str, Spec] = {
     "wind.exponent": Spec(0.143, "", "power-law exponent alpha in u = u_ref·(z/z_ref)^alpha (1/7: open terrain)", 0.0, 1.0),
     "wind.roughness": Spec(0.03, "m", "log-law roughness length z0 in u = u_ref·ln(z/z0)/ln(z_ref/z0)", 0.0, 10.0, low_open=True),
     "wind.table": Spec([], "m, m/s, deg", "sounding rows [height above the drop zone, speed, from-direction], heights increasing", row=3),
+    "wind.turbulence": Spec("none", "", "Dryden gusts added to the mean wind (MIL-F-8785C low altitude, W20 = 15/30/45 kt)", choices=("none", "light", "moderate", "severe")),
+    "wind.seed": Spec(0, "", "seed of the gust realisation (jump, live; Monte Carlo seeds each run itself)", 0, 2**63 - 1),
     "wind.table_file": Spec("", "", "CSV sounding (height_m, speed_m_s, from_deg per row); used when wind.profile is table and wind.table is empty"),
     "drop_zone.elevation": Spec(0.0, "m", "drop-zone elevation above MSL (air density at z + elevation)", -500.0, 5000.0),
     "stick.masses": Spec([90.0, 90.0], "kg", "airborne mass per system in exit order (paper Table 3)", 0.0, 1000.0, low_open=True),
@@ -181,6 +183,10 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return flat
 
 
+#: The top-level key of a Monte Carlo config's dispersion block, skipped by load_yaml.
+DISPERSION_KEY = "dispersion"
+
+
 def load_yaml(path: str | Path) -> dict[str, Any]:
     """Read a ROS 2 parameter file; merge every node section (wildcard first) into one flat dict."""
     try:
@@ -196,7 +202,8 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     if not isinstance(doc, Mapping) or not doc:
         raise ConfigError("--config", f"{path} must map node names to {{ros__parameters: ...}}")
     flat: dict[str, Any] = {}
-    for node in sorted(doc, key=lambda k: k != "/**"):
+    # A Monte Carlo config carries its `dispersion:` block beside the node sections (DESIGN §8).
+    for node in sorted((k for k in doc if k != DISPERSION_KEY), key=lambda k: k != "/**"):
         section = doc[node]
         if not isinstance(section, Mapping) or not isinstance(section.get("ros__parameters"), Mapping):
             raise ConfigError("--config", f"{path}: section {node!r} has no ros__parameters mapping")

@@ -125,15 +125,16 @@ class _Recorder:
 def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float = 0.5,
              t_max: float = 36_000.0, progress: Callable[[float, float], None] | None = None,
              trajectory: bool = True, observers: Sequence[Observer] = (),
-             wind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> Run:
+             wind: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+             wind_index: np.ndarray | None = None) -> Run:
     """Fly every system from t = 0 until all have landed (or t_max, s), sampling as asked.
 
     trajectory: keep every sample (plots, playback-style analysis); observers: each sample is
     passed to their ``update``; progress, if given, is called now and then with (sim time s,
-    fraction landed); wind: the Engine's wind table. Without trajectory or observers the engine
-    runs to the end in one call.
+    fraction landed); wind, wind_index: the Engine's wind table (or tables and each jumper's row).
+    Without trajectory or observers the engine runs to the end in one call.
     """
-    engine = Engine(systems, dt=dt, dt_descent=dt_descent, wind=wind)
+    engine = Engine(systems, dt=dt, dt_descent=dt_descent, wind=wind, wind_index=wind_index)
     if not trajectory and not observers:
         engine.run(t_max=t_max)
         if progress is not None:

@@ -4,7 +4,8 @@ Directions are meteorological (the wind blows FROM `direction`, degrees true); t
 the kernel reads holds east and north components (m/s) against height above the drop zone
 (m), interpolated linearly and held constant beyond its ends (``dynamics.wind_at``).
 Profiles: constant; power law u = u_ref·(z/z_ref)^α (α ≈ 1/7 over open terrain);
-log law u = u_ref·ln(z/z0)/ln(z_ref/z0) (0 below z0); a sounding table (YAML rows or CSV).
+log law u = u_ref·ln(z/z0)/ln(z_ref/z0); both held at their WIND_FLOOR value below it; a sounding
+table (YAML rows or CSV).
 """
 
 from __future__ import annotations
@@ -18,11 +19,18 @@ from typing import Any
 import numpy as np
 
 from para_sim_ros.physics.parameters import ConfigError
+from para_sim_ros.physics.turbulence import gust_heights, gust_profile
 
 #: Largest CSV sounding read, bytes (a sounding is a few hundred rows).
 MAX_TABLE_BYTES = 1 << 20
+#: Height below which the power and log laws are held constant, m. Their z → 0 limit has an
+#: unbounded shear (the power law's dw/dz ~ α·u/z) that no coarse step can cross: a light
+#: jumper stepping 0.5 s through the last 5 cm gained 600 m/s of air speed. The laws describe the
+#: surface layer above the roughness elements, not the last metres (engineering choice; a
+#: canopy descending at 5 m/s spends 0.4 s below it).
+WIND_FLOOR = 2.0
 #: Heights (m) at which the power and log laws are tabulated below 200 m, then every 25 m.
-_NEAR_GROUND = np.geomspace(0.05, 200.0, 60)
+_NEAR_GROUND = np.geomspace(WIND_FLOOR, 200.0, 40)
 
 WindTable = tuple[np.ndarray, np.ndarray, np.ndarray]
 #: Several tables on shared heights: (heights (M,) m, east (T, M), north (T, M) m/s); each jumper
@@ -119,8 +127,45 @@ def read_csv(path: str | Path, *, field: str = "wind.table_file") -> np.ndarray:
 def wind_table(values: Mapping[str, Any], *, top: float) -> WindTable | None:
     """The kernel's (heights, east, north) table for validated parameter values; None for calm air.
 
-    top: the highest height the stick reaches, m (the laws are tabulated up to it).
+    top: the highest height the stick reaches, m (the laws are tabulated up to it). With
+    wind.turbulence, one Dryden gust realisation seeded by wind.seed is added.
     """
+    mean = mean_table(values, top=top)
+    level = values.get("wind.turbulence", "none")
+    if level == "none":
+        return mean
+    z = grid([mean], top=top, turbulence=True)
+    return with_gusts(resample(mean, z), level=level, rng=np.random.default_rng(values["wind.seed"]))
+
+
+def resample(table: WindTable | None, z: np.ndarray) -> WindTable:
+    """The same piecewise-linear wind on heights z (a superset of the table's heights keeps it exact)."""
+    w = at(table, z)
+    return z.copy(), w[0], w[1]
+
+
+def grid(tables: Sequence[WindTable | None], *, top: float, turbulence: bool) -> np.ndarray:
+    """Heights (m) on which several tables (and gusts) are tabulated together: the union of theirs."""
+    parts = [t[0] for t in tables if t is not None] + ([gust_heights(top)] if turbulence else [])
+    return np.unique(np.concatenate(parts)) if parts else np.array([0.0])
+
+
+def stack(tables: Sequence[WindTable | None], z: np.ndarray) -> WindSet | None:
+    """Several tables (None: calm) on heights z (a superset of theirs), one row each; None if all are calm."""
+    if all(t is None for t in tables):
+        return None
+    rows = [resample(t, z) for t in tables]
+    return z, np.array([r[1] for r in rows]), np.array([r[2] for r in rows])
+
+
+def with_gusts(table: WindTable, *, level: str, rng: np.random.Generator) -> WindTable:
+    """A table with one frozen Dryden gust realisation added on its own heights."""
+    ge, gn = gust_profile(table[0], level=level, rng=rng)
+    return table[0], table[1] + ge, table[2] + gn
+
+
+def mean_table(values: Mapping[str, Any], *, top: float) -> WindTable | None:
+    """The mean wind of validated parameter values as the kernel's table; None for calm air."""
     profile = values["wind.profile"]
     if profile == "table":
         rows = values["wind.table"]
@@ -136,13 +181,13 @@ def wind_table(values: Mapping[str, Any], *, top: float) -> WindTable | None:
     if profile == "constant":
         e, n = components(speed, direction)
         return np.array([0.0]), np.array([float(e)]), np.array([float(n)])
-    z = np.unique(np.concatenate([[0.0], _NEAR_GROUND, np.arange(200.0, top + 50.0, 25.0)]))
+    z = np.unique(np.concatenate([_NEAR_GROUND, np.arange(200.0, top + 50.0, 25.0)]))
     zr = values["wind.reference_height"]
     if profile == "power":
         u = speed * (z / zr) ** values["wind.exponent"]
     else:  # log law
         z0 = values["wind.roughness"]
-        u = speed * np.log(np.maximum(z, z0) / z0) / math.log(zr / z0)
+        u = speed * np.log(np.maximum(z, max(z0, WIND_FLOOR)) / z0) / math.log(zr / z0)
         if zr <= z0:
             raise ConfigError("wind.reference_height", f"must be above wind.roughness ({z0:g} m) for the log law")
     e, n = components(u, direction)

@@ -1,0 +1,483 @@
+"""Monte Carlo of a stick: P(breach) per pair with Wilson intervals and landing footprints, on Dask.
+
+The unit of work is a batch of runs flown together through one vectorised Engine (runs are
+independent: each has its own jumpers and its own row of the wind tables). Each run is sampled
+on its own grid, by the same rule as ``run.simulate`` (every medium step while one of its
+jumpers exits, deploys, inflates or settles, else every coarse step), and the engine never
+cuts a step for a caller, so a run's result is the same whatever batch it is flown in: it
+depends only on (seed, run index). Batches run in this process or on Dask distributed (a
+LocalCluster by default, or an existing scheduler); workers import no ROS.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from para_sim_ros.cluster.dispersion import Dispersion, Draw, draw, heights
+from para_sim_ros.cluster.pairs import safety_distance_eq6
+from para_sim_ros.physics import wind as air
+from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
+from para_sim_ros.physics.engine import TIME_TOL, Engine, Event
+from para_sim_ros.physics.interpolation import hermite
+from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.run import position_between
+from para_sim_ros.physics.stepping import OK
+
+#: z of a two-sided 95 % normal interval.
+Z95 = 1.959963984540054
+#: Largest number of runs one study may ask for.
+MAX_RUNS = 10_000_000
+#: Largest stick a Monte Carlo flies (every pair of a run is checked at every sample).
+MAX_JUMPERS = 200
+#: The early stop is checked after every this many runs (a fixed grid of run counts, so where
+#: a study stops does not depend on batch size or workers).
+CHECK_EVERY = 500
+#: A run that has not landed after this long is stopped (sim s).
+T_MAX = 36_000.0
+
+
+def wilson(k: int, n: int, *, z: float = Z95) -> tuple[float, float]:
+    """Wilson score interval (lo, hi) of a binomial proportion k/n (E. B. Wilson, JASA 22, 1927)."""
+    if n <= 0:
+        return 0.0, 1.0
+    p = k / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z / den * math.sqrt(p * (1.0 - p) / n + z * z / (4 * n * n))
+    lo = 0.0 if k == 0 else max(0.0, centre - half)  # exact ends (no rounding below 0 or above 1)
+    hi = 1.0 if k == n else min(1.0, centre + half)
+    return lo, hi
+
+
+@dataclass
+class Batch:
+    """Results of runs [start, start + R) of an N-jumper stick (P = N − 1 adjacent pairs).
+
+    crit (R, P): critical distance at the follower's line stretch, m; crit_time (R, P), s from
+    the run's first nominal exit; dmin (R, P): the adjacent pair's closest approach, m (crit
+    included); breach (R, P): dmin below the pair's Eq. 6 distance; any_breach (R,): any pair
+    of the run (not only adjacent) closer than its Eq. 6 distance at a sample, or an adjacent
+    critical distance below it; closest (R,): the closest approach of any pair, m;
+    landing_x, landing_y (R, N), m; landing_time (R, N), s; exit_time, mass (R, N): the
+    draws; failed (R,): a jumper's state stopped being finite or plausible (run left out).
+    """
+
+    start: int
+    crit: np.ndarray
+    crit_time: np.ndarray
+    dmin: np.ndarray
+    breach: np.ndarray
+    any_breach: np.ndarray
+    closest: np.ndarray
+    landing_x: np.ndarray
+    landing_y: np.ndarray
+    landing_time: np.ndarray
+    exit_time: np.ndarray
+    mass: np.ndarray
+    failed: np.ndarray
+
+    @property
+    def size(self) -> int:
+        """Number of runs."""
+        return int(self.failed.size)
+
+    @classmethod
+    def concat(cls, parts: Sequence[Batch]) -> Batch:
+        """Consecutive batches as one."""
+        names = [f.name for f in fields(cls) if f.name != "start"]
+        return cls(parts[0].start, *(np.concatenate([getattr(b, n) for b in parts]) for n in names))
+
+    def head(self, n: int) -> Batch:
+        """The first n runs."""
+        names = [f.name for f in fields(self) if f.name != "start"]
+        return Batch(self.start, *(getattr(self, k)[:n] for k in names))
+
+
+class _RunPairs:
+    """Pair analysis of the runs of a batch, each run fed only at its own samples."""
+
+    def __init__(self, draws: Sequence[Draw]) -> None:
+        systems = draws[0].systems
+        self.r, self.n = len(draws), len(systems)
+        i, j = np.triu_indices(self.n, 1)
+        self.i, self.j = i, j
+        chutes = [s.parachute for s in systems]
+        self.thr = np.array([safety_distance_eq6(leader=chutes[a], follower=chutes[b])
+                             for a, b in zip(i, j, strict=True)])
+        self.adj = np.flatnonzero(j == i + 1)  # columns of the adjacent pairs, in exit order
+        self.safety = self.thr[self.adj]
+        r, p = self.r, self.n - 1
+        self.crit, self.crit_time = np.full((r, p), np.nan), np.full((r, p), np.nan)
+        self.dmin = np.full((r, p), np.inf)
+        self.inside = np.zeros(r, dtype=bool)
+        self.closest = np.full(r, np.inf)
+        self.thr_matrix = np.zeros((self.n, self.n))
+        self.thr_matrix[i, j] = self.thr
+        self.prev_t = np.full(r, np.nan)
+        self.prev_pos = np.zeros((r, self.n, 3))
+        self.prev_vel = np.zeros((r, self.n, 3))
+        self.prev_phase = np.zeros((r, self.n), dtype=np.int64)
+        self.exited = np.zeros((r, self.n), dtype=bool)
+
+    def _exits(self, r: int, t: float, P: np.ndarray, V: np.ndarray, evs: list[Event]) -> None:
+        """Run r's pairs at each exit instant since its last sample (PairTracker._exits, all pairs)."""
+        n = self.n
+        first = [ev for ev in evs if not self.exited[r, ev.jumper - r * n]]
+        for ev in first:
+            self.exited[r, ev.jumper - r * n] = True
+        if math.isnan(self.prev_t[r]):
+            return
+        moved = {ev.jumper - r * n for ev in evs}
+        for ev in first:
+            k, te = ev.jumper - r * n, ev.time
+            if te >= t - TIME_TOL:
+                continue
+            ph = self.prev_phase[r].copy()
+            for e in evs:
+                if e.time <= te:
+                    ph[e.jumper - r * n] = max(ph[e.jumper - r * n], int(e.phase))
+            others = np.flatnonzero((ph > ABOARD) & (ph < LANDED))
+            others = others[others != k]
+            if not others.size:
+                continue
+            pos, _ = hermite(te, np.full(others.size, self.prev_t[r]), self.prev_pos[r, others],
+                             self.prev_vel[r, others], np.full(others.size, t), P[others], V[others])
+            for q, o in enumerate(others):
+                if o in moved:
+                    pos[q] = position_between(r * n + o, te, self.prev_t[r], self.prev_pos[r, o],
+                                              self.prev_vel[r, o], t, P[o], V[o], evs)
+            d = np.linalg.norm(pos - np.array(ev.position), axis=1)
+            a, b = np.minimum(others, k), np.maximum(others, k)
+            adj = b == a + 1
+            self.dmin[r, a[adj]] = np.fmin(self.dmin[r, a[adj]], d[adj])
+            if np.any(d < self.thr_matrix[a, b]):
+                self.inside[r] = True
+
+    def update(self, t: float, pos: np.ndarray, vel: np.ndarray, phase: np.ndarray, due: np.ndarray,
+               pending: list[list[Event]]) -> None:
+        """Take the sample at t (s) for the runs `due`, with each run's events since its last sample."""
+        rs = np.flatnonzero(due)
+        n = self.n
+        P, V = pos.reshape(self.r, n, 3)[rs], vel.reshape(self.r, n, 3)[rs]
+        for q, r in enumerate(rs):
+            evs = pending[r]
+            self._exits(r, t, P[q], V[q], evs)
+            for ev in evs:  # critical distance at each follower's line stretch (as PairTracker does)
+                k = ev.jumper - r * n
+                if ev.phase != INFLATING or k < 1:
+                    continue
+                if math.isnan(self.prev_t[r]) or ev.time >= t:
+                    lead = P[q, k - 1].copy()
+                else:
+                    lead = position_between(ev.jumper - 1, ev.time, self.prev_t[r], self.prev_pos[r, k - 1],
+                                            self.prev_vel[r, k - 1], t, P[q, k - 1], V[q, k - 1], evs)
+                self.crit[r, k - 1] = float(np.linalg.norm(lead - np.array(ev.position)))
+                self.crit_time[r, k - 1] = ev.time
+            pending[r] = []
+        ph = phase.reshape(self.r, n)[rs]
+        air_ = (ph > ABOARD) & (ph < LANDED)
+        both = air_[:, self.i] & air_[:, self.j]
+        diff = (P[:, self.i] - P[:, self.j]).reshape(-1, 3)
+        d = np.sqrt(np.einsum("ij,ij->i", diff, diff)).reshape(len(rs), -1)
+        d[~both] = np.nan
+        da = d[:, self.adj]
+        with np.errstate(invalid="ignore"):
+            self.dmin[rs] = np.fmin(self.dmin[rs], da)
+            self.inside[rs] |= (d < self.thr).any(axis=1)
+        self.closest[rs] = np.fmin(self.closest[rs], np.fmin.reduce(d, axis=1, initial=np.inf))
+        self.prev_t[rs], self.prev_pos[rs], self.prev_vel[rs], self.prev_phase[rs] = t, P, V, ph
+
+    def results(self) -> tuple[np.ndarray, ...]:
+        """(crit, crit_time, dmin, breach, any_breach, closest) per run."""
+        dmin = np.where(np.isfinite(self.dmin), self.dmin, np.nan)
+        dmin = np.fmin(dmin, self.crit)  # the closest approach includes the critical instant
+        with np.errstate(invalid="ignore"):
+            breach = dmin < self.safety
+            any_breach = self.inside | (self.crit < self.safety).any(axis=1)
+        closest = np.fmin(np.where(np.isfinite(self.closest), self.closest, np.nan), np.nanmin(
+            np.where(np.isnan(self.crit), np.inf, self.crit), axis=1, initial=np.inf))
+        return self.crit, self.crit_time, dmin, breach, any_breach, np.where(np.isfinite(closest), closest, np.nan)
+
+
+def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: int, stop: int,
+              threads: int | None = None) -> Batch:
+    """Runs [start, stop) of a study seeded `seed`, flown together through one Engine."""
+    if threads is not None:
+        import numba
+
+        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+    draws = [draw(scenario, dispersion, seed=seed, index=i) for i in range(start, stop)]
+    r, n = len(draws), len(draws[0].systems)
+    wind = air.stack([d.wind for d in draws], heights(scenario, dispersion))
+    index = None if wind is None else np.repeat(np.arange(r), n)
+    systems = [s for d in draws for s in d.systems]
+    engine = Engine(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, wind=wind, wind_index=index,
+                    strict=False)
+    pairs = _RunPairs(draws)
+    dt, limit = engine.dt, round(T_MAX / engine.dt)
+    fine, coarse = engine.medium_ticks, engine.coarse_ticks
+    next_tick = np.zeros(r, dtype=np.int64)
+    active = np.ones(r, dtype=bool)
+    failed = np.zeros(r, dtype=bool)
+    pending: list[list[Event]] = [[] for _ in range(r)]
+    new = engine.advance_to(0.0)
+    while True:
+        for ev in new:
+            pending[ev.jumper // n].append(ev)
+        due = active & (next_tick == engine.tick)
+        if due.any():
+            pairs.update(engine.t, engine.position().T, engine.velocity().T, engine.phase, due, pending)
+            landed = (engine.phase.reshape(r, n) == LANDED).all(axis=1)
+            bad = (engine.status.reshape(r, n) != OK).any(axis=1)
+            fin = due & (landed | bad | (engine.tick >= limit))
+            failed |= fin & bad
+            active &= ~fin
+            cont = due & ~fin
+            if cont.any():
+                busy = engine.busy_each(coarse * dt).reshape(r, n).any(axis=1)
+                step = np.where(busy, fine, coarse)
+                next_tick[cont] = np.minimum((engine.tick // step + 1) * step, limit)[cont]
+        if not active.any():
+            break
+        new = engine.advance_to(int(next_tick[active].min()) * dt)
+    crit, crit_time, dmin, breach, any_breach, closest = pairs.results()
+    shift = np.array([d.time_shift for d in draws])
+    s = engine.summary
+    shape = (r, n)
+    return Batch(start=start, crit=crit, crit_time=crit_time - shift[:, None], dmin=dmin, breach=breach,
+                 any_breach=any_breach, closest=closest, landing_x=s.landing_x.reshape(shape).copy(),
+                 landing_y=s.landing_y.reshape(shape).copy(),
+                 landing_time=s.landing_time.reshape(shape) - shift[:, None],
+                 exit_time=s.exit_time.reshape(shape) - shift[:, None],
+                 mass=np.array([[x.mass for x in d.systems] for d in draws]), failed=failed)
+
+
+# -- the study: batches in order, on Dask or here -------------------------------------------------
+
+def widest_halfwidth(b: Batch) -> float:
+    """The widest 95 % Wilson half-width among P(any breach) and every adjacent pair's P(breach)."""
+    ok = ~b.failed
+    n = int(ok.sum())
+    ks = [int(b.any_breach[ok].sum())] + [int(c) for c in b.breach[ok].sum(axis=0)]
+    return max((hi - lo) / 2.0 for lo, hi in (wilson(k, n) for k in ks))
+
+
+@dataclass(frozen=True)
+class Study:
+    """A finished (or early-stopped, or interrupted) study: its runs, in index order from 0."""
+
+    runs: Batch
+    requested: int
+    seed: int
+    stopped_early: bool
+    interrupted: bool
+    seconds: float
+    workers: int
+
+
+def _check(scenario: Scenario, *, runs: int, batch: int, workers: int, until_halfwidth: float | None) -> None:
+    """The study's own inputs: clear errors before any work."""
+    if not 1 <= runs <= MAX_RUNS:
+        raise ConfigError("--runs", f"expected a whole number in [1, {MAX_RUNS}], got {runs}")
+    if not 1 <= batch <= 4096:
+        raise ConfigError("--batch", f"expected a whole number in [1, 4096], got {batch}")
+    if not 0 <= workers <= 64:
+        raise ConfigError("--workers", f"expected a whole number in [0, 64] (0: in this process), got {workers}")
+    if until_halfwidth is not None and not 0.0 < until_halfwidth < 0.5:
+        raise ConfigError("--until-halfwidth", f"expected a number in (0, 0.5), got {until_halfwidth}")
+    if len(scenario.masses) > MAX_JUMPERS:
+        raise ConfigError("stick.masses", f"{len(scenario.masses)} systems: a Monte Carlo flies at most {MAX_JUMPERS}")
+    if len(scenario.masses) < 2:
+        raise ConfigError("stick.masses", "a Monte Carlo of interactions needs at least two systems")
+
+
+def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distributed.Client, imported lazily
+    """A Dask client: an existing scheduler by address, or a LocalCluster on 127.0.0.1."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        if not scheduler.startswith(("tcp://", "tls://", "inproc://")) or ":" not in scheduler.split("://", 1)[1]:
+            raise ConfigError("--scheduler", f"expected tcp://HOST:PORT, got {scheduler!r:.80}")
+        try:
+            return Client(scheduler, timeout="5s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError("--scheduler", f"cannot reach {scheduler}: {exc}") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None, silence_logs=logging.ERROR)
+    return Client(cluster)
+
+
+def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 64,
+              workers: int = 2, scheduler: str | None = None, until_halfwidth: float | None = None,
+              progress: Callable[[float, str], None] | None = None) -> Study:
+    """Runs 0..runs-1 in batches of `batch`; in this process when workers is 0 and no scheduler.
+
+    With until_halfwidth the study stops at the first multiple of CHECK_EVERY runs where the
+    widest Wilson half-width is at or below it. Ctrl-C stops it with the runs done so far.
+    """
+    _check(scenario, runs=runs, batch=batch, workers=workers, until_halfwidth=until_halfwidth)
+    t0 = time.monotonic()
+    starts = list(range(0, runs, batch))
+    done: dict[int, Batch] = {}
+    state = {"prefix": 0, "parts": [], "checked": 0, "final": None}
+
+    def absorb(b: Batch) -> bool:
+        """Take a finished batch; True once the study may stop."""
+        done[b.start] = b
+        while state["prefix"] in done:
+            part = done.pop(state["prefix"])
+            state["parts"].append(part)
+            state["prefix"] += part.size
+        if until_halfwidth is not None and state["prefix"] >= state["checked"] + CHECK_EVERY:
+            joined = Batch.concat(state["parts"])
+            for c in range(state["checked"] + CHECK_EVERY, state["prefix"] + 1, CHECK_EVERY):
+                state["checked"] = c
+                if widest_halfwidth(joined.head(c)) <= until_halfwidth:
+                    state["final"] = c
+                    return True
+        if progress is not None:
+            progress(state["prefix"] / runs, f"{state['prefix']}/{runs} runs")
+        return state["prefix"] >= runs
+
+    interrupted = False
+    n_workers = workers
+    try:
+        if workers == 0 and scheduler is None:
+            for s in starts:
+                if absorb(fly_batch(scenario, dispersion, seed=seed, start=s, stop=min(s + batch, runs))):
+                    break
+        else:
+            interrupted = _on_dask(scenario, dispersion, seed=seed, runs=runs, batch=batch, starts=starts,
+                                   workers=workers, scheduler=scheduler, absorb=absorb)
+            n_workers = workers if scheduler is None else -1
+    except KeyboardInterrupt:
+        interrupted = True
+    if not state["parts"]:
+        raise KeyboardInterrupt("interrupted before the first batch finished")
+    joined = Batch.concat(state["parts"])
+    final = state["final"] if state["final"] is not None else joined.size
+    return Study(joined.head(final), runs, seed, state["final"] is not None, interrupted,
+                 time.monotonic() - t0, n_workers)
+
+
+def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int, batch: int,
+             starts: list[int], workers: int, scheduler: str | None, absorb: Callable[[Batch], bool]) -> bool:
+    """Batches on Dask, a bounded number in flight; returns True if interrupted."""
+    from distributed import as_completed
+
+    client = _client(workers=workers, scheduler=scheduler)
+    try:
+        n = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})) or workers or 1)
+        threads = 1 if scheduler is None else None
+        todo = iter(starts)
+        queue = as_completed()
+        for s in list(_take(todo, 2 * n)):
+            queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s, stop=min(s + batch, runs),
+                                    threads=threads, pure=False))
+        try:
+            for fut in queue:
+                if absorb(fut.result()):
+                    break
+                for s in _take(todo, 1):
+                    queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s,
+                                            stop=min(s + batch, runs), threads=threads, pure=False))
+        except KeyboardInterrupt:
+            return True
+        finally:
+            for fut in list(queue.futures):
+                fut.cancel()
+        return False
+    finally:
+        cluster = getattr(client, "cluster", None)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _take(it, k: int) -> list[int]:  # noqa: ANN001 - an iterator of ints
+    out = []
+    for _ in range(k):
+        try:
+            out.append(next(it))
+        except StopIteration:
+            break
+    return out
+
+
+# -- statistics ----------------------------------------------------------------------------------
+
+def ellipse(cov: np.ndarray, p: float) -> dict[str, float]:
+    """The probability-p ellipse of a bivariate normal with covariance cov (m²): semi-axes m, orientation.
+
+    r² = −2·ln(1 − p) is the chi-square quantile with two degrees of freedom; orientation_deg is
+    the major axis, degrees counter-clockwise from east (REP 103).
+    """
+    w, v = np.linalg.eigh(cov)
+    r2 = -2.0 * math.log(1.0 - p)
+    major = v[:, 1]
+    return {"semi_major": float(math.sqrt(max(w[1], 0.0) * r2)), "semi_minor": float(math.sqrt(max(w[0], 0.0) * r2)),
+            "orientation_deg": float(math.degrees(math.atan2(major[1], major[0])) % 180.0)}
+
+
+def _quantiles(x: np.ndarray) -> dict[str, float | None]:
+    x = x[np.isfinite(x)]
+    if not x.size:
+        return {"5": None, "50": None, "95": None}
+    q = np.percentile(x, [5, 50, 95])
+    return {"5": float(q[0]), "50": float(q[1]), "95": float(q[2])}
+
+
+def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float]) -> dict[str, object]:
+    """montecarlo.json (DESIGN §8 fields) of a study."""
+    b = study.runs
+    ok = ~b.failed
+    n = int(ok.sum())
+    pairs = []
+    for c in range(len(ids) - 1):
+        k = int(b.breach[ok, c].sum())
+        kc = int((b.crit[ok, c] < safety[c]).sum())
+        pairs.append({"leader": ids[c], "follower": ids[c + 1], "safety_distance": float(safety[c]),
+                      "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),
+                      "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
+                      "critical_distance": _quantiles(b.crit[ok, c]), "min_distance": _quantiles(b.dmin[ok, c]),
+                      "clearance": None})
+    k_any = int(b.any_breach[ok].sum())
+    landing = []
+    for j, jid in enumerate(ids):
+        xy = np.column_stack([b.landing_x[ok, j], b.landing_y[ok, j]])
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        entry: dict[str, object] = {"id": jid, "runs": int(xy.shape[0])}
+        if xy.shape[0] >= 3:
+            cov = np.cov(xy.T)
+            entry.update(mean=xy.mean(axis=0).tolist(), covariance=cov.tolist(),
+                         ellipse_50=ellipse(cov, 0.5), ellipse_95=ellipse(cov, 0.95))
+        elif xy.shape[0]:
+            entry.update(mean=xy.mean(axis=0).tolist())
+        landing.append(entry)
+    return {"runs": n, "requested_runs": study.requested, "failed_runs": int(b.failed.sum()), "seed": study.seed,
+            "stopped_early": study.stopped_early, "interrupted": study.interrupted,
+            "seconds": study.seconds, "workers": study.workers,
+            "pairs": pairs, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
+            "widest_halfwidth": widest_halfwidth(b) if n else None, "landing": landing}
+
+
+def table(study: Study, *, ids: Sequence[str]) -> dict[str, np.ndarray]:
+    """The per-run table: one row per run, inputs drawn and results (columns named by jumper and pair)."""
+    b = study.runs
+    cols: dict[str, np.ndarray] = {"run": np.arange(b.start, b.start + b.size), "failed": b.failed,
+                                   "any_breach": b.any_breach, "closest_m": b.closest}
+    for c in range(len(ids) - 1):
+        tag = f"{ids[c]}_{ids[c + 1]}"
+        cols[f"crit_{tag}"], cols[f"dmin_{tag}"], cols[f"breach_{tag}"] = b.crit[:, c], b.dmin[:, c], b.breach[:, c]
+    for j, jid in enumerate(ids):
+        cols[f"exit_{jid}"], cols[f"mass_{jid}"] = b.exit_time[:, j], b.mass[:, j]
+        cols[f"x_{jid}"], cols[f"y_{jid}"] = b.landing_x[:, j], b.landing_y[:, j]
+        cols[f"tland_{jid}"] = b.landing_time[:, j]
+    return cols

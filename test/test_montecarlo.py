@@ -1,0 +1,258 @@
+"""Monte Carlo: the deterministic run with zero dispersion, a computable P(breach), independence of
+workers and batch size on Dask, Wilson intervals, ellipses, early stop and clear errors."""
+
+from __future__ import annotations
+
+import json
+import socket
+import sys
+
+import numpy as np
+import pytest
+from conftest import run_cli, write_params
+
+from para_sim_ros.cluster.dispersion import Dispersion, parse
+from para_sim_ros.cluster.montecarlo import (
+    CHECK_EVERY,
+    _client,
+    ellipse,
+    fly_batch,
+    run_study,
+    widest_halfwidth,
+    wilson,
+)
+from para_sim_ros.cluster.pairs import fly_stick
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.parameters import Scenario
+
+WINDY = {"stick.masses": [90.0, 120.0, 70.0, 145.0], "aircraft.altitude": 600.0, "wind.profile": "power",
+         "wind.speed": 6.0, "wind.direction": 250.0}
+SPREAD = {"exit_time": {"dist": "normal", "sigma": 0.05}, "mass": {"sigma": 4.0},
+          "fill_constant": {"dist": "uniform", "half_width": 0.3}, "drag_area": {"sigma": 0.03},
+          "wind": {"speed": {"sigma": 1.0}, "direction": {"dist": "uniform", "half_width": 15.0}},
+          "turbulence": "light"}
+
+
+def _same(a, b) -> bool:
+    """Two batches hold identical numbers, run for run (NaN equal to NaN)."""
+    names = ("crit", "crit_time", "dmin", "breach", "any_breach", "closest", "landing_x", "landing_y",
+             "landing_time", "exit_time", "mass", "failed")
+    return all(np.array_equal(getattr(a, n), getattr(b, n), equal_nan=getattr(a, n).dtype.kind == "f") for n in names)
+
+
+def test_zero_dispersion_gives_the_deterministic_run_in_every_run():
+    sc = Scenario.from_values(WINDY)
+    run, tracker = fly_stick(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent, wind=sc.wind)
+    reps = tracker.reports()
+    b = fly_batch(sc, Dispersion(), seed=5, start=0, stop=3)
+    for r in range(3):
+        assert b.crit[r] == pytest.approx([p.critical_distance for p in reps], abs=1e-9)
+        assert b.dmin[r] == pytest.approx([p.min_distance for p in reps], abs=1e-9)
+        assert b.landing_x[r] == pytest.approx(run.summary.landing_x, abs=1e-9)
+        assert b.landing_y[r] == pytest.approx(run.summary.landing_y, abs=1e-9)
+        assert list(b.breach[r]) == [p.min_distance < p.safety_distance for p in reps]
+        assert bool(b.any_breach[r]) == bool(tracker.breaches())
+    assert not b.failed.any()
+
+
+def _gap_threshold(scenario: dict) -> float:
+    """The exit gap g* (s) below which the two-jumper stick comes within Eq. 6 (bisection on `jump`)."""
+    def breach(g: float) -> bool:
+        sc = Scenario.from_values({**scenario, "stick.exit_times": [0.0, g]})
+        _, tr = fly_stick(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent)
+        rep = tr.reports()[0]
+        return rep.min_distance < rep.safety_distance
+
+    lo, hi = 0.5, 0.9
+    assert breach(lo) and not breach(hi)
+    for _ in range(14):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if breach(mid) else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def test_p_breach_of_a_uniform_exit_jitter_is_the_computable_fraction():
+    # Two equal systems, one queue, calm air: the breach depends only on the exit gap
+    # g = 0.7 s + e2 - e1 with e1, e2 uniform on ±0.1 s, so g is triangular on [0.5, 0.9] s
+    # and P(breach) = P(g < g*) = (g* - 0.5)² / (2 · 0.2²) for g* below the mode 0.7 s.
+    stick = {"stick.masses": [90.0, 90.0], "stick.queues": 1, "aircraft.altitude": 300.0}
+    g_star = _gap_threshold(stick)
+    p = (g_star - 0.5) ** 2 / 0.08 if g_star <= 0.7 else 1.0 - (0.9 - g_star) ** 2 / 0.08
+    sc = Scenario.from_values({**stick, "stick.interval": 0.7})
+    study = run_study(sc, parse({"exit_time": {"dist": "uniform", "half_width": 0.1}}), runs=1500, seed=2026,
+                      batch=200, workers=0)
+    k = int(study.runs.breach[:, 0].sum())
+    lo, hi = wilson(k, 1500)
+    assert 0.05 < p < 0.95  # the case is not trivial
+    assert lo <= p <= hi, (k, p, g_star)
+
+
+def test_results_do_not_depend_on_workers_or_batch_size():
+    sc = Scenario.from_values(WINDY)
+    d = parse(SPREAD)
+    here = run_study(sc, d, runs=64, seed=3, batch=64, workers=0).runs
+    one = run_study(sc, d, runs=64, seed=3, batch=1, workers=1).runs
+    four = run_study(sc, d, runs=64, seed=3, batch=64, workers=4).runs
+    assert _same(here, one) and _same(here, four)
+    assert here.failed.sum() == 0
+    assert 0.0 < here.breach.mean() < 1.0 or here.any_breach.any()  # the draws do move the results
+    assert np.std(here.landing_x[:, 0]) > 1.0
+
+
+def test_dask_workers_never_import_rclpy():
+    client = _client(workers=1, scheduler=None)
+    try:
+        sc = Scenario.from_values(WINDY)
+        b = client.submit(fly_batch, sc, parse(SPREAD), seed=1, start=0, stop=2).result()
+        assert b.size == 2
+        assert set(client.run(lambda: "rclpy" in sys.modules).values()) == {False}
+    finally:
+        cluster = client.cluster
+        client.close()
+        cluster.close()
+
+
+def test_streams_are_per_quantity():
+    sc = Scenario.from_values(WINDY)
+    a = fly_batch(sc, parse({"exit_time": {"sigma": 0.05}}), seed=9, start=4, stop=5)
+    b = fly_batch(sc, parse({"exit_time": {"sigma": 0.05}, "mass": {"sigma": 4.0}}), seed=9, start=4, stop=5)
+    assert np.array_equal(a.exit_time, b.exit_time)  # switching mass dispersion on left the exits alone
+    assert not np.array_equal(a.mass, b.mass)
+
+
+def test_a_negative_jitter_of_the_first_exit_keeps_every_door_where_it_was():
+    sc = Scenario.from_values({**WINDY, "wind.profile": "constant"})
+    d = parse({"exit_time": {"sigma": 0.2}})
+    from para_sim_ros.cluster.dispersion import draw
+
+    i = next(i for i in range(50) if draw(sc, d, seed=2, index=i).time_shift > 0.0)
+    dr = draw(sc, d, seed=2, index=i)
+    times = [s.exit_time - dr.time_shift for s in dr.systems]  # exits on the nominal clock, the first < 0
+    t0 = min(times)
+    # The reference's first exit is at its own release point: the nominal one moved back by t0 of flight.
+    ground = sc.speed * np.array([1.0, 0.0]) + np.array([sc.wind[1][0], sc.wind[2][0]])
+    ref = Scenario.from_values({**WINDY, "wind.profile": "constant", "stick.exit_times": [t - t0 for t in times],
+                                "aircraft.release": list(ground * t0)})
+    run, _ = fly_stick(build_stick(ref), dt=ref.dt, dt_descent=ref.dt_descent, wind=ref.wind)
+    b = fly_batch(sc, d, seed=2, start=i, stop=i + 1)
+    assert b.landing_x[0] == pytest.approx(run.summary.landing_x, abs=1e-6)
+    assert b.landing_y[0] == pytest.approx(run.summary.landing_y, abs=1e-6)
+
+
+def test_wilson_interval_matches_published_values():
+    # Newcombe (1998), Stat. Med. 17:857, Table I: 0/10 -> 0.0000-0.2775, 15/148 -> 0.0624-0.1605.
+    assert wilson(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson(15, 148) == pytest.approx((0.0624, 0.1605), abs=1e-4)
+    assert wilson(10, 10)[1] == 1.0
+
+
+def test_ellipse_axes_and_coverage():
+    e = ellipse(np.diag([4.0, 1.0]), 0.95)
+    assert e["semi_major"] == pytest.approx(2.0 * np.sqrt(5.991465), rel=1e-6)
+    assert e["semi_minor"] == pytest.approx(np.sqrt(5.991465), rel=1e-6)
+    assert e["orientation_deg"] == pytest.approx(0.0, abs=1e-9)
+    rng = np.random.default_rng(0)
+    cov = np.array([[9.0, 4.0], [4.0, 4.0]])
+    xy = rng.multivariate_normal([0.0, 0.0], cov, 20000)
+    m2 = np.einsum("ij,jk,ik->i", xy, np.linalg.inv(cov), xy)
+    el = ellipse(cov, 0.5)
+    assert np.mean(m2 <= (el["semi_major"] ** 2 / np.linalg.eigvalsh(cov)[1])) == pytest.approx(0.5, abs=0.01)
+
+
+def test_early_stop_is_on_a_fixed_grid_of_runs_and_a_prefix_of_the_full_study():
+    sc = Scenario.from_values({"stick.masses": [90.0, 90.0, 90.0], "stick.interval": 2.0, "aircraft.altitude": 300.0})
+    d = parse({"exit_time": {"sigma": 0.05}})
+    early = run_study(sc, d, runs=5000, seed=4, batch=128, workers=0, until_halfwidth=0.01)
+    assert early.stopped_early and early.runs.size % CHECK_EVERY == 0 and early.runs.size < 5000
+    assert widest_halfwidth(early.runs) <= 0.01
+    full = run_study(sc, d, runs=early.runs.size, seed=4, batch=77, workers=0)
+    assert _same(early.runs, full.runs)
+
+
+def _mc_config(tmp_path, **extra):
+    import yaml
+
+    path = write_params(tmp_path / "mc.yaml", **{"stick.masses": [90.0, 120.0, 70.0], "aircraft.altitude": 300.0})
+    doc = yaml.safe_load(path.read_text())
+    doc["dispersion"] = {"exit_time": {"sigma": 0.05}, **extra}
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_cli_writes_json_table_and_figures(tmp_path):
+    import pyarrow.parquet as pq
+
+    cfg = _mc_config(tmp_path)
+    out = tmp_path / "out"
+    r = run_cli("montecarlo", "--config", str(cfg), "--runs", "40", "--seed", "1", "--workers", "0", "--out",
+                str(out), "--dz-length", "800", "--dz-width", "400", "--json")
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout)
+    assert result == json.loads((out / "montecarlo.json").read_text())
+    assert result["runs"] == 40 and len(result["pairs"]) == 2 and len(result["landing"]) == 3
+    rows = pq.read_table(out / "runs.parquet").to_pydict()
+    assert rows["run"] == list(range(40))
+    k = sum(rows["breach_j01_j02"])
+    assert result["pairs"][0]["p_breach"] == pytest.approx(k / 40)
+    assert list(result["pairs"][0]["p_breach_ci95"]) == pytest.approx(list(wilson(k, 40)))
+    for f in ("critical_distance.png", "p_breach.png", "footprint.png"):
+        assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = run_cli("montecarlo", "--config", str(cfg), "--runs", "5", "--workers", "0", "--out", str(tmp_path / "csv"),
+                "--table", "csv")
+    assert r.returncode == 0, r.stderr
+    assert len((tmp_path / "csv" / "runs.csv").read_text().splitlines()) == 6
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    (["--runs", "0"], "--runs"),
+    (["--runs", "5", "--batch", "0"], "--batch"),
+    (["--runs", "5", "--until-halfwidth", "0.7"], "--until-halfwidth"),
+    (["--runs", "5", "--scheduler", "localhost"], "--scheduler"),
+    (["--runs", "5", "--seed", "-1"], "--seed"),
+])
+def test_bad_study_inputs_exit_2_naming_the_flag(tmp_path, args, field):
+    r = run_cli("montecarlo", "--config", str(_mc_config(tmp_path)), "--workers", "0", "--out", str(tmp_path / "o"),
+                *args)
+    assert r.returncode == 2 and field in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(("extra", "field"), [
+    ({"mass": {"dist": "normal", "sigma": 1000.0}}, "dispersion.mass.sigma"),
+    ({"mass": {"dist": "gauss", "sigma": 1.0}}, "dispersion.mass.dist"),
+    ({"masses": {"sigma": 1.0}}, "dispersion.masses"),
+    ({"turbulence": "storm"}, "dispersion.turbulence"),
+    ({"wind_ensemble": [{"speed": -3.0}]}, "wind.speed"),
+])
+def test_bad_dispersion_exits_2_naming_the_field(tmp_path, extra, field):
+    r = run_cli("montecarlo", "--config", str(_mc_config(tmp_path, **extra)), "--runs", "5", "--workers", "0",
+                "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and field in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
+    r = run_cli("montecarlo", "--config", str(_mc_config(tmp_path)), "--runs", "5", "--out", str(tmp_path / "o"),
+                "--scheduler", f"tcp://127.0.0.1:{_free_port()}")
+    assert r.returncode == 2 and "--scheduler: cannot reach" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "o" / "montecarlo.json").exists()
+
+
+def test_an_existing_scheduler_by_address(tmp_path):
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, host="127.0.0.1", dashboard_address=None) as cluster:
+        r = run_cli("montecarlo", "--config", str(_mc_config(tmp_path)), "--runs", "6", "--seed", "2",
+                    "--out", str(tmp_path / "o"), "--scheduler", cluster.scheduler_address, "--json")
+    here = run_cli("montecarlo", "--config", str(_mc_config(tmp_path)), "--runs", "6", "--seed", "2",
+                   "--out", str(tmp_path / "h"), "--workers", "0", "--json")
+    assert r.returncode == 0 and here.returncode == 0, r.stderr + here.stderr
+    a, b = json.loads(r.stdout), json.loads(here.stdout)
+    for k in ("seconds", "workers"):
+        a.pop(k), b.pop(k)
+    assert a == b

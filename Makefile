@@ -12,7 +12,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND := Agg
 
-.PHONY: venv test demo bench lint clean
+.PHONY: venv test demo bench bench-mc lint clean
 
 venv: $(STAMP)
 
@@ -34,6 +34,11 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet --no-deps --force-reinstall .
 	$(PY) bench/bench_engine.py
+	$(PY) bench/bench_montecarlo.py
+
+bench-mc: $(STAMP)
+	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(PY) bench/bench_montecarlo.py
 
 lint: $(STAMP)
 	$(PY) -m ruff check para_sim_ros test bench

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -15,6 +16,11 @@ from para_sim_ros.physics.parameters import ConfigError, Scenario, check_value, 
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time",
                  "full_inflation_speed", "peak_snatch_force", "peak_opening_force", "landing_time",
                  "landing_speed", "landing_x", "landing_y")
+
+
+#: Exit status when a safety check failed: the monitor's warnings disagree with the offline
+#: recomputation, or it left ticks unevaluated (0 ok, 1 internal failure, 2 bad input).
+DISAGREE = 3
 
 
 class UsageError(ConfigError):
@@ -102,6 +108,8 @@ def cmd_jump(args: argparse.Namespace) -> int:
     from para_sim_ros.fileio import check_writable_file
 
     scenario = scenario_from_args(args)
+    if not 0.0 < args.plot_seconds <= 3600.0:  # also refuses nan
+        raise ConfigError("--plot-seconds", f"expected a time in (0, 3600] s, got {args.plot_seconds}")
     if args.plot:
         check_writable_file(args.plot, field="--plot")
     result, run = jump_result(scenario, trajectory=bool(args.plot))
@@ -218,8 +226,6 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask)."""
-    import os
-
     from para_sim_ros.cluster import dispersion as disp
     from para_sim_ros.cluster.mc_output import format_summary, write
     from para_sim_ros.cluster.montecarlo import run_study
@@ -322,6 +328,12 @@ def cmd_live(args: argparse.Namespace) -> int:
     if bad:
         print(f"para-sim: error: node exit codes {bad}; logs in {out / 'logs'}", file=sys.stderr)
         return 1
+    if result.interrupted:
+        return 130
+    if not result.safe_to_report:
+        print(f"para-sim: the live check is incomplete or disagrees with the recording (exit {DISAGREE}); "
+              f"see {result.summary}", file=sys.stderr)
+        return DISAGREE
     return 0
 
 
@@ -329,31 +341,39 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     """`para-sim analyze`: playback analysis of a recording."""
     from para_sim_ros.analysis import playback, report
     from para_sim_ros.fileio import check_writable_dir
-    from para_sim_ros.recording.reader import RecordingError, check_file
+    from para_sim_ros.recording.reader import RecordingError, Recovery, check_file
 
     try:
         check_file(args.recording)
     except RecordingError as exc:
         raise ConfigError("RUN.mcap", str(exc)) from None
     out = check_writable_dir(args.out or Path(args.recording).with_suffix(""), field="--out")
+    recovery = Recovery() if args.recover else None
     try:
-        pb = playback.load(args.recording, recover=args.recover)
+        pb = playback.load(args.recording, recover=args.recover, report=recovery)
     except RecordingError as exc:
         raise ConfigError("RUN.mcap", str(exc)) from None
     result = report.write(pb, out, Path(args.recording).name)
+    agree = all(w["agree"] for w in result["warnings"])
+    if recovery is not None:
+        result["recovery"] = {"messages": recovery.messages, "stopped_at": recovery.stopped_at,
+                              "file_size": recovery.file_size, "reason": recovery.reason}
+        print(f"para-sim: --recover: {recovery.describe()}", file=sys.stderr)
+    code = 0 if agree else DISAGREE
     if args.json:
         print(json.dumps(result, indent=2))
-        return 0
+        return code
     print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
     for p in result["pairs"]:
         crit = p["critical_distance"]
         print(f"  {p['leader']}-{p['follower']}: critical {crit if crit is None else round(crit, 2)} m at "
               f"{p['critical_time']} s vs Eq. 6 {p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}")
-    agree = all(w["agree"] for w in result["warnings"])
     print(f"monitor warnings {'agree' if agree else 'DISAGREE'} with the offline breaches "
           f"({len(result['breaching_pairs_monitor'])} vs {len(result['breaching_pairs_offline'])} pairs)")
     print(f"wrote {out}/analysis.md, analysis.json, trajectories.csv and figures")
-    return 0
+    if not agree:
+        print(f"para-sim: the monitor's warnings disagree with the recomputation (exit {DISAGREE})", file=sys.stderr)
+    return code
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -401,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--seed", type=int, default=0, help="study seed S: run i draws from SeedSequence([S, i])")
     mc.add_argument("--workers", type=int, help="Dask LocalCluster worker processes (0: in this process)")
     mc.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
-    mc.add_argument("--batch", type=int, default=64, help="runs flown together per task (default 64)")
+    mc.add_argument("--batch", type=int, default=256, help="runs flown together per task (default 256)")
     mc.add_argument("--until-halfwidth", type=float, help="stop once every 95 %% interval is this narrow")
     mc.add_argument("--table", choices=("parquet", "csv"), default="parquet", help="per-run table format")
     mc.add_argument("--dz-length", type=float, help="drop-zone length along the track, m (drawn on the footprint)")
@@ -440,6 +460,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     except BrokenPipeError:
         return 0
+    except Exception as exc:  # a bug: one line (PARA_SIM_TRACEBACK=1 shows where)
+        if os.environ.get("PARA_SIM_TRACEBACK"):
+            raise
+        print(f"para-sim: internal error: {type(exc).__name__}: {str(exc)[:300]} "
+              "(PARA_SIM_TRACEBACK=1 shows the traceback)", file=sys.stderr)
+        return 1
 
 
 def entry() -> None:

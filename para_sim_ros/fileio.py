@@ -26,6 +26,8 @@ def check_writable_file(path: str | Path, *, field: str) -> Path:
     """Make sure a file can be created at path (its directory exists and is writable)."""
     out = Path(path)
     parent = out.parent if str(out.parent) else Path(".")
+    if out.is_dir():
+        raise ConfigError(field, f"cannot write {out}: it is a directory (give a file name)")
     if not parent.is_dir() or not os.access(parent, os.W_OK):
         raise ConfigError(field, f"cannot write {out}: directory {parent} is missing or not writable")
     return out

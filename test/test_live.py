@@ -120,3 +120,44 @@ def test_live_bad_config_exits_2_before_anything_runs(tmp_path):
     r = run_cli("live", "--config", str(cfg), "--out", str(tmp_path / "out"))
     assert r.returncode == 2 and "stick.masses[0]" in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, tmp_path):
+    # Truncations, bit flips, foreign types and schemas, missing fields and topics, NaN, an alias
+    # bomb and a decompression bomb, all made from the real recording: each is exit 2 with one
+    # line naming what is wrong, in bounded time and memory (3 GiB address space), or, for a
+    # flip outside the chunks (indexes, summary), exit 0 with every message still there; a flip
+    # inside a chunk is always caught by its CRC (exit 2).
+    import hostile
+
+    _, _, mcap, _ = live
+    files = hostile.corpus(mcap, tmp_path)
+    results = hostile.analyse_all([p for p, _ in files.values()], tmp_path)
+    base = json.loads(run_cli("analyze", str(mcap), "--out", str(tmp_path / "base"), "--json").stdout)
+    for name, (path, expect) in files.items():
+        r = results[str(path)]
+        lines = r["stderr"].strip().splitlines()
+        assert r["seconds"] < 60 and r["peak_mb"] < 2500, (name, r)
+        assert isinstance(r["code"], int), (name, r)
+        if expect == "flip" and r["code"] in (0, 3):
+            got = json.loads((tmp_path / f"{path.name}.out" / "analysis.json").read_text())
+            assert got["topics"] == base["topics"] and got["pairs"] == base["pairs"], name
+            continue
+        assert r["code"] == 2, (name, r)
+        assert len(lines) == 1 and "Traceback" not in r["stderr"] and len(lines[0]) < 700, (name, r["stderr"][:800])
+        if expect not in ("flip", "flip-chunk"):
+            assert expect in lines[0], (name, lines[0])
+    inside = [n for n, (_, e) in files.items() if e == "flip-chunk"]
+    assert len(inside) >= 20  # most of the file is chunks: the corpus does test the CRCs
+
+
+def test_recover_says_how_much_it_dropped(live, tmp_path):
+    _, _, mcap, _ = live
+    data = mcap.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 3 // 4])
+    r = run_cli("analyze", str(cut), "--recover", "--out", str(tmp_path / "o"), "--json")
+    assert r.returncode in (0, 3), r.stderr
+    rec = json.loads(r.stdout)["recovery"]
+    assert rec["stopped_at"] is not None and rec["stopped_at"] <= len(data) * 3 // 4 and rec["messages"] > 0
+    assert "stopped at byte" in r.stderr and "bytes dropped" in r.stderr

@@ -256,3 +256,21 @@ def test_an_existing_scheduler_by_address(tmp_path):
     for k in ("seconds", "workers"):
         a.pop(k), b.pop(k)
     assert a == b
+
+
+def test_the_shipped_config_is_a_params_file_the_nodes_take(ros_context, config_dir):
+    from rclpy.node import Node
+
+    from para_sim_ros.cluster.dispersion import load
+    from para_sim_ros.ros.params import load_scenario, unknown_overrides
+
+    path = config_dir / "montecarlo_stick.yaml"
+    node = Node("simulator", cli_args=["--ros-args", "--params-file", str(path)])
+    try:
+        assert unknown_overrides(node) == []  # the dispersion block is left to the Monte Carlo
+        scenario, _ = load_scenario(node)
+        assert scenario == Scenario.load(path)
+    finally:
+        node.destroy_node()
+    d = load(path)
+    assert d.spreads["exit_time"].size == 0.05 and d.turbulence == "light"

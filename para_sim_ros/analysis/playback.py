@@ -8,14 +8,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary
-from para_sim_ros.physics.parameters import ConfigError, Scenario, flatten
+from para_sim_ros.physics.parameters import MAX_CONFIG_BYTES, ConfigError, Scenario, flatten, parse_yaml
 from para_sim_ros.physics.run import Run, Trajectory
-from para_sim_ros.recording.reader import RecordingError, read
+from para_sim_ros.recording.reader import RecordingError, Recovery, read
 
 POSE = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
 TWIST = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/twist$")
@@ -39,36 +38,91 @@ class Playback:
     ticks: np.ndarray
 
 
-def load(path: str | Path, *, recover: bool = False) -> Playback:
-    """Read every /airdrop message of a recording and rebuild the stick's trajectories."""
+#: The message type each recorded topic must carry (rosbag2 names).
+TYPES = {"pose": "geometry_msgs/msg/PoseStamped", "twist": "geometry_msgs/msg/TwistStamped",
+         "phase": "std_msgs/msg/String", "/airdrop/events": "diagnostic_msgs/msg/DiagnosticArray",
+         "/airdrop/interaction_warnings": "diagnostic_msgs/msg/DiagnosticArray",
+         "/airdrop/scenario": "std_msgs/msg/String"}
+#: Fields every recorded phase event carries (DESIGN §6), parsed as finite numbers but jumper/phase.
+EVENT_NUMBERS = ("time_s", "x", "y", "z", "speed", "path_angle")
+
+
+def _finite(value: object, what: str) -> float:
+    """A recorded number; raises ValueError naming it if it is missing, not a number or not finite."""
+    x = float(value)  # ValueError/TypeError for text such as 'soon'
+    if not np.isfinite(x):
+        raise ValueError(f"{what} is {value!r:.20}, not a finite number")
+    return x
+
+
+def _event(kv: dict[str, str]) -> dict[str, object]:
+    """One recorded phase event, checked: jumper and phase names and finite numbers."""
+    for key in ("jumper", "phase", *EVENT_NUMBERS):
+        if key not in kv:
+            raise ValueError(f"an event without {key!r}")
+    if kv["phase"] not in PHASES:
+        raise ValueError(f"phase {kv['phase']!r:.20} is not one of {', '.join(PHASES)}")
+    out: dict[str, object] = {"jumper": kv["jumper"], "phase": kv["phase"]}
+    for key in (*EVENT_NUMBERS, "vx", "vy", "vz"):
+        if key in kv:
+            out[key] = _finite(kv[key], key)
+    return out
+
+
+def load(path: str | Path, *, recover: bool = False, report: Recovery | None = None) -> Playback:
+    """Read every /airdrop message of a recording and rebuild the stick's trajectories.
+
+    Raises RecordingError naming the topic and message for anything a para_sim_ros recording
+    cannot hold: a foreign type on a known topic, a missing field, a non-finite number.
+    """
     poses: dict[str, dict[float, np.ndarray]] = defaultdict(dict)
     twists: dict[str, dict[float, np.ndarray]] = defaultdict(dict)
     phases: dict[str, list[str]] = defaultdict(list)
-    events: list[dict[str, str]] = []
+    events: list[dict[str, object]] = []
     warnings: dict[tuple[str, str], list[float]] = defaultdict(list)
     counts: dict[str, int] = defaultdict(int)
     scenario_text = None
-    for m in read(path, recover=recover):
+    for m in read(path, recover=recover, report=report):
         counts[m.topic] += 1
-        if (g := POSE.match(m.topic)) is not None:
-            p = m.message.pose.position
-            poses[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array([p.x, p.y, p.z])
-        elif (g := TWIST.match(m.topic)) is not None:
-            v = m.message.twist.linear
-            twists[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array([v.x, v.y, v.z])
-        elif (g := PHASE.match(m.topic)) is not None:
-            phases[g.group(1)].append(m.message.data)
-        elif m.topic == "/airdrop/events":
-            events += [{kv.key: kv.value for kv in st.values} for st in m.message.status]
-        elif m.topic == "/airdrop/interaction_warnings":
-            for st in m.message.status:
-                kv = {k.key: k.value for k in st.values}
-                if st.level in (1, b"\x01"):  # byte: int from mcap-ros2, bytes from rclpy
-                    warnings[(kv["leader"], kv["follower"])].append(round(_secs(m.message.header.stamp), 9))
-        elif m.topic == "/airdrop/scenario":
-            scenario_text = m.message.data
+        where = f"{path}: {m.topic} message {counts[m.topic]}"
+        g = POSE.match(m.topic) or TWIST.match(m.topic) or PHASE.match(m.topic)
+        kind = m.topic.rsplit("/", 1)[-1] if g is not None else m.topic
+        expected = TYPES.get(kind)
+        if expected is None:
+            continue
+        if m.type_name != expected:
+            raise RecordingError(f"{where}: type {m.type_name!r:.60}, expected {expected}")
+        try:
+            if kind == "pose":
+                q = m.message.pose.position
+                poses[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array(
+                    [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z")])
+            elif kind == "twist":
+                v = m.message.twist.linear
+                twists[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array(
+                    [_finite(v.x, "vx"), _finite(v.y, "vy"), _finite(v.z, "vz")])
+            elif kind == "phase":
+                if m.message.data not in PHASES:
+                    raise ValueError(f"phase {m.message.data!r:.20} is not one of {', '.join(PHASES)}")
+                phases[g.group(1)].append(m.message.data)
+            elif kind == "/airdrop/events":
+                events += [_event({kv.key: kv.value for kv in st.values}) for st in m.message.status]
+            elif kind == "/airdrop/interaction_warnings":
+                for st in m.message.status:
+                    kv = {k.key: k.value for k in st.values}
+                    if st.level in (1, b"\x01"):  # byte: int from mcap-ros2, bytes from rclpy
+                        if "leader" not in kv or "follower" not in kv:
+                            raise ValueError("a warning without leader and follower")
+                        warnings[(kv["leader"], kv["follower"])].append(round(_secs(m.message.header.stamp), 9))
+            else:
+                scenario_text = m.message.data
+        except (AttributeError, TypeError, ValueError, KeyError, OverflowError) as exc:
+            raise RecordingError(f"{where}: {exc}") from None
     if not poses:
         raise RecordingError(f"{path}: no /airdrop/<id>/pose topics in the recording")
+    if "/airdrop/events" not in counts:
+        raise RecordingError(f"{path}: no /airdrop/events in the recording: the phases (who is airborne when) "
+                             "cannot be known")
     scenario = _scenario(scenario_text, n=len(poses), path=path)
     run, ticks = _rebuild(scenario, poses, twists, events)
     return Playback(run, scenario, dict(phases), dict(warnings), dict(counts), ticks)
@@ -79,17 +133,21 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
     if text is None:
         raise RecordingError(f"{path}: no /airdrop/scenario message (not recorded from a para_sim_ros simulator)")
     try:
-        doc = yaml.safe_load(text)
-        values = flatten(doc["/**"]["ros__parameters"])
-        scenario = Scenario.from_values(values)
-    except (ConfigError, yaml.YAMLError, KeyError, TypeError) as exc:
+        if not isinstance(text, str) or len(text) > MAX_CONFIG_BYTES:
+            raise ConfigError("/airdrop/scenario", f"not a parameter document of at most {MAX_CONFIG_BYTES} bytes")
+        doc = parse_yaml(text, field="/airdrop/scenario")
+        if not isinstance(doc, dict) or not isinstance(doc.get("/**"), dict) \
+                or not isinstance(doc["/**"].get("ros__parameters"), dict):
+            raise ConfigError("/airdrop/scenario", "not a /**: ros__parameters: document")
+        scenario = Scenario.from_values(flatten(doc["/**"]["ros__parameters"]))
+    except ConfigError as exc:
         raise RecordingError(f"{path}: the recorded scenario does not validate ({exc})") from None
     if len(scenario.masses) != n:
         raise RecordingError(f"{path}: {n} jumpers recorded but the scenario has {len(scenario.masses)}")
     return scenario
 
 
-def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[str, str]]) -> tuple[Run, np.ndarray]:
+def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[str, object]]) -> tuple[Run, np.ndarray]:
     """A Run on the recorded tick grid, with the recorded phase events as exact samples."""
     systems = build_stick(scenario)
     ids = [s.id for s in systems]
@@ -97,6 +155,10 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
     if missing:
         raise RecordingError(f"recording lacks the poses of {', '.join(missing)}")
     ticks = np.array(sorted(set().union(*(poses[j].keys() for j in ids))))
+    if ticks.size < 2:
+        raise RecordingError(f"only {ticks.size} tick recorded: nothing to rebuild a flight from")
+    if not np.all(np.isfinite(ticks)):
+        raise RecordingError("a pose stamp is not a finite time")
     n, m = ticks.size, len(ids)
     pos = np.full((n, m, 3), np.nan)
     vel = np.zeros((n, m, 3))
@@ -113,20 +175,20 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
     field = {Phase.DEPLOYING: "exit_time", Phase.INFLATING: "line_stretch_time",
              Phase.DESCENDING: "full_inflation_time", Phase.LANDED: "landing_time"}
     for e in events:
-        if e.get("jumper") not in ids or e.get("phase") not in PHASES or "time_s" not in e:
-            continue
-        k, ph, t = ids.index(e["jumper"]), PHASES[e["phase"]], float(e["time_s"])
-        speed, angle = float(e["speed"]), float(e["path_angle"])
-        if "vx" in e:
-            velocity = (float(e["vx"]), float(e["vy"]), float(e["vz"]))
+        if e["jumper"] not in ids:
+            raise RecordingError(f"an event names jumper {e['jumper']!r:.20}, not one of the recorded {len(ids)}")
+        k, ph, t = ids.index(e["jumper"]), PHASES[e["phase"]], e["time_s"]
+        speed, angle = e["speed"], e["path_angle"]
+        if all(c in e for c in ("vx", "vy", "vz")):
+            velocity = (e["vx"], e["vy"], e["vz"])
         else:  # recorded before version 2: the path lies in the x-z plane
             velocity = (speed * np.cos(angle), 0.0, speed * np.sin(angle))
-        ev_objs.append(Event(k, ph, t, (float(e["x"]), float(e["y"]), float(e["z"])), velocity, speed, angle))
+        ev_objs.append(Event(k, ph, t, (e["x"], e["y"], e["z"]), velocity, speed, angle))
         if ph in field:
             getattr(summary, field[ph])[k] = t
         if ph == Phase.LANDED:
-            summary.landing_x[k], summary.landing_y[k] = float(e["x"]), float(e["y"])
-            summary.landing_speed[k] = float(e["speed"])
+            summary.landing_x[k], summary.landing_y[k] = e["x"], e["y"]
+            summary.landing_speed[k] = speed
     phase = np.zeros((n, m), dtype=int)
     for ev in sorted(ev_objs, key=lambda e: e.time):
         phase[ticks >= ev.time - 1e-9, ev.jumper] = int(ev.phase)

@@ -60,7 +60,7 @@ def figures(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     from para_sim_ros.plots import _save
 
     run, tr = pb.run, pb.run.trajectory
-    end = float(np.nanmax(run.summary.exit_time)) + window
+    end = float(max(s.exit_time for s in run.systems)) + window
     keep = tr.t <= end
     names = []
     fig, ax = plt.subplots(figsize=(9, 4.5))
@@ -96,6 +96,8 @@ def figures(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for k, s in enumerate(run.systems):
         air = tr.phase[:, k] != Phase.ABOARD
+        if not air.any():  # never left the aircraft in this recording
+            continue
         line, = ax.plot(tr.x[air, k], tr.y[air, k], "-", lw=3, alpha=0.5, label=s.id)
         ax.plot(tr.x[air, k][0], tr.y[air, k][0], "o", color=line.get_color())
         ax.plot(run.summary.landing_x[k], run.summary.landing_y[k], "X", ms=10, color=line.get_color())

@@ -15,11 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics import wind as air
-from para_sim_ros.physics.parameters import SPECS, ConfigError, Scenario, check_value
+from para_sim_ros.physics.parameters import SPECS, ConfigError, Scenario, check_value, parse_yaml, read_config_text
 from para_sim_ros.physics.systems import System, track_axes
 from para_sim_ros.physics.turbulence import LEVELS
 
@@ -40,8 +39,6 @@ STREAMS = ("exit_time", "mass", "fill_constant", "drag_area", "wind.speed", "win
 MIN_FILL_CONSTANT = 0.5
 MIN_DRAG_FACTOR = 0.1
 MIN_MASS_ABOVE_RIG = 1.0
-#: Largest dispersion file read, bytes.
-MAX_BYTES = 1 << 20
 
 
 @dataclass(frozen=True)
@@ -139,23 +136,19 @@ def parse(block: Any) -> Dispersion:
 
 
 def load(path: str | Path, *, field_: str = "--dispersion") -> Dispersion:
-    """The `dispersion:` block of a YAML file (a Monte Carlo config, or a file holding only the block)."""
-    p = Path(path)
-    try:
-        if not p.is_file():
-            raise ConfigError(field_, f"{path} is not a regular file")
-        if p.stat().st_size > MAX_BYTES:
-            raise ConfigError(field_, f"{path} is larger than {MAX_BYTES} bytes")
-        doc = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(field_, f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(field_, f"{path} is not UTF-8 text") from None
-    except yaml.YAMLError:
-        raise ConfigError(field_, f"{path} is not valid YAML") from None
-    if not isinstance(doc, Mapping) or "dispersion" not in doc:
-        raise ConfigError(field_, f"{path} has no top-level dispersion: block")
-    return parse(doc["dispersion"])
+    """The `dispersion:` block of a YAML file: at its top level, or among a node section's ros__parameters.
+
+    Inside ros__parameters the file stays a valid ROS 2 parameter file (rcl parses the block as
+    parameters the nodes never declare); a `wind_ensemble` (a list of mappings) needs the top level.
+    """
+    doc = parse_yaml(read_config_text(path, field=field_), field=f"{field_} {path}")
+    if isinstance(doc, Mapping) and "dispersion" in doc:
+        return parse(doc["dispersion"])
+    for section in (doc.values() if isinstance(doc, Mapping) else ()):
+        params = section.get("ros__parameters") if isinstance(section, Mapping) else None
+        if isinstance(params, Mapping) and "dispersion" in params:
+            return parse(params["dispersion"])
+    raise ConfigError(field_, f"{path} has no dispersion: block (top level, or among ros__parameters' keys)")
 
 
 @dataclass(frozen=True)

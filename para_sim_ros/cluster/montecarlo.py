@@ -166,6 +166,8 @@ class _RunPairs:
         P, V = pos.reshape(self.r, n, 3)[rs], vel.reshape(self.r, n, 3)[rs]
         for q, r in enumerate(rs):
             evs = pending[r]
+            if not evs:
+                continue
             self._exits(r, t, P[q], V[q], evs)
             for ev in evs:  # critical distance at each follower's line stretch (as PairTracker does)
                 k = ev.jumper - r * n
@@ -314,7 +316,7 @@ def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distribut
     return Client(cluster)
 
 
-def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 64,
+def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 256,
               workers: int = 2, scheduler: str | None = None, until_halfwidth: float | None = None,
               progress: Callable[[float, str], None] | None = None) -> Study:
     """Runs 0..runs-1 in batches of `batch`; in this process when workers is 0 and no scheduler.

@@ -166,8 +166,10 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float,
         raise PlanError("--masses", "give at least one mass, kg")
     if not (margin > 0 and math.isfinite(margin)):
         raise PlanError("--margin", f"{margin:g} must be a finite number > 0 (a multiple of the Eq. 6 distance)")
-    if not (min_interval >= 0 and math.isfinite(min_interval)):
-        raise PlanError("--min-interval", f"{min_interval:g} must be a finite number of seconds >= 0")
+    if not (0 <= min_interval <= MAX_GAP):
+        raise PlanError("--min-interval", f"{min_interval:g} must be in [0, {MAX_GAP:g}] s")
+    if len(masses) > MAX_EXACT:
+        raise PlanError("--masses", f"{len(masses)} systems: the exact ordering search takes at most {MAX_EXACT}")
     flights = fly_distinct(scenario, masses)
     idx = {m: k for k, m in enumerate(flights.masses)}
     labels = [idx[float(m)] for m in masses]

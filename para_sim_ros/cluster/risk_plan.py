@@ -8,7 +8,9 @@ the follower those of slot 1, the run's wind shared) the follower leaves g + e_b
 the leader (e: the exit-time jitters). Its closest approach d_i(g) over the follower's samples,
 its exit instant and its line stretch (the leader placed by cubic Hermite) gives the smallest
 gap g_i* from which run i stays beyond margin × Eq. 6; P(breach at g) is the fraction of runs
-with g_i* > g. The same runs price every candidate gap and every pair (common random numbers),
+with g_i* > g, and the planned gap the smallest whose Wilson 95 % upper bound is at or below the
+target (so the true probability is below it with 97.5 % confidence). The same runs price every
+candidate gap and every pair (common random numbers),
 so the comparison between gaps is not noise. The planned stick is then checked by a full Monte
 Carlo of its own (independent draws), whose P(breach) per pair the output reports.
 """
@@ -22,8 +24,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
+from para_sim_ros.cluster.montecarlo import Z95, wilson
 from para_sim_ros.cluster.pairs import safety_distance_eq6
-from para_sim_ros.cluster.planner import GAP_RESOLUTION, MAX_GAP, PlanError, Schedule, best_order
+from para_sim_ros.cluster.planner import GAP_RESOLUTION, MAX_EXACT, MAX_GAP, PlanError, Schedule, best_order
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.dynamics import INFLATING, LANDED
 from para_sim_ros.physics.interpolation import hermite
@@ -141,6 +144,22 @@ def gap_needed(solo: Solo, a: int, b: int, *, need: float, dy: float, left: np.n
     return np.where(ok_lo, floor, hi)
 
 
+def breaches_allowed(runs: int, probability: float) -> int:
+    """The most pricing runs that may breach at a gap so that the Wilson 95 % upper bound stays <= probability.
+
+    So the planned gaps keep the true P(breach) at or below the target with 97.5 % confidence
+    (one-sided), not merely its point estimate. Raises PlanError if `runs` cannot show it at all.
+    """
+    if wilson(0, runs)[1] > probability:
+        need = math.ceil(Z95 ** 2 * (1.0 - probability) / probability)
+        raise PlanError("--runs", f"{runs} runs cannot show P(breach) <= {probability:g} at 95 % confidence; "
+                        f"give at least {need}")
+    k = 0
+    while k < runs and wilson(k + 1, runs)[1] <= probability:
+        k += 1
+    return k
+
+
 def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersion, *, probability: float,
               margin: float, min_interval: float, runs: int, seed: int) -> tuple[Schedule, np.ndarray]:
     """The order and gaps that keep every adjacent pair's P(breach) ≤ probability; and the gap matrix (s).
@@ -153,6 +172,11 @@ def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersio
         raise PlanError("--runs", f"expected a whole number in [1, 100000], got {runs}")
     if not (margin > 0 and math.isfinite(margin)):
         raise PlanError("--margin", f"{margin:g} must be a finite number > 0 (a multiple of the Eq. 6 distance)")
+    if not (0 <= min_interval <= MAX_GAP):
+        raise PlanError("--min-interval", f"{min_interval:g} must be in [0, {MAX_GAP:g}] s")
+    if len(masses) > MAX_EXACT:
+        raise PlanError("--masses", f"{len(masses)} systems: the exact ordering search takes at most {MAX_EXACT}")
+    breaches_allowed(runs, probability)  # enough runs to show the target at all
     distinct = tuple(sorted(set(float(m) for m in masses)))
     need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
     dy = scenario.exit_width if scenario.queues == 2 else 0.0
@@ -166,9 +190,9 @@ def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersio
             for b in range(md):
                 stars[a, b, start:start + solo.jitter.size] = gap_needed(solo, a, b, need=need, dy=dy, left=left3,
                                                                          floor=min_interval)
-    allowed = int(math.floor(probability * runs))  # runs that may still breach at the chosen gap
+    allowed = breaches_allowed(runs, probability)
     srt = np.sort(stars, axis=2)
-    cost = srt[:, :, runs - 1 - allowed] if allowed < runs else np.full((md, md), min_interval)
+    cost = srt[:, :, runs - 1 - allowed]
     cost = np.ceil(np.maximum(cost, min_interval) / GAP_RESOLUTION - 1e-9) * GAP_RESOLUTION
     idx = {mass: k for k, mass in enumerate(distinct)}
     labels = [idx[float(mass)] for mass in masses]

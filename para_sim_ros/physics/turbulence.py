@@ -15,6 +15,7 @@ the scale is 1,750 ft, linear between 1,000 and 2,000 ft.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 #: Metres per foot (exact, international foot).
@@ -60,12 +61,19 @@ def gust_profile(z: np.ndarray, *, level: str, rng: np.random.Generator) -> tupl
         raise ValueError(f"turbulence level must be one of {', '.join(W20)}, got {level!r}")
     sigma, scale = dryden_low_altitude(z, w20=W20[level])
     xi = rng.standard_normal((2, z.size))
-    unit = np.empty((2, z.size))
-    unit[:, 0] = xi[:, 0]
-    phi = np.exp(-np.diff(z) / scale[1:])
-    for i in range(1, z.size):
-        unit[:, i] = phi[i - 1] * unit[:, i - 1] + np.sqrt(1.0 - phi[i - 1] ** 2) * xi[:, i]
+    unit = _ar1(np.exp(-np.diff(z) / scale[1:]), xi)
     return sigma * unit[0], sigma * unit[1]
+
+
+@numba.njit(cache=True)
+def _ar1(phi: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """Unit-variance AR(1) rows: x_0 = ξ_0, x_i = φ_i·x_{i-1} + sqrt(1 − φ_i²)·ξ_i (compiled: a loop in height)."""
+    out = np.empty_like(xi)
+    for r in range(xi.shape[0]):
+        out[r, 0] = xi[r, 0]
+        for i in range(1, xi.shape[1]):
+            out[r, i] = phi[i - 1] * out[r, i - 1] + np.sqrt(1.0 - phi[i - 1] ** 2) * xi[r, i]
+    return out
 
 
 def gust_heights(top: float) -> np.ndarray:

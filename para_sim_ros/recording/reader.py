@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,13 +36,21 @@ class Decoded:
 def check_file(path: str | Path) -> Path:
     """The path of an existing, non-empty file that starts with the MCAP magic."""
     p = Path(path)
+    if p.is_dir() and (p / "metadata.yaml").is_file():  # a rosbag2 bag directory: its one .mcap
+        files = sorted(p.glob("*.mcap"))
+        if len(files) != 1:
+            raise RecordingError(f"{p}: a bag directory with {len(files)} .mcap files (expected one)")
+        p = files[0]
     if not p.is_file():
-        raise RecordingError(f"{p}: no such file")
-    if p.stat().st_size == 0:
-        raise RecordingError(f"{p}: the file is empty")
-    with p.open("rb") as f:
-        if f.read(len(MAGIC)) != MAGIC:
-            raise RecordingError(f"{p}: not an MCAP file (bad magic)")
+        raise RecordingError(f"{p}: no such file" if not p.exists() else f"{p}: not a regular file")
+    try:
+        if p.stat().st_size == 0:
+            raise RecordingError(f"{p}: the file is empty")
+        with p.open("rb") as f:
+            if f.read(len(MAGIC)) != MAGIC:
+                raise RecordingError(f"{p}: not an MCAP file (bad magic)")
+    except OSError as exc:
+        raise RecordingError(f"{p}: cannot read it ({exc.strerror})") from None
     return p
 
 
@@ -55,26 +64,104 @@ def _has_footer(p: Path) -> bool:
         return f.read() == MAGIC
 
 
-def _records(p: Path, recover: bool) -> Iterator[Schema | Channel | Message]:
-    """Schema, channel and message records in file order; with recover, stop quietly at a broken tail."""
+#: Largest chunk accepted once decompressed, bytes (a recorder writes 1 MiB chunks).
+MAX_CHUNK = 256 << 20
+#: Largest compression ratio believed of a chunk (zstd on pose streams: ~3-10); a chunk that
+#: declares more is refused before anything is decompressed.
+MAX_RATIO = 200
+
+
+@dataclass
+class Recovery:
+    """What a read with recover kept: messages, and where and why it stopped (None: the whole file)."""
+
+    messages: int = 0
+    stopped_at: int | None = None  # byte offset of the record that could not be read
+    file_size: int = 0
+    reason: str | None = None
+
+    def describe(self) -> str:
+        """One line for the user."""
+        if self.stopped_at is None:
+            return f"read all {self.messages} messages"
+        return (f"read {self.messages} messages; stopped at byte {self.stopped_at} of {self.file_size} "
+                f"({self.file_size - self.stopped_at} bytes dropped): {self.reason}")
+
+
+def _decompress(chunk: Chunk, where: str) -> bytes:
+    """A chunk's records, decompressed within bounds and checked against the chunk's CRC."""
+    size = chunk.uncompressed_size
+    limit = min(MAX_CHUNK, max(1 << 20, MAX_RATIO * len(chunk.data)))
+    if size > limit:
+        raise RecordingError(f"{where}: chunk declares {size} bytes from {len(chunk.data)} compressed "
+                             f"(more than {limit}): not a plausible chunk")
+    if chunk.compression == "zstd":
+        import io
+
+        import zstandard
+
+        with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data)) as r:
+            data = r.read(size + 1)
+    elif chunk.compression == "lz4":
+        import lz4.frame
+
+        data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=size + 1)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise RecordingError(f"{where}: unknown chunk compression {chunk.compression!r:.20}")
+    if len(data) != size:
+        raise RecordingError(f"{where}: chunk holds {len(data)} bytes, declares {size}")
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise RecordingError(f"{where}: chunk CRC mismatch (the file is damaged)")
+    return data
+
+
+def _records(p: Path, recover: bool, report: Recovery | None) -> Iterator[Schema | Channel | Message]:
+    """Schema, channel and message records in file order, CRCs checked; with recover, stop at damage."""
+    size = p.stat().st_size
+    if report is not None:
+        report.file_size = size
     with p.open("rb") as f:
-        stream = StreamReader(f, skip_magic=False)
+        stream = StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True, record_size_limit=size)
+        offset = 0
         try:
             for record in stream.records:
+                where = f"{p} at byte {offset}"
                 if isinstance(record, Chunk):
-                    yield from (r for r in breakup_chunk(record) if isinstance(r, (Schema, Channel, Message)))
+                    raw = _decompress(record, where)
+                    try:
+                        inner = breakup_chunk(Chunk(compression="", data=raw, message_start_time=0,
+                                                    message_end_time=0, uncompressed_crc=0,
+                                                    uncompressed_size=len(raw)))
+                    except Exception as exc:  # noqa: BLE001 - any parse failure inside a CRC-valid chunk
+                        raise RecordingError(f"{where}: records inside the chunk do not parse "
+                                             f"({type(exc).__name__})") from None
+                    yield from (r for r in inner if isinstance(r, (Schema, Channel, Message)))
                 elif isinstance(record, (Schema, Channel, Message)):
                     yield record
+                offset = stream._stream.count  # noqa: SLF001 - the reader's byte position, for the report
+        except RecordingError as exc:
+            if not recover:
+                raise
+            if report is not None:
+                report.stopped_at, report.reason = offset, str(exc).split(": ", 1)[-1]
         except (McapError, EOFError, ValueError, OSError, Exception) as exc:  # the open chunk of a killed writer
             if not recover:
-                raise RecordingError(f"{p}: truncated or corrupt MCAP ({type(exc).__name__})") from None
+                raise RecordingError(f"{p}: truncated or corrupt MCAP at byte {offset} "
+                                     f"({type(exc).__name__})") from None
+            if report is not None:
+                report.stopped_at, report.reason = offset, f"truncated or corrupt ({type(exc).__name__})"
 
 
-def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = False) -> Iterator[Decoded]:
+def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = False,
+         report: Recovery | None = None) -> Iterator[Decoded]:
     """Every message (optionally only some topics), decoded, in file order.
 
-    A file without its footer (a recorder killed by SIGKILL) is refused unless recover,
-    which returns everything up to the last complete chunk.
+    A file without its footer (a recorder killed by SIGKILL) or with a damaged record (CRCs
+    are checked) is refused unless recover, which returns everything up to the damage and says
+    in `report` where it stopped. A message that does not decode as its schema is refused
+    naming its topic, whether or not recover.
     """
     p = check_file(path)
     if not recover and not _has_footer(p):
@@ -92,7 +179,8 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     decoders: dict[int, Any] = {}
-    for rec in _records(p, recover):
+    count: dict[int, int] = {}
+    for rec in _records(p, recover, report):
         if isinstance(rec, Schema):
             schemas[rec.id] = rec
         elif isinstance(rec, Channel):
@@ -101,11 +189,24 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
             ch = channels.get(rec.channel_id)
             if ch is None or (topics is not None and ch.topic not in topics):
                 continue
-            schema = schemas[ch.schema_id]
-            if rec.channel_id not in decoders:
-                decoders[rec.channel_id] = factory.decoder_for(ch.message_encoding, schema)
-            yield Decoded(ch.topic, schema.name, rec.log_time, rec.publish_time, rec.data,
-                          decoders[rec.channel_id](rec.data))
+            n = count[rec.channel_id] = count.get(rec.channel_id, 0) + 1
+            schema = schemas.get(ch.schema_id)
+            if schema is None:
+                raise RecordingError(f"{p}: channel {ch.topic!r:.80} refers to schema {ch.schema_id}, "
+                                     "which the file does not define")
+            try:
+                if rec.channel_id not in decoders:
+                    decoders[rec.channel_id] = factory.decoder_for(ch.message_encoding, schema)
+                decoder = decoders[rec.channel_id]
+                if decoder is None:
+                    raise ValueError(f"no decoder for {ch.message_encoding!r:.20}/{schema.encoding!r:.20}")
+                message = decoder(rec.data)
+            except Exception as exc:  # noqa: BLE001 - a foreign or damaged message, named for the user
+                raise RecordingError(f"{p}: message {n} on {ch.topic!r:.80} does not decode as "
+                                     f"{schema.name!r:.60} ({type(exc).__name__})") from None
+            if report is not None:
+                report.messages += 1
+            yield Decoded(ch.topic, schema.name, rec.log_time, rec.publish_time, rec.data, message)
 
 
 def topics(path: str | Path, *, recover: bool = False) -> dict[str, dict[str, Any]]:

@@ -19,12 +19,16 @@ from pathlib import Path
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.ros.messages import seconds
 from para_sim_ros.ros.simulator import RELIABLE
 
 COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
+COVERAGE = re.compile(r"\]: coverage evaluated=(\d+) missed=(\d+) late=(\d+) spans=(\S+)")
+#: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
+PR_SET_PDEATHSIG = 1
 
 
 @dataclass
@@ -49,6 +53,14 @@ class LiveResult:
     published: dict[str, int] = field(default_factory=dict)
     recorded: dict[str, int] = field(default_factory=dict)
     codes: dict[str, int] = field(default_factory=dict)
+    coverage: dict[str, object] = field(default_factory=dict)  # the monitor's: evaluated, missed, late, spans
+    offline: dict[str, object] = field(default_factory=dict)  # the recording recomputed: agree, pairs
+    interrupted: bool = False
+
+    @property
+    def safe_to_report(self) -> bool:
+        """Whether the run may be reported as checked: every tick evaluated, the monitor agreeing offline."""
+        return not self.interrupted and self.coverage.get("missed") == 0 and bool(self.offline.get("agree"))
 
 
 class WarningPrinter(Node):
@@ -57,7 +69,15 @@ class WarningPrinter(Node):
     def __init__(self, pairs: dict[tuple[str, str], PairLog]) -> None:
         super().__init__("live_console")
         self.pairs = pairs
+        self.monitor_backlog: float | None = None  # sim s the monitor is behind, from its latest health status
         self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._health, RELIABLE)
+
+    def _health(self, msg: DiagnosticArray) -> None:
+        for st in msg.status:
+            if st.name == "airdrop/monitor":
+                kv = {v.key: v.value for v in st.values}
+                self.monitor_backlog = float(kv.get("backlog_s", "nan"))
 
     def _on(self, msg: DiagnosticArray) -> None:
         t = seconds(msg.header.stamp)
@@ -90,12 +110,31 @@ def _counts(log: Path, verb: str) -> dict[str, int]:
     return out
 
 
+def _coverage(log: Path) -> dict[str, object]:
+    """The monitor's last coverage line: ticks evaluated, missed, evaluated late, missed spans."""
+    out: dict[str, object] = {}
+    for line in log.read_text(errors="replace").splitlines():
+        m = COVERAGE.search(line)
+        if m:
+            out = {"evaluated": int(m.group(1)), "missed": int(m.group(2)), "late": int(m.group(3)),
+                   "spans": [] if m.group(4) == "-" else m.group(4).split(",")}
+    return out
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when `live` dies, even by SIGKILL (no orphaned nodes)."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
 def _start(name: str, args: list[str], logs: Path) -> subprocess.Popen:
-    """Start an installed node executable with its log in logs/<name>.log."""
+    """Start an installed node executable with its log in logs/<name>.log; it dies with this process."""
     exe = Path(sys.executable).parent / name
     log = (logs / f"{name}.log").open("w")
     return subprocess.Popen([str(exe), "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT,
-                            env=os.environ.copy(), start_new_session=True)
+                            env=os.environ.copy(), start_new_session=True, preexec_fn=_die_with_parent)
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 30.0) -> int:
@@ -111,6 +150,8 @@ def _stop(proc: subprocess.Popen, timeout: float = 30.0) -> int:
 
 #: Wall time allowed for the recorder and monitor to come up, s.
 STARTUP_TIMEOUT = 60.0
+#: Wall time the monitor is given to evaluate its backlog once the simulator has finished, s.
+CATCH_UP = 30.0
 
 
 def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path) -> None:
@@ -142,12 +183,16 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     params = ["--params-file", str(config)]
     print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
           f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
-    procs = {"recorder": _start("recorder", ["-p", f"output:={recording}"], logs),
-             "monitor": _start("monitor", params, logs)}
-    rclpy.init()
-    node = WarningPrinter(result.pairs)
+    # Ctrl-C and SIGTERM take the same way out: stop the nodes in order, finish the recording.
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    procs: dict[str, subprocess.Popen] = {}
+    node = None
     start = time.monotonic()
     try:
+        procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs)
+        procs["monitor"] = _start("monitor", params, logs)
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        node = WarningPrinter(result.pairs)
         _await_listeners(node, procs, logs)
         procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
                                                   "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
@@ -156,20 +201,55 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
             for other in ("recorder", "monitor"):
                 if procs[other].poll() is not None:
                     raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:  # the last warnings and diagnostics
+        # The last warnings, and the monitor caught up: a health report with no backlog after the
+        # simulator has gone (at most CATCH_UP s; what it has not evaluated by then counts as missed).
+        node.monitor_backlog = None
+        end = time.monotonic() + CATCH_UP
+        settle = time.monotonic() + 1.0
+        while time.monotonic() < end and (time.monotonic() < settle or node.monitor_backlog != 0.0):
             rclpy.spin_once(node, timeout_sec=0.05)
+    except KeyboardInterrupt:
+        result.interrupted = True
+        print("interrupted: stopping the nodes and finishing the recording (further Ctrl-C is ignored)",
+              file=sys.stderr, flush=True)
     finally:
-        # Ctrl-C lands here too: the recorder is stopped last so it finishes the file with everything.
+        # The recorder is stopped last so it finishes the file with everything; a second Ctrl-C
+        # or SIGTERM must not cut that short.
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
         for name_ in ("simulator", "monitor", "recorder"):
             if name_ in procs:
                 result.codes[name_] = _stop(procs[name_])
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     result.published = {**_counts(logs / "simulator.log", "published"), **_counts(logs / "monitor.log", "published")}
     result.recorded = _counts(logs / "recorder.log", "recorded")
+    result.coverage = _coverage(logs / "monitor.log")
+    result.offline = _recompute(recording)
     atomic_write_text(result.summary, summary_markdown(result, config))
     return result
+
+
+def _interrupt(signum: int, _frame: object) -> None:
+    """SIGINT or SIGTERM to `live`: unwind to the orderly shutdown."""
+    raise KeyboardInterrupt
+
+
+def _recompute(recording: Path) -> dict[str, object]:
+    """The recording's breaches recomputed offline, and whether the monitor's warnings agree tick by tick."""
+    from para_sim_ros.analysis import playback, report
+    from para_sim_ros.recording.reader import RecordingError
+
+    try:
+        result = report.summarize(playback.load(recording))
+    except RecordingError as exc:
+        return {"agree": False, "error": str(exc)}
+    return {"agree": all(w["agree"] for w in result["warnings"]),
+            "pairs_offline": result["breaching_pairs_offline"], "pairs_monitor": result["breaching_pairs_monitor"],
+            "disagreeing": [f"{w['leader']}-{w['follower']}" for w in result["warnings"] if not w["agree"]]}
 
 
 def summary_markdown(result: LiveResult, config: Path) -> str:
@@ -181,8 +261,26 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
         for (a, b), p in sorted(result.pairs.items()):
             lines.append(f"| {a}-{b} | {p.first:.3f} | {p.last:.3f} | {p.closest:.2f} | {p.threshold:.2f} "
                          f"| {p.warnings} |")
-    else:
+    elif result.safe_to_report:
         lines.append("No pair came within its Eq. 6 safety distance.")
+    else:
+        lines.append("The monitor warned of no pair, but this is **not an all-clear**: see below.")
+    lines += ["", "## Coverage and cross-check", ""]
+    cov, off = result.coverage, result.offline
+    if result.interrupted:
+        lines.append("- **Interrupted** before every system had landed: the rest of the drop was not evaluated.")
+    if not cov:
+        lines.append("- The monitor reported no coverage (it did not exit cleanly): its warnings cannot be trusted.")
+    else:
+        lines.append(f"- Ticks evaluated by the monitor: {cov['evaluated']}; **not evaluated: {cov['missed']}**"
+                     + (f" (sim s {', '.join(cov['spans'])})" if cov["spans"] else "")
+                     + f"; evaluated late: {cov['late']}.")
+    if "error" in off:
+        lines.append(f"- Offline recomputation failed: {off['error']}")
+    elif off:
+        verdict = "agree tick by tick" if off["agree"] else f"**DISAGREE** ({', '.join(off['disagreeing'])})"
+        lines.append(f"- Offline recomputation of the recording: the monitor's warnings {verdict} "
+                     f"({len(off['pairs_monitor'])} vs {len(off['pairs_offline'])} breaching pairs).")
     lines += ["", "## Messages", "", "| topic | published | recorded |", "|---|---|---|"]
     for topic in sorted(set(result.published) | set(result.recorded)):
         lines.append(f"| `{topic}` | {result.published.get(topic, '-')} | {result.recorded.get(topic, '-')} |")
@@ -191,9 +289,22 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
 
 
 def print_summary(result: LiveResult) -> None:
-    """The per-pair summary at the end of a live run."""
-    if not result.pairs:
+    """The per-pair summary at the end of a live run (an all-clear only for a fully checked run)."""
+    if not result.pairs and result.safe_to_report:
         print("no pair came within its Eq. 6 safety distance")
+    cov, off = result.coverage, result.offline
+    if cov.get("missed"):
+        print(f"NOT CHECKED: the monitor did not evaluate {cov['missed']} tick(s) "
+              f"({', '.join(cov['spans']) or '-'} s): no all-clear for them")
+    elif not cov:
+        print("NOT CHECKED: the monitor reported no coverage")
+    if off and not off.get("agree"):
+        print("NOT CHECKED: the monitor's warnings disagree with the offline recomputation of the recording "
+              f"({off.get('error') or ', '.join(off.get('disagreeing', []))})")
+    if cov.get("late"):
+        print(f"note: the monitor evaluated {cov['late']} tick(s) late (more than stale_after_s of sim behind)")
+    if result.interrupted:
+        print("interrupted: the drop was not flown to the end")
     for (a, b), p in sorted(result.pairs.items()):
         print(f"{a}-{b}: below {p.threshold:.2f} m from {p.first:.2f} to {p.last:.2f} s, closest {p.closest:.2f} m")
     lost = {t: n - result.recorded.get(t, 0) for t, n in result.published.items() if result.recorded.get(t, 0) != n}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import bisect
 import re
 import time
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,7 +18,7 @@ from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import LATCHED, RELIABLE
+from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
 from para_sim_ros.ros.spin import counts_line, spin
 
 POSE_TOPIC = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
@@ -36,9 +36,14 @@ class Track:
     latest: str | None = None   # the latest phase message
     events: list[tuple[float, str]] = field(default_factory=list)
 
-    def phase_at(self, t: float) -> str:
-        """The phase at sim time t: from the exact phase events, else the latest phase message."""
-        if not self.events:
+    def phase_at(self, t: float, *, evented: bool = True) -> str:
+        """The phase at sim time t from the exact phase events (evented: the simulator sends them).
+
+        Without events heard for this jumper up to t it is still in its first announced phase
+        (aboard): never its latest phase message, which may be newer than t when the monitor
+        lags. Only where no simulator publishes events is the latest message all there is.
+        """
+        if not evented:
             return self.latest or "aboard"
         k = bisect.bisect_right([e[0] for e in self.events], t + 1e-9)
         return self.events[k - 1][1] if k else self.initial or "aboard"
@@ -63,7 +68,9 @@ class Monitor(Node):
         self.pending: dict[float, dict[str, np.ndarray]] = {}
         self.pending_since: dict[float, float] = {}
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
-        self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, RELIABLE)
+        self.announced: deque[float] = deque()  # ticks the simulator announced (events) not yet accounted for
+        self.missed_spans: list[list[float]] = []  # [first, last] sim s of ticks never evaluated
+        self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, EVENTS)
         for rank, s in enumerate(stick):
             self._track(s.id, rank, s.parachute)
         # Subscribed so a simulator waiting for its subscribers counts this monitor on every pose topic.
@@ -74,7 +81,8 @@ class Monitor(Node):
         self.last_positions: dict[str, np.ndarray] = {}
         self.evaluated = -np.inf
         self.published: Counter[str] = Counter()
-        self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "skipped_ticks": 0}
+        self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "skipped_ticks": 0,
+                      "missed_ticks": 0, "late_ticks": 0}
         self.create_timer(0.5, self._discover)
         self.create_timer(0.1, lambda: self._flush(final=True))
         self.create_timer(1.0 / self.values["diagnostics_rate_hz"], self._health)
@@ -102,8 +110,13 @@ class Monitor(Node):
         tr.latest = msg.data
 
     def _events(self, msg: DiagnosticArray) -> None:
-        """Phase events at their exact sim time; the stamp says all events up to it are in."""
-        self.events_through = max(self.events_through, messages.seconds(msg.header.stamp))
+        """Phase events at their exact sim time; the stamp says all events up to it are in, and is a tick."""
+        stamp = messages.seconds(msg.header.stamp)
+        if stamp < self.events_through - 1e-9:  # time went backwards: the simulator began a new drop
+            self._new_drop()
+        if stamp > self.events_through + 1e-9:
+            self.announced.append(stamp)
+        self.events_through = max(self.events_through, stamp)
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
             tr = self.tracks.get(kv.get("jumper", ""))
@@ -111,9 +124,22 @@ class Monitor(Node):
                 tr.events.append((float(kv["time_s"]), kv["phase"]))
                 tr.events.sort()
 
+    def _new_drop(self) -> None:
+        """Forget the previous drop (after a ~/reset): its unevaluated ticks stay counted as missed."""
+        self._account(None)
+        self.get_logger().info("sim time went backwards: a new drop")
+        self.events_through, self.evaluated = -np.inf, -np.inf
+        self.pending.clear()
+        self.pending_since.clear()
+        self.breaching = {}
+        for tr in self.tracks.values():
+            tr.stamp, tr.events = -np.inf, []
+
     def _pose(self, jid: str, msg: PoseStamped) -> None:
         """Buffer the pose under its stamp, then evaluate every tick that is complete."""
         t = messages.seconds(msg.header.stamp)
+        if t < self.tracks[jid].stamp - 1e-9:  # this jumper's time went backwards: a new drop
+            self._new_drop()
         if t <= self.evaluated:
             return
         p = msg.pose.position
@@ -123,8 +149,8 @@ class Monitor(Node):
         tr.stamp = max(tr.stamp, t)
         self._flush(final=False)
 
-    def _flush(self, *, final: bool) -> None:
-        """Evaluate complete ticks in order; drop ticks that can no longer complete."""
+    def _flush(self, *, final: bool, closing: bool = False) -> None:
+        """Evaluate complete ticks in order; drop ticks that can no longer complete (closing: wait no more)."""
         if not self.pending:
             return
         newest = max(tr.stamp for tr in self.tracks.values())
@@ -133,7 +159,7 @@ class Monitor(Node):
         for t in sorted(self.pending):
             have = self.pending[t]
             complete = all(jid in have for jid in fresh) and self._events_in(t)
-            waited = time.monotonic() - self.pending_since[t] > 0.2
+            waited = closing or time.monotonic() - self.pending_since[t] > 0.2
             if complete and (t < newest or (final and waited)):
                 self._evaluate(t, {jid: have[jid] for jid in fresh})
             elif not complete and t < newest - stale:
@@ -146,11 +172,32 @@ class Monitor(Node):
         """Whether every phase event up to t has arrived (or no simulator publishes events)."""
         return self.events_through >= t - 1e-9 or self.count_publishers("/airdrop/events") == 0
 
+    def _account(self, t: float | None) -> None:
+        """Announced ticks before t (all, if None) that were not evaluated are missed: never an all-clear."""
+        while self.announced and (t is None or self.announced[0] < t - 1e-9):
+            tick = self.announced.popleft()
+            self.stats["missed_ticks"] += 1
+            if self._missing:
+                self.missed_spans[-1][1] = tick
+            else:
+                self.missed_spans.append([tick, tick])
+            self._missing = True
+        if t is not None:
+            if self.announced and abs(self.announced[0] - t) <= 1e-9:
+                self.announced.popleft()
+            self._missing = False
+
+    _missing = False  # the last tick accounted for was missed (consecutive misses make one span)
+
     def _evaluate(self, t: float, positions: dict[str, np.ndarray]) -> None:
         """All pairs of airborne jumpers at stamp t: WARN each breach, OK each cleared one."""
+        self._account(t)
+        if self.events_through - t > self.values["stale_after_s"]:
+            self.stats["late_ticks"] += 1  # evaluated, but more than stale_after_s of sim behind the simulator
         self.evaluated = t
         self.last_positions.update(positions)
-        phases = {jid: self.tracks[jid].phase_at(t) for jid in positions}
+        evented = np.isfinite(self.events_through)
+        phases = {jid: self.tracks[jid].phase_at(t, evented=evented) for jid in positions}
         ids = sorted((jid for jid in positions if phases[jid] in AIRBORNE), key=lambda j: self.tracks[j].rank)
         statuses = []
         now: dict[tuple[str, str], float] = {}
@@ -192,16 +239,35 @@ class Monitor(Node):
             return
         t = self.evaluated if np.isfinite(self.evaluated) else 0.0
         active = sum(1 for tr in self.tracks.values() if tr.phase_at(t) in AIRBORNE)
-        level = DiagnosticStatus.WARN if self.breaching else DiagnosticStatus.OK
-        msg = f"{len(self.breaching)} pair(s) below the Eq. 6 distance" if self.breaching else "no pair below Eq. 6"
+        missed = self.stats["missed_ticks"]
+        backlog = max(0.0, self.events_through - t) if np.isfinite(self.events_through) else 0.0
+        if missed:
+            level = DiagnosticStatus.ERROR
+            msg = f"{missed} tick(s) NOT evaluated ({self.spans_text()} s): no all-clear for them"
+        elif self.breaching or self.stats["late_ticks"] or backlog > self.values["stale_after_s"]:
+            level = DiagnosticStatus.WARN
+            msg = (f"{len(self.breaching)} pair(s) below the Eq. 6 distance" if self.breaching
+                   else f"{backlog:.2f} s of sim behind the simulator" if backlog > self.values["stale_after_s"]
+                   else f"{self.stats['late_ticks']} tick(s) evaluated late")
+        else:
+            level, msg = DiagnosticStatus.OK, "no pair below Eq. 6"
         st = messages.status(level, "airdrop/monitor", msg, tracked=len(self.tracks), airborne=active,
-                             breaching_now=len(self.breaching), last_stamp=t, **self.stats)
+                             breaching_now=len(self.breaching), last_stamp=t, backlog_s=backlog,
+                             missed_spans=self.spans_text(), **self.stats)
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))
         self.published["/diagnostics"] += 1
 
+    def spans_text(self) -> str:
+        """The missed ticks as 't0-t1' spans in sim s, comma-separated ('' if none)."""
+        return ",".join(f"{a:.3f}-{b:.3f}" for a, b in self.missed_spans)
+
     def close(self) -> None:
-        """Log the messages published per topic."""
+        """Account for the ticks never evaluated; log the messages published and the coverage (live reads both)."""
+        self._flush(final=True, closing=True)
+        self._account(None)
         self.get_logger().info(counts_line("published", self.published))
+        self.get_logger().info(f"coverage evaluated={self.stats['evaluations']} missed={self.stats['missed_ticks']} "
+                               f"late={self.stats['late_ticks']} spans={self.spans_text() or '-'}")
 
 
 def main(args: list[str] | None = None) -> int:

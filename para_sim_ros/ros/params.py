@@ -10,7 +10,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from para_sim_ros.physics.parameters import SPECS, ConfigError, Scenario, Spec, check_value
+from para_sim_ros.physics.parameters import DISPERSION_KEY, SPECS, ConfigError, Scenario, Spec, check_value
 
 _TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: Parameter.Type.BOOL,
           str: Parameter.Type.STRING, list: Parameter.Type.DOUBLE_ARRAY}
@@ -46,9 +46,13 @@ def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
 
 
 def unknown_overrides(node: Node) -> list[str]:
-    """Parameter names given to the node (params file, -p) that the registry does not know."""
+    """Parameter names given to the node (params file, -p) that the registry does not know.
+
+    A Monte Carlo config's `dispersion.*` block is not the node's: it is left alone, not refused.
+    """
     given = getattr(node, "_parameter_overrides", {})
-    return sorted(n for n in given if n not in SPECS and n != "use_sim_time")
+    return sorted(n for n in given if n not in SPECS and n != "use_sim_time"
+                  and not n.startswith(f"{DISPERSION_KEY}."))
 
 
 def load_scenario(node: Node) -> tuple[Scenario, dict[str, Any]]:

@@ -9,9 +9,11 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
+from para_sim_ros.physics.parameters import ConfigError
 from para_sim_ros.recording.writer import INFINITE, McapWriter
 from para_sim_ros.ros.spin import counts_line, spin
 
@@ -49,15 +51,27 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.patterns = [re.compile(p) for p in self.declare_parameter("topics", DEFAULT_TOPICS).value]
-        out = Path(self.declare_parameter("output", "recording.mcap").value)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        self.writer = McapWriter(out)
+        self.patterns = _patterns(self._parameter("topics", DEFAULT_TOPICS))
+        out = Path(self._parameter("output", "recording.mcap"))
+        if out.is_dir() or not out.name:
+            raise ConfigError("output", f"{out} is a directory: give the recording's file name")
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            self.writer = McapWriter(out)
+        except OSError as exc:
+            raise ConfigError("output", f"cannot create {out}: {exc.strerror}") from None
         self.output = out
         self.channels: dict[str, int] = {}
         self.create_timer(0.2, self._discover)
         self._discover()
         self.get_logger().info(f"recording {[p.pattern for p in self.patterns]} to {out}")
+
+    def _parameter(self, name: str, default: object) -> object:
+        """A declared parameter's value; a value of the wrong type is a ConfigError naming it."""
+        try:
+            return self.declare_parameter(name, default).value
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            raise ConfigError(name, f"expected {type(default).__name__} like {default!r}") from None
 
     def _discover(self) -> None:
         """Subscribe to matching topics not yet recorded, with QoS compatible with their publishers."""
@@ -87,8 +101,19 @@ class Recorder(Node):
         self.get_logger().info(counts_line("recorded", self.writer.counts))
 
 
+def _patterns(values: object) -> list[re.Pattern[str]]:
+    """The `topics` regexes, each checked (a bad one is a ConfigError naming it)."""
+    out = []
+    for k, text in enumerate(values):  # type: ignore[arg-type] - a list of str, as declared
+        try:
+            out.append(re.compile(text))
+        except re.error as exc:
+            raise ConfigError(f"topics[{k}]", f"{text!r:.60} is not a regular expression ({exc})") from None
+    return out
+
+
 def main(args: list[str] | None = None) -> int:
-    """Record until SIGINT or SIGTERM, then finish the file; exit 0."""
+    """Record until SIGINT or SIGTERM, then finish the file; exit 0 (2 on a bad parameter)."""
     return spin(Recorder, "recorder", args)
 
 

@@ -29,6 +29,10 @@ from para_sim_ros.ros.spin import counts_line, spin
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+#: The per-tick phase events: what the monitor evaluates each tick with and how it knows which
+#: ticks exist, so they must survive a stalled reader: reliable, keep last 10,000 (100 s at
+#: 100 Hz; keep-all would block the simulator behind a stopped monitor instead).
+EVENTS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
 #: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
 FASTEST_PERIOD = 1e-4
 #: Wall time to hold after the subscribers have matched, s: discovery completes on the
@@ -58,7 +62,7 @@ class Simulator(Node):
         # The scenario (for playback analysis), and each tick the phase events since the last
         # tick at their exact sim times (an empty array says "none up to this tick").
         self.scenario_pub = self.create_publisher(String, "/airdrop/scenario", LATCHED)
-        self.events_pub = self.create_publisher(DiagnosticArray, "/airdrop/events", RELIABLE)
+        self.events_pub = self.create_publisher(DiagnosticArray, "/airdrop/events", EVENTS)
         self.create_service(Trigger, "~/reset", self._reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = None
@@ -126,6 +130,8 @@ class Simulator(Node):
         if have >= want:
             self.matched_at = self.matched_at or now
             self.running = now - self.matched_at >= MATCH_SETTLE
+            if self.running:
+                self.get_logger().info(f"drop started: {have} subscriber(s) matched on every pose topic")
         elif now - self.waiting_since > self.values["wait_timeout"]:
             self.get_logger().warning(f"starting with {have} of {want} subscribers after the wait timeout")
             self.running = True

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -18,10 +20,14 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
 
     The node's close() runs before it is destroyed (log its counts, finish its file).
     """
-    rclpy.init(args=args)
     node = None
     code = 0
     try:
+        try:
+            rclpy.init(args=args)
+        except _rclpy.RCLError as exc:  # malformed --ros-args: a trailing -p, `-p :=`, a missing params file
+            print(f"[ERROR] [{name}]: bad command line or parameter file: {_first_line(exc)}", file=sys.stderr)
+            return 2
         node = factory()
         rclpy.spin(node)
     except ConfigError as exc:
@@ -29,10 +35,14 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException, *done):
         pass
-    except _rclpy.RCLError:
+    except (_rclpy.RCLError, ParameterException) as exc:
         # A SIGINT/SIGTERM that shuts the context down while the executor builds its wait
-        # set surfaces as "context is not valid": a clean shutdown all the same.
-        if rclpy.ok():
+        # set surfaces as "context is not valid": a clean shutdown all the same. Before the
+        # node exists it is a parameter the middleware refused (a binary file, mixed arrays).
+        if node is None:
+            print(f"[ERROR] [{name}]: bad parameter: {_first_line(exc)}", file=sys.stderr)
+            code = 2
+        elif rclpy.ok():
             raise
     finally:
         if node is not None:
@@ -40,6 +50,12 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception's message as one short line (rcl's carry a backtrace-like tail)."""
+    text = " ".join(str(exc).split("\n")[0].split())
+    return text[:300] or type(exc).__name__
 
 
 def counts_line(verb: str, counts: dict[str, int]) -> str:

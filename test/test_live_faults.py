@@ -1,0 +1,94 @@
+"""`para-sim live` under faults: a stalled monitor is never an all-clear; signals never orphan a node
+or leave a recording unfinished (real processes, real DDS)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import psutil
+import pytest
+from conftest import ROOT, write_params
+
+from para_sim_ros.recording.reader import _has_footer
+
+STICK = {"aircraft.speed": 60.0, "aircraft.altitude": 150.0, "stick.masses": [90.0, 120.0, 70.0, 145.0],
+         "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 4.0}
+
+
+def _live(tmp_path):
+    cfg = write_params(tmp_path / "stick.yaml", **STICK)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "para_sim_ros", "live", "--config", str(cfg), "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=os.environ.copy())
+    return proc, out
+
+
+def _wait_for(predicate, timeout: float = 120.0, what: str = "") -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _log_has(out, name: str, text: str) -> bool:
+    log = out / "logs" / f"{name}.log"
+    return log.exists() and text in log.read_text(errors="replace")
+
+
+def _node(proc, name: str) -> psutil.Process:
+    for child in psutil.Process(proc.pid).children(recursive=True):
+        if any(part.endswith(f"/{name}") for part in child.cmdline()):
+            return child
+    raise AssertionError(f"no {name} process under live")
+
+
+def test_a_monitor_stalled_mid_drop_is_not_an_all_clear(tmp_path):
+    proc, out = _live(tmp_path)
+    _wait_for(lambda: _log_has(out, "simulator", "waiting for"), what="the simulator")
+    monitor = _node(proc, "monitor")
+    _wait_for(lambda: _log_has(out, "simulator", "drop started"), what="the drop")
+    time.sleep(0.6)
+    monitor.suspend()  # SIGSTOP: DDS keeps at most 100 samples per topic for it
+    time.sleep(5.0)
+    monitor.resume()
+    stdout, stderr = proc.communicate(timeout=300)
+    summary = (out / "summary.md").read_text()
+    assert proc.returncode == 3, stdout + stderr
+    assert "not evaluated: " in summary and "not evaluated: 0" not in summary
+    assert "No pair came within" not in summary and "no pair came within" not in stdout
+    assert "NOT CHECKED" in stdout and "Traceback" not in stderr
+
+
+def test_sigkill_to_live_orphans_no_node_and_the_recording_is_finished(tmp_path):
+    proc, out = _live(tmp_path)
+    _wait_for(lambda: _log_has(out, "simulator", "waiting for"), what="the simulator")
+    nodes = [_node(proc, n) for n in ("recorder", "monitor", "simulator")]
+    proc.kill()
+    proc.wait()
+    gone, alive = psutil.wait_procs(nodes, timeout=60)
+    assert not alive, [p.cmdline() for p in alive]
+    assert _has_footer(out / "stick.mcap")  # the recorder finished on SIGTERM from the kernel
+
+
+@pytest.mark.parametrize("signals", [(signal.SIGINT, signal.SIGINT), (signal.SIGTERM,)], ids=["two-sigint", "sigterm"])
+def test_interrupting_live_finishes_the_recording_and_the_summary(tmp_path, signals):
+    proc, out = _live(tmp_path)
+    _wait_for(lambda: _log_has(out, "simulator", "waiting for"), what="the simulator")
+    nodes = [_node(proc, n) for n in ("recorder", "monitor", "simulator")]
+    time.sleep(1.0)
+    for sig in signals:
+        proc.send_signal(sig)
+        time.sleep(0.3)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stdout + stderr
+    assert "Traceback" not in stderr and "ExternalShutdownException" not in stderr
+    gone, alive = psutil.wait_procs(nodes, timeout=30)
+    assert not alive
+    assert _has_footer(out / "stick.mcap")
+    assert "Interrupted" in (out / "summary.md").read_text()

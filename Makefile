@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# Install the package itself (its kernel cache refreshes itself: physics/kernel_cache.py).
+INSTALL = $(PY) -m pip install --quiet --no-deps --force-reinstall .
 OUT ?= demo_out
 
 # DDS stays on this machine: every process that may start rclpy inherits these.
@@ -19,25 +21,25 @@ venv: $(STAMP)
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet -r requirements.txt
-	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(INSTALL)
 	touch $(STAMP)
 
 test: $(STAMP)
-	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(INSTALL)
 	$(PY) -m pytest -q test
 
 demo: $(STAMP)
-	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(INSTALL)
 	$(VENV)/bin/para-sim live --config config/two_queue_stick.yaml --out $(OUT)
 	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick.mcap --out $(OUT)/analysis
 
 bench: $(STAMP)
-	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(INSTALL)
 	$(PY) bench/bench_engine.py
 	$(PY) bench/bench_montecarlo.py
 
 bench-mc: $(STAMP)
-	$(PY) -m pip install --quiet --no-deps --force-reinstall .
+	$(INSTALL)
 	$(PY) bench/bench_montecarlo.py
 
 lint: $(STAMP)

@@ -13,8 +13,6 @@
       queues: 2
       interval: 0.4         # s (paper §4.2)
       exit_width: 2.5       # m (paper §4.2)
-    parachute:
-      fill_constant: 6.93   # calibrated on V2 (config/paper_section3.yaml)
     wind:
       profile: power
       speed: 5.0            # m/s at 10 m
@@ -26,7 +24,7 @@
       # the issue's ±0.1 s is two σ).
       exit_time: {dist: normal, sigma: 0.05}
       mass: {dist: normal, sigma: 3.0}            # kg: equipment and weighing scatter (estimate)
-      fill_constant: {dist: normal, sigma: 0.3}   # about 4 % of n (opening-to-opening scatter, estimate)
+      fill_constant: {dist: normal, sigma: 0.6}   # about 4 % of n (opening-to-opening scatter, estimate)
       wind:
         speed: {dist: normal, sigma: 1.0}         # m/s: forecast error (REFERENCES.md: soundings 30 min apart differ by ~4 m/s over 1 km)
         direction: {dist: uniform, half_width: 15.0}   # deg

@@ -18,13 +18,15 @@
       nominal_diameter: 11.7   # m, D0 (paper §3.1)
       drag_area: 90.0          # m², (CA)0 of the main canopy (paper §3.1; the text swaps it with the pilot's)
       system_length: 8.0       # m, L0: "each line is 8.0 m long" (paper §3.1; Eq. 6 uses it as L0)
+      canopy_length: 5.85      # m, stretched flat circular canopy = D0/2: the bag pays out 13.85 m in all (S1: stretch at 0.3 s)
       pilot_drag_area: 0.95    # m², (CA)ys (paper §3.1, typo fixed)
       canopy_mass: 5.7         # kg, m_s: estimate, 37 g/m² (1.1 oz/yd²) canopy nylon over pi·D0²/4 = 107.5 m² (4.0 kg) + 30 lines × 8 m × 7 g/m (1.7 kg)
       pilot_mass: 1.0          # kg, pilot chute + deployment bag: estimate (no source found)
       deployment_force: 50.0   # N, F_LD bag-strip force of Eq. 2: estimate (the paper gives none; < 1 % of F_L)
-      fill_constant: 6.93      # -, S_m = n·D0 (French 1969 constant inflation distance); start n = 8 (Knacke, solid flat circular), calibrated on V2 (C-9, Fig. 4) to 22.9 m/s
-      initial_fill_fraction: 0.5    # -, S1/S_m of Eq. 5: assumed (not calibrated)
-      initial_drag_fraction: 0.05   # -, (CA)s(S1)/(CA)0 of Eq. 5: assumed (not calibrated)
+      fill_constant: 14.85     # -, n of S_m = n·D0 with the time law: full inflation n·D0/v_s after line stretch (Knacke's fill time; n ≈ 8 for solid flat circular at infinite mass, REFERENCES); calibrated on V2, S4, S5 and that anchor (studies/calibration.py, docs/model.md)
+      inflation_law: time      # Eq. 5 in v_s·(t - t2): the paper's distance law (inflation_law: distance) fills the 95 kg Section 3 system in 4.4 s, slower than its steady descent (issue 9)
+      initial_fill_fraction: 0.461  # -, S1/S_m of Eq. 5: calibrated with n (studies/calibration.py)
+      initial_drag_fraction: 0.005  # -, (CA)s(S1)/(CA)0 of Eq. 5: calibrated with n, at the search's lower bound (the linear stage carries almost no drag)
       added_mass_coefficient: 1.0   # -, k_a of m_f = k_a·rho·(2/3)·pi·R_p³: RocketPy's porosity fit gives ≈ 1 at p ≈ 0.04
       projected_diameter_ratio: 0.7 # -, Dp/D0 inflated flat circular (Knacke, unverified)
     jumper:

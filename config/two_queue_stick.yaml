@@ -17,13 +17,15 @@
       nominal_diameter: 11.7
       drag_area: 90.0
       system_length: 8.0
+      canopy_length: 5.85
       pilot_drag_area: 0.95
       canopy_mass: 5.7
       pilot_mass: 1.0
       deployment_force: 50.0
-      fill_constant: 6.93   # calibrated on V2, see config/paper_section3.yaml for every source
-      initial_fill_fraction: 0.5
-      initial_drag_fraction: 0.05
+      fill_constant: 14.85  # calibrated (V2, S4, S5, Knacke's n), see config/paper_section3.yaml for every source
+      inflation_law: time
+      initial_fill_fraction: 0.461
+      initial_drag_fraction: 0.005
       added_mass_coefficient: 1.0
       projected_diameter_ratio: 0.7
     jumper:

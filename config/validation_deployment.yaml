@@ -7,7 +7,7 @@
     drop_zone:
       elevation: 0.0        # m above MSL
     stick:
-      masses: [102.25]      # kg, m_w (paper Table 1)
+      masses: [108.75]      # kg, M = m_w 102.25 (paper Table 1 gives the jumper's mass) + canopy 5.5 + pilot/bag 1.0
       queues: 1
       interval: 0.4         # s (unused with one system)
       exit_width: 2.5       # m (paper §4.2)
@@ -15,14 +15,16 @@
     parachute:
       nominal_diameter: 10.6   # m, D0 (paper Table 1)
       drag_area: 48.5          # m², (CA)0: not in Table 1; T-10 scale (D0 10.67 m, (CD·S)0 48-49 m², REFERENCES.md)
-      system_length: 15.49     # m, L0 (paper Table 1)
+      system_length: 10.19     # m, lines: Table 1's "L0 = 15.49 m" read as the deployed length, lines + canopy (D0/2)
+      canopy_length: 5.3       # m, stretched flat circular canopy = D0/2 (10.6/2); deployed 15.49 m (Table 1)
       pilot_drag_area: 0.3     # m², (CA)ys (paper Table 1)
       canopy_mass: 5.5         # kg, m_s: estimate, 37 g/m² over 88.2 m² (3.3 kg) + 30 lines × 10 m × 7 g/m (2.1 kg)
       pilot_mass: 1.0          # kg, pilot chute + deployment bag: estimate (no source found)
       deployment_force: 50.0   # N, F_LD bag-strip force of Eq. 2: estimate (the paper gives none; < 1 % of F_L)
-      fill_constant: 6.93      # -, S_m = n·D0 (French 1969 constant inflation distance); start n = 8 (Knacke, solid flat circular), calibrated on V2 (C-9, Fig. 4) to 22.9 m/s
-      initial_fill_fraction: 0.5    # -, S1/S_m of Eq. 5: assumed (not calibrated)
-      initial_drag_fraction: 0.05   # -, (CA)s(S1)/(CA)0 of Eq. 5: assumed (not calibrated)
+      fill_constant: 14.85     # -, n of S_m = n·D0 with the time law: full inflation n·D0/v_s after line stretch (Knacke's fill time; n ≈ 8 for solid flat circular at infinite mass, REFERENCES); calibrated on V2, S4, S5 and that anchor (studies/calibration.py, docs/model.md)
+      inflation_law: time      # Eq. 5 in v_s·(t - t2): the paper's distance law (inflation_law: distance) fills the 95 kg Section 3 system in 4.4 s, slower than its steady descent (issue 9)
+      initial_fill_fraction: 0.461  # -, S1/S_m of Eq. 5: calibrated with n (studies/calibration.py)
+      initial_drag_fraction: 0.005  # -, (CA)s(S1)/(CA)0 of Eq. 5: calibrated with n, at the search's lower bound (the linear stage carries almost no drag)
       added_mass_coefficient: 1.0   # -, k_a of m_f = k_a·rho·(2/3)·pi·R_p³: RocketPy's porosity fit gives ≈ 1 at p ≈ 0.04
       projected_diameter_ratio: 0.7 # -, Dp/D0 inflated flat circular (Knacke, unverified)
     jumper:

@@ -162,6 +162,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     width = max(len(c.id) for c in claims)
     for c in claims:
         print(f"{c.id:<{width}}  {c.verdict:<15} paper {c.paper}  model {c.model} {c.unit}")
+    fit = json.loads((out / "calibration.json").read_text())
+    print("Eq. 5 calibration residuals (model - target)/scale: "
+          + ", ".join(f"{k} {v:+.2f}" for k, v in fit["residuals"].items()) + f"; objective {fit['objective']:.2f}")
     print(f"wrote {out / 'report.md'}, {out / 'claims.json'} and the figures")
     return 0
 

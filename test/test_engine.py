@@ -19,15 +19,17 @@ def _landing(sc, dt):
     return np.array([s.landing_x[0], s.landing_time[0], s.line_stretch_speed[0], s.full_inflation_speed[0]])
 
 
-def test_rk4_converges_at_order_four_on_a_smooth_case():
+@pytest.mark.parametrize("law", ["time", "distance"])
+def test_rk4_converges_at_order_four_on_a_smooth_case(law):
     # Smooth case: no added mass (m_f ∝ (CA)^1.5 with CA = k1·S has a √S kink at line
-    # stretch, see docs/model.md); every step size halves together.
+    # stretch, see docs/model.md); every step size halves together. Steps from 16 ms: at
+    # 1 ms the line-stretch speed is converged to 1e-11 and the ratios are rounding noise.
     sc = Scenario.from_values({"aircraft.altitude": 150.0, "stick.masses": [95.0],
-                               "parachute.added_mass_coefficient": 0.0})
-    a, b, c = (_landing(sc, dt) for dt in (0.004, 0.002, 0.001))
+                               "parachute.added_mass_coefficient": 0.0, "parachute.inflation_law": law})
+    a, b, c = (_landing(sc, dt) for dt in (0.016, 0.008, 0.004))
     ratio = (a - b) / (b - c)
     # landing x, landing time, line-stretch speed, full-inflation speed
-    assert np.all((ratio > 12.0) & (ratio < 21.0)), ratio
+    assert np.all((ratio > 11.0) & (ratio < 21.0)), ratio
 
 
 def test_added_mass_case_is_converged_at_the_default_step():

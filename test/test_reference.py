@@ -11,6 +11,11 @@ CASES = {
     "section3_95kg_100ms": ("paper_section3.yaml", {}),
     "c9_table1": ("validation_c9.yaml", {}),
     "145kg_60ms": ("paper_section3.yaml", {"stick.masses": [145.0], "aircraft.speed": 60.0}),
+    # The paper's own law (Eq. 5 in the path distance), with its V2-only constants of version 1.
+    "section3_distance_law": ("paper_section3.yaml", {"parachute.inflation_law": "distance",
+                                                      "parachute.fill_constant": 6.93,
+                                                      "parachute.initial_fill_fraction": 0.5,
+                                                      "parachute.initial_drag_fraction": 0.05}),
 }
 
 

@@ -10,7 +10,7 @@ from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.studies.calibration import (
     C9_EXPERIMENT_SPEED,
     C9_PAPER_MODEL_SPEED,
-    calibrate_fill_constant,
+    evaluate,
     full_inflation_speed,
 )
 
@@ -34,24 +34,56 @@ def test_v1_line_stretch_speed_rises_linearly_with_deplaning_speed(config_dir):
     assert np.all(out < speeds)
 
 
-def test_v2_c9_full_inflation_closer_to_experiment_than_the_paper(config_dir):
+def test_v2_c9_full_inflation_within_the_papers_own_error(config_dir):
     sc = Scenario.load(config_dir / "validation_c9.yaml")
     v, t = full_inflation_speed(sc)
     paper_error = abs(C9_PAPER_MODEL_SPEED - C9_EXPERIMENT_SPEED) / C9_EXPERIMENT_SPEED
     assert paper_error == pytest.approx(0.078, abs=0.002)
     assert abs(v - C9_EXPERIMENT_SPEED) / C9_EXPERIMENT_SPEED < paper_error
-    assert abs(v - C9_EXPERIMENT_SPEED) < 0.1  # calibrated on this case
-    assert 0.5 < t < 2.0  # a C-9 fills in about a second
+    assert 0.5 < t < 3.0  # a C-9 fills in a second or two
 
 
-def test_v2_calibration_reproduces_the_configured_fill_constant(config_dir):
-    sc = Scenario.load(config_dir / "validation_c9.yaml")
-    n = calibrate_fill_constant(sc, tol=1e-3)
-    assert n == pytest.approx(sc.parachute.fill_constant, abs=0.02)
-    assert 5.0 < n < 9.0  # near Knacke's n ≈ 8 for solid flat circular canopies
+def test_table1_masses_are_read_as_the_jumper_and_the_configs_hold_the_system(config_dir):
+    # Table 1 gives m_w (the jumper); stick.masses is the whole system M = m_w + m_s + m_ys.
+    for name, m_w in (("validation_c9.yaml", 200.0), ("validation_deployment.yaml", 102.25)):
+        sc = Scenario.load(config_dir / name)
+        c = sc.parachute
+        assert sc.masses[0] == pytest.approx(m_w + c.canopy_mass + c.pilot_mass), name
+
+
+def test_the_configured_eq5_parameters_are_the_calibration_optimum(config_dir):
+    # The objective (studies/calibration.py) at the configured (n, S1/S_m, f_CA) is no worse than
+    # at any neighbour 2 % away, and its residuals are the documented ones.
+    base = Scenario.load(config_dir / "paper_section3.yaml")
+    c9 = Scenario.load(config_dir / "validation_c9.yaml")
+    c = base.parachute
+    x0 = np.array([c.fill_constant, c.initial_fill_fraction, c.initial_drag_fraction])
+    best = evaluate(base, c9, x0)
+    assert best.late_cases == 0
+    assert abs(best.model["V2"] - C9_EXPERIMENT_SPEED) / C9_EXPERIMENT_SPEED < 0.078
+    assert best.model["S4"] == pytest.approx(-50.0, abs=1.0)  # the time law: t_f ∝ 1/v_s
+    assert 0.9 < best.model["S5"] < 1.8
+    for k in range(2):  # f_CA sits at the search's lower bound
+        for sign in (-1.0, 1.0):
+            x = x0.copy()
+            x[k] *= 1.0 + 0.02 * sign
+            assert evaluate(base, c9, x).objective >= best.objective - 1e-6, (k, sign)
+
+
+def test_the_deployed_length_sets_line_stretch_and_eq6_keeps_the_lines(config_dir):
+    # The bag pays out the lines and then the canopy (D0/2): 13.85 m, stretch at ≈ 0.31 s; the
+    # same system with the canopy's length set to 0 stretches at the old 0.21 s.
+    sc = Scenario.load(config_dir / "paper_section3.yaml")
+    assert sc.parachute.deployed_length == pytest.approx(8.0 + 11.7 / 2)
+    t_full, _ = _line_stretch(sc)
+    t_lines, _ = _line_stretch(Scenario.load(config_dir / "paper_section3.yaml", {"parachute.canopy_length": 0.0}))
+    assert t_full == pytest.approx(0.309, abs=0.005) and t_lines == pytest.approx(0.21, abs=0.005)
+    from para_sim_ros.cluster.pairs import safety_distance_eq6
+
+    assert safety_distance_eq6(leader=sc.parachute, follower=sc.parachute) == pytest.approx(13.85)
 
 
 @pytest.mark.parametrize("altitude", [1000.0, 2000.0, 3000.0, 4000.0])
 def test_s1_full_deployment_at_about_0_3_s(config_dir, altitude):
     t2, _ = _line_stretch(Scenario.load(config_dir / "paper_section3.yaml", {"aircraft.altitude": altitude}))
-    assert t2 == pytest.approx(0.3, abs=0.1)
+    assert t2 == pytest.approx(0.3, abs=0.05)

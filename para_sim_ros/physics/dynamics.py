@@ -20,8 +20,10 @@ from enum import IntEnum
 import numba
 import numpy as np
 
-from para_sim_ros.physics import atmosphere, canopy, deployment, inflation
+from para_sim_ros.physics import atmosphere, canopy, deployment, inflation, kernel_cache
 from para_sim_ros.physics.atmosphere import G0
+
+kernel_cache.refresh()  # before any kernel is loaded from numba's cache
 
 
 class Phase(IntEnum):
@@ -44,15 +46,17 @@ PHASE_LABELS = tuple(p.label for p in Phase)
 ABOARD, DEPLOYING, INFLATING, DESCENDING, LANDED = (int(p) for p in Phase)
 
 #: State columns: position (m, world frame), air-relative velocity of the jumper (m/s),
-#: bag speed along the path (m/s, air-relative), deployed length ℓ (m), path distance S (m).
+#: bag speed along the path (m/s, air-relative; after line stretch it keeps the line-stretch
+#: speed v_s, the fill-time law's reference), deployed length ℓ (m), and S (m): Eq. 5's
+#: argument, the path distance since line stretch (distance law) or v_s·(t - t2) (time law).
 X, Y, Z, UX, UY, UZ, VB, ELL, S = range(9)
 N_STATE = 9
 #: Parameter columns (per jumper; units as in SystemArrays; P_WIND: the row of the wind tables
 #: the jumper flies in, so the runs of a Monte Carlo batch each have their own wind).
 (P_MASS, P_JUMPER_MASS, P_CANOPY_MASS, P_PILOT_MASS, P_CA_W, P_CA_YS, P_CA0, P_D0, P_LENGTH, P_F_LD,
  P_S1, P_SM, P_K1, P_BETA, P_KA, P_DP_RATIO, P_EXIT_TIME, P_X0, P_Y0, P_Z0, P_GX, P_GY, P_UX0, P_UY0,
- P_ELEVATION, P_INFLATE_AT_EXIT, P_WIND) = range(27)
-N_PARAM = 27
+ P_ELEVATION, P_INFLATE_AT_EXIT, P_WIND, P_TIME_LAW) = range(28)
+N_PARAM = 28
 #: Summary columns (NaN until the event has happened).
 (S_EXIT, S_T2, S_V2, S_TFI, S_VFI, S_PEAK_FL, S_PEAK_FK, S_TLAND, S_VLAND, S_XLAND, S_YLAND) = range(11)
 N_SUMMARY = 11
@@ -170,13 +174,17 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
         tangential = a_w
         d_vb, d_ell, d_s = a_b, v_rel, 0.0
     else:
+        # Eq. 5's argument grows with the path (distance law) or with the line-stretch speed
+        # (time law: full inflation n·D0/v_s after line stretch, however much the system slows).
+        rate = s[VB] if p[P_TIME_LAW] > 0.5 else v
         if phase == INFLATING:
             sd = s[S]
             ca_s = _filling_drag_area(sd, k1=p[P_K1], s1=p[P_S1], beta=p[P_BETA])
             slope = _filling_drag_area_slope(sd, k1=p[P_K1], s1=p[P_S1], beta=p[P_BETA])
             m_f = _added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+            # dm_f/dt = rate·dm_f/dS; Eq. 3-4 take it as v·dm_f/dS_path, so scale by rate/v.
             dmf_ds = _added_mass_slope(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO],
-                                       k_a=p[P_KA]) * slope
+                                       k_a=p[P_KA]) * slope * (rate / v)
         else:  # descending: Eq. 5 is (CA)0 and the added mass no longer grows
             ca_s = p[P_CA0]
             m_f = _added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
@@ -188,13 +196,13 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
         f_k = _opening_force_eq4(sin_theta=sin_t, v=v, dv_dt=tangential,
                                  canopy_mass=p[P_CANOPY_MASS] + p[P_PILOT_MASS], m_f=m_f, dmf_ds=dmf_ds, q_s=q_s)
         turn = 1.0
-        d_vb, d_ell, d_s = tangential, 0.0, v
+        d_vb, d_ell, d_s = 0.0, 0.0, rate
     g_t = G0 * ez  # g_⊥ = (0, 0, -g) + g·sinθ·ê
     d = (ux + w_e, uy + w_n, uz,
          tangential * ex + turn * g_t * ex - dwe * uz,
          tangential * ey + turn * g_t * ey - dwn * uz,
          tangential * ez + turn * (g_t * ez - G0),
-         d_vb - (ex * dwe + ey * dwn) * uz, d_ell, d_s)
+         d_vb - (ex * dwe + ey * dwn) * uz if phase == DEPLOYING else 0.0, d_ell, d_s)
     return d, f_l, f_k, ca_s
 
 
@@ -221,7 +229,7 @@ def rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.nd
 
 @_jit
 def event_function(s: State, phase: int, p: np.ndarray) -> float:
-    """Phase-end function, negative before the event: ℓ - L0 deploying, S - S_m inflating."""
+    """Phase-end function, negative before the event: ℓ - (deployed length) deploying, S - S_m inflating."""
     if phase == DEPLOYING:
         return s[ELL] - p[P_LENGTH]
     if phase == INFLATING:

@@ -154,14 +154,16 @@ SPECS: dict[str, Spec] = {
     "stick.system_lengths": Spec([], "m", "per-system L0 overrides in exit order; empty: parachute.system_length", 0.0, 100.0, low_open=True),
     "parachute.nominal_diameter": Spec(11.7, "m", "main canopy nominal diameter D0 (paper §3.1)", 0.0, 60.0, low_open=True),
     "parachute.drag_area": Spec(90.0, "m²", "main canopy nominal drag area (CA)0 (paper §3.1, typo fixed)", 0.0, 2000.0, low_open=True),
-    "parachute.system_length": Spec(8.0, "m", "deployed system length L0 (paper §3.1: 8.0 m lines)", 0.0, 100.0, low_open=True),
+    "parachute.system_length": Spec(8.0, "m", "line length L0 of Eq. 6 (paper §3.1: 8.0 m lines)", 0.0, 100.0, low_open=True),
+    "parachute.canopy_length": Spec(5.85, "m", "stretched canopy, skirt to vent, paid out after the lines (flat circular: D0/2); deployed length = L0 + this", 0.0, 60.0),
+    "parachute.inflation_law": Spec("time", "", "Eq. 5 in the path distance since line stretch (distance: French's constant inflation distance, the paper's) or in v_s·(t - t_2) (time: Knacke's fill time n·D0/v_s)", choices=("distance", "time")),
     "parachute.pilot_drag_area": Spec(0.95, "m²", "pilot chute drag area (CA)ys (paper §3.1, typo fixed)", 0.0, 50.0, low_open=True),
     "parachute.canopy_mass": Spec(5.7, "kg", "main canopy and lines m_s (estimate, see config)", 0.0, 200.0, low_open=True),
     "parachute.pilot_mass": Spec(1.0, "kg", "pilot chute and deployment bag m_ys (estimate, see config)", 0.0, 50.0, low_open=True),
     "parachute.deployment_force": Spec(50.0, "N", "bag-strip force F_LD while lines pay out (Eq. 2; estimate)", 0.0, 20000.0),
-    "parachute.fill_constant": Spec(6.93, "", "n in S_m = n·D0 (French 1969; from Knacke n≈8, calibrated on V2)", 0.0, 100.0, low_open=True),
-    "parachute.initial_fill_fraction": Spec(0.5, "", "S1/S_m of Eq. 5 (assumed)", 0.0, 1.0, low_open=True, high_open=True),
-    "parachute.initial_drag_fraction": Spec(0.05, "", "(CA)s(S1)/(CA)0 = k1·S1/(CA)0 of Eq. 5 (assumed)", 0.0, 1.0, low_open=True, high_open=True),
+    "parachute.fill_constant": Spec(14.85, "", "n in S_m = n·D0 (time law: full inflation n·D0/v_s after line stretch); calibrated on V2, S4, S5 and Knacke's n ≈ 8", 0.0, 100.0, low_open=True),
+    "parachute.initial_fill_fraction": Spec(0.461, "", "S1/S_m of Eq. 5 (calibrated with n)", 0.0, 1.0, low_open=True, high_open=True),
+    "parachute.initial_drag_fraction": Spec(0.005, "", "(CA)s(S1)/(CA)0 = k1·S1/(CA)0 of Eq. 5 (calibrated with n)", 0.0, 1.0, low_open=True, high_open=True),
     "parachute.added_mass_coefficient": Spec(1.0, "", "k_a in m_f = k_a·rho·(2/3)·pi·R_p³ (RocketPy form)", 0.0, 10.0),
     "parachute.projected_diameter_ratio": Spec(0.7, "", "inflated projected / nominal diameter Dp/D0 (Knacke, unverified)", 0.0, 1.0, low_open=True),
     "jumper.drag_area": Spec(0.5, "m²", "jumper and equipment drag area (CA)w (see config)", 0.0, 10.0, low_open=True),
@@ -291,7 +293,10 @@ def parse_override(text: str) -> tuple[str, Any]:
 class Parachute:
     """Main canopy, lines and pilot chute of one system (paper Table 1, §3.1 and Eq. 1-5).
 
-    nominal_diameter D0 (m); drag_area (CA)0 (m²); system_length L0 (m);
+    nominal_diameter D0 (m); drag_area (CA)0 (m²); system_length L0 (m), the lines (Eq. 6);
+    canopy_length (m), the stretched canopy paid out after them (deployed length L0 + this);
+    inflation_law: Eq. 5's argument, path distance since line stretch ("distance") or
+    line-stretch speed × time since ("time");
     pilot_drag_area (CA)ys (m²); canopy_mass m_s of canopy and lines (kg);
     pilot_mass of pilot chute and bag (kg); deployment_force F_LD (N);
     fill_constant n = S_m/D0 (-); initial_fill_fraction S1/S_m (-);
@@ -302,6 +307,8 @@ class Parachute:
     nominal_diameter: float
     drag_area: float
     system_length: float
+    canopy_length: float
+    inflation_law: str
     pilot_drag_area: float
     canopy_mass: float
     pilot_mass: float
@@ -311,6 +318,11 @@ class Parachute:
     initial_drag_fraction: float
     added_mass_coefficient: float
     projected_diameter_ratio: float
+
+    @property
+    def deployed_length(self) -> float:
+        """m: lines and canopy, the length the bag pays out before line (canopy) stretch."""
+        return self.system_length + self.canopy_length
 
     @property
     def fill_distance(self) -> float:

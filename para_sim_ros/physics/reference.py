@@ -46,7 +46,9 @@ class _Model:
         self.M, self.ms, self.mys = s.mass, c.canopy_mass, c.pilot_mass
         self.mw = s.mass - c.canopy_mass - c.pilot_mass
         self.caw, self.cays, self.ca0 = s.jumper_drag_area, c.pilot_drag_area, c.drag_area
-        self.L0, self.fld, self.elev = c.system_length, c.deployment_force, s.elevation
+        self.L0, self.fld, self.elev = c.deployed_length, c.deployment_force, s.elevation
+        self.time_law = c.inflation_law == "time"
+        self.v2 = s.speed  # the line-stretch speed, set when deployment ends
         self.sm = c.fill_constant * c.nominal_diameter
         self.s1 = c.initial_fill_fraction * self.sm
         self.k1 = c.initial_drag_fraction * c.drag_area / self.s1
@@ -86,7 +88,8 @@ class _Model:
         ca, slope = self.canopy(sd, full)
         mf_per = self.ka * rho * (2.0 / 3.0) * math.pi * self.r0**3 / self.ca0**1.5
         mf = mf_per * ca**1.5
-        dmf_ds = 1.5 * mf_per * math.sqrt(ca) * slope
+        rate = self.v2 if self.time_law else v  # dS/dt of Eq. 5's argument
+        dmf_ds = 1.5 * mf_per * math.sqrt(ca) * slope * rate / v  # as v·dm_f/dS_path = dm_f/dt
         q = 0.5 * rho * v * v
         qs = q * (ca + self.cays)
         dv = (-self.M * G0 * math.sin(th) - q * self.caw - qs - v * v * dmf_ds) / (self.M + mf)
@@ -99,7 +102,8 @@ class _Model:
         def f(_t: float, y: np.ndarray) -> np.ndarray:
             dv, _ = self.fly_terms(y, full)
             v, th = y[2], y[3]
-            return np.array([v * math.cos(th), v * math.sin(th), dv, -G0 * math.cos(th) / v, v])
+            rate = self.v2 if self.time_law else v
+            return np.array([v * math.cos(th), v * math.sin(th), dv, -G0 * math.cos(th) / v, rate])
         return f
 
 
@@ -139,6 +143,7 @@ def reference_jump(system: System, *, start: str = "deploying") -> ReferenceJump
         v2 = (out_front * y[2] + m.mys * y[3]) / m.M
         t, x, z, th = t2, y[0], y[1], y[4]
         v = v2
+    m.v2 = v2
     down = _event(1, 0.0)
     sol = solve_ivp(m.fly(False), (t, t + 600.0), [x, z, v, th, 0.0], events=[_event(4, m.sm), down], **opts)
     y = sol.y_events[0][0]

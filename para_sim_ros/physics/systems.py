@@ -57,7 +57,8 @@ class SystemArrays:
     ca_ys: np.ndarray         # (CA)ys, m²
     ca0: np.ndarray           # (CA)0, m²
     d0: np.ndarray            # D0, m
-    length: np.ndarray        # L0, m
+    length: np.ndarray        # deployed length (lines L0 + canopy), m
+    time_law: np.ndarray      # 1: Eq. 5 in v_s·(t - t2) (fill time), 0: in the path distance
     f_ld: np.ndarray          # F_LD, N
     s1: np.ndarray            # S1, m
     sm: np.ndarray            # S_m, m
@@ -94,7 +95,8 @@ class SystemArrays:
             ca_ys=np.array([c.pilot_drag_area for c in chute]),
             ca0=np.array([c.drag_area for c in chute]),
             d0=np.array([c.nominal_diameter for c in chute]),
-            length=np.array([c.system_length for c in chute]),
+            length=np.array([c.deployed_length for c in chute]),
+            time_law=np.array([c.inflation_law == "time" for c in chute], dtype=float),
             f_ld=np.array([c.deployment_force for c in chute]),
             s1=np.array([c.initial_fill_distance for c in chute]),
             sm=np.array([c.fill_distance for c in chute]),
@@ -131,7 +133,7 @@ class SystemArrays:
                 d.P_Y0: self.release_n + self.y0 * left[1],
                 d.P_Z0: self.altitude, d.P_GX: self.speed * along[0], d.P_GY: self.speed * along[1],
                 d.P_UX0: self.speed * along[0], d.P_UY0: self.speed * along[1], d.P_ELEVATION: self.elevation,
-                d.P_INFLATE_AT_EXIT: self.inflate_at_exit.astype(float)}
+                d.P_INFLATE_AT_EXIT: self.inflate_at_exit.astype(float), d.P_TIME_LAW: self.time_law}
         for c, v in cols.items():
             m[:, c] = v
         return m

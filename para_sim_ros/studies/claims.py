@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from para_sim_ros.cluster.pairs import critical_distance, safety_distance_eq6
+from para_sim_ros.physics.atmosphere import G0, density
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import Run
 from para_sim_ros.studies.calibration import C9_EXPERIMENT_SPEED, C9_PAPER_MODEL_SPEED
@@ -20,8 +21,10 @@ from para_sim_ros.studies.cases import (
     Plan,
 )
 
-#: A magnitude further than this from the paper's (relative) is flagged (CLAIMS.md).
-MAGNITUDE_FLAG = 0.5
+#: A magnitude further than this from the paper's (relative) is trend-only (CLAIMS.md: 25 %).
+MAGNITUDE_FLAG = 0.25
+#: Claims the Eq. 5 parameters were fitted to (studies/calibration.py): their verdict is "calibrated".
+CALIBRATION_TARGETS = ("V2", "S4", "S5")
 
 
 def pct(new: float, old: float) -> float:
@@ -37,7 +40,7 @@ def r_squared(x: np.ndarray, y: np.ndarray) -> float:
 
 
 def verdict(sign_ok: bool, paper: float | None = None, model: float | None = None) -> str:
-    """Reproduced / trend-only / not-reproduced (CLAIMS.md rules)."""
+    """Reproduced (sign right, magnitude within 25 %) / trend-only / not-reproduced (CLAIMS.md rules)."""
     if not sign_ok:
         return "not-reproduced"
     if paper is not None and model is not None and paper != 0:
@@ -107,7 +110,7 @@ def evaluate_claims(run: Run, p: Plan, base: Scenario) -> tuple[list[Claim], dic
     claims.append(Claim("V2", "Table 1 C-9 inflation case", {"experiment": C9_EXPERIMENT_SPEED, "paper_model": C9_PAPER_MODEL_SPEED},
                         round(v2, 3), "m/s", "speed at full inflation (S = S_m) from line stretch at 77 m/s",
                         verdict(err < 0.078), f"error vs experiment {100 * err:.2f} % (paper's model 7.8 %); "
-                        "fill_constant calibrated on this case only"))
+                        "a target of the Eq. 5 calibration (with S4, S5 and Knacke's n)"))
     # S1
     t_dep = {h: dep_time(p.alt[h]) for h in ALTITUDES}
     drop = {h: h - float(np.interp(s.line_stretch_time[p.alt[h]], run.trajectory.t, run.trajectory.z[:, p.alt[h]]))
@@ -189,12 +192,16 @@ def evaluate_claims(run: Run, p: Plan, base: Scenario) -> tuple[list[Claim], dic
     r2v = r_squared(np.array(SPEEDS), np.array(list(c_v.values())))
     rising = all(np.diff(list(c_v.values())) > 0)
     xs, ys = np.array(SPEEDS), np.array(list(c_v.values()))
-    crossing = float(np.interp(safety, ys, xs)) if rising and ys[0] < safety < ys[-1] else float("nan")
+    slope_v, icpt_v = np.polyfit(xs, ys, 1)
+    inside = rising and ys[0] < safety < ys[-1]
+    crossing = float(np.interp(safety, ys, xs)) if inside else (
+        float((safety - icpt_v) / slope_v) if rising and slope_v > 0 else float("nan"))
     claims.append(Claim("C3", "Table 3, 90-90 kg, 1000 m, 60-120 m/s", 100.0,
                         round(crossing, 1) if np.isfinite(crossing) else None, "m/s",
                         "deplaning speed at which the critical distance reaches 13.85 m (the pair is safe above it)",
                         verdict(rising and np.isfinite(crossing), 100.0, crossing if np.isfinite(crossing) else None),
-                        f"linear fit R² {r2v:.4f}; " + ", ".join(f"{v:g} m/s: {c:.2f} m" for v, c in c_v.items())))
+                        ("" if inside else "crossing extrapolated from the straight-line fit (beyond 120 m/s); ")
+                        + f"linear fit R² {r2v:.4f}; " + ", ".join(f"{v:g} m/s: {c:.2f} m" for v, c in c_v.items())))
     data["crit_speed"] = c_v
     # C4
     grid = {(m1, m2): crit(pair) for (m1, m2), pair in p.pair_mass.items()}
@@ -217,4 +224,40 @@ def evaluate_claims(run: Run, p: Plan, base: Scenario) -> tuple[list[Claim], dic
                          **{f"145->{m2:g} at {LONGER_INTERVAL:g} s": round(c, 2) for m2, c in longer.items()},
                          **{f"145->{m2:g} at {INTERVAL:g} s": round(grid[(145.0, m2)], 2) for m2 in longer}},
                         "m", "critical distances of the orders and intervals compared", verdict(c5)))
-    return claims, data
+    claims.append(_inflation_before_steady(run, p))
+    return [_mark_calibrated(c) for c in claims], data
+
+
+#: Why S5 misses the paper by more than 25 % with the calibrated constants (docs/model.md).
+S5_REASON = ("the constraint that the lightest and slowest Table 2 canopies fill before their steady descent "
+             "holds n near 15 (full inflation n·D0/v_s after line stretch), which moves the crossing to about 1.5 s")
+
+
+def _mark_calibrated(c: Claim) -> Claim:
+    """A claim the Eq. 5 constants were fitted to is 'calibrated' (its residual and any miss in the note)."""
+    if c.id not in CALIBRATION_TARGETS or c.verdict == "not-reproduced":
+        return c
+    note = f"{c.note}; " if c.note else ""
+    miss = c.verdict != "reproduced"
+    extra = f"beyond 25 % of the paper: {S5_REASON}" if (miss and c.id == "S5") else (
+        "beyond 25 % of the paper" if miss else "within 25 % of the paper")
+    return replace(c, verdict="calibrated", note=f"{note}a calibration target, {extra}")
+
+
+def _inflation_before_steady(run: Run, p: Plan) -> Claim:
+    """Check X1: every Table 2 canopy is fully inflated while its system is faster than its steady descent."""
+    s, tr = run.summary, run.trajectory
+    margins = {}
+    for key, cases in (("h", p.alt), ("v", p.speed), ("m", p.mass)):
+        for k, j in cases.items():
+            sys_ = run.systems[j]
+            c = sys_.parachute
+            z = float(np.interp(s.full_inflation_time[j], tr.t, tr.z[:, j]))
+            v_t = float(np.sqrt(2 * sys_.mass * G0 / (density(z + sys_.elevation)
+                                                     * (c.drag_area + c.pilot_drag_area + sys_.jumper_drag_area))))
+            margins[f"{key}={k:g}"] = round(100.0 * (float(s.full_inflation_speed[j]) / v_t - 1.0), 1)
+    ok = all(m > 0 for m in margins.values())
+    return Claim("X1", "Table 2, every case", "full inflation before steady descent", min(margins.values()), "%",
+                 "speed at full inflation above the steady descent speed at that height, smallest margin",
+                 "reproduced" if ok else "not-reproduced",
+                 "margins: " + ", ".join(f"{k} {v:+.1f} %" for k, v in margins.items()))

@@ -1,0 +1,36 @@
+"""Keep numba's on-disk kernel cache in step with the kernel's source.
+
+numba keys each cached function to its own file's timestamp only, so a kernel in stepping.py
+that inlines equations from dynamics.py or canopy.py would load stale machine code after
+those files change (seen: a new inflation law ignored until the cache was removed). The
+cache is dropped whenever the hash of the kernel's source files changes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+#: The files whose code the compiled kernels contain.
+SOURCES = ("atmosphere.py", "canopy.py", "deployment.py", "inflation.py", "dynamics.py", "stepping.py",
+           "turbulence.py")
+
+
+def refresh(here: Path | None = None) -> bool:
+    """Remove the cached kernels if the sources changed since they were compiled; True if removed."""
+    here = here or Path(__file__).resolve().parent
+    digest = hashlib.sha256(b"".join((here / name).read_bytes() for name in SOURCES)).hexdigest()
+    cache = here / "__pycache__"
+    stamp = cache / "kernel-source.sha256"
+    try:
+        if stamp.is_file() and stamp.read_text() == digest:
+            return False
+        removed = False
+        for f in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
+            f.unlink(missing_ok=True)
+            removed = True
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+        return removed
+    except OSError:  # a read-only install: numba then does not cache there either
+        return False

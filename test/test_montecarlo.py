@@ -35,7 +35,7 @@ SPREAD = {"exit_time": {"dist": "normal", "sigma": 0.05}, "mass": {"sigma": 4.0}
 
 def _same(a, b) -> bool:
     """Two batches hold identical numbers, run for run (NaN equal to NaN)."""
-    names = ("crit", "crit_time", "dmin", "breach", "any_breach", "closest", "landing_x", "landing_y",
+    names = ("crit", "crit_time", "dmin", "clearance", "breach", "any_breach", "closest", "landing_x", "landing_y",
              "landing_time", "exit_time", "mass", "failed")
     return all(np.array_equal(getattr(a, n), getattr(b, n), equal_nan=getattr(a, n).dtype.kind == "f") for n in names)
 
@@ -48,6 +48,7 @@ def test_zero_dispersion_gives_the_deterministic_run_in_every_run():
     for r in range(3):
         assert b.crit[r] == pytest.approx([p.critical_distance for p in reps], abs=1e-9)
         assert b.dmin[r] == pytest.approx([p.min_distance for p in reps], abs=1e-9)
+        assert b.clearance[r] == pytest.approx([p.clearance for p in reps], abs=1e-9)
         assert b.landing_x[r] == pytest.approx(run.summary.landing_x, abs=1e-9)
         assert b.landing_y[r] == pytest.approx(run.summary.landing_y, abs=1e-9)
         assert list(b.breach[r]) == [p.min_distance < p.safety_distance for p in reps]

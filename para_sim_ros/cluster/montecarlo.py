@@ -18,6 +18,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from para_sim_ros.cluster import clearance
+from para_sim_ros.cluster.clearance import Parts
 from para_sim_ros.cluster.dispersion import Dispersion, Draw, draw, heights
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.physics import wind as air
@@ -60,17 +62,19 @@ class Batch:
 
     crit (R, P): critical distance at the follower's line stretch, m; crit_time (R, P), s from
     the run's first nominal exit; dmin (R, P): the adjacent pair's closest approach, m (crit
-    included); breach (R, P): dmin below the pair's Eq. 6 distance; any_breach (R,): any pair
-    of the run (not only adjacent) closer than its Eq. 6 distance at a sample, or an adjacent
-    critical distance below it; closest (R,): the closest approach of any pair, m;
-    landing_x, landing_y (R, N), m; landing_time (R, N), s; exit_time, mass (R, N): the
-    draws; failed (R,): a jumper's state stopped being finite or plausible (run left out).
+    included); clearance (R, P): the nearest distance between their parts, m; breach (R, P):
+    dmin below the pair's Eq. 6 distance; any_breach (R,): any pair of the run (not only
+    adjacent) closer than its Eq. 6 distance at a sample, or an adjacent critical distance
+    below it; closest (R,): the closest approach of any pair, m; landing_x, landing_y (R, N),
+    m; landing_time (R, N), s; exit_time, mass (R, N): the draws; failed (R,): a jumper's
+    state stopped being finite or plausible (the run is left out).
     """
 
     start: int
     crit: np.ndarray
     crit_time: np.ndarray
     dmin: np.ndarray
+    clearance: np.ndarray
     breach: np.ndarray
     any_breach: np.ndarray
     closest: np.ndarray
@@ -114,6 +118,8 @@ class _RunPairs:
         r, p = self.r, self.n - 1
         self.crit, self.crit_time = np.full((r, p), np.nan), np.full((r, p), np.nan)
         self.dmin = np.full((r, p), np.inf)
+        self.cl = np.full((r, p), np.inf)  # nearest parts of each adjacent pair (cluster.clearance)
+        self.deployed = np.array([s.parachute.deployed_length for s in systems])
         self.inside = np.zeros(r, dtype=bool)
         self.closest = np.full(r, np.inf)
         self.thr_matrix = np.zeros((self.n, self.n))
@@ -159,11 +165,15 @@ class _RunPairs:
                 self.inside[r] = True
 
     def update(self, t: float, pos: np.ndarray, vel: np.ndarray, phase: np.ndarray, due: np.ndarray,
-               pending: list[list[Event]]) -> None:
-        """Take the sample at t (s) for the runs `due`, with each run's events since its last sample."""
+               pending: list[list[Event]], geometry: tuple[np.ndarray, ...]) -> None:
+        """Take the sample at t (s) for the runs `due`, with each run's events since its last sample.
+
+        geometry: Engine.parts() at t, for the clearances.
+        """
         rs = np.flatnonzero(due)
         n = self.n
         P, V = pos.reshape(self.r, n, 3)[rs], vel.reshape(self.r, n, 3)[rs]
+        direction, segment, disc_at, radius = (g.reshape(self.r, n, *g.shape[1:]) for g in geometry[1:])
         for q, r in enumerate(rs):
             evs = pending[r]
             if not evs:
@@ -180,6 +190,12 @@ class _RunPairs:
                                             self.prev_vel[r, k - 1], t, P[q, k - 1], V[q, k - 1], evs)
                 self.crit[r, k - 1] = float(np.linalg.norm(lead - np.array(ev.position)))
                 self.crit_time[r, k - 1] = ev.time
+                a = clearance.parts(position=lead[None], direction=direction[r, [k - 1]],
+                                    segment=segment[r, [k - 1]], disc_at=disc_at[r, [k - 1]],
+                                    radius=radius[r, [k - 1]])
+                b = clearance.parts(position=np.array(ev.position)[None], direction=direction[r, [k]],
+                                    segment=self.deployed[[k]], disc_at=np.zeros(1), radius=np.zeros(1))
+                self.cl[r, k - 1] = min(self.cl[r, k - 1], float(clearance.clearance(a, b)[0]))
             pending[r] = []
         ph = phase.reshape(self.r, n)[rs]
         air_ = (ph > ABOARD) & (ph < LANDED)
@@ -188,11 +204,25 @@ class _RunPairs:
         d = np.sqrt(np.einsum("ij,ij->i", diff, diff)).reshape(len(rs), -1)
         d[~both] = np.nan
         da = d[:, self.adj]
+        self._clearances(rs, da, P, direction[rs], segment[rs], disc_at[rs], radius[rs])
         with np.errstate(invalid="ignore"):
             self.dmin[rs] = np.fmin(self.dmin[rs], da)
             self.inside[rs] |= (d < self.thr).any(axis=1)
         self.closest[rs] = np.fmin(self.closest[rs], np.fmin.reduce(d, axis=1, initial=np.inf))
         self.prev_t[rs], self.prev_pos[rs], self.prev_vel[rs], self.prev_phase[rs] = t, P, V, ph
+
+    def _clearances(self, rs: np.ndarray, da: np.ndarray, P: np.ndarray, direction: np.ndarray,
+                    segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray) -> None:
+        """Adjacent pairs' nearest parts, computed only where they could beat the running minimum."""
+        reach = clearance.reach(segment, radius)
+        with np.errstate(invalid="ignore"):
+            q, c = np.nonzero(da - reach[:, :-1] - reach[:, 1:] < self.cl[rs])
+        if not q.size:
+            return
+        geo = clearance.parts(position=P, direction=direction, segment=segment, disc_at=disc_at, radius=radius)
+        lead = Parts(*(g[q, c] for g in (geo.jumper, geo.tail, geo.centre, geo.normal, geo.radius)))
+        fol = Parts(*(g[q, c + 1] for g in (geo.jumper, geo.tail, geo.centre, geo.normal, geo.radius)))
+        self.cl[rs[q], c] = np.minimum(self.cl[rs[q], c], clearance.clearance(lead, fol))
 
     def results(self) -> tuple[np.ndarray, ...]:
         """(crit, crit_time, dmin, breach, any_breach, closest) per run."""
@@ -203,7 +233,8 @@ class _RunPairs:
             any_breach = self.inside | (self.crit < self.safety).any(axis=1)
         closest = np.fmin(np.where(np.isfinite(self.closest), self.closest, np.nan), np.nanmin(
             np.where(np.isnan(self.crit), np.inf, self.crit), axis=1, initial=np.inf))
-        return self.crit, self.crit_time, dmin, breach, any_breach, np.where(np.isfinite(closest), closest, np.nan)
+        return (self.crit, self.crit_time, dmin, breach, any_breach, np.where(np.isfinite(closest), closest, np.nan),
+                np.where(np.isfinite(self.cl), self.cl, np.nan))
 
 
 def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: int, stop: int,
@@ -233,7 +264,8 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
             pending[ev.jumper // n].append(ev)
         due = active & (next_tick == engine.tick)
         if due.any():
-            pairs.update(engine.t, engine.position().T, engine.velocity().T, engine.phase, due, pending)
+            pairs.update(engine.t, engine.position().T, engine.velocity().T, engine.phase, due, pending,
+                         engine.parts())
             landed = (engine.phase.reshape(r, n) == LANDED).all(axis=1)
             bad = (engine.status.reshape(r, n) != OK).any(axis=1)
             fin = due & (landed | bad | (engine.tick >= limit))
@@ -247,11 +279,12 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
         if not active.any():
             break
         new = engine.advance_to(int(next_tick[active].min()) * dt)
-    crit, crit_time, dmin, breach, any_breach, closest = pairs.results()
+    crit, crit_time, dmin, breach, any_breach, closest, clear = pairs.results()
     shift = np.array([d.time_shift for d in draws])
     s = engine.summary
     shape = (r, n)
-    return Batch(start=start, crit=crit, crit_time=crit_time - shift[:, None], dmin=dmin, breach=breach,
+    return Batch(start=start, crit=crit, crit_time=crit_time - shift[:, None], dmin=dmin, clearance=clear,
+                 breach=breach,
                  any_breach=any_breach, closest=closest, landing_x=s.landing_x.reshape(shape).copy(),
                  landing_y=s.landing_y.reshape(shape).copy(),
                  landing_time=s.landing_time.reshape(shape) - shift[:, None],
@@ -449,7 +482,8 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float]) -> d
                       "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),
                       "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
                       "critical_distance": _quantiles(b.crit[ok, c]), "min_distance": _quantiles(b.dmin[ok, c]),
-                      "clearance": None})
+                      "clearance": _quantiles(b.clearance[ok, c]),
+                      "p_contact": float(np.mean(b.clearance[ok, c] <= 0.0)) if n else None})
     k_any = int(b.any_breach[ok].sum())
     landing = []
     for j, jid in enumerate(ids):
@@ -478,6 +512,7 @@ def table(study: Study, *, ids: Sequence[str]) -> dict[str, np.ndarray]:
     for c in range(len(ids) - 1):
         tag = f"{ids[c]}_{ids[c + 1]}"
         cols[f"crit_{tag}"], cols[f"dmin_{tag}"], cols[f"breach_{tag}"] = b.crit[:, c], b.dmin[:, c], b.breach[:, c]
+        cols[f"clearance_{tag}"] = b.clearance[:, c]
     for j, jid in enumerate(ids):
         cols[f"exit_{jid}"], cols[f"mass_{jid}"] = b.exit_time[:, j], b.mass[:, j]
         cols[f"x_{jid}"], cols[f"y_{jid}"] = b.landing_x[:, j], b.landing_y[:, j]

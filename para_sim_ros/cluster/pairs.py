@@ -8,9 +8,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from para_sim_ros.cluster import clearance
 from para_sim_ros.physics.atmosphere import G0
 from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.engine import TIME_TOL, finite_or_none
+from para_sim_ros.physics.engine import TIME_TOL, Event, finite_or_none
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.run import Run, Sample, position_between, simulate
 from para_sim_ros.physics.systems import System
@@ -34,6 +35,9 @@ class PairReport:
     safe: bool
     min_distance: float
     min_distance_time: float
+    clearance: float = float("nan")           # m, nearest parts over the shared descent (cluster.clearance)
+    clearance_time: float = float("nan")      # s
+    critical_clearance: float = float("nan")  # m, nearest parts at the follower's line stretch
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields (DESIGN §7 names; an unknown distance is None)."""
@@ -136,6 +140,8 @@ class PairTracker:
         m = len(pairs)
         self.t2, self.crit = np.full(m, np.nan), np.full(m, np.nan)
         self.dmin, self.tmin = np.full(m, np.inf), np.full(m, np.nan)
+        self.cl, self.cl_t, self.crit_cl = np.full(m, np.inf), np.full(m, np.nan), np.full(m, np.nan)
+        self.deployed = np.array([s.parachute.deployed_length for s in self.systems])
         self.explicit = None if breach_pairs is None else np.unique(
             np.array(list(breach_pairs), dtype=int).reshape(-1, 2), axis=0)
         self.cand = self.explicit if self.explicit is not None else np.zeros((0, 2), dtype=int)
@@ -247,13 +253,46 @@ class PairTracker:
             for col in np.flatnonzero(self.rep[:, 1] == ev.jumper):
                 lead = self.rep[col, 0]
                 self.t2[col] = ev.time
-                self.crit[col] = float(np.linalg.norm(self._position(lead, ev.time, s) - np.array(ev.position)))
+                lead_pos = self._position(lead, ev.time, s)
+                self.crit[col] = float(np.linalg.norm(lead_pos - np.array(ev.position)))
+                if s.parts is not None:
+                    self._critical_clearance(col, lead, ev, lead_pos, s)
         if len(self.rep):
             d = self._distances(self.rep, s)
             closer = d < self.dmin
             self.dmin[closer], self.tmin[closer] = d[closer], s.t
+            if s.parts is not None:
+                self._clearances(d, s)
         self._breaches(s)
         self.prev = s
+
+    def _clearances(self, d: np.ndarray, s: Sample) -> None:
+        """Nearest parts of each report pair at this sample, computed only where it could be a new minimum."""
+        _, _, segment, _, radius = s.parts
+        reach = clearance.reach(segment, radius)
+        lower = d - reach[self.rep[:, 0]] - reach[self.rep[:, 1]]
+        with np.errstate(invalid="ignore"):
+            cols = np.flatnonzero(lower < self.cl)
+        if not cols.size:
+            return
+        geo = clearance.parts(position=s.parts[0], direction=s.parts[1], segment=segment, disc_at=s.parts[3],
+                              radius=radius)
+        c = clearance.clearance(geo.take(self.rep[cols, 0]), geo.take(self.rep[cols, 1]))
+        better = c < self.cl[cols]
+        self.cl[cols[better]], self.cl_t[cols[better]] = c[better], s.t
+
+    def _critical_clearance(self, col: int, lead: int, ev: Event, lead_pos: np.ndarray, s: Sample) -> None:
+        """Nearest parts at the follower's line stretch: the follower's whole deployed length behind it."""
+        pos, direction, segment, disc_at, radius = s.parts
+        f = ev.jumper
+        a = clearance.parts(position=lead_pos[None], direction=direction[[lead]], segment=segment[[lead]],
+                            disc_at=disc_at[[lead]], radius=radius[[lead]])
+        b = clearance.parts(position=np.array(ev.position)[None], direction=direction[[f]],
+                            segment=self.deployed[[f]], disc_at=np.zeros(1), radius=np.zeros(1))
+        c = float(clearance.clearance(a, b)[0])
+        self.crit_cl[col] = c
+        if c < self.cl[col]:
+            self.cl[col], self.cl_t[col] = c, ev.time
 
     def _breaches(self, s: Sample) -> None:
         """Open, extend and close the spans closer than Eq. 6 at this sample."""
@@ -296,9 +335,11 @@ class PairTracker:
             if np.isfinite(crit) and not crit >= dmin:
                 dmin, tmin = crit, t2
             safety = float(self.rep_safety[col])
+            cl = float(self.cl[col]) if np.isfinite(self.cl[col]) else float("nan")
             out.append(PairReport(leader=self.systems[a].id, follower=self.systems[b].id, critical_time=t2,
                                   critical_distance=crit, safety_distance=safety, safe=bool(crit >= safety),
-                                  min_distance=dmin, min_distance_time=tmin))
+                                  min_distance=dmin, min_distance_time=tmin, clearance=cl,
+                                  clearance_time=float(self.cl_t[col]), critical_clearance=float(self.crit_cl[col])))
         return out
 
     def breaches(self) -> list[Breach]:

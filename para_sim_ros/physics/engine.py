@@ -347,6 +347,22 @@ class Engine:
         flying = (self.phase == INFLATING) | (self.phase == DESCENDING)
         return np.where(flying, self.p.dp_ratio * self.p.d0 * np.sqrt(ratio), 0.0)
 
+    def parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(position (N, 3), path direction (N, 3), segment m, disc distance m, disc radius m) at t.
+
+        The system as cluster.clearance sees it: deploying, the line/bag segment is what has paid
+        out; once stretched, the lines L0 end in the canopy disc of projected radius
+        Dp/2·sqrt((CA)s/(CA)0), the part of the canopy not yet open trailing beyond it.
+        """
+        ph = self.phase
+        flying = (ph == INFLATING) | (ph == DESCENDING)
+        k = np.where(flying, np.sqrt(np.clip(self.canopy_drag_area / self.p.ca0, 0.0, 1.0)), 0.0)
+        segment = np.where(ph == DEPLOYING, self._ell,
+                           np.where(flying, self.p.lines + (self.p.length - self.p.lines) * (1.0 - k), 0.0))
+        disc_at = np.where(flying, self.p.lines, 0.0)
+        radius = 0.5 * self.p.dp_ratio * self.p.d0 * k
+        return self._pos.copy(), self.path_direction().T, segment, disc_at, radius
+
     def busy(self, horizon: float) -> bool:
         """Whether any jumper deploys, inflates, settles or exits within `horizon` s from now."""
         return bool(np.any(self.busy_each(horizon)))

@@ -80,6 +80,7 @@ class Sample:
     velocity: np.ndarray
     phase: np.ndarray
     events: tuple[Event, ...]
+    parts: tuple[np.ndarray, ...] | None = None  # Engine.parts(): the systems' geometry, for clearances
 
 
 class Observer(Protocol):
@@ -146,7 +147,8 @@ def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float 
     new: list[Event] = engine.advance_to(0.0)
     count = 0
     while True:
-        s = Sample(engine.t, engine.position().T, engine.velocity().T, engine.phase.copy(), tuple(new))
+        s = Sample(engine.t, engine.position().T, engine.velocity().T, engine.phase.copy(), tuple(new),
+                   engine.parts() if observers else None)
         for obs in observers:
             obs.update(s)
         if keep is not None:

@@ -58,6 +58,7 @@ class SystemArrays:
     ca0: np.ndarray           # (CA)0, m²
     d0: np.ndarray            # D0, m
     length: np.ndarray        # deployed length (lines L0 + canopy), m
+    lines: np.ndarray         # line length L0, m (Eq. 6; the canopy disc sits there once open)
     time_law: np.ndarray      # 1: Eq. 5 in v_s·(t - t2) (fill time), 0: in the path distance
     f_ld: np.ndarray          # F_LD, N
     s1: np.ndarray            # S1, m
@@ -96,6 +97,7 @@ class SystemArrays:
             ca0=np.array([c.drag_area for c in chute]),
             d0=np.array([c.nominal_diameter for c in chute]),
             length=np.array([c.deployed_length for c in chute]),
+            lines=np.array([c.system_length for c in chute]),
             time_law=np.array([c.inflation_law == "time" for c in chute], dtype=float),
             f_ld=np.array([c.deployment_force for c in chute]),
             s1=np.array([c.initial_fill_distance for c in chute]),

@@ -91,7 +91,9 @@ def format_jump(result: dict[str, Any]) -> str:
         lines.append("")
         pc = [("leader", "leader", 6, 0), ("follower", "follower", 8, 0), ("critical_time", "t2 s", 6, 3),
               ("critical_distance", "crit m", 7, 2), ("safety_distance", "Eq.6 m", 7, 2), ("safe", "safe", 5, 0),
-              ("min_distance", "min m", 7, 2), ("min_distance_time", "at s", 6, 2)]
+              ("min_distance", "min m", 7, 2), ("min_distance_time", "at s", 6, 2),
+              ("critical_clearance", "clear@t2", 8, 2), ("clearance", "clear m", 7, 2),
+              ("clearance_time", "at s", 6, 2)]
         lines.append("  ".join(h.rjust(w) for _, h, w, _ in pc))
         for p in result["pairs"]:
             lines.append("  ".join(_fmt(p[k], w, prec) for k, _, w, prec in pc))

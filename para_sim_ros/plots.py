@@ -95,11 +95,17 @@ def velocity_and_trajectory(curves: Sequence[Curve], path: str | Path, *, title:
 
 def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], path: str | Path, *, title: str,
               xlabel: str, ylabel: str, hline: tuple[float, str] | None = None,
-              marks: Sequence[tuple[float, float, str]] = ()) -> Path:
-    """Lines with markers, optional horizontal reference line and labelled points (Figs. 3, 12-14)."""
+              marks: Sequence[tuple[float, float, str]] = (), scatter: bool = False) -> Path:
+    """Lines with markers (or points, scatter), a horizontal reference line, labelled points (Figs. 3, 12-15)."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for label, xs, ys in series:
-        ax.plot(xs, ys, "o-" if len(xs) <= 50 else "-", label=label, ms=4)
+    for k, (label, xs, ys) in enumerate(series):
+        if scatter and k < len(series) - 1:
+            ax.plot(xs, ys, "o", label=label, ms=4)
+        elif scatter:  # the last series of a scatter figure is its reference line
+            order = np.argsort(xs)
+            ax.plot(np.asarray(xs)[order], np.asarray(ys)[order], "k:", label=label, lw=1)
+        else:
+            ax.plot(xs, ys, "o-" if len(xs) <= 50 else "-", label=label, ms=4)
     if hline is not None:
         ax.axhline(hline[0], color="red", ls="--", lw=1.2, label=hline[1])
     for (x, y, label), marker, size in zip(marks, ("s", "^", "x", "D"), (9, 8, 9, 6), strict=False):

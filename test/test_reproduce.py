@@ -62,7 +62,7 @@ def test_report_and_figures(reproduced):
         assert f"| {cid} |" in report
     figs = sorted(p.name for p in out.glob("fig*.png"))
     assert [f[:5] for f in figs] == ["fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10",
-                                     "fig12", "fig13", "fig14"]
+                                     "fig12", "fig13", "fig14", "fig15"]
     for f in figs:
         assert f"]({f})" in report
         assert (out / f).read_bytes()[:4] == b"\x89PNG"

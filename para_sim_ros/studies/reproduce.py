@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from para_sim_ros.cluster.pairs import safety_distance_eq6
+from para_sim_ros.cluster.pairs import PairTracker, safety_distance_eq6
 from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.physics.atmosphere import G0, density
 from para_sim_ros.physics.parameters import Scenario
@@ -74,6 +74,13 @@ def _figures(run: Run, p: Plan, data: dict[str, Any], out: Path, safety: float) 
     plots.xy_figure(series, add("fig14_critical_mass.png", "Fig. 14: critical distance vs leader mass, one line per follower mass"),
                     title="Fig. 14 - critical distance, masses", xlabel="leader (first system) mass (kg)",
                     ylabel="critical distance (m)", hline=line)
+    crit, at_t2, least = (np.array(c) for c in zip(*data["clearance"], strict=True))
+    plots.xy_figure([("clearance at the follower's line stretch", crit, at_t2),
+                     ("least clearance over the descent", crit, least), ("clearance = critical distance", crit, crit)],
+                    add("fig15_clearance.png", "Clearance (nearest parts: jumper, lines, canopy disc) against the "
+                        "paper's critical distance, every Table 3 pair"),
+                    title="Clearance vs critical distance, Table 3 pairs", xlabel="critical distance (m)",
+                    ylabel="clearance (m)", hline=(0.0, "contact"), scatter=True)
     return figs
 
 
@@ -165,8 +172,12 @@ def reproduce(out: Path, *, progress: Callable[[float, str], None] | None = None
         if progress is not None:
             progress(min(0.95 * t / t_end, 0.95), f"t = {t:6.1f} s, {100 * landed:3.0f} % landed")
 
-    run = simulate(batch.systems, dt=base.dt, dt_descent=base.dt_descent, progress=tick)
+    table3 = [*plan.pair_alt.values(), *plan.pair_speed.values(), *plan.pair_mass.values(),
+              *plan.pair_long.values()]
+    tracker = PairTracker(batch.systems, report_pairs=table3, breach_pairs=[])  # clearances of Table 3
+    run = simulate(batch.systems, dt=base.dt, dt_descent=base.dt_descent, progress=tick, observers=[tracker])
     claims, data = evaluate_claims(run, plan, base)
+    data["clearance"] = [(r.critical_distance, r.critical_clearance, r.clearance) for r in tracker.reports()]
     if progress is not None:
         progress(0.96, "figures")
     safety = safety_distance_eq6(leader=base.parachute, follower=base.parachute)

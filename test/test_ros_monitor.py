@@ -32,9 +32,9 @@ def _evaluated(health) -> float:
     return -1.0
 
 
-def _fly(tmp, name, interval):
+def _fly(tmp, name, interval, **extra):
     """Run monitor + simulator on one stick; every warning array and pose-array stamp received."""
-    cfg = write_params(tmp / f"{name}.yaml", **{**BASE, "stick.interval": interval})
+    cfg = write_params(tmp / f"{name}.yaml", **{**BASE, "stick.interval": interval, **extra})
     node = rclpy.create_node(f"warn_listener_{name}")
     warnings, ticks, health = [], [], []
     node.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", warnings.append, RELIABLE)
@@ -81,15 +81,26 @@ def _offline_breaches(cfg, ticks):
 
 
 def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context, tmp_path):
-    cfg, warnings, ticks, health = _fly(tmp_path, "unsafe", 0.4)
-    live = {}
+    # A 5 m clearance threshold: the monitor also warns where the parts (jumper, lines, canopy)
+    # come within 5 m, drawn at their largest, so never later or farther than offline.
+    cfg, warnings, ticks, health = _fly(tmp_path, "unsafe", 0.4, **{"monitor.clearance_threshold": 5.0})
+    live, parts = {}, {}
     for arr in warnings:
         for st in arr.status:
             kv = {v.key: v.value for v in st.values}
-            if st.level == DiagnosticStatus.WARN:
+            if st.name.startswith("airdrop/clearance/"):
+                assert st.level == DiagnosticStatus.WARN and float(kv["clearance_m"]) <= 5.0
+                key = (kv["leader"], kv["follower"])
+                parts[key] = min(parts.get(key, np.inf), float(kv["clearance_m"]))
+            elif st.level == DiagnosticStatus.WARN:
                 live.setdefault((kv["leader"], kv["follower"]), set()).add(_stamp(arr))
                 assert float(kv["separation_m"]) < float(kv["threshold_m"])
+                assert 0.0 <= float(kv["clearance_m"]) <= float(kv["separation_m"])
                 assert kv["leader_phase"] and kv["follower_phase"]
+    result, _ = jump_result(Scenario.load(cfg))
+    for p in result["pairs"]:
+        if p["clearance"] < 4.5:  # offline within the threshold: the monitor saw it, no farther
+            assert parts[(p["leader"], p["follower"])] <= p["clearance"] + 0.5, p
     # The simulator's tick grid (not the ticks this listener happened to receive).
     grid = [round(k * 2.0 / 50.0, 6) for k in range(int(round(max(ticks) / 0.04)) + 1)]
     offline = _offline_breaches(cfg, grid)
@@ -98,7 +109,8 @@ def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context,
     for pair, stamps in offline.items():
         assert live[pair] == stamps, pair
     cleared = {(kv["leader"], kv["follower"]) for arr in warnings for st in arr.status
-               if st.level == DiagnosticStatus.OK for kv in [{v.key: v.value for v in st.values}]}
+               if st.level == DiagnosticStatus.OK and st.name.startswith("airdrop/pair/")
+               for kv in [{v.key: v.value for v in st.values}]}
     assert cleared == set(offline)  # every breach is reported cleared
     assert health and health[-1].status[0].name == "airdrop/monitor"
 
@@ -107,7 +119,8 @@ def test_safe_stick_gets_no_warning(ros_context, tmp_path):
     cfg, warnings, ticks, health = _fly(tmp_path, "safe", 2.0)
     grid = [round(k * 2.0 / 50.0, 6) for k in range(int(round(max(ticks) / 0.04)) + 1)]
     assert not _offline_breaches(cfg, grid)
-    assert not any(st.level == DiagnosticStatus.WARN for arr in warnings for st in arr.status)
+    assert not any(st.level == DiagnosticStatus.WARN and st.name.startswith("airdrop/pair/")
+                   for arr in warnings for st in arr.status)
     values = {v.key: v.value for v in health[-1].status[0].values}
     assert int(values["evaluations"]) > 10 and health[-1].status[0].level == DiagnosticStatus.OK
 

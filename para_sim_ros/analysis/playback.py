@@ -110,6 +110,8 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
             elif kind == "/airdrop/interaction_warnings":
                 for st in m.message.status:
                     kv = {k.key: k.value for k in st.values}
+                    if st.name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
+                        continue
                     if st.level in (1, b"\x01"):  # byte: int from mcap-ros2, bytes from rclpy
                         if "leader" not in kv or "follower" not in kv:
                             raise ValueError("a warning without leader and follower")

@@ -69,6 +69,7 @@ class WarningPrinter(Node):
     def __init__(self, pairs: dict[tuple[str, str], PairLog]) -> None:
         super().__init__("live_console")
         self.pairs = pairs
+        self.contacts: dict[tuple[str, str], float] = {}  # closest parts per pair at or below the threshold
         self.monitor_backlog: float | None = None  # sim s the monitor is behind, from its latest health status
         self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._health, RELIABLE)
@@ -84,6 +85,13 @@ class WarningPrinter(Node):
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
             key = (kv["leader"], kv["follower"])
+            if st.name.startswith("airdrop/clearance/"):  # parts within monitor.clearance_threshold
+                if key not in self.contacts:
+                    self.contacts[key] = float(kv["clearance_m"])
+                    print(f"  t = {t:7.3f} s  CLEARANCE  {key[0]}-{key[1]}: parts {float(kv['clearance_m']):.2f} m "
+                          f"apart (threshold {float(kv['clearance_threshold_m']):g} m)", flush=True)
+                self.contacts[key] = min(self.contacts[key], float(kv["clearance_m"]))
+                continue
             sep = float(kv["separation_m"])
             log = self.pairs.get(key)
             if st.level == DiagnosticStatus.WARN:

@@ -47,6 +47,12 @@ def path_orientation(direction: Sequence[float], yaw: float = 0.0) -> Quaternion
     return Quaternion(x=-sz * sy, y=cz * sy, z=sz * cy, w=cz * cy)
 
 
+def direction_of(q: Quaternion) -> tuple[float, float, float]:
+    """The unit x axis of an orientation: the flight-path direction a pose carries (path_orientation's inverse)."""
+    x, y, z, w = q.x, q.y, q.z, q.w
+    return 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)
+
+
 def pose(position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> Pose:
     """A Pose at position (m) oriented along the flight-path direction (unit vector; `yaw` if vertical)."""
     return Pose(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),

@@ -14,8 +14,11 @@ from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from para_sim_ros.cluster import clearance
+from para_sim_ros.cluster.clearance import Parts
 from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.canopy import filling_drag_area
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
@@ -35,6 +38,7 @@ class Track:
     initial: str | None = None  # the first phase message (latched): the phase before any event heard
     latest: str | None = None   # the latest phase message
     events: list[tuple[float, str]] = field(default_factory=list)
+    stretch: tuple[float, float] | None = None  # line stretch: (time s, speed m/s), for the canopy's fill
 
     def phase_at(self, t: float, *, evented: bool = True) -> str:
         """The phase at sim time t from the exact phase events (evented: the simulator sends them).
@@ -82,7 +86,7 @@ class Monitor(Node):
         self.evaluated = -np.inf
         self.published: Counter[str] = Counter()
         self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "skipped_ticks": 0,
-                      "missed_ticks": 0, "late_ticks": 0}
+                      "missed_ticks": 0, "late_ticks": 0, "clearance_warnings": 0}
         self.create_timer(0.5, self._discover)
         self.create_timer(0.1, lambda: self._flush(final=True))
         self.create_timer(1.0 / self.values["diagnostics_rate_hz"], self._health)
@@ -123,6 +127,8 @@ class Monitor(Node):
             if tr is not None and "time_s" in kv:
                 tr.events.append((float(kv["time_s"]), kv["phase"]))
                 tr.events.sort()
+                if kv["phase"] == "inflating" and "speed" in kv:
+                    tr.stretch = (float(kv["time_s"]), float(kv["speed"]))
 
     def _new_drop(self) -> None:
         """Forget the previous drop (after a ~/reset): its unevaluated ticks stay counted as missed."""
@@ -143,7 +149,7 @@ class Monitor(Node):
         if t <= self.evaluated:
             return
         p = msg.pose.position
-        self.pending.setdefault(t, {})[jid] = np.array([p.x, p.y, p.z])
+        self.pending.setdefault(t, {})[jid] = np.array([p.x, p.y, p.z, *messages.direction_of(msg.pose.orientation)])
         self.pending_since.setdefault(t, time.monotonic())
         tr = self.tracks[jid]
         tr.stamp = max(tr.stamp, t)
@@ -195,6 +201,8 @@ class Monitor(Node):
         if self.events_through - t > self.values["stale_after_s"]:
             self.stats["late_ticks"] += 1  # evaluated, but more than stale_after_s of sim behind the simulator
         self.evaluated = t
+        directions = {jid: v[3:] for jid, v in positions.items()}
+        positions = {jid: v[:3] for jid, v in positions.items()}
         self.last_positions.update(positions)
         evented = np.isfinite(self.events_through)
         phases = {jid: self.tracks[jid].phase_at(t, evented=evented) for jid in positions}
@@ -209,6 +217,13 @@ class Monitor(Node):
             thr = self.thresholds[np.ix_(ranks, ranks)]
             ii, jj, dd = close_pairs(pos, thr)
             self.stats["pairs_checked"] += len(ids) * (len(ids) - 1) // 2
+            geo = self._parts(ids, pos, np.array([directions[j] for j in ids]), phases)
+            ci, cj, cd = self._near_parts(geo, pos)
+            clear = dict(zip(zip(ci.tolist(), cj.tolist(), strict=True), cd.tolist(), strict=True))
+            missing = [(i, j) for i, j in zip(ii.tolist(), jj.tolist(), strict=True) if (i, j) not in clear]
+            if missing:  # every Eq. 6 warning carries its clearance
+                a, b = np.array(missing).T
+                clear.update(zip(missing, clearance.clearance(geo.take(a), geo.take(b)).tolist(), strict=True))
             for i, j, d in zip(ii, jj, dd, strict=True):
                 key = (ids[i], ids[j])
                 now[key] = float(d)
@@ -216,7 +231,17 @@ class Monitor(Node):
                     DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
                     f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr[i, j]:.2f} m",
                     leader=key[0], follower=key[1], separation_m=float(d), threshold_m=float(thr[i, j]),
+                    clearance_m=float(clear[(int(i), int(j))]),
                     leader_phase=phases[key[0]], follower_phase=phases[key[1]], stamp=t))
+            limit = self.values["monitor.clearance_threshold"]
+            for (i, j), c in sorted(clear.items()):
+                if c <= limit:
+                    self.stats["clearance_warnings"] += 1
+                    statuses.append(messages.status(
+                        DiagnosticStatus.WARN, f"airdrop/clearance/{ids[i]}-{ids[j]}",
+                        f"{ids[i]}-{ids[j]} parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m",
+                        leader=ids[i], follower=ids[j], clearance_m=float(c), clearance_threshold_m=float(limit),
+                        leader_phase=phases[ids[i]], follower_phase=phases[ids[j]], stamp=t))
         for key in sorted(set(self.breaching) - set(now)):
             a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
             sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
@@ -232,6 +257,47 @@ class Monitor(Node):
         if statuses:
             self.warn_pub.publish(DiagnosticArray(header=messages.header(t), status=statuses))
             self.published["/airdrop/interaction_warnings"] += 1
+
+    def _parts(self, ids: list[str], pos: np.ndarray, directions: np.ndarray, phases: dict[str, str]) -> Parts:
+        """The systems' parts from poses and phases, each drawn at its largest (never nearer than it is).
+
+        A pose carries the path direction but not how much has paid out: deploying, the segment is
+        the whole deployed length. Inflating under the time law the fill follows from the line
+        stretch event (Eq. 5 at v_s·(t - t2)), as the engine has it; under the distance law the
+        disc is drawn full. Once open the canopy is the disc of projected diameter at the lines' end.
+        """
+        chutes = [self.tracks[j].parachute for j in ids]
+        k = np.array([self._opened(self.tracks[j], c, phases[j]) for j, c in zip(ids, chutes, strict=True)])
+        open_ = np.array([phases[j] in ("inflating", "descending") for j in ids])
+        lines = np.array([c.system_length for c in chutes])
+        deployed = np.array([c.deployed_length for c in chutes])
+        segment = np.where(open_, lines + (deployed - lines) * (1.0 - k), deployed)
+        radius = np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]) * k
+        return clearance.parts(position=pos, direction=directions, segment=segment,
+                               disc_at=np.where(open_, lines, 0.0), radius=radius)
+
+    def _opened(self, tr: Track, c: Parachute, phase: str) -> float:
+        """sqrt((CA)s/(CA)0) of a canopy at the tick being evaluated (1: open, 0: not yet out)."""
+        if phase == "descending":
+            return 1.0
+        if phase != "inflating":
+            return 0.0
+        if c.inflation_law != "time" or tr.stretch is None:
+            return 1.0  # the fill is not known from poses: the largest disc
+        s_eq = tr.stretch[1] * max(self.evaluated - tr.stretch[0], 0.0)
+        ca = float(filling_drag_area(s_eq, k1=c.k1, s1=c.initial_fill_distance, beta=c.beta))
+        return float(np.sqrt(np.clip(ca / c.drag_area, 0.0, 1.0)))
+
+    def _near_parts(self, geo: Parts, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pairs (i < j) whose parts may be within the clearance threshold: (i, j, clearance m)."""
+        reach = clearance.reach(np.linalg.norm(geo.tail - geo.jumper, axis=1), geo.radius)
+        i, j = np.triu_indices(len(pos), 1)
+        gap = np.linalg.norm(pos[i] - pos[j], axis=1) - reach[i] - reach[j]
+        keep = gap <= self.values["monitor.clearance_threshold"]
+        i, j = i[keep], j[keep]
+        if not i.size:
+            return i, j, np.zeros(0)
+        return i, j, clearance.clearance(geo.take(i), geo.take(j))
 
     def _health(self) -> None:
         """Summary status on /diagnostics, once the drop is under way (a pose has arrived)."""

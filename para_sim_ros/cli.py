@@ -198,33 +198,42 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scenario = Scenario.load(args.config, overrides)
     if args.dispersion is not None or args.probability is not None:
         return _plan_under_uncertainty(args, scenario, masses)
-    planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
+    planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval,
+                              objective=args.objective, min_clearance=args.min_clearance)
 
     def describe(schedule):  # noqa: ANN001, ANN202 - local
         _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent,
                                wind=scenario.wind)
         pairs = [p.as_dict() for p in tracker.reports()]
-        worst = min(pairs, key=lambda p: p["critical_distance"] / p["safety_distance"], default=None)
+        worst = min(pairs, key=(lambda p: p["critical_clearance"]) if args.objective == "clearance"
+                    else (lambda p: p["critical_distance"] / p["safety_distance"]), default=None)
         return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),
                 "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}
 
     result = describe(planned)
     result["margin"] = args.margin
+    result["objective"] = args.objective
+    if args.objective == "clearance":
+        result["min_clearance"] = args.min_clearance
     result["baselines"] = [describe(b) for b in baselines]
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"margin {args.margin:g} × Eq. 6 safety distance; speed {scenario.speed:g} m/s, altitude "
+    goal = (f"clearance at line stretch >= {args.min_clearance:g} m" if args.objective == "clearance"
+            else f"margin {args.margin:g} × Eq. 6 safety distance")
+    print(f"{goal}; speed {scenario.speed:g} m/s, altitude "
           f"{scenario.altitude:g} m, {scenario.queues} queue(s), door minimum {args.min_interval:g} s\n")
-    print(f"{'schedule':<40} {'last exit s':>11} {'worst pair':>11} {'crit m':>7} {'needed m':>8}"
+    print(f"{'schedule':<40} {'last exit s':>11} {'worst pair':>11} {'crit m':>7} {'needed m':>8} {'clear m':>7}"
           "  order (kg) / gaps (s)")
     for item in [result, *result["baselines"]]:
         w = item["worst_pair"]
         gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
         wp = f"{w['leader']}-{w['follower']}" if w else "-"
         crit = f"{w['critical_distance']:7.2f}" if w else "      -"
-        needed = f"{args.margin * w['safety_distance']:8.2f}" if w else "       -"
-        print(f"{item['name']:<40} {item['last_exit_time']:11.3f} {wp:>11} {crit} {needed}  "
+        need = args.min_clearance if args.objective == "clearance" else (args.margin * w["safety_distance"] if w else 0)
+        needed = f"{need:8.2f}" if w else "       -"
+        clear = f"{w['critical_clearance']:7.2f}" if w and w["critical_clearance"] is not None else "      -"
+        print(f"{item['name']:<40} {item['last_exit_time']:11.3f} {wp:>11} {crit} {needed} {clear}  "
               f"{'-'.join(f'{m:g}' for m in item['order'])} / {gaps}")
     return 0
 
@@ -411,6 +420,10 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--min-interval", type=float, default=0.4, help="door's minimum interval, s (default 0.4)")
     pl.add_argument("--margin", type=float, default=1.0, help="required critical distance / Eq. 6 distance (default 1)")
     pl.add_argument("--config", help="ROS 2 parameter YAML for the canopy (default: built-in Section 3 values)")
+    pl.add_argument("--objective", choices=("critical", "clearance"), default="critical",
+                    help="keep critical distances above margin × Eq. 6, or clearances above --min-clearance")
+    pl.add_argument("--min-clearance", type=float, default=2.0,
+                    help="with --objective clearance: nearest parts at line stretch, m (default 2)")
     pl.add_argument("--dispersion", metavar="F", help="YAML with a dispersion: block: plan to --probability")
     pl.add_argument("--probability", type=float, help="largest P(breach) per adjacent pair (with --dispersion)")
     pl.add_argument("--runs", type=int, default=400, help="runs pricing each gap and checking the plan (default 400)")

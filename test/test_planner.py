@@ -34,6 +34,19 @@ def test_planned_schedule_is_safe_when_resimulated(masses):
     assert np.all(gaps >= 0.4 - 1e-9)
 
 
+def test_clearance_objective_keeps_every_pairs_nearest_parts_apart_when_resimulated():
+    from para_sim_ros.cluster.pairs import fly_stick
+
+    masses = [90.0, 120.0, 70.0, 145.0]
+    sc = Scenario.from_values({"stick.masses": masses, "aircraft.altitude": 1000.0})
+    planned, baselines = plan(sc, masses, margin=1.0, min_interval=0.4, objective="clearance", min_clearance=3.5)
+    _, tracker = fly_stick(stick_for(sc, planned), dt=sc.dt, dt_descent=sc.dt_descent)
+    for r in tracker.reports():  # the streaming tracker has the systems' parts (the trajectory has not)
+        assert r.critical_clearance >= 3.5 - 0.02, r
+    _, fixed = fly_stick(stick_for(sc, baselines[0]), dt=sc.dt, dt_descent=sc.dt_descent)
+    assert min(r.critical_clearance for r in fixed.reports()) < 3.5  # the 0.4 s stick does not keep it
+
+
 def test_held_karp_matches_brute_force():
     rng = np.random.default_rng(3)
     cost = rng.uniform(0.4, 1.2, (5, 5))

@@ -18,9 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics import wind
+from para_sim_ros.physics.canopy import trailing_parts
+from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.parameters import ConfigError, Scenario
 from para_sim_ros.physics.run import Run, simulate
 from para_sim_ros.physics.systems import System, track_axes
@@ -48,6 +51,51 @@ class Flights:
     def deployment_time(self, k: int) -> float:
         """Time from exit to line stretch of flight k, s."""
         return float(self.run.summary.line_stretch_time[k])
+
+    def critical_clearance(self, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
+        """Clearance, m, at the follower's line stretch (cluster.clearance).
+
+        The follower's whole deployed length trails it; the leader's lines and canopy are as its
+        own flight has them then.
+        """
+        gaps = np.atleast_1d(np.asarray(gap, dtype=float))
+        t2 = self.deployment_time(follower)
+        tr, sc = self.run.trajectory, self.scenario
+        ground, _, left = aircraft_axes(sc)
+        chute = self.run.systems[leader].parachute
+        out = np.empty(gaps.size)
+        for i, g in enumerate(gaps):
+            t = g + t2
+            k = int(np.clip(np.searchsorted(tr.t, t), 1, tr.t.size - 1))
+            lead_pos = tr.position_at(leader, t)
+            ca = float(np.interp(t, tr.t, tr.canopy_drag_area[:, leader]))
+            opened = np.sqrt(np.clip(ca / chute.drag_area, 0.0, 1.0)) if tr.phase[k, leader] >= Phase.INFLATING \
+                else np.nan  # deploying: the whole deployed length, as the monitor draws it
+            seg, disc_at, radius = trailing_parts(
+                opened=np.array([opened]), paid_out=np.array([chute.deployed_length]),
+                lines=np.array([chute.system_length]), deployed=np.array([chute.deployed_length]),
+                projected_radius=np.array([0.5 * chute.projected_diameter_ratio * chute.nominal_diameter]))
+            a = clearance.parts(position=lead_pos[None], direction=self._air_direction(leader, t)[None],
+                                segment=seg, disc_at=disc_at, radius=radius)
+            fpos = tr.position_at(follower, t2) + ground * g + left * dy
+            b = clearance.parts(position=fpos[None], direction=self._air_direction(follower, t2)[None],
+                                segment=np.array([self.run.systems[follower].parachute.deployed_length]),
+                                disc_at=np.zeros(1), radius=np.zeros(1))
+            out[i] = clearance.clearance(a, b)[0]
+        return out
+
+    def _air_direction(self, j: int, t: float) -> np.ndarray:
+        """Flight j's air-relative path direction at t (its ground velocity less the wind)."""
+        tr = self.run.trajectory
+        v = np.array([np.interp(t, tr.t, c[:, j]) for c in (tr.vx, tr.vy, tr.vz)])
+        z = float(np.interp(t, tr.t, tr.z[:, j]))
+        v[:2] -= wind.at(self.scenario.wind, z)
+        return v / max(float(np.linalg.norm(v)), 1e-12)
+
+    def metric(self, objective: str, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
+        """The planner's objective at a gap: critical distance or critical clearance, m."""
+        f = self.critical_clearance if objective == "clearance" else self.critical_distance
+        return f(leader, follower, gap, dy)
 
     def critical_distance(self, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
         """Critical distance, m, of leader flight then follower flight after `gap` s."""
@@ -82,10 +130,13 @@ def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:
     return Flights(distinct, run, scenario)
 
 
-def minimal_gap(flights: Flights, leader: int, follower: int, *, need: float, dy: float, floor: float) -> float:
-    """Smallest gap >= floor (s) at which the pair's critical distance reaches `need` (m)."""
+def minimal_gap(flights: Flights, leader: int, follower: int, *, need: float, dy: float, floor: float,
+                objective: str = "critical") -> float:
+    """Smallest gap >= floor (s) at which the pair's objective (critical distance or clearance) reaches `need` m."""
     grid = np.arange(floor, MAX_GAP, 0.05)
-    crit = flights.critical_distance(leader, follower, grid, dy)
+    if objective == "clearance":  # costly per gap: a coarse grid first (the clearance grows with the gap)
+        grid = np.arange(floor, MAX_GAP, 0.25)
+    crit = flights.metric(objective, leader, follower, grid, dy)
     ok = np.flatnonzero(crit >= need)
     if ok.size == 0:
         raise PlanError("--margin", f"no gap up to {MAX_GAP:g} s reaches {need:.2f} m; lower the margin")
@@ -95,7 +146,7 @@ def minimal_gap(flights: Flights, leader: int, follower: int, *, need: float, dy
     lo, hi = float(grid[k - 1]), float(grid[k])
     while hi - lo > GAP_RESOLUTION:
         mid = 0.5 * (lo + hi)
-        if flights.critical_distance(leader, follower, mid, dy)[0] >= need:
+        if flights.metric(objective, leader, follower, mid, dy)[0] >= need:
             hi = mid
         else:
             lo = mid
@@ -159,9 +210,17 @@ class Schedule:
         return self.exit_times[-1]
 
 
-def plan(scenario: Scenario, masses: Sequence[float], *, margin: float,
-         min_interval: float) -> tuple[Schedule, list[Schedule]]:
-    """The planned schedule and the baselines it is compared with (fixed 0.4 s, heavy last, best fixed)."""
+def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_interval: float,
+         objective: str = "critical", min_clearance: float = 2.0) -> tuple[Schedule, list[Schedule]]:
+    """The planned schedule and the baselines it is compared with (fixed 0.4 s, heavy last, best fixed).
+
+    objective "critical": each adjacent pair's critical distance ≥ margin × Eq. 6; "clearance":
+    the nearest parts of the two systems at the follower's line stretch ≥ min_clearance (m).
+    """
+    if objective not in ("critical", "clearance"):
+        raise PlanError("--objective", f"must be critical or clearance, got {objective!r:.20}")
+    if objective == "clearance" and not 0.0 <= min_clearance <= 100.0:
+        raise PlanError("--min-clearance", f"{min_clearance:g} must be in [0, 100] m")
     if not masses:
         raise PlanError("--masses", "give at least one mass, kg")
     if not (margin > 0 and math.isfinite(margin)):
@@ -173,11 +232,12 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float,
     flights = fly_distinct(scenario, masses)
     idx = {m: k for k, m in enumerate(flights.masses)}
     labels = [idx[float(m)] for m in masses]
-    need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
+    need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute) \
+        if objective == "critical" else min_clearance
     dy = scenario.exit_width if scenario.queues == 2 else 0.0
     nd = len(flights.masses)
-    cost = np.array([[minimal_gap(flights, a, b, need=need, dy=dy, floor=min_interval) for b in range(nd)]
-                     for a in range(nd)])
+    cost = np.array([[minimal_gap(flights, a, b, need=need, dy=dy, floor=min_interval, objective=objective)
+                      for b in range(nd)] for a in range(nd)])
 
     def schedule(name: str, order: list[int], gaps: list[float]) -> Schedule:
         times = np.concatenate([[0.0], np.cumsum(gaps)]).round(6)

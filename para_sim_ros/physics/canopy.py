@@ -66,3 +66,19 @@ def deployed_mass(ell: np.ndarray, canopy_mass: np.ndarray, length: np.ndarray) 
 def linear_density(ell: np.ndarray, canopy_mass: np.ndarray, length: np.ndarray) -> np.ndarray:
     """m'(l), kg/m: the linear density leaving the bag at deployed length ell (m)."""
     return 2.0 * canopy_mass * ell / length**2
+
+
+def trailing_parts(*, opened: np.ndarray, paid_out: np.ndarray, lines: np.ndarray, deployed: np.ndarray,
+                   projected_radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(segment, disc distance, disc radius), m: a system's parts behind its jumper along the path.
+
+    opened: sqrt((CA)s/(CA)0), NaN before line stretch; paid_out: the deployed length so far
+    (deploying). Before line stretch the segment is what has paid out; after it the lines L0
+    end in the canopy disc of projected radius opened·Dp/2, the canopy's unopened part
+    trailing beyond it (lines + canopy·(1 − opened)). Used by the engine, the monitor and the
+    planner for the clearance (cluster.clearance).
+    """
+    flying = np.isfinite(opened)
+    k = np.where(flying, opened, 0.0)
+    segment = np.where(flying, lines + (deployed - lines) * (1.0 - k), paid_out)
+    return segment, np.where(flying, lines, 0.0), projected_radius * k

@@ -17,6 +17,7 @@ import numpy as np
 from para_sim_ros.physics import dynamics as k
 from para_sim_ros.physics import stepping
 from para_sim_ros.physics import wind as air
+from para_sim_ros.physics.canopy import trailing_parts
 from para_sim_ros.physics.dynamics import ABOARD, DEPLOYING, DESCENDING, INFLATING, LANDED, PHASE_LABELS, Phase
 from para_sim_ros.physics.interpolation import hermite
 from para_sim_ros.physics.systems import System, SystemArrays
@@ -356,11 +357,10 @@ class Engine:
         """
         ph = self.phase
         flying = (ph == INFLATING) | (ph == DESCENDING)
-        k = np.where(flying, np.sqrt(np.clip(self.canopy_drag_area / self.p.ca0, 0.0, 1.0)), 0.0)
-        segment = np.where(ph == DEPLOYING, self._ell,
-                           np.where(flying, self.p.lines + (self.p.length - self.p.lines) * (1.0 - k), 0.0))
-        disc_at = np.where(flying, self.p.lines, 0.0)
-        radius = 0.5 * self.p.dp_ratio * self.p.d0 * k
+        opened = np.where(flying, np.sqrt(np.clip(self.canopy_drag_area / self.p.ca0, 0.0, 1.0)), np.nan)
+        segment, disc_at, radius = trailing_parts(
+            opened=opened, paid_out=np.where(ph == DEPLOYING, self._ell, 0.0), lines=self.p.lines,
+            deployed=self.p.length, projected_radius=0.5 * self.p.dp_ratio * self.p.d0)
         return self._pos.copy(), self.path_direction().T, segment, disc_at, radius
 
     def busy(self, horizon: float) -> bool:

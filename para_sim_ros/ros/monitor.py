@@ -18,7 +18,7 @@ from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.clearance import Parts
 from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.canopy import filling_drag_area
+from para_sim_ros.physics.canopy import filling_drag_area, trailing_parts
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
@@ -267,21 +267,20 @@ class Monitor(Node):
         disc is drawn full. Once open the canopy is the disc of projected diameter at the lines' end.
         """
         chutes = [self.tracks[j].parachute for j in ids]
-        k = np.array([self._opened(self.tracks[j], c, phases[j]) for j, c in zip(ids, chutes, strict=True)])
-        open_ = np.array([phases[j] in ("inflating", "descending") for j in ids])
-        lines = np.array([c.system_length for c in chutes])
         deployed = np.array([c.deployed_length for c in chutes])
-        segment = np.where(open_, lines + (deployed - lines) * (1.0 - k), deployed)
-        radius = np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]) * k
-        return clearance.parts(position=pos, direction=directions, segment=segment,
-                               disc_at=np.where(open_, lines, 0.0), radius=radius)
+        segment, disc_at, radius = trailing_parts(
+            opened=np.array([self._opened(self.tracks[j], c, phases[j]) for j, c in zip(ids, chutes, strict=True)]),
+            paid_out=np.where([phases[j] == "deploying" for j in ids], deployed, 0.0),
+            lines=np.array([c.system_length for c in chutes]), deployed=deployed,
+            projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]))
+        return clearance.parts(position=pos, direction=directions, segment=segment, disc_at=disc_at, radius=radius)
 
     def _opened(self, tr: Track, c: Parachute, phase: str) -> float:
-        """sqrt((CA)s/(CA)0) of a canopy at the tick being evaluated (1: open, 0: not yet out)."""
+        """sqrt((CA)s/(CA)0) of a canopy at the tick being evaluated (1: open, NaN: not stretched yet)."""
         if phase == "descending":
             return 1.0
         if phase != "inflating":
-            return 0.0
+            return float("nan")
         if c.inflation_law != "time" or tr.stretch is None:
             return 1.0  # the fill is not known from poses: the largest disc
         s_eq = tr.stretch[1] * max(self.evaluated - tr.stretch[0], 0.0)

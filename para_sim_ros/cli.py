@@ -380,8 +380,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
     for p in result["pairs"]:
         crit = p["critical_distance"]
+        clear = p.get("clearance")
         print(f"  {p['leader']}-{p['follower']}: critical {crit if crit is None else round(crit, 2)} m at "
-              f"{p['critical_time']} s vs Eq. 6 {p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}")
+              f"{p['critical_time']} s vs Eq. 6 {p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}"
+              f"; nearest parts {'-' if clear is None else round(clear, 2)} m")
     print(f"monitor warnings {'agree' if agree else 'DISAGREE'} with the offline breaches "
           f"({len(result['breaching_pairs_monitor'])} vs {len(result['breaching_pairs_offline'])} pairs)")
     print(f"wrote {out}/analysis.md, analysis.json, trajectories.csv and figures")

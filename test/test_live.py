@@ -83,6 +83,10 @@ def test_analyze_finds_the_monitors_pairs_and_jumps_critical_distances(live, tmp
         assert (a["leader"], a["follower"]) == (b["leader"], b["follower"])
         assert a["critical_distance"] == pytest.approx(b["critical_distance"], abs=0.01)
         assert a["critical_time"] == pytest.approx(b["critical_time"], abs=1e-9)
+        # nearest parts from the recording (the deploying segment drawn whole: never above offline's
+        # by more than the ticks' sampling of a fast-closing pair)
+        assert 0.0 <= a["clearance"] <= a["min_distance"] + 1e-9
+        assert a["clearance"] <= b["clearance"] + 1.0
     for name in ("side_view.png", "separation.png", "plan_view.png"):
         assert (tmp_path / "an" / name).read_bytes()[:4] == b"\x89PNG"
     rows = (tmp_path / "an" / "trajectories.csv").read_text().splitlines()

@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary
 from para_sim_ros.physics.parameters import MAX_CONFIG_BYTES, ConfigError, Scenario, flatten, parse_yaml
 from para_sim_ros.physics.run import Run, Trajectory
+from para_sim_ros.physics.systems import x_axis
 from para_sim_ros.recording.reader import RecordingError, Recovery, read
 
 POSE = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
@@ -94,9 +96,10 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
             raise RecordingError(f"{where}: type {m.type_name!r:.60}, expected {expected}")
         try:
             if kind == "pose":
-                q = m.message.pose.position
+                q, o = m.message.pose.position, m.message.pose.orientation
                 poses[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array(
-                    [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z")])
+                    [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
+                     *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
             elif kind == "twist":
                 v = m.message.twist.linear
                 twists[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array(
@@ -163,12 +166,14 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
         raise RecordingError("a pose stamp is not a finite time")
     n, m = ticks.size, len(ids)
     pos = np.full((n, m, 3), np.nan)
+    direction = np.zeros((n, m, 3))
     vel = np.zeros((n, m, 3))
     for k, j in enumerate(ids):
         tj = np.array(sorted(poses[j]))
         pj = np.array([poses[j][t] for t in tj])
         for d in range(3):
             pos[:, k, d] = np.interp(ticks, tj, pj[:, d])
+            direction[:, k, d] = np.interp(ticks, tj, pj[:, 3 + d])
         for i, t in enumerate(ticks):
             if t in twists.get(j, {}):
                 vel[i, k] = twists[j][t]
@@ -195,10 +200,39 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
     for ev in sorted(ev_objs, key=lambda e: e.time):
         phase[ticks >= ev.time - 1e-9, ev.jumper] = int(ev.phase)
     speed = np.linalg.norm(vel, axis=2)
+    parts = _parts(systems, ticks, pos, direction, phase, ev_objs)
     traj = Trajectory(t=ticks, x=pos[:, :, 0], y=pos[:, :, 1], z=pos[:, :, 2], vx=vel[:, :, 0], vy=vel[:, :, 1],
-                      vz=vel[:, :, 2],
-                      speed=speed, phase=phase, canopy_drag_area=np.zeros((n, m)), events=tuple(ev_objs))
+                      vz=vel[:, :, 2], speed=speed, phase=phase, canopy_drag_area=np.zeros((n, m)),
+                      events=tuple(ev_objs), parts=parts)
     return Run(tuple(systems), summary, traj), ticks
+
+
+def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndarray, phase: np.ndarray,
+           events: list[Event]) -> tuple[np.ndarray, ...]:
+    """The systems' parts at every tick as the monitor draws them (cluster.clearance; canopy.trailing_parts).
+
+    The recording has the path direction (pose orientation) and the phase events; the canopy's
+    fill comes from the line-stretch event under the time law, the deploying segment is drawn at
+    its full length (the paid-out length is not recorded).
+    """
+    chutes = [s.parachute for s in systems]
+    stretch = {e.jumper: (e.time, e.speed) for e in events if e.phase == Phase.INFLATING}
+    opened = np.full(phase.shape, np.nan)
+    for k, c in enumerate(chutes):
+        inflating, descending = phase[:, k] == Phase.INFLATING, phase[:, k] == Phase.DESCENDING
+        if k in stretch and c.inflation_law == "time":
+            t2, v_s = stretch[k]
+            opened[inflating, k] = opened_by_time_law(ticks[inflating] - t2, v_s, k1=c.k1, s1=c.initial_fill_distance,
+                                                      beta=c.beta, ca0=c.drag_area)
+        else:
+            opened[inflating, k] = 1.0
+        opened[descending, k] = 1.0
+    deployed = np.array([c.deployed_length for c in chutes])
+    segment, disc_at, radius = trailing_parts(
+        opened=opened, paid_out=np.where(phase == Phase.DEPLOYING, deployed, 0.0),
+        lines=np.array([c.system_length for c in chutes]), deployed=deployed,
+        projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]))
+    return pos, direction, segment, disc_at, radius
 
 
 def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:

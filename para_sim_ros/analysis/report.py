@@ -114,14 +114,18 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
     """analysis.md: pairs against Eq. 6 and the monitor's warnings against the offline breaches."""
     lines = [f"# Analysis of {source}", "", f"{result['ticks']} recorded ticks; topics: "
              + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
-             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | min m | at s |",
-             "|---|---|---|---|---|---|---|---|"]
+             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | min m | at s | clearance m |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for p in result["pairs"]:
         crit = "-" if p["critical_distance"] is None else f"{p['critical_distance']:.2f}"
         ct = "-" if p["critical_time"] is None else f"{p['critical_time']:.3f}"
+        clear = "-" if p.get("clearance") is None else f"{p['clearance']:.2f}"
         lines.append(f"| {p['leader']} | {p['follower']} | {ct} | {crit} | {p['safety_distance']:.2f} | "
-                     f"{'yes' if p['safe'] else '**no**'} | {p['min_distance']:.2f} | {p['min_distance_time']:.2f} |")
-    lines += ["", "## Monitor warnings vs offline breaches (all pairs)", "",
+                     f"{'yes' if p['safe'] else '**no**'} | {p['min_distance']:.2f} | {p['min_distance_time']:.2f} "
+                     f"| {clear} |")
+    lines += ["", "Clearance: the nearest parts (jumper, lines, canopy disc) over the recording, the "
+              "deploying segment drawn at its full length (the paid-out length is not recorded), the fill "
+              "from the line-stretch event.", "", "## Monitor warnings vs offline breaches (all pairs)", "",
               "| pair | offline ticks | monitor ticks | first s | last s | agree |", "|---|---|---|---|---|---|"]
     for w in result["warnings"]:
         lines.append(f"| {w['leader']}-{w['follower']} | {w['offline_ticks']} | {w['monitor_ticks']} | "

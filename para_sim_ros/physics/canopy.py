@@ -82,3 +82,14 @@ def trailing_parts(*, opened: np.ndarray, paid_out: np.ndarray, lines: np.ndarra
     k = np.where(flying, opened, 0.0)
     segment = np.where(flying, lines + (deployed - lines) * (1.0 - k), paid_out)
     return segment, np.where(flying, lines, 0.0), projected_radius * k
+
+
+def opened_by_time_law(elapsed: np.ndarray, v_s: np.ndarray, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray,
+                       ca0: np.ndarray) -> np.ndarray:
+    """sqrt((CA)s/(CA)0) of a canopy `elapsed` s after line stretch at v_s m/s under the time law.
+
+    Eq. 5 at S = v_s·elapsed (inflation_law "time"); what a monitor or a playback recovers from
+    the line-stretch event alone.
+    """
+    ca = filling_drag_area(v_s * np.maximum(elapsed, 0.0), k1=k1, s1=s1, beta=beta)
+    return np.sqrt(np.clip(ca / ca0, 0.0, 1.0))

@@ -53,6 +53,7 @@ class Trajectory:
     phase: np.ndarray
     canopy_drag_area: np.ndarray
     events: tuple[Event, ...]
+    parts: tuple[np.ndarray, ...] | None = None  # per sample, Engine.parts()'s arrays (playback: rebuilt)
 
     def position_at(self, j: int, t: float) -> np.ndarray:
         """Jumper j's position (3,), m, at time t (s): cubic Hermite between samples."""

@@ -18,6 +18,11 @@ def track_axes(heading_deg: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return along, np.array([-along[1], along[0]])
 
 
+def x_axis(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
+    """The unit x axis of the rotation quaternion (x, y, z, w): a pose's flight-path direction."""
+    return 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)
+
+
 @dataclass(frozen=True, kw_only=True)
 class System:
     """One parachute system of a stick.

@@ -11,6 +11,8 @@ from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TwistStamped
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker
 
+from para_sim_ros.physics.systems import x_axis
+
 FRAME = "map"
 
 
@@ -49,8 +51,7 @@ def path_orientation(direction: Sequence[float], yaw: float = 0.0) -> Quaternion
 
 def direction_of(q: Quaternion) -> tuple[float, float, float]:
     """The unit x axis of an orientation: the flight-path direction a pose carries (path_orientation's inverse)."""
-    x, y, z, w = q.x, q.y, q.z, q.w
-    return 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)
+    return x_axis(q.x, q.y, q.z, q.w)
 
 
 def pose(position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> Pose:

@@ -18,7 +18,7 @@ from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.clearance import Parts
 from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.canopy import filling_drag_area, trailing_parts
+from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
@@ -283,9 +283,8 @@ class Monitor(Node):
             return float("nan")
         if c.inflation_law != "time" or tr.stretch is None:
             return 1.0  # the fill is not known from poses: the largest disc
-        s_eq = tr.stretch[1] * max(self.evaluated - tr.stretch[0], 0.0)
-        ca = float(filling_drag_area(s_eq, k1=c.k1, s1=c.initial_fill_distance, beta=c.beta))
-        return float(np.sqrt(np.clip(ca / c.drag_area, 0.0, 1.0)))
+        return float(opened_by_time_law(self.evaluated - tr.stretch[0], tr.stretch[1], k1=c.k1,
+                                        s1=c.initial_fill_distance, beta=c.beta, ca0=c.drag_area))
 
     def _near_parts(self, geo: Parts, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pairs (i < j) whose parts may be within the clearance threshold: (i, j, clearance m)."""

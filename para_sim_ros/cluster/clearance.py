@@ -52,7 +52,8 @@ def parts(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, d
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...i,...i->...", a, b)
+    """A · b over the last axis."""
+    return (a * b).sum(axis=-1)
 
 
 def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -84,15 +85,23 @@ def point_disc(p: np.ndarray, c: np.ndarray, n: np.ndarray, r: np.ndarray) -> np
     return np.sqrt(h * h + out * out)
 
 
+_ANGLES = np.linspace(0.0, 2.0 * np.pi, RIM_EDGES + 1)
+_COS, _SIN = np.cos(_ANGLES)[:, None], np.sin(_ANGLES)[:, None]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A × b over the last axis (numpy's cross is slow on small arrays)."""
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
 def _rim(c: np.ndarray, n: np.ndarray, r: np.ndarray) -> np.ndarray:
     """(…, RIM_EDGES + 1, 3) polygon vertices of the discs' rims (closed)."""
     helper = np.where(np.abs(n[..., 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
-    u = np.cross(n, helper)
-    u /= np.maximum(np.linalg.norm(u, axis=-1, keepdims=True), _EPS)
-    w = np.cross(n, u)
-    ang = np.linspace(0.0, 2.0 * np.pi, RIM_EDGES + 1)
-    return (c[..., None, :] + r[..., None, None] * (np.cos(ang)[:, None] * u[..., None, :]
-                                                    + np.sin(ang)[:, None] * w[..., None, :]))
+    u = _cross(n, helper)
+    u /= np.maximum(np.sqrt(_dot(u, u))[..., None], _EPS)
+    w = _cross(n, u)
+    return c[..., None, :] + r[..., None, None] * (_COS * u[..., None, :] + _SIN * w[..., None, :])
 
 
 def segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: np.ndarray) -> np.ndarray:

@@ -275,3 +275,14 @@ def test_the_shipped_config_is_a_params_file_the_nodes_take(ros_context, config_
         node.destroy_node()
     d = load(path)
     assert d.spreads["exit_time"].size == 0.05 and d.turbulence == "light"
+
+
+def test_a_wind_ensemble_gives_each_run_one_member():
+    from para_sim_ros.cluster.dispersion import draw
+    from para_sim_ros.physics.wind import at
+
+    sc = Scenario.from_values({"stick.masses": [90.0, 90.0], "aircraft.altitude": 300.0})
+    d = parse({"wind_ensemble": [{"profile": "constant", "speed": 4.0, "direction": 270.0},
+                                 {"profile": "constant", "speed": 8.0, "direction": 0.0}]})
+    winds = {tuple(np.round(at(draw(sc, d, seed=5, index=i).wind, 100.0), 9)) for i in range(40)}
+    assert winds == {(4.0, 0.0), (0.0, -8.0)}  # from the west: east-going; from the north: south-going

@@ -210,6 +210,18 @@ class Schedule:
         return self.exit_times[-1]
 
 
+def check_inputs(masses: Sequence[float], *, margin: float, min_interval: float) -> None:
+    """The planners' common inputs, refused before any work (PlanError names the flag)."""
+    if not masses:
+        raise PlanError("--masses", "give at least one mass, kg")
+    if not (margin > 0 and math.isfinite(margin)):
+        raise PlanError("--margin", f"{margin:g} must be a finite number > 0 (a multiple of the Eq. 6 distance)")
+    if not (0 <= min_interval <= MAX_GAP):
+        raise PlanError("--min-interval", f"{min_interval:g} must be in [0, {MAX_GAP:g}] s")
+    if len(masses) > MAX_EXACT:
+        raise PlanError("--masses", f"{len(masses)} systems: the exact ordering search takes at most {MAX_EXACT}")
+
+
 def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_interval: float,
          objective: str = "critical", min_clearance: float = 2.0) -> tuple[Schedule, list[Schedule]]:
     """The planned schedule and the baselines it is compared with (fixed 0.4 s, heavy last, best fixed).
@@ -221,14 +233,7 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_inte
         raise PlanError("--objective", f"must be critical or clearance, got {objective!r:.20}")
     if objective == "clearance" and not 0.0 <= min_clearance <= 100.0:
         raise PlanError("--min-clearance", f"{min_clearance:g} must be in [0, 100] m")
-    if not masses:
-        raise PlanError("--masses", "give at least one mass, kg")
-    if not (margin > 0 and math.isfinite(margin)):
-        raise PlanError("--margin", f"{margin:g} must be a finite number > 0 (a multiple of the Eq. 6 distance)")
-    if not (0 <= min_interval <= MAX_GAP):
-        raise PlanError("--min-interval", f"{min_interval:g} must be in [0, {MAX_GAP:g}] s")
-    if len(masses) > MAX_EXACT:
-        raise PlanError("--masses", f"{len(masses)} systems: the exact ordering search takes at most {MAX_EXACT}")
+    check_inputs(masses, margin=margin, min_interval=min_interval)
     flights = fly_distinct(scenario, masses)
     idx = {m: k for k, m in enumerate(flights.masses)}
     labels = [idx[float(m)] for m in masses]

@@ -26,7 +26,7 @@ import numpy as np
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.montecarlo import Z95, wilson
 from para_sim_ros.cluster.pairs import safety_distance_eq6
-from para_sim_ros.cluster.planner import GAP_RESOLUTION, MAX_EXACT, MAX_GAP, PlanError, Schedule, best_order
+from para_sim_ros.cluster.planner import GAP_RESOLUTION, MAX_GAP, PlanError, Schedule, best_order, check_inputs
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.dynamics import INFLATING, LANDED
 from para_sim_ros.physics.interpolation import hermite
@@ -170,12 +170,7 @@ def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersio
         raise PlanError("--probability", f"expected a probability in (0, 1), got {probability:g}")
     if not 1 <= runs <= 100_000:
         raise PlanError("--runs", f"expected a whole number in [1, 100000], got {runs}")
-    if not (margin > 0 and math.isfinite(margin)):
-        raise PlanError("--margin", f"{margin:g} must be a finite number > 0 (a multiple of the Eq. 6 distance)")
-    if not (0 <= min_interval <= MAX_GAP):
-        raise PlanError("--min-interval", f"{min_interval:g} must be in [0, {MAX_GAP:g}] s")
-    if len(masses) > MAX_EXACT:
-        raise PlanError("--masses", f"{len(masses)} systems: the exact ordering search takes at most {MAX_EXACT}")
+    check_inputs(masses, margin=margin, min_interval=min_interval)
     breaches_allowed(runs, probability)  # enough runs to show the target at all
     distinct = tuple(sorted(set(float(m) for m in masses)))
     need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)

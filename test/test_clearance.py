@@ -31,14 +31,14 @@ def test_points_and_segments():
 
 
 def test_points_and_discs():
-    c, n, r = np.zeros(3), Z, np.array(2.0)
+    c, n, r = np.zeros(3), Z, 2.0
     assert point_disc(np.array([0.5, 0.5, 3.0]), c, n, r) == pytest.approx(3.0)  # above the face
     assert point_disc(np.array([5.0, 0.0, 0.0]), c, n, r) == pytest.approx(3.0)  # in the plane, outside
     assert point_disc(np.array([5.0, 0.0, 4.0]), c, n, r) == pytest.approx(5.0)  # to the rim: hypot(3, 4)
 
 
 def test_segments_and_discs():
-    c, n, r = np.zeros(3), Z, np.array(2.0)
+    c, n, r = np.zeros(3), Z, 2.0
     assert segment_disc(np.array([0.5, 0.0, -1.0]), np.array([0.5, 0.0, 1.0]), c, n, r) == 0.0  # pierces
     assert segment_disc(np.array([-5.0, 0.0, 1.5]), np.array([5.0, 0.0, 1.5]), c, n, r) == pytest.approx(1.5)
     # passing beside the rim in the plane, 1 m outside it (the polygon may add up to RIM·r)
@@ -48,12 +48,12 @@ def test_segments_and_discs():
 
 def test_discs():
     # coplanar, centres 10 m apart, radii 2 and 3: 5 m between the rims
-    d = disc_disc(np.zeros(3), Z, np.array(2.0), 10 * X, Z, np.array(3.0))
+    d = disc_disc(np.zeros(3), Z, 2.0, 10 * X, Z, 3.0)
     assert 5.0 <= d <= 5.0 + RIM * 5.0
     # stacked on one axis, 4 m apart: the faces
-    assert disc_disc(np.zeros(3), Z, np.array(2.0), 4 * Z, Z, np.array(3.0)) == pytest.approx(4.0)
+    assert disc_disc(np.zeros(3), Z, 2.0, 4 * Z, Z, 3.0) == pytest.approx(4.0)
     # a small disc through a large one: they cut
-    assert disc_disc(np.zeros(3), Z, np.array(5.0), np.zeros(3), X, np.array(1.0)) == 0.0
+    assert disc_disc(np.zeros(3), Z, 5.0, np.zeros(3), X, 1.0) == 0.0
 
 
 def test_two_hand_placed_systems():

@@ -6,23 +6,28 @@ its air-relative path, and, once the canopy opens, the canopy as a disc of its p
 diameter normal to the path at the lines' end. The clearance is the smallest distance between
 any part of one and any part of the other: 0 is contact. The disc's rim is a regular polygon of
 RIM_EDGES edges, so a rim distance is within r·(1 − cos(π/RIM_EDGES)) (0.8 % of r) of the circle's.
-All functions are vectorised over leading axes.
+
+The geometry is plain scalar code on 3-vectors, compiled by numba (one source; the pair
+analysis calls it every sample for the pairs that could be near).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 #: Edges of the polygon standing for a canopy's rim.
 RIM_EDGES = 16
 _EPS = 1e-12
+_jit = numba.njit(cache=True)
 
 
 @dataclass(frozen=True)
 class Parts:
-    """One system's parts, arrays over leading axes (…, 3) and (…,): m.
+    """Systems' parts, arrays (n, 3) and (n,), m.
 
     jumper: the jumper; tail: the far end of the line/bag segment; centre, normal, radius: the
     canopy disc (radius 0 before it opens).
@@ -41,103 +46,136 @@ class Parts:
 
 def parts(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
           radius: np.ndarray) -> Parts:
-    """Parts of systems at position (…, 3) m flying along unit direction (…, 3).
+    """Parts of systems at position (n, 3) m flying along direction (n, 3).
 
     segment: the line/bag segment's length behind the jumper, m; disc_at: the canopy disc's
     distance behind the jumper, m; radius: its projected radius, m.
     """
     e = direction / np.maximum(np.linalg.norm(direction, axis=-1, keepdims=True), _EPS)
-    return Parts(position, position - segment[..., None] * e, position - disc_at[..., None] * e, e,
-                 np.asarray(radius, dtype=float))
+    return Parts(np.asarray(position, dtype=float), position - segment[..., None] * e,
+                 position - disc_at[..., None] * e, e, np.asarray(radius, dtype=float))
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A · b over the last axis."""
-    return (a * b).sum(axis=-1)
+@_jit
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance, m, from points p to segments [a, b]."""
-    ab = b - a
-    t = np.clip(_dot(p - a, ab) / np.maximum(_dot(ab, ab), _EPS), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[..., None] * ab), axis=-1)
+@_jit
+def point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance, m, from point p to segment [a, b]."""
+    abx, aby, abz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    apx, apy, apz = p[0] - a[0], p[1] - a[1], p[2] - a[2]
+    t = min(max((apx * abx + apy * aby + apz * abz) / max(abx * abx + aby * aby + abz * abz, _EPS), 0.0), 1.0)
+    dx, dy, dz = apx - t * abx, apy - t * aby, apz - t * abz
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+@_jit
+def segment_segment(a0: np.ndarray, a1: np.ndarray, b0: np.ndarray, b1: np.ndarray) -> float:
     """Distance, m, between segments [a0, a1] and [b0, b1] (clamped closest points; parallel safe)."""
-    u, v, w = a1 - a0, b1 - b0, a0 - b0
-    a, b, c, d, e = _dot(u, u), _dot(u, v), _dot(v, v), _dot(u, w), _dot(v, w)
+    ux, uy, uz = a1[0] - a0[0], a1[1] - a0[1], a1[2] - a0[2]
+    vx, vy, vz = b1[0] - b0[0], b1[1] - b0[1], b1[2] - b0[2]
+    wx, wy, wz = a0[0] - b0[0], a0[1] - b0[1], a0[2] - b0[2]
+    a = ux * ux + uy * uy + uz * uz
+    b = ux * vx + uy * vy + uz * vz
+    c = vx * vx + vy * vy + vz * vz
+    d = ux * wx + uy * wy + uz * wz
+    e = vx * wx + vy * wy + vz * wz
     den = a * c - b * b
-    s = np.where(den > _EPS * np.maximum(a * c, _EPS), (b * e - c * d) / np.where(den > 0, den, 1.0), 0.0)
-    s = np.clip(s, 0.0, 1.0)
-    t = np.clip((b * s + e) / np.maximum(c, _EPS), 0.0, 1.0)
-    s = np.clip((b * t - d) / np.maximum(a, _EPS), 0.0, 1.0)  # re-clamp s for the clamped t
-    return np.linalg.norm(w + s[..., None] * u - t[..., None] * v, axis=-1)
+    s = (b * e - c * d) / den if den > _EPS * max(a * c, _EPS) else 0.0
+    s = min(max(s, 0.0), 1.0)
+    t = min(max((b * s + e) / max(c, _EPS), 0.0), 1.0)
+    s = min(max((b * t - d) / max(a, _EPS), 0.0), 1.0)  # re-clamp s for the clamped t
+    rx, ry, rz = wx + s * ux - t * vx, wy + s * uy - t * vy, wz + s * uz - t * vz
+    return math.sqrt(rx * rx + ry * ry + rz * rz)
 
 
-def point_disc(p: np.ndarray, c: np.ndarray, n: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Distance, m, from points p to discs (centre c, unit normal n, radius r)."""
-    d = p - c
-    h = _dot(d, n)
-    radial = d - h[..., None] * n
-    rho = np.linalg.norm(radial, axis=-1)
-    out = np.maximum(rho - r, 0.0)
-    return np.sqrt(h * h + out * out)
+@_jit
+def point_disc(p: np.ndarray, c: np.ndarray, n: np.ndarray, r: float) -> float:
+    """Distance, m, from point p to the disc (centre c, unit normal n, radius r)."""
+    dx, dy, dz = p[0] - c[0], p[1] - c[1], p[2] - c[2]
+    h = dx * n[0] + dy * n[1] + dz * n[2]
+    rx, ry, rz = dx - h * n[0], dy - h * n[1], dz - h * n[2]
+    out = max(math.sqrt(rx * rx + ry * ry + rz * rz) - r, 0.0)
+    return math.sqrt(h * h + out * out)
 
 
-_ANGLES = np.linspace(0.0, 2.0 * np.pi, RIM_EDGES + 1)
-_COS, _SIN = np.cos(_ANGLES)[:, None], np.sin(_ANGLES)[:, None]
+@_jit
+def _rim(c: np.ndarray, n: np.ndarray, r: float) -> np.ndarray:
+    """(RIM_EDGES + 1, 3) vertices of a disc's rim, closed."""
+    helper = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    u = np.cross(n, helper)
+    u /= max(math.sqrt(_dot(u, u)), _EPS)
+    w = np.cross(n, u)
+    out = np.empty((RIM_EDGES + 1, 3))
+    for k in range(RIM_EDGES + 1):
+        ang = 2.0 * math.pi * k / RIM_EDGES
+        out[k] = c + r * (math.cos(ang) * u + math.sin(ang) * w)
+    return out
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A × b over the last axis (numpy's cross is slow on small arrays)."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+@_jit
+def _segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: float, rim: np.ndarray) -> float:
+    """segment_disc with the disc's rim polygon given (computed once per disc)."""
+    h0 = (a0[0] - c[0]) * n[0] + (a0[1] - c[1]) * n[1] + (a0[2] - c[2]) * n[2]
+    h1 = (a1[0] - c[0]) * n[0] + (a1[1] - c[1]) * n[1] + (a1[2] - c[2]) * n[2]
+    if h0 * h1 <= 0.0:
+        t = min(max(h0 / (h0 - h1) if abs(h0 - h1) > _EPS else 0.0, 0.0), 1.0)
+        hx = a0[0] + t * (a1[0] - a0[0]) - c[0]
+        hy = a0[1] + t * (a1[1] - a0[1]) - c[1]
+        hz = a0[2] + t * (a1[2] - a0[2]) - c[2]
+        if math.sqrt(hx * hx + hy * hy + hz * hz) <= r:
+            return 0.0
+    best = min(point_disc(a0, c, n, r), point_disc(a1, c, n, r))
+    if r > 0.0:
+        for k in range(RIM_EDGES):
+            best = min(best, segment_segment(a0, a1, rim[k], rim[k + 1]))
+    return best
 
 
-def _rim(c: np.ndarray, n: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """(…, RIM_EDGES + 1, 3) polygon vertices of the discs' rims (closed)."""
-    helper = np.where(np.abs(n[..., 2:3]) < 0.9, np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]))
-    u = _cross(n, helper)
-    u /= np.maximum(np.sqrt(_dot(u, u))[..., None], _EPS)
-    w = _cross(n, u)
-    return c[..., None, :] + r[..., None, None] * (_COS * u[..., None, :] + _SIN * w[..., None, :])
+@_jit
+def segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: float) -> float:
+    """Distance, m, between segment [a0, a1] and a disc: 0 if the segment pierces it."""
+    return _segment_disc(a0, a1, c, n, r, _rim(c, n, r))
 
 
-def segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """Distance, m, between segments [a0, a1] and discs: 0 if the segment pierces the disc."""
-    h0, h1 = _dot(a0 - c, n), _dot(a1 - c, n)
-    crossing = (h0 * h1) <= 0.0
-    t = np.where(np.abs(h0 - h1) > _EPS, h0 / np.where(np.abs(h0 - h1) > _EPS, h0 - h1, 1.0), 0.0)
-    hit = a0 + np.clip(t, 0.0, 1.0)[..., None] * (a1 - a0)
-    pierces = crossing & (np.linalg.norm(hit - c, axis=-1) <= r)
-    ends = np.minimum(point_disc(a0, c, n, r), point_disc(a1, c, n, r))
-    rim = _rim(c, n, r)
-    edges = segment_segment(a0[..., None, :], a1[..., None, :], rim[..., :-1, :], rim[..., 1:, :]).min(axis=-1)
-    return np.where(pierces, 0.0, np.minimum(ends, edges))
-
-
-def disc_disc(c1: np.ndarray, n1: np.ndarray, r1: np.ndarray, c2: np.ndarray, n2: np.ndarray,
-              r2: np.ndarray) -> np.ndarray:
+@_jit
+def disc_disc(c1: np.ndarray, n1: np.ndarray, r1: float, c2: np.ndarray, n2: np.ndarray, r2: float) -> float:
     """Distance, m, between two discs: the nearer of either rim to the other disc (0 if they cut)."""
+    best = np.inf
     rim1, rim2 = _rim(c1, n1, r1), _rim(c2, n2, r2)
-    e12 = segment_disc(rim1[..., :-1, :], rim1[..., 1:, :], c2[..., None, :], n2[..., None, :], r2[..., None])
-    e21 = segment_disc(rim2[..., :-1, :], rim2[..., 1:, :], c1[..., None, :], n1[..., None, :], r1[..., None])
-    return np.minimum(e12.min(axis=-1), e21.min(axis=-1))
+    for k in range(RIM_EDGES):
+        best = min(best, _segment_disc(rim1[k], rim1[k + 1], c2, n2, r2, rim2),
+                   _segment_disc(rim2[k], rim2[k + 1], c1, n1, r1, rim1))
+        if best == 0.0:
+            break
+    return best
+
+
+@_jit
+def _clearances(ja: np.ndarray, ta: np.ndarray, ca: np.ndarray, na: np.ndarray, ra: np.ndarray, jb: np.ndarray,
+                tb: np.ndarray, cb: np.ndarray, nb: np.ndarray, rb: np.ndarray) -> np.ndarray:
+    out = np.empty(ja.shape[0])
+    for i in range(ja.shape[0]):
+        d = segment_segment(ja[i], ta[i], jb[i], tb[i])  # covers the two jumpers too
+        if rb[i] > 0.0:
+            d = min(d, segment_disc(ja[i], ta[i], cb[i], nb[i], rb[i]))
+        if ra[i] > 0.0:
+            d = min(d, segment_disc(jb[i], tb[i], ca[i], na[i], ra[i]))
+        if ra[i] > 0.0 and rb[i] > 0.0 and d > 0.0:
+            d = min(d, disc_disc(ca[i], na[i], ra[i], cb[i], nb[i], rb[i]))
+        out[i] = d
+    return out
 
 
 def clearance(a: Parts, b: Parts) -> np.ndarray:
-    """Nearest distance, m, between the parts of systems a and b (paired along the leading axes)."""
-    d = np.minimum(segment_segment(a.jumper, a.tail, b.jumper, b.tail),  # covers the two jumpers too
-                   np.minimum(segment_disc(a.jumper, a.tail, b.centre, b.normal, b.radius),
-                              segment_disc(b.jumper, b.tail, a.centre, a.normal, a.radius)))
-    both = (a.radius > 0.0) & (b.radius > 0.0)
-    if np.any(both):
-        dd = disc_disc(a.centre[both], a.normal[both], a.radius[both], b.centre[both], b.normal[both],
-                       b.radius[both])
-        d = d.copy()
-        d[both] = np.minimum(d[both], dd)
-    return d
+    """(n,) nearest distance, m, between the parts of systems a[i] and b[i]."""
+    def arr(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(np.atleast_1d(x), dtype=float)
+
+    return _clearances(*(arr(x) for x in (a.jumper, a.tail, a.centre, a.normal, a.radius, b.jumper, b.tail, b.centre,
+                                          b.normal, b.radius)))
 
 
 def reach(segment: np.ndarray, radius: np.ndarray) -> np.ndarray:

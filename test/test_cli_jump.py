@@ -9,7 +9,7 @@ JUMPER_KEYS = {"id", "mass", "exit_time", "line_stretch_time", "line_stretch_spe
                "full_inflation_speed", "peak_snatch_force", "peak_opening_force", "landing_time",
                "landing_speed", "landing_x", "landing_y"}
 PAIR_KEYS = {"leader", "follower", "critical_time", "critical_distance", "safety_distance", "safe",
-             "min_distance", "min_distance_time"}
+             "min_distance", "min_distance_time", "clearance", "clearance_time", "critical_clearance"}  # DESIGN §8
 
 
 def test_jump_json_has_the_design_fields(config_dir):

@@ -155,27 +155,44 @@ def disc_disc(c1: np.ndarray, n1: np.ndarray, r1: float, c2: np.ndarray, n2: np.
 
 @_jit
 def _clearances(ja: np.ndarray, ta: np.ndarray, ca: np.ndarray, na: np.ndarray, ra: np.ndarray, jb: np.ndarray,
-                tb: np.ndarray, cb: np.ndarray, nb: np.ndarray, rb: np.ndarray) -> np.ndarray:
+                tb: np.ndarray, cb: np.ndarray, nb: np.ndarray, rb: np.ndarray, bound: np.ndarray) -> np.ndarray:
+    """Clearance of each pair; where it cannot be below bound[i] a value ≥ bound[i] (a lower bound) instead.
+
+    Every disc lies within its radius of its system's segment, and a disc within its radius
+    of its centre, so the costly rim work is skipped whenever these bounds already exceed
+    the best distance known.
+    """
     out = np.empty(ja.shape[0])
     for i in range(ja.shape[0]):
         d = segment_segment(ja[i], ta[i], jb[i], tb[i])  # covers the two jumpers too
-        if rb[i] > 0.0:
+        if d - ra[i] - rb[i] >= min(bound[i], d):
+            out[i] = d - ra[i] - rb[i] if d - ra[i] - rb[i] >= bound[i] else d
+            continue
+        if rb[i] > 0.0 and point_segment(cb[i], ja[i], ta[i]) - rb[i] < d:
             d = min(d, segment_disc(ja[i], ta[i], cb[i], nb[i], rb[i]))
-        if ra[i] > 0.0:
+        if ra[i] > 0.0 and point_segment(ca[i], jb[i], tb[i]) - ra[i] < d:
             d = min(d, segment_disc(jb[i], tb[i], ca[i], na[i], ra[i]))
         if ra[i] > 0.0 and rb[i] > 0.0 and d > 0.0:
-            d = min(d, disc_disc(ca[i], na[i], ra[i], cb[i], nb[i], rb[i]))
+            cx, cy, cz = ca[i, 0] - cb[i, 0], ca[i, 1] - cb[i, 1], ca[i, 2] - cb[i, 2]
+            if math.sqrt(cx * cx + cy * cy + cz * cz) - ra[i] - rb[i] < d:
+                d = min(d, disc_disc(ca[i], na[i], ra[i], cb[i], nb[i], rb[i]))
         out[i] = d
     return out
 
 
-def clearance(a: Parts, b: Parts) -> np.ndarray:
-    """(n,) nearest distance, m, between the parts of systems a[i] and b[i]."""
+def clearance(a: Parts, b: Parts, *, bound: np.ndarray | None = None) -> np.ndarray:
+    """(n,) nearest distance, m, between the parts of systems a[i] and b[i].
+
+    bound: the best distances already known (n,); where the clearance cannot be below one,
+    a value at or above it is returned (the streaming pair analysis keeps minima).
+    """
     def arr(x: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(np.atleast_1d(x), dtype=float)
 
+    n = np.atleast_1d(a.radius).shape[0]
+    lim = np.full(n, np.inf) if bound is None else arr(bound)
     return _clearances(*(arr(x) for x in (a.jumper, a.tail, a.centre, a.normal, a.radius, b.jumper, b.tail, b.centre,
-                                          b.normal, b.radius)))
+                                          b.normal, b.radius)), lim)
 
 
 def reach(segment: np.ndarray, radius: np.ndarray) -> np.ndarray:

@@ -222,7 +222,7 @@ class _RunPairs:
         geo = clearance.parts(position=P, direction=direction, segment=segment, disc_at=disc_at, radius=radius)
         lead = Parts(*(g[q, c] for g in (geo.jumper, geo.tail, geo.centre, geo.normal, geo.radius)))
         fol = Parts(*(g[q, c + 1] for g in (geo.jumper, geo.tail, geo.centre, geo.normal, geo.radius)))
-        self.cl[rs[q], c] = np.minimum(self.cl[rs[q], c], clearance.clearance(lead, fol))
+        self.cl[rs[q], c] = np.minimum(self.cl[rs[q], c], clearance.clearance(lead, fol, bound=self.cl[rs[q], c]))
 
     def results(self) -> tuple[np.ndarray, ...]:
         """(crit, crit_time, dmin, breach, any_breach, closest) per run."""

@@ -277,7 +277,7 @@ class PairTracker:
             return
         geo = clearance.parts(position=s.parts[0], direction=s.parts[1], segment=segment, disc_at=s.parts[3],
                               radius=radius)
-        c = clearance.clearance(geo.take(self.rep[cols, 0]), geo.take(self.rep[cols, 1]))
+        c = clearance.clearance(geo.take(self.rep[cols, 0]), geo.take(self.rep[cols, 1]), bound=self.cl[cols])
         better = c < self.cl[cols]
         self.cl[cols[better]], self.cl_t[cols[better]] = c[better], s.t
 

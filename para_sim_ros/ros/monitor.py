@@ -21,7 +21,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE
+from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE, stick_qos
 from para_sim_ros.ros.spin import counts_line, spin
 
 POSE_TOPIC = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
@@ -95,7 +95,8 @@ class Monitor(Node):
     def _track(self, jid: str, rank: int, parachute: Parachute) -> None:
         """Start following a jumper's pose and phase topics."""
         self.tracks[jid] = Track(rank=rank, parachute=parachute)
-        self.create_subscription(PoseStamped, f"/airdrop/{jid}/pose", lambda m, j=jid: self._pose(j, m), RELIABLE)
+        self.create_subscription(PoseStamped, f"/airdrop/{jid}/pose", lambda m, j=jid: self._pose(j, m),
+                                 stick_qos(len(self.scenario.masses)))
         self.create_subscription(String, f"/airdrop/{jid}/phase", lambda m, j=jid: self._phase(j, m), LATCHED)
 
     def _discover(self) -> None:

@@ -27,6 +27,16 @@ from para_sim_ros.ros.spin import counts_line, spin
 #: Reliable, keep last 100: DESIGN §5 says depth 10, but a Python recorder or monitor on a loaded
 #: 2-core machine can lag more than 10 ticks at 10× real time, and keep-last then drops samples.
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+#: Samples kept per stick topic, spread over the stick's topics (a writer's history is what a
+#: stalled reader can still get: a loaded machine's Python monitor lagged more than 100 ticks
+#: and lost ticks). 1,000 per topic (20 s at 50 Hz) for small sticks, never below 100.
+HISTORY_BUDGET = 20_000
+
+
+def stick_qos(n_jumpers: int) -> QoSProfile:
+    """Reliable keep-last QoS of the per-jumper topics: HISTORY_BUDGET samples over the stick's topics."""
+    return QoSProfile(depth=int(min(1000, max(100, HISTORY_BUDGET // max(1, n_jumpers)))),
+                      reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: The per-tick phase events: what the monitor evaluates each tick with and how it knows which
@@ -53,10 +63,11 @@ class Simulator(Node):
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.published: Counter[str] = Counter()
         self.ids = [s.id for s in build_stick(self.scenario)]
-        self.pose_pubs = [self.create_publisher(PoseStamped, f"/airdrop/{i}/pose", RELIABLE) for i in self.ids]
-        self.twist_pubs = [self.create_publisher(TwistStamped, f"/airdrop/{i}/twist", RELIABLE) for i in self.ids]
+        qos = stick_qos(len(self.ids))
+        self.pose_pubs = [self.create_publisher(PoseStamped, f"/airdrop/{i}/pose", qos) for i in self.ids]
+        self.twist_pubs = [self.create_publisher(TwistStamped, f"/airdrop/{i}/twist", qos) for i in self.ids]
         self.phase_pubs = [self.create_publisher(String, f"/airdrop/{i}/phase", LATCHED) for i in self.ids]
-        self.poses_pub = self.create_publisher(PoseArray, "/airdrop/poses", RELIABLE)
+        self.poses_pub = self.create_publisher(PoseArray, "/airdrop/poses", stick_qos(1))
         self.markers_pub = self.create_publisher(MarkerArray, "/airdrop/markers", RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, "/clock", BEST_EFFORT)
         # The scenario (for playback analysis), and each tick the phase events since the last

@@ -19,8 +19,8 @@ STICK = {"aircraft.speed": 60.0, "aircraft.altitude": 150.0, "stick.masses": [90
          "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 4.0}
 
 
-def _live(tmp_path):
-    cfg = write_params(tmp_path / "stick.yaml", **STICK)
+def _live(tmp_path, **extra):
+    cfg = write_params(tmp_path / "stick.yaml", **{**STICK, **extra})
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "para_sim_ros", "live", "--config", str(cfg), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=os.environ.copy())
@@ -49,13 +49,15 @@ def _node(proc, name: str) -> psutil.Process:
 
 
 def test_a_monitor_stalled_mid_drop_is_not_an_all_clear(tmp_path):
-    proc, out = _live(tmp_path)
+    # 200 ticks a second: a 10 s stall outlasts the 1,000 samples DDS keeps per topic for the
+    # stopped monitor, so ticks are lost (a 5 s stall at 50 Hz is now buffered and survived).
+    proc, out = _live(tmp_path, publish_rate_hz=200.0)
     _wait_for(lambda: _log_has(out, "simulator", "waiting for"), what="the simulator")
     monitor = _node(proc, "monitor")
     _wait_for(lambda: _log_has(out, "simulator", "drop started"), what="the drop")
     time.sleep(0.6)
-    monitor.suspend()  # SIGSTOP: DDS keeps at most 100 samples per topic for it
-    time.sleep(5.0)
+    monitor.suspend()  # SIGSTOP mid-breach
+    time.sleep(10.0)
     monitor.resume()
     stdout, stderr = proc.communicate(timeout=300)
     summary = (out / "summary.md").read_text()

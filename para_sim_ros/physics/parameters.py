@@ -174,7 +174,7 @@ SPECS: dict[str, Spec] = {
     "wait_timeout": Spec(10.0, "s", "simulator: start anyway after this wall time waiting for subscribers", 0.0, 3600.0),
     "exit_when_landed": Spec(False, "", "simulator: exit with status 0 once every system has landed"),
     "monitor.clearance_threshold": Spec(0.0, "m", "monitor: WARN when the nearest parts of two systems (jumper, lines, canopy disc; drawn at their largest, so never nearer than they are) come this close (0: contact)", 0.0, 1000.0),
-    "stale_after_s": Spec(1.0, "s", "monitor: skip a jumper whose last pose is this much sim time older than the newest", 0.0, 3600.0, low_open=True),
+    "stale_after_s": Spec(5.0, "s", "monitor: a tick evaluated this long (wall) after its first pose counts as late; a backlog of this much sim time is a WARN", 0.0, 3600.0, low_open=True),
     "diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the /diagnostics health summary", 0.0, 100.0, low_open=True),
     "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate (below 0.1 Hz a live view stops being one)", 0.1, 1000.0),
     "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),

@@ -236,6 +236,13 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     result.published = {**_counts(logs / "simulator.log", "published"), **_counts(logs / "monitor.log", "published")}
     result.recorded = _counts(logs / "recorder.log", "recorded")
     result.coverage = _coverage(logs / "monitor.log")
+    announced = result.published.get("/airdrop/events")
+    if result.coverage and announced is not None:
+        # Ticks the monitor never even heard of (still queued when it was stopped) are missed too.
+        unheard = announced - result.coverage["evaluated"] - result.coverage["missed"]
+        if unheard > 0:
+            result.coverage["missed"] += unheard
+            result.coverage["spans"].append(f"{unheard} tick(s) never received")
     result.offline = _recompute(recording)
     atomic_write_text(result.summary, summary_markdown(result, config))
     return result

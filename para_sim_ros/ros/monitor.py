@@ -39,6 +39,7 @@ class Track:
     latest: str | None = None   # the latest phase message
     events: list[tuple[float, str]] = field(default_factory=list)
     stretch: tuple[float, float] | None = None  # line stretch: (time s, speed m/s), for the canopy's fill
+    heard: int = -(10**12)  # the monitor's pose count at this jumper's last pose
 
     def phase_at(self, t: float, *, evented: bool = True) -> str:
         """The phase at sim time t from the exact phase events (evented: the simulator sends them).
@@ -75,6 +76,8 @@ class Monitor(Node):
         self.announced: deque[float] = deque()  # ticks the simulator announced (events) not yet accounted for
         self.missed_spans: list[list[float]] = []  # [first, last] sim s of ticks never evaluated
         self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, EVENTS)
+        self.poses_seen = 0  # poses received, all jumpers (the clock of staleness)
+        self.stale_ticks = 2 * stick_qos(len(self.scenario.masses)).depth  # beyond any DDS skew
         for rank, s in enumerate(stick):
             self._track(s.id, rank, s.parachute)
         # Subscribed so a simulator waiting for its subscribers counts this monitor on every pose topic.
@@ -154,6 +157,8 @@ class Monitor(Node):
         self.pending_since.setdefault(t, time.monotonic())
         tr = self.tracks[jid]
         tr.stamp = max(tr.stamp, t)
+        self.poses_seen += 1
+        tr.heard = self.poses_seen
         self._flush(final=False)
 
     def _flush(self, *, final: bool, closing: bool = False) -> None:
@@ -161,15 +166,22 @@ class Monitor(Node):
         if not self.pending:
             return
         newest = max(tr.stamp for tr in self.tracks.values())
-        stale = self.values["stale_after_s"]
-        fresh = [jid for jid, tr in self.tracks.items() if tr.stamp >= newest - stale]
+        # Counted in poses received, not in time: on a loaded machine (or after the monitor itself
+        # stalled) one jumper's topic can be served seconds behind the others, and a time cut-off
+        # then dropped its ticks or left it out of a tick's pairs. A jumper counts until the
+        # others have sent stale_ticks ticks' worth of poses past its last one; a tick is given
+        # up only when a missing jumper has moved past it (reliable, in order: it is lost).
+        now = time.monotonic()
+        limit = self.stale_ticks * max(1, len(self.tracks) - 1)
+        fresh = [jid for jid, tr in self.tracks.items() if self.poses_seen - tr.heard <= limit]
         for t in sorted(self.pending):
             have = self.pending[t]
-            complete = all(jid in have for jid in fresh) and self._events_in(t)
-            waited = closing or time.monotonic() - self.pending_since[t] > 0.2
+            missing = [jid for jid in fresh if jid not in have]
+            complete = not missing and self._events_in(t)
+            waited = closing or now - self.pending_since[t] > 0.2
             if complete and (t < newest or (final and waited)):
                 self._evaluate(t, {jid: have[jid] for jid in fresh})
-            elif not complete and t < newest - stale:
+            elif missing and (closing or any(self.tracks[j].stamp > t + 1e-9 for j in missing)):
                 self.stats["skipped_ticks"] += 1
             else:
                 break  # later ticks wait for this one
@@ -199,8 +211,8 @@ class Monitor(Node):
     def _evaluate(self, t: float, positions: dict[str, np.ndarray]) -> None:
         """All pairs of airborne jumpers at stamp t: WARN each breach, OK each cleared one."""
         self._account(t)
-        if self.events_through - t > self.values["stale_after_s"]:
-            self.stats["late_ticks"] += 1  # evaluated, but more than stale_after_s of sim behind the simulator
+        if time.monotonic() - self.pending_since.get(t, time.monotonic()) > self.values["stale_after_s"]:
+            self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after its first pose
         self.evaluated = t
         directions = {jid: v[3:] for jid, v in positions.items()}
         positions = {jid: v[:3] for jid, v in positions.items()}

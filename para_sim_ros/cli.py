@@ -279,7 +279,8 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses: list[float]) -> int:
     """`plan --dispersion F --probability P`: gaps from per-run pricing, checked by a Monte Carlo."""
     from para_sim_ros.cluster import dispersion as disp
-    from para_sim_ros.cluster.montecarlo import run_study, summarize
+    from para_sim_ros.cluster.mc_output import summarize
+    from para_sim_ros.cluster.montecarlo import run_study
     from para_sim_ros.cluster.pairs import safety_distance_eq6
     from para_sim_ros.cluster.planner import plan
     from para_sim_ros.cluster.risk_plan import risk_plan

@@ -12,10 +12,10 @@ import pytest
 from conftest import run_cli, write_params
 
 from para_sim_ros.cluster.dispersion import Dispersion, parse
+from para_sim_ros.cluster.mc_output import ellipse
 from para_sim_ros.cluster.montecarlo import (
     CHECK_EVERY,
     _client,
-    ellipse,
     fly_batch,
     run_study,
     widest_halfwidth,

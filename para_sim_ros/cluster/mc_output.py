@@ -1,15 +1,17 @@
-"""The files of `para-sim montecarlo`: montecarlo.json, the per-run table and the figures."""
+"""What `para-sim montecarlo` reports: montecarlo.json (statistics), the per-run table and the figures."""
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from para_sim_ros.cluster.montecarlo import Study, summarize, table
+from para_sim_ros.cluster.montecarlo import Study, widest_halfwidth, wilson
 from para_sim_ros.physics.parameters import Scenario
 
 #: Per-run table formats.
@@ -88,3 +90,75 @@ def format_summary(result: dict[str, object]) -> str:
             lines.append(f"  {j['id']} lands at E {j['mean'][0]:8.1f} N {j['mean'][1]:8.1f} m; 95 % ellipse "
                          f"{e['semi_major']:.1f} × {e['semi_minor']:.1f} m at {e['orientation_deg']:.0f} deg from east")
     return "\n".join(lines)
+
+
+def ellipse(cov: np.ndarray, p: float) -> dict[str, float]:
+    """The probability-p ellipse of a bivariate normal with covariance cov (m²): semi-axes m, orientation.
+
+    r² = −2·ln(1 − p) is the chi-square quantile with two degrees of freedom; orientation_deg is
+    the major axis, degrees counter-clockwise from east (REP 103).
+    """
+    w, v = np.linalg.eigh(cov)
+    r2 = -2.0 * math.log(1.0 - p)
+    major = v[:, 1]
+    return {"semi_major": float(math.sqrt(max(w[1], 0.0) * r2)), "semi_minor": float(math.sqrt(max(w[0], 0.0) * r2)),
+            "orientation_deg": float(math.degrees(math.atan2(major[1], major[0])) % 180.0)}
+
+
+def _quantiles(x: np.ndarray) -> dict[str, float | None]:
+    x = x[np.isfinite(x)]
+    if not x.size:
+        return {"5": None, "50": None, "95": None}
+    q = np.percentile(x, [5, 50, 95])
+    return {"5": float(q[0]), "50": float(q[1]), "95": float(q[2])}
+
+
+def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float]) -> dict[str, object]:
+    """montecarlo.json (DESIGN §8 fields) of a study."""
+    b = study.runs
+    ok = ~b.failed
+    n = int(ok.sum())
+    pairs = []
+    for c in range(len(ids) - 1):
+        k = int(b.breach[ok, c].sum())
+        kc = int((b.crit[ok, c] < safety[c]).sum())
+        pairs.append({"leader": ids[c], "follower": ids[c + 1], "safety_distance": float(safety[c]),
+                      "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),
+                      "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
+                      "critical_distance": _quantiles(b.crit[ok, c]), "min_distance": _quantiles(b.dmin[ok, c]),
+                      "clearance": _quantiles(b.clearance[ok, c]),
+                      "p_contact": float(np.mean(b.clearance[ok, c] <= 0.0)) if n else None})
+    k_any = int(b.any_breach[ok].sum())
+    landing = []
+    for j, jid in enumerate(ids):
+        xy = np.column_stack([b.landing_x[ok, j], b.landing_y[ok, j]])
+        xy = xy[np.isfinite(xy).all(axis=1)]
+        entry: dict[str, object] = {"id": jid, "runs": int(xy.shape[0])}
+        if xy.shape[0] >= 3:
+            cov = np.cov(xy.T)
+            entry.update(mean=xy.mean(axis=0).tolist(), covariance=cov.tolist(),
+                         ellipse_50=ellipse(cov, 0.5), ellipse_95=ellipse(cov, 0.95))
+        elif xy.shape[0]:
+            entry.update(mean=xy.mean(axis=0).tolist())
+        landing.append(entry)
+    return {"runs": n, "requested_runs": study.requested, "failed_runs": int(b.failed.sum()), "seed": study.seed,
+            "stopped_early": study.stopped_early, "interrupted": study.interrupted,
+            "seconds": study.seconds, "workers": study.workers,
+            "pairs": pairs, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
+            "widest_halfwidth": widest_halfwidth(b) if n else None, "landing": landing}
+
+
+def table(study: Study, *, ids: Sequence[str]) -> dict[str, np.ndarray]:
+    """The per-run table: one row per run, inputs drawn and results (columns named by jumper and pair)."""
+    b = study.runs
+    cols: dict[str, np.ndarray] = {"run": np.arange(b.start, b.start + b.size), "failed": b.failed,
+                                   "any_breach": b.any_breach, "closest_m": b.closest}
+    for c in range(len(ids) - 1):
+        tag = f"{ids[c]}_{ids[c + 1]}"
+        cols[f"crit_{tag}"], cols[f"dmin_{tag}"], cols[f"breach_{tag}"] = b.crit[:, c], b.dmin[:, c], b.breach[:, c]
+        cols[f"clearance_{tag}"] = b.clearance[:, c]
+    for j, jid in enumerate(ids):
+        cols[f"exit_{jid}"], cols[f"mass_{jid}"] = b.exit_time[:, j], b.mass[:, j]
+        cols[f"x_{jid}"], cols[f"y_{jid}"] = b.landing_x[:, j], b.landing_y[:, j]
+        cols[f"tland_{jid}"] = b.landing_time[:, j]
+    return cols

@@ -1,0 +1,129 @@
+"""`para-sim plan`: exit order and gaps, to a margin over Eq. 6, a clearance or a probability."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+from typing import Any
+
+from para_sim_ros.cli import UsageError
+from para_sim_ros.physics.parameters import ConfigError, Scenario, check_value
+
+
+def _masses(text: str) -> list[float]:
+    """--masses 90,120,70: a comma-separated list of positive kg."""
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise ConfigError("--masses", f"{text!r} is not a comma-separated list of kg") from None
+    if not values:
+        raise ConfigError("--masses", "give at least one mass, kg")
+    return values
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """`para-sim plan`: an order and gaps keeping adjacent pairs beyond margin × Eq. 6."""
+    from para_sim_ros.cluster.pairs import fly_stick
+    from para_sim_ros.cluster.planner import plan, stick_for
+
+    masses = _masses(args.masses)
+    overrides = {"stick.masses": masses, "stick.queues": args.queues, "stick.exit_width": args.exit_width}
+    if args.speed is not None:
+        overrides["aircraft.speed"] = args.speed
+    if args.altitude is not None:
+        overrides["aircraft.altitude"] = args.altitude
+    for key, value in overrides.items():
+        check_value(key, value)
+    scenario = Scenario.load(args.config, overrides)
+    if args.dispersion is not None or args.probability is not None:
+        return _plan_under_uncertainty(args, scenario, masses)
+    planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval,
+                              objective=args.objective, min_clearance=args.min_clearance)
+
+    def describe(schedule):  # noqa: ANN001, ANN202 - local
+        _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent,
+                               wind=scenario.wind)
+        pairs = [p.as_dict() for p in tracker.reports()]
+        worst = min(pairs, key=(lambda p: p["critical_clearance"]) if args.objective == "clearance"
+                    else (lambda p: p["critical_distance"] / p["safety_distance"]), default=None)
+        return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),
+                "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}
+
+    result = describe(planned)
+    result["margin"] = args.margin
+    result["objective"] = args.objective
+    if args.objective == "clearance":
+        result["min_clearance"] = args.min_clearance
+    result["baselines"] = [describe(b) for b in baselines]
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    goal = (f"clearance at line stretch >= {args.min_clearance:g} m" if args.objective == "clearance"
+            else f"margin {args.margin:g} × Eq. 6 safety distance")
+    print(f"{goal}; speed {scenario.speed:g} m/s, altitude "
+          f"{scenario.altitude:g} m, {scenario.queues} queue(s), door minimum {args.min_interval:g} s\n")
+    print(f"{'schedule':<40} {'last exit s':>11} {'worst pair':>11} {'crit m':>7} {'needed m':>8} {'clear m':>7}"
+          "  order (kg) / gaps (s)")
+    for item in [result, *result["baselines"]]:
+        w = item["worst_pair"]
+        gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
+        wp = f"{w['leader']}-{w['follower']}" if w else "-"
+        crit = f"{w['critical_distance']:7.2f}" if w else "      -"
+        need = args.min_clearance if args.objective == "clearance" else (args.margin * w["safety_distance"] if w else 0)
+        needed = f"{need:8.2f}" if w else "       -"
+        clear = f"{w['critical_clearance']:7.2f}" if w and w["critical_clearance"] is not None else "      -"
+        print(f"{item['name']:<40} {item['last_exit_time']:11.3f} {wp:>11} {crit} {needed} {clear}  "
+              f"{'-'.join(f'{m:g}' for m in item['order'])} / {gaps}")
+    return 0
+
+
+def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses: list[float]) -> int:
+    """`plan --dispersion F --probability P`: gaps from per-run pricing, checked by a Monte Carlo."""
+    from para_sim_ros.cluster import dispersion as disp
+    from para_sim_ros.cluster.mc_output import summarize
+    from para_sim_ros.cluster.montecarlo import run_study
+    from para_sim_ros.cluster.pairs import safety_distance_eq6
+    from para_sim_ros.cluster.planner import plan
+    from para_sim_ros.cluster.risk_plan import risk_plan
+
+    if args.dispersion is None or args.probability is None:
+        raise UsageError("--probability", "planning under uncertainty needs both --dispersion F and --probability P")
+    d = disp.load(args.dispersion)
+    if not 0 <= args.seed < 2**63:
+        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
+    schedule, cost = risk_plan(scenario, masses, d, probability=args.probability, margin=args.margin,
+                               min_interval=args.min_interval, runs=args.runs, seed=args.seed)
+    deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
+    need = args.margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
+
+    def check(s) -> dict[str, Any]:  # noqa: ANN001 - a Schedule
+        sc = Scenario.from_values({**scenario.values, "stick.masses": list(s.order),
+                                   "stick.exit_times": list(s.exit_times)})
+        study = run_study(sc, d, runs=args.runs, seed=args.seed + 1, batch=64, workers=args.workers)
+        ids = [f"j{k + 1:02d}" for k in range(len(s.order))]
+        mc = summarize(study, ids=ids, safety=[need] * (len(ids) - 1))
+        return {"name": s.name, "order": list(s.order), "exit_times": list(s.exit_times),
+                "last_exit_time": s.last_exit_time, "check_runs": mc["runs"], "check_seed": args.seed + 1,
+                "pairs": [{k: p[k] for k in ("leader", "follower", "p_breach", "p_breach_ci95")} for p in mc["pairs"]],
+                "p_any_breach": mc["p_any_breach"], "p_any_breach_ci95": mc["p_any_breach_ci95"]}
+
+    distinct = sorted(set(masses))
+    result = {"probability": args.probability, "margin": args.margin, "runs": args.runs, "seed": args.seed,
+              "gap_needed": {f"{a:g}->{b:g}": float(cost[i, j]) for i, a in enumerate(distinct)
+                             for j, b in enumerate(distinct)},
+              "planned": check(schedule), "deterministic": check(deterministic)}
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"target P(closer than {args.margin:g} × Eq. 6) <= {args.probability:g} per adjacent pair; priced on "
+          f"{args.runs} runs (seed {args.seed}), checked on {args.runs} new runs (seed {args.seed + 1})")
+    for key in ("planned", "deterministic"):
+        item = result[key]
+        gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
+        worst = max(item["pairs"], key=lambda p: p["p_breach"] or 0.0, default=None)
+        w = f"{worst['leader']}-{worst['follower']} P {worst['p_breach']:.4f} [{worst['p_breach_ci95'][0]:.4f}, " \
+            f"{worst['p_breach_ci95'][1]:.4f}]" if worst else "-"
+        print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
+              f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}")
+    return 0

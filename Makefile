@@ -31,7 +31,7 @@ test: $(STAMP)
 demo: $(STAMP)
 	$(INSTALL)
 	$(VENV)/bin/para-sim live --config config/two_queue_stick.yaml --out $(OUT)
-	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick.mcap --out $(OUT)/analysis
+	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick --out $(OUT)/analysis
 
 bench: $(STAMP)
 	$(INSTALL)

@@ -210,7 +210,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 
 
 def cmd_live(args: argparse.Namespace) -> int:
-    """`para-sim live`: simulator + monitor + recorder on a real ROS graph; DIR/<name>.mcap, summary.md."""
+    """`para-sim live`: simulator + monitor + recorder on a real ROS graph; the bag DIR/<name>/, summary.md."""
     from para_sim_ros.fileio import check_writable_dir
     from para_sim_ros.resources import config_dir
 
@@ -244,7 +244,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         check_file(args.recording)
     except RecordingError as exc:
         raise ConfigError("RUN.mcap", str(exc)) from None
-    out = check_writable_dir(args.out or Path(args.recording).with_suffix(""), field="--out")
+    rec = Path(args.recording)
+    default = rec.with_name(rec.name + "_analysis") if rec.is_dir() else rec.with_suffix("")  # never inside a bag
+    out = check_writable_dir(args.out or default, field="--out")
     recovery = Recovery() if args.recover else None
     try:
         pb = playback.load(args.recording, recover=args.recover, report=recovery)
@@ -345,8 +347,10 @@ def build_parser() -> argparse.ArgumentParser:
     lv.add_argument("--out", default="live_out", help="output directory (default: live_out)")
     lv.set_defaults(func=cmd_live)
     an = sub.add_parser("analyze", help="playback analysis of a recording")
-    an.add_argument("recording", metavar="RUN.mcap", help="a recording made by `para-sim live` or the recorder")
-    an.add_argument("--out", help="output directory (default: next to the recording, named after it)")
+    an.add_argument("recording", metavar="RUN.mcap", help="a recording made by `para-sim live` or the recorder: "
+                    "a rosbag2 bag directory or its .mcap")
+    an.add_argument("--out", help="output directory (default: next to the recording: <bag>_analysis, or the "
+                    ".mcap's name)")
     an.add_argument("--json", action="store_true", help="print JSON")
     an.add_argument("--recover", action="store_true", help="read the complete chunks of an unfinished file")
     an.set_defaults(func=cmd_analyze)

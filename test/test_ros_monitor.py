@@ -6,7 +6,8 @@ import rclpy
 from conftest import NodeProcess, spin_until, write_params
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 
 from para_sim_ros.cli import jump_result
 from para_sim_ros.cluster.pairs import all_pairs, pair_thresholds
@@ -14,8 +15,9 @@ from para_sim_ros.physics.parameters import Scenario
 
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 BASE = {"aircraft.speed": 60.0, "aircraft.altitude": 80.0, "stick.masses": [90.0, 120.0, 70.0], "stick.queues": 2,
-        "publish_rate_hz": 50.0, "real_time_factor": 2.0, "wait_for_subscribers": 1, "wait_timeout": 20.0,
+        "publish_rate_hz": 50.0, "real_time_factor": 2.0, "wait_for_subscribers": 2, "wait_timeout": 60.0,
         "exit_when_landed": True}
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _stamp(msg):
@@ -32,33 +34,44 @@ def _evaluated(health) -> float:
     return -1.0
 
 
-def _fly(tmp, name, interval, **extra):
-    """Run monitor + simulator on one stick; every warning array and pose-array stamp received."""
+def _fly(tmp, name, interval, *, late=False, monitor_args=(), **extra):
+    """Run monitor + simulator on one stick; every warning array and pose-array stamp received.
+
+    The monitor gets no stick parameters at all (only `monitor_args`): it configures itself from
+    the simulator's latched scenario. late: the monitor starts after the simulator is up (it
+    holds t = 0 for two subscribers: this listener and the monitor).
+    """
     cfg = write_params(tmp / f"{name}.yaml", **{**BASE, "stick.interval": interval, **extra})
     node = rclpy.create_node(f"warn_listener_{name}")
-    warnings, ticks, health = [], [], []
+    warnings, ticks, health, scenario = [], [], [], []
     node.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", warnings.append, RELIABLE)
     node.create_subscription(DiagnosticArray, "/diagnostics", health.append, RELIABLE)
     node.create_subscription(PoseArray, "/airdrop/poses", lambda m: ticks.append(_stamp(m)), RELIABLE)
-    mon = NodeProcess("monitor", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
-    # Hear the monitor before the drop begins (discovery of its publisher, then a settle).
-    assert spin_until(node, lambda: node.count_publishers("/airdrop/interaction_warnings") > 0, 60.0)
-    spin_until(node, lambda: False, 0.5)
-    # The simulator holds t = 0 until every pose topic has a subscriber: the monitor's
-    # per-jumper ones, and the monitor's and this listener's /airdrop/poses.
-    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
+    node.create_subscription(String, "/airdrop/scenario", scenario.append, LATCHED)
+    procs = []
     try:
+        if late:
+            procs.append(NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp))
+            assert spin_until(node, lambda: scenario, 60.0), procs[0].stderr()
+        mon = NodeProcess("monitor", "--ros-args", *monitor_args, log_dir=tmp)
+        procs.append(mon)
+        if not late:
+            # Hear the monitor before the drop begins (discovery of its publisher, then a settle).
+            assert spin_until(node, lambda: node.count_publishers("/airdrop/interaction_warnings") > 0, 60.0)
+            spin_until(node, lambda: False, 0.5)
+            procs.append(NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp))
+        sim = procs[0] if late else procs[1]
         assert spin_until(node, lambda: sim.proc.poll() is not None, 120.0), sim.stderr()
         # Wait for a state, not for wall time: the monitor's health reports the last tick it has
         # evaluated; on a busy machine it may lag the simulator by seconds.
         assert spin_until(node, lambda: _evaluated(health) >= max(ticks) - 1e-3, 90.0), (max(ticks), mon.stderr())
         spin_until(node, lambda: False, 0.5)
     finally:
-        sim_code = sim.stop()
-        mon_code = mon.stop()
+        codes = {p.proc.args[0].rsplit("/", 1)[-1]: p.stop() for p in procs}
     node.destroy_node()
-    assert sim_code == 0, sim.stderr()
-    assert mon_code == 0, mon.stderr()
+    assert codes == {"simulator": 0, "monitor": 0}, (codes, mon.stderr(), sim.stderr())
+    for p in procs:  # a clean SIGINT: no rosout complaint, no traceback
+        assert "rosout" not in p.stderr() and "Traceback" not in p.stderr(), p.stderr()
     return cfg, warnings, ticks, health
 
 
@@ -80,10 +93,13 @@ def _offline_breaches(cfg, ticks):
     return out
 
 
-def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context, tmp_path):
+@pytest.mark.parametrize("late", [False, True], ids=["monitor-first", "monitor-joins-late"])
+def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context, tmp_path, late):
     # A 5 m clearance threshold: the monitor also warns where the parts (jumper, lines, canopy)
-    # come within 5 m, drawn at their largest, so never later or farther than offline.
-    cfg, warnings, ticks, health = _fly(tmp_path, "unsafe", 0.4, **{"monitor.clearance_threshold": 5.0})
+    # come within 5 m, drawn at their largest, so never later or farther than offline. The
+    # monitor has no stick parameters: it reads the stick from the latched scenario.
+    cfg, warnings, ticks, health = _fly(tmp_path, "unsafe", 0.4, late=late,
+                                        monitor_args=("-p", "monitor.clearance_threshold:=5.0"))
     live, parts = {}, {}
     for arr in warnings:
         for st in arr.status:
@@ -125,7 +141,7 @@ def test_safe_stick_gets_no_warning(ros_context, tmp_path):
     assert int(values["evaluations"]) > 10 and health[-1].status[0].level == DiagnosticStatus.OK
 
 
-@pytest.mark.parametrize(("args", "name"), [(["-p", "stale_after_s:=-1.0"], "stale_after_s"),
+@pytest.mark.parametrize(("args", "name"), [(["-p", "monitor.stale_after_s:=-1.0"], "monitor.stale_after_s"),
                                             (["-p", "parachute.size:=3.0"], "parachute.size")])
 def test_monitor_bad_parameter_exits_nonzero(tmp_path, args, name):
     mon = NodeProcess("monitor", "--ros-args", *args, log_dir=tmp_path)

@@ -31,7 +31,7 @@ def files(tmp_path_factory):
     ("simulator", ["-p", "stick.masses:=[90.0, 'a']"], "bad"),
     ("simulator", ["-p", "publish_rate_hz:=1e-300"], "publish_rate_hz"),
     ("simulator", ["-p", "physics.dt:=1e-300"], "physics.dt"),
-    ("monitor", ["-p", "stale_after_s:=-1.0"], "stale_after_s"),
+    ("monitor", ["-p", "monitor.stale_after_s:=-1.0"], "monitor.stale_after_s"),
     ("recorder", ["-p", "output:=DIR"], "output"),
     ("recorder", ["-p", "output:=/proc/1/nope/x.mcap"], "output"),
     ("recorder", ["-p", "topics:=['(']"], "topics[0]"),

@@ -13,14 +13,14 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary
-from para_sim_ros.physics.parameters import MAX_CONFIG_BYTES, ConfigError, Scenario, flatten, parse_yaml
+from para_sim_ros.physics.parameters import ConfigError, Scenario, scenario_from_text
 from para_sim_ros.physics.run import Run, Trajectory
 from para_sim_ros.physics.systems import x_axis
 from para_sim_ros.recording.reader import RecordingError, Recovery, read
 
-POSE = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
-TWIST = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/twist$")
-PHASE = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/phase$")
+#: A drop's topic under its namespace: <ns>/airdrop/<rest> (`-r __ns:=/team2` puts it under /team2).
+TOPIC = re.compile(r"^(?P<ns>(?:/[^/]+)*?)/airdrop/(?P<rest>.+)$")
+PER_JUMPER = re.compile(r"^(?P<id>[A-Za-z0-9_]+)/(?P<kind>pose|twist|phase)$")
 PHASES = {p.label: p for p in Phase}
 
 
@@ -40,11 +40,11 @@ class Playback:
     ticks: np.ndarray
 
 
-#: The message type each recorded topic must carry (rosbag2 names).
+#: The message type each recorded topic must carry (rosbag2 names), by its name under <ns>/airdrop/.
 TYPES = {"pose": "geometry_msgs/msg/PoseStamped", "twist": "geometry_msgs/msg/TwistStamped",
-         "phase": "std_msgs/msg/String", "/airdrop/events": "diagnostic_msgs/msg/DiagnosticArray",
-         "/airdrop/interaction_warnings": "diagnostic_msgs/msg/DiagnosticArray",
-         "/airdrop/scenario": "std_msgs/msg/String"}
+         "phase": "std_msgs/msg/String", "poses": "geometry_msgs/msg/PoseArray",
+         "twists": "trajectory_msgs/msg/MultiDOFJointTrajectory", "events": "diagnostic_msgs/msg/DiagnosticArray",
+         "interaction_warnings": "diagnostic_msgs/msg/DiagnosticArray", "scenario": "std_msgs/msg/String"}
 #: Fields every recorded phase event carries (DESIGN §6), parsed as finite numbers but jumper/phase.
 EVENT_NUMBERS = ("time_s", "x", "y", "z", "speed", "path_angle")
 
@@ -71,14 +71,31 @@ def _event(kv: dict[str, str]) -> dict[str, object]:
     return out
 
 
-def load(path: str | Path, *, recover: bool = False, report: Recovery | None = None) -> Playback:
-    """Read every /airdrop message of a recording and rebuild the stick's trajectories.
+def _namespace(path: str | Path, *, recover: bool) -> str:
+    """The one namespace whose drop the recording holds (its airdrop/scenario's); refuses two."""
+    from para_sim_ros.recording.reader import topics
 
-    Raises RecordingError naming the topic and message for anything a para_sim_ros recording
-    cannot hold: a foreign type on a known topic, a missing field, a non-finite number.
+    names = topics(path, recover=recover)
+    spaces = sorted({g.group("ns") for t in names if (g := TOPIC.match(t)) and g.group("rest") == "scenario"})
+    if len(spaces) > 1:
+        raise RecordingError(f"{path}: drops of {len(spaces)} namespaces ({', '.join(s or '/' for s in spaces)}): "
+                             "record one drop per bag")
+    return spaces[0] if spaces else ""
+
+
+def load(path: str | Path, *, recover: bool = False, report: Recovery | None = None) -> Playback:
+    """Read every airdrop message of a recording and rebuild the stick's trajectories.
+
+    The stick topics (airdrop/poses, airdrop/twists) carry every tick; recordings without
+    them (version 1) have the per-jumper topics. Raises RecordingError naming the topic and
+    message for anything a para_sim_ros recording cannot hold: a foreign type on a known
+    topic, a missing field, a non-finite number.
     """
+    ns = _namespace(path, recover=recover)
     poses: dict[str, dict[float, np.ndarray]] = defaultdict(dict)
     twists: dict[str, dict[float, np.ndarray]] = defaultdict(dict)
+    stick_poses: dict[float, np.ndarray] = {}
+    stick_twists: dict[float, tuple[list[str], np.ndarray]] = {}
     phases: dict[str, list[str]] = defaultdict(list)
     events: list[dict[str, object]] = []
     warnings: dict[tuple[str, str], list[float]] = defaultdict(list)
@@ -87,8 +104,12 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
     for m in read(path, recover=recover, report=report):
         counts[m.topic] += 1
         where = f"{path}: {m.topic} message {counts[m.topic]}"
-        g = POSE.match(m.topic) or TWIST.match(m.topic) or PHASE.match(m.topic)
-        kind = m.topic.rsplit("/", 1)[-1] if g is not None else m.topic
+        g = TOPIC.match(m.topic)
+        if g is None or g.group("ns") != ns:
+            continue
+        rest = g.group("rest")
+        jumper = PER_JUMPER.match(rest)
+        kind = jumper.group("kind") if jumper is not None else rest
         expected = TYPES.get(kind)
         if expected is None:
             continue
@@ -97,20 +118,32 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
         try:
             if kind == "pose":
                 q, o = m.message.pose.position, m.message.pose.orientation
-                poses[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array(
+                poses[jumper.group("id")][round(_secs(m.message.header.stamp), 9)] = np.array(
                     [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
                      *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
+            elif kind == "poses":
+                rows = np.array([[p.position.x, p.position.y, p.position.z,
+                                  *x_axis(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)]
+                                 for p in m.message.poses], dtype=float).reshape(-1, 6)
+                if not np.all(np.isfinite(rows)):
+                    raise ValueError("a pose that is not a finite number")
+                stick_poses[round(_secs(m.message.header.stamp), 9)] = rows
             elif kind == "twist":
                 v = m.message.twist.linear
-                twists[g.group(1)][round(_secs(m.message.header.stamp), 9)] = np.array(
+                twists[jumper.group("id")][round(_secs(m.message.header.stamp), 9)] = np.array(
                     [_finite(v.x, "vx"), _finite(v.y, "vy"), _finite(v.z, "vz")])
+            elif kind == "twists":
+                vel = m.message.points[0].velocities if m.message.points else []
+                stick_twists[round(_secs(m.message.header.stamp), 9)] = (
+                    list(m.message.joint_names),
+                    np.array([[v.linear.x, v.linear.y, v.linear.z] for v in vel], dtype=float).reshape(-1, 3))
             elif kind == "phase":
                 if m.message.data not in PHASES:
                     raise ValueError(f"phase {m.message.data!r:.20} is not one of {', '.join(PHASES)}")
-                phases[g.group(1)].append(m.message.data)
-            elif kind == "/airdrop/events":
+                phases[jumper.group("id")].append(m.message.data)
+            elif kind == "events":
                 events += [_event({kv.key: kv.value for kv in st.values}) for st in m.message.status]
-            elif kind == "/airdrop/interaction_warnings":
+            elif kind == "interaction_warnings":
                 for st in m.message.status:
                     kv = {k.key: k.value for k in st.values}
                     if st.name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
@@ -121,16 +154,38 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
                         warnings[(kv["leader"], kv["follower"])].append(round(_secs(m.message.header.stamp), 9))
             else:
                 scenario_text = m.message.data
-        except (AttributeError, TypeError, ValueError, KeyError, OverflowError) as exc:
+        except (AttributeError, TypeError, ValueError, KeyError, OverflowError, IndexError) as exc:
             raise RecordingError(f"{where}: {exc}") from None
-    if not poses:
-        raise RecordingError(f"{path}: no /airdrop/<id>/pose topics in the recording")
-    if "/airdrop/events" not in counts:
-        raise RecordingError(f"{path}: no /airdrop/events in the recording: the phases (who is airborne when) "
+    if not poses and not stick_poses:
+        raise RecordingError(f"{path}: no {ns}/airdrop/poses (nor per-jumper pose topics) in the recording")
+    if not any(TOPIC.match(t) and TOPIC.match(t).group("rest") == "events" for t in counts):
+        raise RecordingError(f"{path}: no airdrop/events in the recording: the phases (who is airborne when) "
                              "cannot be known")
-    scenario = _scenario(scenario_text, n=len(poses), path=path)
+    n = len(next(iter(stick_poses.values()))) if stick_poses else len(poses)
+    scenario = _scenario(scenario_text, n=n, path=path)
+    if stick_poses:  # the stick topics are the record; the per-jumper ones (if any) repeat them
+        ids = [s.id for s in build_stick(scenario)]
+        poses, twists = _per_jumper(ids, stick_poses, stick_twists, path)
     run, ticks = _rebuild(scenario, poses, twists, events)
     return Playback(run, scenario, dict(phases), dict(warnings), dict(counts), ticks)
+
+
+def _per_jumper(ids: list[str], stick_poses: dict[float, np.ndarray],
+                stick_twists: dict[float, tuple[list[str], np.ndarray]], path: str | Path) -> tuple[dict, dict]:
+    """The stick topics' rows (exit order) as per-jumper {id: {stamp: row}}, checked against the scenario's ids."""
+    poses: dict[str, dict[float, np.ndarray]] = {j: {} for j in ids}
+    twists: dict[str, dict[float, np.ndarray]] = {j: {} for j in ids}
+    for t, rows in stick_poses.items():
+        if len(rows) != len(ids):
+            raise RecordingError(f"{path}: a pose array of {len(rows)} poses at t = {t:g} s for {len(ids)} systems")
+        for k, j in enumerate(ids):
+            poses[j][t] = rows[k]
+    for t, (names, rows) in stick_twists.items():
+        if names != ids or len(rows) != len(ids):
+            raise RecordingError(f"{path}: airdrop/twists at t = {t:g} s does not list the scenario's systems")
+        for k, j in enumerate(ids):
+            twists[j][t] = rows[k]
+    return poses, twists
 
 
 def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
@@ -138,13 +193,7 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
     if text is None:
         raise RecordingError(f"{path}: no /airdrop/scenario message (not recorded from a para_sim_ros simulator)")
     try:
-        if not isinstance(text, str) or len(text) > MAX_CONFIG_BYTES:
-            raise ConfigError("/airdrop/scenario", f"not a parameter document of at most {MAX_CONFIG_BYTES} bytes")
-        doc = parse_yaml(text, field="/airdrop/scenario")
-        if not isinstance(doc, dict) or not isinstance(doc.get("/**"), dict) \
-                or not isinstance(doc["/**"].get("ros__parameters"), dict):
-            raise ConfigError("/airdrop/scenario", "not a /**: ros__parameters: document")
-        scenario = Scenario.from_values(flatten(doc["/**"]["ros__parameters"]))
+        scenario = scenario_from_text(text, field="/airdrop/scenario")
     except ConfigError as exc:
         raise RecordingError(f"{path}: the recorded scenario does not validate ({exc})") from None
     if len(scenario.masses) != n:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -392,16 +393,17 @@ def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> lis
 
 
 def threshold_matrix(parachutes: list[Parachute]) -> np.ndarray:
-    """(n, n) Eq. 6 distances for systems in exit order, [a, b] with a the leader (symmetric).
+    """(n, n) Eq. 6 distances for systems in exit order, [a, b] with a the leader (symmetric), m.
 
-    Built once per set of systems (the monitor caches it), so a Python loop over Eq. 6 is fine.
+    Eq. 6 on whole columns (leader's D0 by row, follower's L0 by column): a 1,000-jumper stick's
+    half a million pairs in milliseconds.
     """
     n = len(parachutes)
-    out = np.zeros((n, n))
-    for a in range(n):
-        for b in range(a + 1, n):
-            out[a, b] = out[b, a] = safety_distance_eq6(leader=parachutes[a], follower=parachutes[b])
-    return out
+    d0 = np.array([p.nominal_diameter for p in parachutes], dtype=float).reshape(n, 1)
+    l0 = np.array([p.system_length for p in parachutes], dtype=float).reshape(1, n)
+    upper = np.triu(safety_distance_eq6(leader=SimpleNamespace(nominal_diameter=d0),  # type: ignore[arg-type]
+                                        follower=SimpleNamespace(system_length=l0)), 1)  # type: ignore[arg-type]
+    return upper + upper.T
 
 
 def close_pairs(positions: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -170,15 +170,28 @@ SPECS: dict[str, Spec] = {
     "physics.dt": Spec(0.001, "s", "RK4 step while deploying (20 × while inflating and settling); below 1e-5 s a jump costs minutes", 1e-5, 0.1),
     "physics.dt_descent": Spec(0.5, "s", "RK4 step in steady descent (a whole multiple of physics.dt; shortened per jumper where its relaxation time needs it)", 0.0, 1.0, low_open=True),
     "physics.start_phase": Spec("deploying", "", "deploying: exit at the aircraft; inflating: start at line stretch (Table 1 C-9 case)", choices=("deploying", "inflating")),
-    "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until every pose topic (and /airdrop/poses) has this many subscribers", 0, 1000),
+    "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until airdrop/poses and airdrop/events (and every per-jumper pose topic) have this many subscribers", 0, 1000),
+    "wait_for_every_topic": Spec(False, "", "simulator: also hold sim time 0 until every topic it publishes has a subscriber (a recorder's: `live` sets it)"),
     "wait_timeout": Spec(10.0, "s", "simulator: start anyway after this wall time waiting for subscribers", 0.0, 3600.0),
     "exit_when_landed": Spec(False, "", "simulator: exit with status 0 once every system has landed"),
     "monitor.clearance_threshold": Spec(0.0, "m", "monitor: WARN when the nearest parts of two systems (jumper, lines, canopy disc; drawn at their largest, so never nearer than they are) come this close (0: contact)", 0.0, 1000.0),
-    "stale_after_s": Spec(5.0, "s", "monitor: a tick evaluated this long (wall) after its first pose counts as late; a backlog of this much sim time is a WARN", 0.0, 3600.0, low_open=True),
-    "diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the /diagnostics health summary", 0.0, 100.0, low_open=True),
+    "monitor.stale_after_s": Spec(5.0, "s", "monitor: a tick evaluated this long (wall) after its pose array arrived counts as late; a backlog of this much sim time is a WARN", 0.0, 3600.0, low_open=True),
+    "monitor.diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the diagnostics health summary", 0.0, 100.0, low_open=True),
+    "per_jumper_topics": Spec(-1, "", "simulator: also publish airdrop/<id>/pose, twist, phase (1 on, 0 off, -1 on up to PER_JUMPER_LIMIT systems)", -1, 1),
+    "simulator.diagnostics_rate_hz": Spec(1.0, "Hz", "simulator: rate of its diagnostics (achieved tick rate, lag behind the wall clock)", 0.0, 100.0, low_open=True),
     "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate (below 0.1 Hz a live view stops being one)", 0.1, 1000.0),
     "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),
 }
+
+#: Per-jumper topics are published by default up to this many systems (3 topics each: at 1,000
+#: jumpers 3,000 topics took the recorder 42 s to subscribe); the stick topics carry every tick.
+PER_JUMPER_LIMIT = 20
+
+
+def node_parameters(node: str) -> list[str]:
+    """The registry names a node declares: the monitor its own (monitor.*), the simulator the rest."""
+    mine = [n for n in SPECS if n.startswith("monitor.")]
+    return mine if node == "monitor" else [n for n in SPECS if n not in mine]
 
 
 def _number(name: str, value: Any, spec: Spec) -> float:
@@ -474,3 +487,14 @@ def _check_consistency(v: Mapping[str, Any]) -> None:
             "parachute.initial_drag_fraction",
             "must be below parachute.initial_fill_fraction, or Eq. 5 overshoots (CA)0 before S_m",
         )
+
+
+def scenario_from_text(text: object, *, field: str) -> Scenario:
+    """The scenario a simulator latches on airdrop/scenario (a `/**: ros__parameters:` document), validated."""
+    if not isinstance(text, str) or len(text) > MAX_CONFIG_BYTES:
+        raise ConfigError(field, f"not a parameter document of at most {MAX_CONFIG_BYTES} bytes")
+    doc = parse_yaml(text, field=field)
+    if not isinstance(doc, dict) or not isinstance(doc.get("/**"), dict) \
+            or not isinstance(doc["/**"].get("ros__parameters"), dict):
+        raise ConfigError(field, "not a /**: ros__parameters: document")
+    return Scenario.from_values(flatten(doc["/**"]["ros__parameters"]))

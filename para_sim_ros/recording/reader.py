@@ -36,7 +36,7 @@ class Decoded:
 def check_file(path: str | Path) -> Path:
     """The path of an existing, non-empty file that starts with the MCAP magic."""
     p = Path(path)
-    if p.is_dir() and (p / "metadata.yaml").is_file():  # a rosbag2 bag directory: its one .mcap
+    if p.is_dir():  # a rosbag2 bag directory: its one .mcap (metadata.yaml is missing after a SIGKILL)
         files = sorted(p.glob("*.mcap"))
         if len(files) != 1:
             raise RecordingError(f"{p}: a bag directory with {len(files)} .mcap files (expected one)")

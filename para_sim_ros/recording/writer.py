@@ -1,4 +1,10 @@
-"""rosbag2-compatible MCAP writer (profile ros2, ros2msg schemas, cdr channels with QoS metadata)."""
+"""rosbag2-compatible recordings: MCAP (profile ros2, ros2msg schemas, cdr channels) and bag directories.
+
+Written as rosbag2's Jazzy MCAP storage plugin writes them (rosbag2 `jazzy`,
+rosbag2_storage_mcap/src/mcap_storage.cpp; rosbag2_storage yaml.hpp, metadata version 9):
+channels carry `offered_qos_profiles` and `topic_type_hash`, a `rosbag2` metadata record
+holds `serialized_metadata`, and the bag directory's `metadata.yaml` the same map.
+"""
 
 from __future__ import annotations
 
@@ -8,32 +14,34 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+import yaml
 from mcap.writer import CompressionType, Writer
 
+from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.recording import schemas
 
 #: Chunk size, bytes: a SIGKILL loses at most the open chunk (a fraction of a second of a stick).
 CHUNK_SIZE = 64 * 1024
-#: rosbag2's encoding of an infinite duration in offered_qos_profiles.
-INFINITE = {"sec": 2147483647, "nsec": 4294967295}
+#: rmw's infinite duration as rosbag2 (metadata version 9) writes it.
+INFINITE = {"sec": 9223372036, "nsec": 854775807}
+#: rosbag2's metadata version in Jazzy (rosbag2_storage bag_metadata.hpp).
+METADATA_VERSION = 9
+#: The QoS keys of one offered profile, in rosbag2's order.
+QOS_KEYS = ("history", "depth", "reliability", "durability", "deadline", "lifespan", "liveliness",
+            "liveliness_lease_duration", "avoid_ros_namespace_conventions")
+_QOS_DEFAULTS = {"history": "unknown", "depth": 0, "reliability": "reliable", "durability": "volatile",
+                 "deadline": INFINITE, "lifespan": INFINITE, "liveliness": "automatic",
+                 "liveliness_lease_duration": INFINITE, "avoid_ros_namespace_conventions": False}
+
+
+def qos_profiles(profiles: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Offered QoS profiles with every key rosbag2 writes, in its order (policies by name, v9)."""
+    return [{k: p.get(k, _QOS_DEFAULTS[k]) for k in QOS_KEYS} for p in profiles]
 
 
 def qos_yaml(profiles: list[dict[str, Any]]) -> str:
-    """offered_qos_profiles in rosbag2's YAML (history, depth, reliability, durability, durations)."""
-    lines = []
-    for p in profiles:
-        lines.append(f"- history: {p.get('history', 1)}")
-        for key in ("depth", "reliability", "durability"):
-            lines.append(f"  {key}: {p.get(key, 0)}")
-        for key in ("deadline", "lifespan"):
-            d = p.get(key, INFINITE)
-            lines += [f"  {key}:", f"    sec: {d['sec']}", f"    nsec: {d['nsec']}"]
-        lines.append(f"  liveliness: {p.get('liveliness', 1)}")
-        d = p.get("liveliness_lease_duration", INFINITE)
-        lines += ["  liveliness_lease_duration:", f"    sec: {d['sec']}", f"    nsec: {d['nsec']}"]
-        avoid = str(p.get("avoid_ros_namespace_conventions", False)).lower()
-        lines.append(f"  avoid_ros_namespace_conventions: {avoid}")
-    return "\n".join(lines) + ("\n" if lines else "")
+    """offered_qos_profiles as rosbag2 puts it in a channel's metadata: the YAML of the profile list."""
+    return yaml.safe_dump(qos_profiles(profiles), sort_keys=False, default_flow_style=False) if profiles else ""
 
 
 def header_stamp_ns(data: bytes) -> int:
@@ -90,26 +98,35 @@ class McapWriter:
                  tb: TracebackType | None) -> None:
         self.finish()
 
-    def add_channel(self, topic: str, type_name: str, *, qos: list[dict[str, Any]] | None = None) -> int:
-        """Register a topic of a type ('pkg/msg/Type'); returns the channel id."""
+    def add_channel(self, topic: str, type_name: str, *, qos: list[dict[str, Any]] | None = None,
+                    type_hash: str = "") -> int:
+        """Register a topic of a type ('pkg/msg/Type', its RIHS01_ hash if known); returns the channel id."""
         pkg, name = schemas.normalise(type_name)
         full = f"{pkg}/msg/{name}"
         if full not in self._schemas:
             self._schemas[full] = self._writer.register_schema(
                 name=full, encoding="ros2msg", data=schemas.definition(full).encode())
         cid = self._writer.register_channel(topic=topic, message_encoding="cdr", schema_id=self._schemas[full],
-                                            metadata={"offered_qos_profiles": qos_yaml(qos or [])})
+                                            metadata={"offered_qos_profiles": qos_yaml(qos or []),
+                                                      "topic_type_hash": type_hash})
         self._stamped[cid] = schemas.stamped(full)
         self._topics[cid] = topic
         self.counts.setdefault(topic, 0)
         return cid
 
-    def write(self, channel_id: int, data: bytes, *, log_time_ns: int) -> None:
-        """Write CDR bytes as received; publish time is the header stamp where there is one."""
-        publish = header_stamp_ns(data) if self._stamped[channel_id] and len(data) >= 12 else log_time_ns
+    def write(self, channel_id: int, data: bytes, *, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+        """Write CDR bytes as received; publish time the send time (rosbag2), else the header stamp if any."""
+        if publish_time_ns is not None:
+            publish = publish_time_ns
+        else:
+            publish = header_stamp_ns(data) if self._stamped[channel_id] and len(data) >= 12 else log_time_ns
         self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data, publish_time=publish,
                                  sequence=self.counts[self._topics[channel_id]])
         self.counts[self._topics[channel_id]] += 1
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """An MCAP metadata record (rosbag2 writes `rosbag2` with `serialized_metadata`)."""
+        self._writer.add_metadata(name, data)
 
     def finish(self) -> None:
         """Write the summary and indexes and close the file (idempotent)."""
@@ -119,3 +136,86 @@ class McapWriter:
         self._writer.finish()
         if self._own:
             self._stream.close()
+
+
+def bag_file_name(directory: Path) -> str:
+    """The .mcap rosbag2 writes inside a bag directory: <bag name>_0.mcap."""
+    return f"{directory.name}_0.mcap"
+
+
+class BagWriter:
+    """A rosbag2 bag directory: `<name>_0.mcap` and, once finished, `metadata.yaml` (version 9).
+
+    log_time is the receive time and publish_time the send time, as rosbag2 records them.
+    The `rosbag2` metadata record inside the MCAP carries the same map as metadata.yaml
+    (without its `rosbag2_bagfile_information` key). A bag cut by SIGKILL has no metadata.yaml
+    (as rosbag2's): `analyze --recover` reads its .mcap.
+    """
+
+    def __init__(self, directory: str | Path, *, chunk_size: int = CHUNK_SIZE) -> None:
+        d = Path(directory)
+        if d.exists() and (not d.is_dir() or any(d.iterdir())):
+            raise FileExistsError(f"{d} exists and is not an empty directory (a bag is never overwritten)")
+        d.mkdir(parents=True, exist_ok=True)
+        self.directory = d
+        self.mcap_path = d / bag_file_name(d)
+        self.mcap = McapWriter(self.mcap_path, chunk_size=chunk_size)
+        self._topics: dict[int, dict[str, Any]] = {}
+        self._first: int | None = None
+        self._last = 0
+        self._finished = False
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.finish()
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written per topic."""
+        return self.mcap.counts
+
+    def add_channel(self, topic: str, type_name: str, *, qos: list[dict[str, Any]] | None = None,
+                    type_hash: str = "") -> int:
+        """Register a topic; returns the channel id."""
+        cid = self.mcap.add_channel(topic, type_name, qos=qos, type_hash=type_hash)
+        pkg, name = schemas.normalise(type_name)
+        self._topics[cid] = {"name": topic, "type": f"{pkg}/msg/{name}", "serialization_format": "cdr",
+                             "offered_qos_profiles": qos_profiles(qos or []), "type_description_hash": type_hash}
+        return cid
+
+    def write(self, channel_id: int, data: bytes, *, log_time_ns: int, publish_time_ns: int) -> None:
+        """One message as received: receive time (log time) and send time (publish time), ns since the epoch."""
+        self.mcap.write(channel_id, data, log_time_ns=log_time_ns, publish_time_ns=publish_time_ns)
+        self._first = log_time_ns if self._first is None else min(self._first, log_time_ns)
+        self._last = max(self._last, log_time_ns)
+
+    def metadata(self) -> dict[str, Any]:
+        """The bag's rosbag2_bagfile_information map (metadata version 9)."""
+        start = self._first if self._first is not None else 2**63 - 1  # rosbag2's empty bag
+        duration = self._last - self._first if self._first is not None else 0
+        total = sum(self.counts.values())
+        name = self.mcap_path.name
+        return {
+            "version": METADATA_VERSION, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration}, "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": total,
+            "topics_with_message_count": [{"topic_metadata": meta, "message_count": self.counts[meta["name"]]}
+                                          for meta in self._topics.values()],
+            "compression_format": "", "compression_mode": "", "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": total}],
+            "custom_data": None, "ros_distro": os.environ.get("ROS_DISTRO", "jazzy")}
+
+    def finish(self) -> None:
+        """The rosbag2 record and the MCAP's summary, then metadata.yaml (idempotent)."""
+        if self._finished:
+            return
+        self._finished = True
+        info = self.metadata()
+        self.mcap.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(info, sort_keys=False)})
+        self.mcap.finish()
+        atomic_write_text(self.directory / "metadata.yaml",
+                          yaml.safe_dump({"rosbag2_bagfile_information": info}, sort_keys=False))

@@ -186,7 +186,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
-    recording = out / f"{name}.mcap"
+    recording = out / name  # a rosbag2 bag directory; summary.md and logs/ beside it
     result = LiveResult(recording=recording, summary=out / "summary.md")
     params = ["--params-file", str(config)]
     print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
@@ -197,12 +197,17 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     node = None
     start = time.monotonic()
     try:
+        if recording.exists():  # a bag is never overwritten (rosbag2's rule): this run's replaces the last
+            import shutil
+
+            shutil.rmtree(recording)
         procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs)
         procs["monitor"] = _start("monitor", params, logs)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = WarningPrinter(result.pairs)
         _await_listeners(node, procs, logs)
         procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
+                                                  "-p", "wait_for_every_topic:=true",
                                                   "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
         while procs["simulator"].poll() is None and time.monotonic() - start < timeout:
             rclpy.spin_once(node, timeout_sec=0.05)
@@ -233,7 +238,9 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    result.published = {**_counts(logs / "simulator.log", "published"), **_counts(logs / "monitor.log", "published")}
+    result.published = dict(_counts(logs / "simulator.log", "published"))
+    for topic, n in _counts(logs / "monitor.log", "published").items():  # both publish on diagnostics
+        result.published[topic] = result.published.get(topic, 0) + n
     result.recorded = _counts(logs / "recorder.log", "recorded")
     result.coverage = _coverage(logs / "monitor.log")
     announced = result.published.get("/airdrop/events")

@@ -5,11 +5,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, TwistStamped, Vector3
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, Twist, TwistStamped, Vector3
 from std_msgs.msg import ColorRGBA, Header
-from visualization_msgs.msg import Marker
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
 
 from para_sim_ros.physics.systems import x_axis
 
@@ -107,3 +109,139 @@ def status(level: bytes, name: str, message: str, **items: object) -> Diagnostic
     """A DiagnosticStatus with key-values."""
     return DiagnosticStatus(level=level, name=name, message=message, hardware_id="para_sim_ros",
                             values=key_values(**items))
+
+
+# -- whole-stick messages, serialised by numpy -------------------------------------------------
+# rclpy converts a message to CDR element by element in Python: a 1,000-pose PoseArray took
+# 58 ms to serialise, more than a 10 Hz tick leaves. A stick message is therefore serialised by
+# rclpy with one sentinel element in its big sequence, and numpy's bytes of all the elements
+# are spliced in its place. The elements here are all doubles (Pose 56 bytes, Twist 48, Point
+# 24: multiples of 8), so every later field keeps its CDR alignment and the result is exactly
+# what rclpy would have written (tested by deserialising it).
+
+#: Distinct, improbable doubles marking the sentinel element of sequence k.
+_MARK = 1.2345678901234567e-299
+
+
+def _sentinel(k: int, width: int) -> np.ndarray:
+    """The sentinel element (width doubles) of the k-th spliced sequence in one message."""
+    return _MARK * (1.0 + k + np.arange(width) / 64.0)
+
+
+def splice(template: bytes, elements: list[np.ndarray]) -> bytes:
+    """Replace sentinel element k (count 1) of `template` by the rows of elements[k] (float64, n × width)."""
+    if template[1] != 0x01:
+        raise ValueError("expected little-endian CDR (this machine's rclpy writes it)")
+    out = bytearray(template)
+    shift = 0
+    for k, rows in enumerate(elements):
+        rows = np.ascontiguousarray(rows, dtype="<f8")
+        mark = _sentinel(k, rows.shape[1]).astype("<f8").tobytes()
+        i = out.index(mark, shift)
+        count = i - 4 if out[i - 4:i] == b"\x01\x00\x00\x00" else i - 8
+        if out[count:count + 4] != b"\x01\x00\x00\x00":
+            raise ValueError("sentinel sequence without a count of 1")
+        out[count:count + 4] = len(rows).to_bytes(4, "little")
+        out[i:i + len(mark)] = rows.tobytes()
+        shift = i + rows.nbytes
+    return bytes(out)
+
+
+def path_quaternions(direction: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """path_orientation for every column of direction (3 × n) at once: (n × 4) x, y, z, w."""
+    dx, dy, dz = direction
+    yaw = np.where(np.hypot(dx, dy) > 1e-9, np.arctan2(dy, dx), yaw) * 0.5
+    pitch = -0.5 * np.arcsin(np.clip(dz, -1.0, 1.0))
+    sz, cz, sy, cy = np.sin(yaw), np.cos(yaw), np.sin(pitch), np.cos(pitch)
+    return np.stack([-sz * sy, cz * sy, sz * cy, cz * cy], axis=1)
+
+
+def pose_array_cdr(t: float, position: np.ndarray, direction: np.ndarray, yaw: np.ndarray) -> bytes:
+    """geometry_msgs/PoseArray of every jumper in exit order (position 3 × n m, path direction 3 × n), as CDR."""
+    from rclpy.serialization import serialize_message
+
+    mark = _sentinel(0, 7)
+    template = PoseArray(header=header(t), poses=[Pose(
+        position=Point(x=mark[0], y=mark[1], z=mark[2]),
+        orientation=Quaternion(x=mark[3], y=mark[4], z=mark[5], w=mark[6]))])
+    rows = np.hstack([np.asarray(position, float).T, path_quaternions(np.asarray(direction, float), yaw)])
+    return splice(serialize_message(template), [rows])
+
+
+def twists_cdr(t: float, ids: Sequence[str], velocity: np.ndarray) -> bytes:
+    """trajectory_msgs/MultiDOFJointTrajectory: joint_names = ids, one point whose velocities are the jumpers' (m/s)."""
+    from rclpy.serialization import serialize_message
+
+    mark = _sentinel(0, 6)
+    twist = Twist(linear=Vector3(x=mark[0], y=mark[1], z=mark[2]), angular=Vector3(x=mark[3], y=mark[4], z=mark[5]))
+    template = MultiDOFJointTrajectory(header=header(t), joint_names=list(ids),
+                                       points=[MultiDOFJointTrajectoryPoint(velocities=[twist])])
+    rows = np.hstack([np.asarray(velocity, float).T, np.zeros((np.shape(velocity)[1], 3))])
+    return splice(serialize_message(template), [rows])
+
+
+def _list_marker(t: float, ns: str, mid: int, kind: int, color: tuple[float, float, float, float],
+                 scale: tuple[float, float, float], k: int) -> Marker:
+    """A SPHERE_LIST/LINE_LIST marker whose points are sentinel k (spliced by stick_markers_cdr)."""
+    m = _marker(t, ns, mid, kind, color)
+    m.scale = Vector3(x=scale[0], y=scale[1], z=scale[2])
+    mark = _sentinel(k, 3)
+    m.points = [Point(x=mark[0], y=mark[1], z=mark[2])]
+    return m
+
+
+def stick_markers_cdr(t: float, jumper: np.ndarray, canopy: np.ndarray, diameter: np.ndarray) -> bytes:
+    """visualization_msgs/MarkerArray of the stick: jumpers, lines, and canopies grouped by size.
+
+    A DELETEALL first (so a group that emptied vanishes), one SPHERE_LIST of jumpers, one
+    LINE_LIST of lines (jumper to canopy) and per canopy diameter (rounded to 0.1 m) one
+    SPHERE_LIST of flattened spheres sized by it: a handful of markers whatever the stick's size.
+    """
+    from rclpy.serialization import serialize_message
+
+    jumper, canopy = np.asarray(jumper, float).T, np.asarray(canopy, float).T
+    sizes = np.round(np.maximum(np.asarray(diameter, float), 0.3), 1)
+    markers = [Marker(header=header(t), action=Marker.DELETEALL)]
+    markers.append(_list_marker(t, "jumpers", 0, Marker.SPHERE_LIST, (0.2, 0.3, 0.9, 1.0), (0.6, 0.6, 1.8), 0))
+    markers.append(_list_marker(t, "lines", 0, Marker.LINE_LIST, (0.8, 0.8, 0.8, 1.0), (0.05, 0.0, 0.0), 1))
+    lines = np.empty((2 * len(jumper), 3))
+    lines[0::2], lines[1::2] = jumper, canopy
+    rows = [jumper, lines]
+    for g, d in enumerate(np.unique(sizes)):
+        markers.append(_list_marker(t, "canopies", g, Marker.SPHERE_LIST, (1.0, 0.6, 0.1, 0.8),
+                                    (float(d), float(d), max(0.15 * float(d), 0.2)), 2 + g))
+        rows.append(canopy[sizes == d])
+    return splice(serialize_message(MarkerArray(markers=markers)), rows)
+
+
+def _align(offset: int, n: int) -> int:
+    """Offset rounded up to a multiple of n (CDR alignment, counted from after the encapsulation)."""
+    return (offset + n - 1) // n * n
+
+
+def pose_array_from_cdr(data: bytes) -> tuple[float, np.ndarray, np.ndarray]:
+    """A CDR geometry_msgs/PoseArray read by numpy: (stamp s, positions n × 3 m, orientations n × 4 x, y, z, w).
+
+    The inverse of pose_array_cdr, for the monitor: rclpy's element-by-element conversion of a
+    1,000-pose array costs tens of ms a tick. Raises ValueError for a truncated or foreign buffer.
+    """
+    if len(data) < 16 or data[1] not in (0x00, 0x01):
+        raise ValueError("not a CDR message")
+    order = "<" if data[1] == 0x01 else ">"
+    body = memoryview(data)[4:]
+    sec, nanosec, length = np.frombuffer(body, f"{order}i4,{order}u4,{order}u4", count=1)[0]
+    count_at = _align(12 + int(length), 4)
+    if count_at + 4 > len(body):
+        raise ValueError("a PoseArray cut short")
+    n = int(np.frombuffer(body, f"{order}u4", count=1, offset=count_at)[0])
+    start = _align(count_at + 4, 8)
+    if start + 56 * n > len(body):
+        raise ValueError("a PoseArray cut short")
+    rows = np.frombuffer(body, f"{order}f8", count=7 * n, offset=start).reshape(n, 7)
+    return int(sec) + int(nanosec) * 1e-9, rows[:, :3].astype(float), rows[:, 3:].astype(float)
+
+
+def directions_of(q: np.ndarray) -> np.ndarray:
+    """The unit x axis of each orientation row (x, y, z, w): direction_of for n × 4 at once (n × 3)."""
+    x, y, z, w = q.T
+    return np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)], axis=1)

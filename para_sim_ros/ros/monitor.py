@@ -1,17 +1,25 @@
-"""Monitor node: pairwise separations of the live stick against Eq. 6, as diagnostics (DESIGN §5)."""
+"""Monitor node: every pair of the live stick against Eq. 6, tick by tick, as diagnostics (DESIGN §5, §8).
+
+It configures itself from the simulator's latched `airdrop/scenario` (ids, exit order,
+parachutes) and declares only its own parameters (monitor.*). A tick is the stick's
+`airdrop/poses` PoseArray (every jumper, exit order, one message: a tick is complete or
+lost, never half-heard); it is evaluated once the simulator's phase events up to it are in,
+with the phases *at that tick*.
+"""
 
 from __future__ import annotations
 
 import bisect
-import re
 import time
 from collections import Counter, deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import PoseArray, PoseStamped
+from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
 from para_sim_ros.cluster import clearance
@@ -19,103 +27,118 @@ from para_sim_ros.cluster.clearance import Parts
 from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
-from para_sim_ros.physics.parameters import Parachute
+from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import EVENTS, LATCHED, RELIABLE, stick_qos
+from para_sim_ros.ros.simulator import DIAGNOSTICS, EVENTS, EVENTS_TOPIC, LATCHED, POSES, RELIABLE, SCENARIO
 from para_sim_ros.ros.spin import counts_line, spin
 
-POSE_TOPIC = re.compile(r"^/airdrop/([A-Za-z0-9_]+)/pose$")
 AIRBORNE = ("deploying", "inflating", "descending")
+WARNINGS = "airdrop/interaction_warnings"
+#: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
+#: simulator's own history is the other half of what a stalled monitor can still get).
+POSE_DEPTH = 1000
+#: Evaluation latencies kept for the p50/p95 on diagnostics (the latest ones), ticks.
+LATENCY_WINDOW = 10_000
 
 
 @dataclass
 class Track:
-    """One jumper: exit-order rank, parachute, newest pose stamp (s), phase events (time s, phase)."""
+    """One jumper: parachute and phase events (time s, phase), line stretch (time s, speed m/s)."""
 
-    rank: int
     parachute: Parachute
-    stamp: float = -np.inf
-    initial: str | None = None  # the first phase message (latched): the phase before any event heard
-    latest: str | None = None   # the latest phase message
-    events: list[tuple[float, str]] = field(default_factory=list)
-    stretch: tuple[float, float] | None = None  # line stretch: (time s, speed m/s), for the canopy's fill
-    heard: int = -(10**12)  # the monitor's pose count at this jumper's last pose
+    times: list[float] = field(default_factory=list)
+    phases: list[str] = field(default_factory=list)
+    stretch: tuple[float, float] | None = None
 
-    def phase_at(self, t: float, *, evented: bool = True) -> str:
-        """The phase at sim time t from the exact phase events (evented: the simulator sends them).
+    def phase_at(self, t: float) -> str:
+        """The phase at sim time t from the simulator's exact phase events; before any, aboard.
 
-        Without events heard for this jumper up to t it is still in its first announced phase
-        (aboard): never its latest phase message, which may be newer than t when the monitor
-        lags. Only where no simulator publishes events is the latest message all there is.
+        Never a later phase message: a lagging monitor evaluating an old tick would otherwise
+        see a jumper that exits after it as already deploying (false warnings at 100 jumpers).
         """
-        if not evented:
-            return self.latest or "aboard"
-        k = bisect.bisect_right([e[0] for e in self.events], t + 1e-9)
-        return self.events[k - 1][1] if k else self.initial or "aboard"
+        k = bisect.bisect_right(self.times, t + 1e-9)
+        return self.phases[k - 1] if k else "aboard"
+
+    def add(self, t: float, phase: str, speed: float | None) -> None:
+        """One phase event, kept in time order."""
+        k = bisect.bisect_right(self.times, t)
+        self.times.insert(k, t)
+        self.phases.insert(k, phase)
+        if phase == "inflating" and speed is not None:
+            self.stretch = (t, speed)
+
+
+@dataclass
+class Tick:
+    """One received pose array: sim time s, positions and path directions (n × 3), wall receipt, send time ns."""
+
+    t: float
+    position: np.ndarray
+    direction: np.ndarray
+    received: float
+    sent_ns: int
 
 
 class Monitor(Node):
-    """Evaluates all pairs at every tick once every fresh jumper's pose of that tick has arrived.
-
-    Poses are buffered per stamp, so callbacks served out of order across topics cannot
-    make the monitor skip a tick; a tick is evaluated when a later one has begun (its phase
-    events are in by then) or, for the last, after a short wait.
-    """
+    """Evaluates all pairs of airborne jumpers at every tick the simulator announced."""
 
     def __init__(self) -> None:
         super().__init__("monitor")
-        self.scenario, self.values = params.load_scenario(self)
+        self.values = params.load_own(self, "monitor")
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, lambda v: None))
-        stick = build_stick(self.scenario)
-        self.common = self.scenario.parachute
+        self.scenario_text: str | None = None
+        self.ids: list[str] = []
         self.tracks: dict[str, Track] = {}
-        self.thresholds = np.zeros((0, 0))  # Eq. 6 for every pair of tracks, by exit rank
-        self.pending: dict[float, dict[str, np.ndarray]] = {}
-        self.pending_since: dict[float, float] = {}
+        self.thresholds = np.zeros((0, 0))  # Eq. 6 for every pair, by exit rank
+        self.events: dict[str, list[tuple[float, str, float | None]]] = {}  # heard before the scenario, too
+        self.pending: deque[Tick] = deque()
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
+        self.last_pose = -np.inf
         self.announced: deque[float] = deque()  # ticks the simulator announced (events) not yet accounted for
         self.missed_spans: list[list[float]] = []  # [first, last] sim s of ticks never evaluated
-        self.create_subscription(DiagnosticArray, "/airdrop/events", self._events, EVENTS)
-        self.poses_seen = 0  # poses received, all jumpers (the clock of staleness)
-        self.stale_ticks = 2 * stick_qos(len(self.scenario.masses)).depth  # beyond any DDS skew
-        for rank, s in enumerate(stick):
-            self._track(s.id, rank, s.parachute)
-        # Subscribed so a simulator waiting for its subscribers counts this monitor on every pose topic.
-        self.create_subscription(PoseArray, "/airdrop/poses", lambda _m: None, RELIABLE)
-        self.warn_pub = self.create_publisher(DiagnosticArray, "/airdrop/interaction_warnings", RELIABLE)
-        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", RELIABLE)
+        self.latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)  # send → evaluated, s
+        self.warn_latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)  # send → warning published, s
+        self.create_subscription(String, SCENARIO, self._scenario, LATCHED)
+        self.create_subscription(DiagnosticArray, EVENTS_TOPIC, self._events, EVENTS)
+        self.create_subscription(PoseArray, POSES, self._poses,
+                                 QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+        self.warn_pub = self.create_publisher(DiagnosticArray, WARNINGS, RELIABLE)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)
         self.breaching: dict[tuple[str, str], float] = {}
         self.last_positions: dict[str, np.ndarray] = {}
         self.evaluated = -np.inf
         self.published: Counter[str] = Counter()
-        self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "skipped_ticks": 0,
-                      "missed_ticks": 0, "late_ticks": 0, "clearance_warnings": 0}
-        self.create_timer(0.5, self._discover)
-        self.create_timer(0.1, lambda: self._flush(final=True))
-        self.create_timer(1.0 / self.values["diagnostics_rate_hz"], self._health)
-        self.get_logger().info(f"monitoring {len(self.tracks)} configured systems (and any discovered)")
+        self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "missed_ticks": 0,
+                      "late_ticks": 0, "clearance_warnings": 0}
+        self.scenario_error = ""
+        self.create_timer(0.1, self._flush)
+        self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
+        self.get_logger().info(f"waiting for the stick on {self.resolve_topic_name(SCENARIO)}")
 
-    def _track(self, jid: str, rank: int, parachute: Parachute) -> None:
-        """Start following a jumper's pose and phase topics."""
-        self.tracks[jid] = Track(rank=rank, parachute=parachute)
-        self.create_subscription(PoseStamped, f"/airdrop/{jid}/pose", lambda m, j=jid: self._pose(j, m),
-                                 stick_qos(len(self.scenario.masses)))
-        self.create_subscription(String, f"/airdrop/{jid}/phase", lambda m, j=jid: self._phase(j, m), LATCHED)
-
-    def _discover(self) -> None:
-        """Follow jumpers that appear on the graph but are not in the configuration."""
-        for name, _types in self.get_topic_names_and_types():
-            m = POSE_TOPIC.match(name)
-            if m and m.group(1) not in self.tracks:
-                rank = len(self.tracks)
-                self._track(m.group(1), rank, self.common)
-                self.get_logger().info(f"discovered {m.group(1)} (exit rank {rank}, common parachute)")
-
-    def _phase(self, jid: str, msg: String) -> None:
-        """Keep the latest phase message; the first one (latched) is the phase before any event."""
-        tr = self.tracks[jid]
-        tr.initial = tr.initial or msg.data
-        tr.latest = msg.data
+    # -- what the simulator says ----------------------------------------------------------
+    def _scenario(self, msg: String) -> None:
+        """Configure the stick (ids in exit order, parachutes, Eq. 6 matrix) from the latched scenario."""
+        if msg.data == self.scenario_text:
+            return
+        try:
+            scenario = scenario_from_text(msg.data, field=self.resolve_topic_name(SCENARIO))
+        except ConfigError as exc:
+            self.scenario_error = str(exc)
+            self.get_logger().error(f"the scenario does not validate: {exc}")
+            return
+        stick = build_stick(scenario)
+        changed = self.scenario_text is not None
+        self.scenario_text, self.scenario_error = msg.data, ""
+        self.ids = [s.id for s in stick]
+        self.tracks = {s.id: Track(parachute=s.parachute) for s in stick}
+        for jid, evs in self.events.items():
+            for ev in evs:
+                if jid in self.tracks:
+                    self.tracks[jid].add(*ev)
+        self.thresholds = threshold_matrix([s.parachute for s in stick])
+        self.breaching = {}
+        self.get_logger().info(f"{'new scenario' if changed else 'scenario'}: monitoring {len(self.ids)} systems "
+                               f"at {scenario.speed:g} m/s, {len(self.events)} with phase events so far")
 
     def _events(self, msg: DiagnosticArray) -> None:
         """Phase events at their exact sim time; the stamp says all events up to it are in, and is a tick."""
@@ -127,69 +150,50 @@ class Monitor(Node):
         self.events_through = max(self.events_through, stamp)
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
-            tr = self.tracks.get(kv.get("jumper", ""))
-            if tr is not None and "time_s" in kv:
-                tr.events.append((float(kv["time_s"]), kv["phase"]))
-                tr.events.sort()
-                if kv["phase"] == "inflating" and "speed" in kv:
-                    tr.stretch = (float(kv["time_s"]), float(kv["speed"]))
+            if "jumper" not in kv or "time_s" not in kv or "phase" not in kv:
+                continue
+            ev = (float(kv["time_s"]), kv["phase"], float(kv["speed"]) if "speed" in kv else None)
+            self.events.setdefault(kv["jumper"], []).append(ev)
+            if kv["jumper"] in self.tracks:
+                self.tracks[kv["jumper"]].add(*ev)
 
     def _new_drop(self) -> None:
         """Forget the previous drop (after a ~/reset): its unevaluated ticks stay counted as missed."""
         self._account(None)
         self.get_logger().info("sim time went backwards: a new drop")
-        self.events_through, self.evaluated = -np.inf, -np.inf
+        self.events_through, self.evaluated, self.last_pose = -np.inf, -np.inf, -np.inf
         self.pending.clear()
-        self.pending_since.clear()
         self.breaching = {}
-        for tr in self.tracks.values():
-            tr.stamp, tr.events = -np.inf, []
+        self.events = {}
+        for jid, tr in self.tracks.items():
+            self.tracks[jid] = Track(parachute=tr.parachute)
 
-    def _pose(self, jid: str, msg: PoseStamped) -> None:
-        """Buffer the pose under its stamp, then evaluate every tick that is complete."""
-        t = messages.seconds(msg.header.stamp)
-        if t < self.tracks[jid].stamp - 1e-9:  # this jumper's time went backwards: a new drop
+    def _poses(self, data: bytes, info: dict[str, Any]) -> None:
+        """Queue a tick (the whole stick's poses, CDR read by numpy); evaluate what is ready."""
+        try:
+            t, position, orientation = messages.pose_array_from_cdr(data)
+        except ValueError as exc:
+            self.get_logger().error(f"{self.resolve_topic_name(POSES)}: {exc}", throttle_duration_sec=5.0)
+            return
+        if t < self.last_pose - 1e-9:  # this topic's time went backwards: a new drop
             self._new_drop()
+        self.last_pose = t
         if t <= self.evaluated:
             return
-        p = msg.pose.position
-        self.pending.setdefault(t, {})[jid] = np.array([p.x, p.y, p.z, *messages.direction_of(msg.pose.orientation)])
-        self.pending_since.setdefault(t, time.monotonic())
-        tr = self.tracks[jid]
-        tr.stamp = max(tr.stamp, t)
-        self.poses_seen += 1
-        tr.heard = self.poses_seen
-        self._flush(final=False)
+        self.pending.append(Tick(t, position, messages.directions_of(orientation), time.monotonic(),
+                                 int(info.get("source_timestamp") or 0)))
+        self._flush()
 
-    def _flush(self, *, final: bool, closing: bool = False) -> None:
-        """Evaluate complete ticks in order; drop ticks that can no longer complete (closing: wait no more)."""
-        if not self.pending:
-            return
-        newest = max(tr.stamp for tr in self.tracks.values())
-        # Counted in poses received, not in time: on a loaded machine (or after the monitor itself
-        # stalled) one jumper's topic can be served seconds behind the others, and a time cut-off
-        # then dropped its ticks or left it out of a tick's pairs. A jumper counts until the
-        # others have sent stale_ticks ticks' worth of poses past its last one; a tick is given
-        # up only when a missing jumper has moved past it (reliable, in order: it is lost).
-        now = time.monotonic()
-        limit = self.stale_ticks * max(1, len(self.tracks) - 1)
-        fresh = [jid for jid, tr in self.tracks.items() if self.poses_seen - tr.heard <= limit]
-        for t in sorted(self.pending):
-            have = self.pending[t]
-            missing = [jid for jid in fresh if jid not in have]
-            complete = not missing and self._events_in(t)
-            waited = closing or now - self.pending_since[t] > 0.2
-            if complete and (t < newest or (final and waited)):
-                self._evaluate(t, {jid: have[jid] for jid in fresh})
-            elif missing and (closing or any(self.tracks[j].stamp > t + 1e-9 for j in missing)):
-                self.stats["skipped_ticks"] += 1
-            else:
-                break  # later ticks wait for this one
-            del self.pending[t], self.pending_since[t]
-
-    def _events_in(self, t: float) -> bool:
-        """Whether every phase event up to t has arrived (or no simulator publishes events)."""
-        return self.events_through >= t - 1e-9 or self.count_publishers("/airdrop/events") == 0
+    # -- evaluation -----------------------------------------------------------------------
+    def _flush(self) -> None:
+        """Evaluate queued ticks in order once their phase events are in (and the stick is known)."""
+        while self.pending and self.ids and self.events_through >= self.pending[0].t - 1e-9:
+            tick = self.pending.popleft()
+            if len(tick.position) != len(self.ids):  # not this scenario's stick: cannot be evaluated
+                self.get_logger().error(f"a pose array of {len(tick.position)} poses for {len(self.ids)} systems",
+                                        throttle_duration_sec=5.0)
+                continue
+            self._evaluate(tick)
 
     def _account(self, t: float | None) -> None:
         """Announced ticks before t (all, if None) that were not evaluated are missed: never an all-clear."""
@@ -208,44 +212,41 @@ class Monitor(Node):
 
     _missing = False  # the last tick accounted for was missed (consecutive misses make one span)
 
-    def _evaluate(self, t: float, positions: dict[str, np.ndarray]) -> None:
-        """All pairs of airborne jumpers at stamp t: WARN each breach, OK each cleared one."""
+    def _evaluate(self, tick: Tick) -> None:
+        """All pairs of airborne jumpers at the tick: WARN each breach, OK each cleared one."""
+        t = tick.t
         self._account(t)
-        if time.monotonic() - self.pending_since.get(t, time.monotonic()) > self.values["stale_after_s"]:
-            self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after its first pose
+        if time.monotonic() - tick.received > self.values["monitor.stale_after_s"]:
+            self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after it arrived
         self.evaluated = t
-        directions = {jid: v[3:] for jid, v in positions.items()}
-        positions = {jid: v[:3] for jid, v in positions.items()}
-        self.last_positions.update(positions)
-        evented = np.isfinite(self.events_through)
-        phases = {jid: self.tracks[jid].phase_at(t, evented=evented) for jid in positions}
-        ids = sorted((jid for jid in positions if phases[jid] in AIRBORNE), key=lambda j: self.tracks[j].rank)
+        phases = [self.tracks[j].phase_at(t) for j in self.ids]
+        air = np.array([k for k, ph in enumerate(phases) if ph in AIRBORNE], dtype=int)
         statuses = []
         now: dict[tuple[str, str], float] = {}
-        if len(ids) >= 2:
-            pos = np.array([positions[j] for j in ids])
-            if self.thresholds.shape[0] != len(self.tracks):  # built once per set of jumpers (ranks in order)
-                self.thresholds = threshold_matrix([tr.parachute for tr in self.tracks.values()])
-            ranks = [self.tracks[j].rank for j in ids]
-            thr = self.thresholds[np.ix_(ranks, ranks)]
+        if air.size >= 2:
+            pos, directions = tick.position[air], tick.direction[air]
+            ids = [self.ids[k] for k in air]
+            for j, p in zip(ids, pos, strict=True):
+                self.last_positions[j] = p
+            ph = [phases[k] for k in air]
+            thr = self.thresholds[np.ix_(air, air)]
             ii, jj, dd = close_pairs(pos, thr)
-            self.stats["pairs_checked"] += len(ids) * (len(ids) - 1) // 2
-            geo = self._parts(ids, pos, np.array([directions[j] for j in ids]), phases)
+            self.stats["pairs_checked"] += air.size * (air.size - 1) // 2
+            geo = self._parts(ids, pos, directions, ph, t)
             ci, cj, cd = self._near_parts(geo, pos)
             clear = dict(zip(zip(ci.tolist(), cj.tolist(), strict=True), cd.tolist(), strict=True))
             missing = [(i, j) for i, j in zip(ii.tolist(), jj.tolist(), strict=True) if (i, j) not in clear]
             if missing:  # every Eq. 6 warning carries its clearance
                 a, b = np.array(missing).T
                 clear.update(zip(missing, clearance.clearance(geo.take(a), geo.take(b)).tolist(), strict=True))
-            for i, j, d in zip(ii, jj, dd, strict=True):
+            for i, j, d in zip(ii.tolist(), jj.tolist(), dd.tolist(), strict=True):
                 key = (ids[i], ids[j])
-                now[key] = float(d)
+                now[key] = d
                 statuses.append(messages.status(
                     DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
                     f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr[i, j]:.2f} m",
-                    leader=key[0], follower=key[1], separation_m=float(d), threshold_m=float(thr[i, j]),
-                    clearance_m=float(clear[(int(i), int(j))]),
-                    leader_phase=phases[key[0]], follower_phase=phases[key[1]], stamp=t))
+                    leader=key[0], follower=key[1], separation_m=d, threshold_m=float(thr[i, j]),
+                    clearance_m=float(clear[(i, j)]), leader_phase=ph[i], follower_phase=ph[j], stamp=t))
             limit = self.values["monitor.clearance_threshold"]
             for (i, j), c in sorted(clear.items()):
                 if c <= limit:
@@ -254,7 +255,7 @@ class Monitor(Node):
                         DiagnosticStatus.WARN, f"airdrop/clearance/{ids[i]}-{ids[j]}",
                         f"{ids[i]}-{ids[j]} parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m",
                         leader=ids[i], follower=ids[j], clearance_m=float(c), clearance_threshold_m=float(limit),
-                        leader_phase=phases[ids[i]], follower_phase=phases[ids[j]], stamp=t))
+                        leader_phase=ph[i], follower_phase=ph[j], stamp=t))
         for key in sorted(set(self.breaching) - set(now)):
             a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
             sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
@@ -269,9 +270,14 @@ class Monitor(Node):
         self.breaching = now
         if statuses:
             self.warn_pub.publish(DiagnosticArray(header=messages.header(t), status=statuses))
-            self.published["/airdrop/interaction_warnings"] += 1
+            self.published[self.warn_pub.topic_name] += 1
+        if tick.sent_ns:
+            latency = max(0.0, time.time() - tick.sent_ns * 1e-9)
+            self.latencies.append(latency)
+            if now:
+                self.warn_latencies.append(latency)
 
-    def _parts(self, ids: list[str], pos: np.ndarray, directions: np.ndarray, phases: dict[str, str]) -> Parts:
+    def _parts(self, ids: list[str], pos: np.ndarray, directions: np.ndarray, phases: list[str], t: float) -> Parts:
         """The systems' parts from poses and phases, each drawn at its largest (never nearer than it is).
 
         A pose carries the path direction but not how much has paid out: deploying, the segment is
@@ -282,21 +288,23 @@ class Monitor(Node):
         chutes = [self.tracks[j].parachute for j in ids]
         deployed = np.array([c.deployed_length for c in chutes])
         segment, disc_at, radius = trailing_parts(
-            opened=np.array([self._opened(self.tracks[j], c, phases[j]) for j, c in zip(ids, chutes, strict=True)]),
-            paid_out=np.where([phases[j] == "deploying" for j in ids], deployed, 0.0),
+            opened=np.array([self._opened(self.tracks[j], c, ph, t) for j, c, ph in zip(ids, chutes, phases,
+                                                                                       strict=True)]),
+            paid_out=np.where([ph == "deploying" for ph in phases], deployed, 0.0),
             lines=np.array([c.system_length for c in chutes]), deployed=deployed,
             projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]))
         return clearance.parts(position=pos, direction=directions, segment=segment, disc_at=disc_at, radius=radius)
 
-    def _opened(self, tr: Track, c: Parachute, phase: str) -> float:
-        """sqrt((CA)s/(CA)0) of a canopy at the tick being evaluated (1: open, NaN: not stretched yet)."""
+    @staticmethod
+    def _opened(tr: Track, c: Parachute, phase: str, t: float) -> float:
+        """sqrt((CA)s/(CA)0) of a canopy at sim time t (1: open, NaN: not stretched yet)."""
         if phase == "descending":
             return 1.0
         if phase != "inflating":
             return float("nan")
         if c.inflation_law != "time" or tr.stretch is None:
             return 1.0  # the fill is not known from poses: the largest disc
-        return float(opened_by_time_law(self.evaluated - tr.stretch[0], tr.stretch[1], k1=c.k1,
+        return float(opened_by_time_law(t - tr.stretch[0], tr.stretch[1], k1=c.k1,
                                         s1=c.initial_fill_distance, beta=c.beta, ca0=c.drag_area))
 
     def _near_parts(self, geo: Parts, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -310,41 +318,62 @@ class Monitor(Node):
             return i, j, np.zeros(0)
         return i, j, clearance.clearance(geo.take(i), geo.take(j))
 
+    # -- reporting ------------------------------------------------------------------------
+    def latency_ms(self, which: deque[float] | None = None) -> tuple[float, float]:
+        """p50 and p95 of the send → evaluation latency (or of `which`), ms (NaN before any)."""
+        data = self.latencies if which is None else which
+        if not data:
+            return float("nan"), float("nan")
+        p50, p95 = np.percentile(np.fromiter(data, float), [50, 95])
+        return 1e3 * float(p50), 1e3 * float(p95)
+
     def _health(self) -> None:
-        """Summary status on /diagnostics, once the drop is under way (a pose has arrived)."""
-        if not np.isfinite(max((tr.stamp for tr in self.tracks.values()), default=-np.inf)):
+        """Summary status on diagnostics, once a tick has been heard: coverage, backlog, latency."""
+        if not np.isfinite(self.events_through) and not self.pending:
             return
         t = self.evaluated if np.isfinite(self.evaluated) else 0.0
-        active = sum(1 for tr in self.tracks.values() if tr.phase_at(t) in AIRBORNE)
+        active = sum(1 for j in self.ids if self.tracks[j].phase_at(t) in AIRBORNE)
         missed = self.stats["missed_ticks"]
-        backlog = max(0.0, self.events_through - t) if np.isfinite(self.events_through) else 0.0
-        if missed:
+        newest = max(self.events_through, self.last_pose)
+        backlog = max(0.0, newest - t) if np.isfinite(newest) else 0.0
+        p50, p95 = self.latency_ms()
+        w50, w95 = self.latency_ms(self.warn_latencies)
+        stale = self.values["monitor.stale_after_s"]
+        if missed or not self.ids:
             level = DiagnosticStatus.ERROR
-            msg = f"{missed} tick(s) NOT evaluated ({self.spans_text()} s): no all-clear for them"
-        elif self.breaching or self.stats["late_ticks"] or backlog > self.values["stale_after_s"]:
+            msg = (f"{missed} tick(s) NOT evaluated ({self.spans_text()} s): no all-clear for them" if missed
+                   else f"no valid scenario on {self.resolve_topic_name(SCENARIO)}: nothing can be evaluated"
+                   + (f" ({self.scenario_error})" if self.scenario_error else ""))
+        elif self.breaching or self.stats["late_ticks"] or backlog > stale:
             level = DiagnosticStatus.WARN
             msg = (f"{len(self.breaching)} pair(s) below the Eq. 6 distance" if self.breaching
-                   else f"{backlog:.2f} s of sim behind the simulator" if backlog > self.values["stale_after_s"]
+                   else f"{backlog:.2f} s of sim behind the simulator" if backlog > stale
                    else f"{self.stats['late_ticks']} tick(s) evaluated late")
         else:
             level, msg = DiagnosticStatus.OK, "no pair below Eq. 6"
-        st = messages.status(level, "airdrop/monitor", msg, tracked=len(self.tracks), airborne=active,
+        st = messages.status(level, "airdrop/monitor", msg, tracked=len(self.ids), airborne=active,
                              breaching_now=len(self.breaching), last_stamp=t, backlog_s=backlog,
+                             queued_ticks=len(self.pending), latency_p50_ms=p50, latency_p95_ms=p95,
+                             warning_latency_p50_ms=w50, warning_latency_p95_ms=w95,
                              missed_spans=self.spans_text(), **self.stats)
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))
-        self.published["/diagnostics"] += 1
+        self.published[self.diag_pub.topic_name] += 1
 
     def spans_text(self) -> str:
         """The missed ticks as 't0-t1' spans in sim s, comma-separated ('' if none)."""
         return ",".join(f"{a:.3f}-{b:.3f}" for a, b in self.missed_spans)
 
     def close(self) -> None:
-        """Account for the ticks never evaluated; log the messages published and the coverage (live reads both)."""
-        self._flush(final=True, closing=True)
+        """Account for the ticks never evaluated; log the messages published, coverage and latency (live reads them)."""
+        self._flush()
+        self.pending.clear()
         self._account(None)
+        p50, p95 = self.latency_ms()
+        w50, w95 = self.latency_ms(self.warn_latencies)
         self.get_logger().info(counts_line("published", self.published))
         self.get_logger().info(f"coverage evaluated={self.stats['evaluations']} missed={self.stats['missed_ticks']} "
                                f"late={self.stats['late_ticks']} spans={self.spans_text() or '-'}")
+        self.get_logger().info(f"latency p50={p50:.1f} p95={p95:.1f} warning_p50={w50:.1f} warning_p95={w95:.1f} ms")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from array import array
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -10,7 +11,15 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from para_sim_ros.physics.parameters import DISPERSION_KEY, SPECS, ConfigError, Scenario, Spec, check_value
+from para_sim_ros.physics.parameters import (
+    DISPERSION_KEY,
+    SPECS,
+    ConfigError,
+    Scenario,
+    Spec,
+    check_value,
+    node_parameters,
+)
 
 _TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: Parameter.Type.BOOL,
           str: Parameter.Type.STRING, list: Parameter.Type.DOUBLE_ARRAY}
@@ -41,7 +50,7 @@ def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
             value = node.declare_parameter(name, default, descriptor(name, spec)).value
         except (InvalidParameterTypeException, InvalidParameterValueException):
             raise ConfigError(name, f"value outside the allowed range {spec.range_text()}") from None
-        values[name] = check_value(name, value)
+        values[name] = check_value(name, plain(value))
     return values
 
 
@@ -55,13 +64,28 @@ def unknown_overrides(node: Node) -> list[str]:
                   and not n.startswith(f"{DISPERSION_KEY}."))
 
 
-def load_scenario(node: Node) -> tuple[Scenario, dict[str, Any]]:
-    """Declare every parameter, refuse unknown ones, and build the validated scenario."""
+def load_own(node: Node, role: str) -> dict[str, Any]:
+    """Refuse unknown parameters; declare and validate the ones this node honours (node_parameters).
+
+    A shared `/**` file's other names (the simulator's physics for the monitor, the monitor's
+    thresholds for the simulator) are known but not this node's: not declared, so a runtime
+    `set` of one is refused as undeclared instead of "successful" and ignored.
+    """
     unknown = unknown_overrides(node)
     if unknown:
         raise ConfigError(unknown[0], "unknown parameter (not in the para_sim_ros registry)")
-    values = declare(node)
+    return declare(node, node_parameters(role))
+
+
+def load_scenario(node: Node) -> tuple[Scenario, dict[str, Any]]:
+    """The simulator's parameters, validated, and the scenario they make."""
+    values = load_own(node, "simulator")
     return Scenario.from_values(values), values
+
+
+def plain(value: Any) -> Any:
+    """A parameter value as the registry checks it: rclpy hands arrays over as array('d'), not lists."""
+    return list(value) if isinstance(value, array) else value
 
 
 def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], None]
@@ -73,7 +97,9 @@ def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], 
             for p in params:
                 if p.name == "use_sim_time":
                     continue
-                merged[p.name] = check_value(p.name, p.value)
+                if p.name not in values:
+                    return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of this node")
+                merged[p.name] = check_value(p.name, plain(p.value))
             Scenario.from_values(merged)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))

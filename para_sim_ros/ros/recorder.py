@@ -1,4 +1,4 @@
-"""Recorder node: raw subscriptions to matching topics written to one MCAP (`ros2 bag record -s mcap`)."""
+"""Recorder node: raw subscriptions to matching topics written to a rosbag2 bag (`ros2 bag record -s mcap`)."""
 
 from __future__ import annotations
 
@@ -14,10 +14,11 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from para_sim_ros.physics.parameters import ConfigError
-from para_sim_ros.recording.writer import INFINITE, McapWriter
+from para_sim_ros.recording.writer import INFINITE, BagWriter
 from para_sim_ros.ros.spin import counts_line, spin
 
-DEFAULT_TOPICS = ["/airdrop/.*", "/clock", "/diagnostics"]
+#: The default topics, relative to the recorder's namespace (`-r __ns:=/team2` records that drop).
+DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics"]
 #: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.
 DEPTH = 1000
 
@@ -29,21 +30,27 @@ def message_class(type_name: str) -> type:
 
 
 def _duration(d: Duration) -> dict[str, int]:
-    """A QoS duration in rosbag2's sec/nsec form (infinite stays rosbag2's infinite)."""
-    ns = d.nanoseconds
-    if ns <= 0 or ns >= 2**63 - 1 or ns // 1_000_000_000 >= INFINITE["sec"]:
+    """A QoS duration in rosbag2's sec/nsec form (rmw's infinite is rosbag2's infinite)."""
+    ns = max(0, d.nanoseconds)
+    if ns // 1_000_000_000 >= INFINITE["sec"]:
         return dict(INFINITE)
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
 def offered(profile: QoSProfile) -> dict[str, Any]:
-    """A publisher's QoS as the integers rosbag2 writes in offered_qos_profiles."""
-    return {"history": int(profile.history.value), "depth": int(profile.depth),
-            "reliability": int(profile.reliability.value), "durability": int(profile.durability.value),
+    """A publisher's QoS as rosbag2 (metadata version 9) writes it in offered_qos_profiles: policies by name."""
+    return {"history": profile.history.short_key, "depth": int(profile.depth),
+            "reliability": profile.reliability.short_key, "durability": profile.durability.short_key,
             "deadline": _duration(profile.deadline), "lifespan": _duration(profile.lifespan),
-            "liveliness": int(profile.liveliness.value),
+            "liveliness": profile.liveliness.short_key,
             "liveliness_lease_duration": _duration(profile.liveliness_lease_duration),
             "avoid_ros_namespace_conventions": bool(profile.avoid_ros_namespace_conventions)}
+
+
+def type_hash(infos: list[Any]) -> str:
+    """The topic's RIHS01_ type hash if every publisher reports the same one, else "" (as rosbag2)."""
+    hashes = {str(i.topic_type_hash) for i in infos}
+    return hashes.pop() if len(hashes) == 1 and next(iter(hashes), "").startswith("RIHS") else ""
 
 
 class Recorder(Node):
@@ -51,20 +58,22 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.patterns = _patterns(self._parameter("topics", DEFAULT_TOPICS))
-        out = Path(self._parameter("output", "recording.mcap"))
-        if out.is_dir() or not out.name:
-            raise ConfigError("output", f"{out} is a directory: give the recording's file name")
+        self.patterns = _patterns(self._parameter("topics", DEFAULT_TOPICS), self.get_namespace())
+        out = Path(self._parameter("output", "recording"))
+        if out.suffix == ".mcap" or not out.name:
+            raise ConfigError("output", f"{out}: give the bag directory (rosbag2 writes <dir>/<dir>_0.mcap and "
+                                        "metadata.yaml), not a file name")
         try:
-            out.parent.mkdir(parents=True, exist_ok=True)
-            self.writer = McapWriter(out)
+            self.writer = BagWriter(out)
+        except FileExistsError as exc:
+            raise ConfigError("output", str(exc)) from None
         except OSError as exc:
             raise ConfigError("output", f"cannot create {out}: {exc.strerror}") from None
         self.output = out
         self.channels: dict[str, int] = {}
         self.create_timer(0.2, self._discover)
         self._discover()
-        self.get_logger().info(f"recording {[p.pattern for p in self.patterns]} to {out}")
+        self.get_logger().info(f"recording {[p.pattern for p in self.patterns]} to the bag {out}")
 
     def _parameter(self, name: str, default: object) -> object:
         """A declared parameter's value; a value of the wrong type is a ConfigError naming it."""
@@ -88,12 +97,16 @@ class Recorder(Node):
             qos = QoSProfile(depth=DEPTH,
                              reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            cid = self.writer.add_channel(topic, type_name, qos=profiles)
+            cid = self.writer.add_channel(topic, type_name, qos=profiles, type_hash=type_hash(infos))
             self.channels[topic] = cid
             self.create_subscription(message_class(type_name), topic,
-                                     lambda data, c=cid: self.writer.write(c, data, log_time_ns=time.time_ns()),
-                                     qos, raw=True)
+                                     lambda data, info, c=cid: self._write(c, data, info), qos, raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
+
+    def _write(self, channel: int, data: bytes, info: dict[str, Any]) -> None:
+        """One message: log time the receive time, publish time the send time (rmw's, ns since the epoch)."""
+        received = info.get("received_timestamp") or time.time_ns()
+        self.writer.write(channel, data, log_time_ns=received, publish_time_ns=info.get("source_timestamp") or received)
 
     def close(self) -> None:
         """Finish the file (summary, indexes) and report what was written."""
@@ -101,12 +114,13 @@ class Recorder(Node):
         self.get_logger().info(counts_line("recorded", self.writer.counts))
 
 
-def _patterns(values: object) -> list[re.Pattern[str]]:
-    """The `topics` regexes, each checked (a bad one is a ConfigError naming it)."""
+def _patterns(values: object, namespace: str) -> list[re.Pattern[str]]:
+    """The `topics` regexes, each checked (a bad one is a ConfigError naming it); a relative one is in namespace."""
     out = []
+    prefix = namespace.rstrip("/") + "/"
     for k, text in enumerate(values):  # type: ignore[arg-type] - a list of str, as declared
         try:
-            out.append(re.compile(text))
+            out.append(re.compile(text if text.startswith("/") else re.escape(prefix) + text))
         except re.error as exc:
             raise ConfigError(f"topics[{k}]", f"{text!r:.60} is not a regular expression ({exc})") from None
     return out

@@ -1,26 +1,28 @@
-"""Simulator node: steps the stick's RK4 dynamics on a steady timer and publishes it (DESIGN §5)."""
+"""Simulator node: steps the stick's dynamics on a steady timer and publishes it (DESIGN §5, §8)."""
 
 from __future__ import annotations
 
 import time
-from collections import Counter
+from collections import Counter, deque
 from typing import Any
 
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine, Event
-from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 
@@ -41,8 +43,17 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: The per-tick phase events: what the monitor evaluates each tick with and how it knows which
 #: ticks exist, so they must survive a stalled reader: reliable, keep last 10,000 (100 s at
-#: 100 Hz; keep-all would block the simulator behind a stopped monitor instead).
-EVENTS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
+#: 100 Hz; keep-all would block the simulator behind a stopped monitor instead). Transient
+#: local: a monitor that joins mid-drop still learns every phase so far.
+EVENTS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The stick's topics (relative: `-r __ns:=/team2` moves them all). `clock` too: two drops in
+#: one graph must not share /clock; a use_sim_time node under a namespace remaps /clock to it.
+POSES, TWISTS, PHASES, MARKERS = "airdrop/poses", "airdrop/twists", "airdrop/phases", "airdrop/markers"
+EVENTS_TOPIC, SCENARIO, CLOCK, DIAGNOSTICS = "airdrop/events", "airdrop/scenario", "clock", "diagnostics"
+#: Wall time the simulator waits at exit for its reliable subscribers to acknowledge everything, s.
+ACK_TIMEOUT = 30.0
+#: Below this fraction of the requested tick rate the simulator reports itself behind (WARN).
+BEHIND = 0.95
 #: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
 FASTEST_PERIOD = 1e-4
 #: Wall time to hold after the subscribers have matched, s: discovery completes on the
@@ -54,8 +65,13 @@ class Finished(Exception):
     """Every system has landed and exit_when_landed is set."""
 
 
+def per_jumper(setting: int, n_jumpers: int) -> bool:
+    """Whether per-jumper topics are published: 1 on, 0 off, -1 on up to PER_JUMPER_LIMIT systems."""
+    return setting == 1 or (setting == -1 and n_jumpers <= PER_JUMPER_LIMIT)
+
+
 class Simulator(Node):
-    """Publishes every jumper's pose, twist and phase, the stick's PoseArray and markers."""
+    """Publishes the stick each tick (PoseArray, twists, phases, markers, events, clock), per jumper if small."""
 
     def __init__(self) -> None:
         super().__init__("simulator")
@@ -64,27 +80,39 @@ class Simulator(Node):
         self.published: Counter[str] = Counter()
         self.ids = [s.id for s in build_stick(self.scenario)]
         qos = stick_qos(len(self.ids))
-        self.pose_pubs = [self.create_publisher(PoseStamped, f"/airdrop/{i}/pose", qos) for i in self.ids]
-        self.twist_pubs = [self.create_publisher(TwistStamped, f"/airdrop/{i}/twist", qos) for i in self.ids]
-        self.phase_pubs = [self.create_publisher(String, f"/airdrop/{i}/phase", LATCHED) for i in self.ids]
-        self.poses_pub = self.create_publisher(PoseArray, "/airdrop/poses", stick_qos(1))
-        self.markers_pub = self.create_publisher(MarkerArray, "/airdrop/markers", RELIABLE)
-        self.clock_pub = self.create_publisher(ClockMsg, "/clock", BEST_EFFORT)
-        # The scenario (for playback analysis), and each tick the phase events since the last
-        # tick at their exact sim times (an empty array says "none up to this tick").
-        self.scenario_pub = self.create_publisher(String, "/airdrop/scenario", LATCHED)
-        self.events_pub = self.create_publisher(DiagnosticArray, "/airdrop/events", EVENTS)
+        self.per_jumper = per_jumper(self.values["per_jumper_topics"], len(self.ids))
+        ids = self.ids if self.per_jumper else []
+        self.pose_pubs = [self.create_publisher(PoseStamped, f"airdrop/{i}/pose", qos) for i in ids]
+        self.twist_pubs = [self.create_publisher(TwistStamped, f"airdrop/{i}/twist", qos) for i in ids]
+        self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", LATCHED) for i in ids]
+        self.poses_pub = self.create_publisher(PoseArray, POSES, qos)
+        self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, qos)
+        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, LATCHED)
+        self.markers_pub = self.create_publisher(MarkerArray, MARKERS, RELIABLE)
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK, BEST_EFFORT)
+        self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)
+        # The scenario (the monitor configures itself from it; recordings carry it), and each
+        # tick the phase events since the last tick at their exact sim times (an empty array
+        # says "none up to this tick").
+        self.scenario_pub = self.create_publisher(String, SCENARIO, LATCHED)
+        self.events_pub = self.create_publisher(DiagnosticArray, EVENTS_TOPIC, EVENTS)
+        self.all_pubs = [self.poses_pub, self.twists_pub, self.phases_pub, self.markers_pub, self.events_pub,
+                         self.scenario_pub, self.diag_pub, self.clock_pub, *self.pose_pubs, *self.twist_pubs,
+                         *self.phase_pubs]
         self.create_service(Trigger, "~/reset", self._reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = None
+        self.timer = self.diag_timer = None
         self._start_timer()
         self.waiting_since = time.monotonic()
         self.matched_at: float | None = None
         self.running = self.values["wait_for_subscribers"] == 0
+        self.tick_walls: deque[float] = deque(maxlen=1000)  # wall times of the latest ticks (achieved rate)
+        self.started_wall: float | None = None  # wall time of the drop's first tick
         self._begin_drop(self.scenario)
         self.get_logger().info(
             f"{len(self.ids)} systems, {self.values['publish_rate_hz']:g} Hz, real-time factor "
-            f"{self.values['real_time_factor']:g}; waiting for {self.values['wait_for_subscribers']} subscriber(s)")
+            f"{self.values['real_time_factor']:g}, per-jumper topics {'on' if self.per_jumper else 'off'}; "
+            f"waiting for {self.values['wait_for_subscribers']} subscriber(s)")
 
     # -- set-up --------------------------------------------------------------------------
     @staticmethod
@@ -93,12 +121,15 @@ class Simulator(Node):
         return Engine(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent, wind=scenario.wind)
 
     def _start_timer(self) -> None:
-        """(Re)create the steady-clock timer at publish_rate_hz (or flat out for rtf 0)."""
-        if self.timer is not None:
-            self.destroy_timer(self.timer)
+        """(Re)create the steady-clock timers: ticks at publish_rate_hz (or flat out for rtf 0), diagnostics."""
+        for timer in (self.timer, self.diag_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
         rtf = self.values["real_time_factor"]
         period = FASTEST_PERIOD if rtf == 0 else 1.0 / self.values["publish_rate_hz"]
         self.timer = self.create_timer(period, self._tick, clock=self.steady)
+        self.diag_timer = self.create_timer(1.0 / self.values["simulator.diagnostics_rate_hz"], self._health,
+                                            clock=self.steady)
 
     def _accepted(self, values: dict[str, Any]) -> None:
         """A validated runtime change: rates apply now, physics at the next ~/reset."""
@@ -112,6 +143,8 @@ class Simulator(Node):
         self.fresh = True  # the t = 0 state has not been published yet
         self.last_phase: list[str | None] = [None] * len(self.ids)
         self.event_cursor = 0
+        self.started_wall = None
+        self.tick_walls.clear()
         self._publish_scenario()
         self._publish_phases(tick=False)
 
@@ -136,15 +169,17 @@ class Simulator(Node):
         if self.running:
             return True
         want = self.values["wait_for_subscribers"]
-        have = min(pub.get_subscription_count() for pub in [self.poses_pub, *self.pose_pubs])
+        have = min(pub.get_subscription_count() for pub in [self.poses_pub, self.events_pub])
+        every = not self.values["wait_for_every_topic"] or all(p.get_subscription_count() > 0 for p in self.all_pubs)
         now = time.monotonic()
-        if have >= want:
+        if have >= want and every:
             self.matched_at = self.matched_at or now
             self.running = now - self.matched_at >= MATCH_SETTLE
             if self.running:
-                self.get_logger().info(f"drop started: {have} subscriber(s) matched on every pose topic")
+                self.get_logger().info(f"drop started: {have} subscriber(s) matched on the stick's topics")
         elif now - self.waiting_since > self.values["wait_timeout"]:
-            self.get_logger().warning(f"starting with {have} of {want} subscribers after the wait timeout")
+            self.get_logger().warning(f"starting with {have} of {want} subscribers after the wait timeout"
+                                      + ("" if every else " (and a topic without any)"))
             self.running = True
         else:
             self.matched_at = None
@@ -164,8 +199,36 @@ class Simulator(Node):
             self.k += 1
             self.engine.advance_to(self.k * self._sim_step())
         self._publish()
+        now = time.monotonic()
+        self.started_wall = self.started_wall or now
+        self.tick_walls.append(now)
         if self.engine.done:
             self.get_logger().info(f"all {len(self.ids)} systems landed at t = {self.engine.t:.2f} s")
+
+    def rate_and_lag(self) -> tuple[float, float]:
+        """Achieved tick rate over the latest ticks (Hz) and how far sim time trails the wall clock × rtf (wall s)."""
+        walls = self.tick_walls
+        rate = (len(walls) - 1) / (walls[-1] - walls[0]) if len(walls) > 1 and walls[-1] > walls[0] else float("nan")
+        rtf = self.values["real_time_factor"]
+        if self.started_wall is None or rtf == 0:
+            return rate, 0.0
+        return rate, max(0.0, (time.monotonic() - self.started_wall) - self.k * self._sim_step() / rtf)
+
+    def _health(self) -> None:
+        """The simulator's own status on diagnostics: WARN (and a log line) when it falls behind its rate."""
+        if self.started_wall is None or self.engine.done:
+            return
+        rate, lag = self.rate_and_lag()
+        want = self.values["publish_rate_hz"]
+        behind = self.values["real_time_factor"] > 0 and (rate < BEHIND * want or lag > 1.0)
+        msg = (f"behind: {rate:.1f} of {want:g} Hz, sim time {lag:.2f} s (wall) behind" if behind
+               else f"{rate:.1f} Hz, on time")
+        if behind:
+            self.get_logger().warning(msg, throttle_duration_sec=5.0)
+        st = messages.status(DiagnosticStatus.WARN if behind else DiagnosticStatus.OK, "airdrop/simulator", msg,
+                             requested_hz=float(want), achieved_hz=float(rate), lag_s=float(lag),
+                             sim_time=float(self.engine.t), ticks=self.k + 1, systems=len(self.ids))
+        self._send(self.diag_pub, DiagnosticArray(header=messages.header(self.engine.t), status=[st]))
 
     def _publish_scenario(self) -> None:
         """The validated parameters as a ROS parameter YAML, latched (recordings carry their scenario)."""
@@ -173,15 +236,21 @@ class Simulator(Node):
         self._send(self.scenario_pub, String(data=text))
 
     def _publish_phases(self, *, tick: bool = True) -> None:
-        """Publish every changed phase and, on a tick, the tick's phase events (always, stamped)."""
+        """Publish the changed phases (stick and per jumper) and, on a tick, the tick's phase events (always)."""
         new = self.engine.events[self.event_cursor:]
         for ev in new:
             self._send_phase(ev.jumper, ev.phase.label)
         if tick:
             self._publish_events(new)
         self.event_cursor = len(self.engine.events)
-        for k, label in enumerate(self.engine.phase_labels()):
-            self._send_phase(k, label)
+        labels = self.engine.phase_labels()
+        changed = False
+        for k, label in enumerate(labels):
+            changed |= self._send_phase(k, label)
+        if changed or new:
+            self._send(self.phases_pub, DiagnosticArray(header=messages.header(self.engine.t), status=[
+                messages.status(DiagnosticStatus.OK, "airdrop/phases", "phase per jumper, exit order",
+                                **dict(zip(self.ids, labels, strict=True)))]))
 
     def _publish_events(self, new: list[Event]) -> None:
         """The phase events since the last tick, stamped with this tick (empty: none)."""
@@ -192,11 +261,14 @@ class Simulator(Node):
                             vx=repr(ev.velocity[0]), vy=repr(ev.velocity[1]), vz=repr(ev.velocity[2]),
                             speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
 
-    def _send_phase(self, k: int, label: str) -> None:
-        """One phase message (transient local: late joiners get the last)."""
-        if label != self.last_phase[k]:
-            self.last_phase[k] = label
+    def _send_phase(self, k: int, label: str) -> bool:
+        """One jumper's phase if it changed (transient local: late joiners get the last); whether it changed."""
+        if label == self.last_phase[k]:
+            return False
+        self.last_phase[k] = label
+        if self.per_jumper:
             self._send(self.phase_pubs[k], String(data=label))
+        return True
 
     def _send(self, publisher: Publisher, msg: object) -> None:
         """Publish and count (the counts are what a recording is checked against)."""
@@ -204,26 +276,31 @@ class Simulator(Node):
         self.published[publisher.topic_name] += 1
 
     def _publish(self) -> None:
-        """Publish poses, twists, phases, the PoseArray, markers and /clock at the engine's time."""
+        """Publish the tick at the engine's time: phases first, then the stick, per-jumper topics, clock."""
         e, t = self.engine, self.engine.t
         pos, vel, direction, yaw = e.position(), e.velocity(), e.path_direction(), e.track_yaw()
-        canopy, diameter = e.canopy_position(), e.canopy_diameter()
         self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
-        array = PoseArray(header=messages.header(t))
-        markers = MarkerArray()
-        for k in range(len(self.ids)):
-            msg = messages.pose_stamped(t, pos[:, k], direction[:, k], yaw[k])
-            self._send(self.pose_pubs[k], msg)
+        self._send(self.poses_pub, messages.pose_array_cdr(t, pos, direction, yaw))
+        self._send(self.twists_pub, messages.twists_cdr(t, self.ids, vel))
+        self._send(self.markers_pub, messages.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
+        for k in range(len(self.pose_pubs)):
+            self._send(self.pose_pubs[k], messages.pose_stamped(t, pos[:, k], direction[:, k], yaw[k]))
             self._send(self.twist_pubs[k], messages.twist_stamped(t, vel[:, k]))
-            array.poses.append(msg.pose)
-            markers.markers.extend(messages.system_markers(t, k, pos[:, k], canopy[:, k], diameter[k]))
-        self._send(self.poses_pub, array)
-        self._send(self.markers_pub, markers)
-        if self.values["real_time_factor"] != 1.0:
-            self._send(self.clock_pub, ClockMsg(clock=messages.stamp(t)))
+        # Every tick at any rtf: the stamps are sim time, and a use_sim_time node follows this.
+        self._send(self.clock_pub, ClockMsg(clock=messages.stamp(t)))
 
     def close(self) -> None:
-        """Log the messages published per topic (what a recording is checked against)."""
+        """Wait for every reliable subscriber to acknowledge (a recording keeps its tail); log the counts."""
+        deadline = time.monotonic() + ACK_TIMEOUT
+        unacked = []
+        for pub in self.all_pubs:
+            if pub is self.clock_pub:  # best effort: nothing to acknowledge
+                continue
+            left = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(seconds=left)):
+                unacked.append(pub.topic_name)
+        if unacked:
+            self.get_logger().warning(f"not acknowledged within {ACK_TIMEOUT:g} s: {' '.join(unacked)}")
         self.get_logger().info(counts_line("published", self.published))
 
 

@@ -2,16 +2,38 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from para_sim_ros.physics.parameters import ConfigError
+
+#: Longest wait for work before the loop looks at the stop flag again, s (a Ctrl-C's latency).
+POLL = 0.1
+
+
+class _Stop:
+    """SIGINT/SIGTERM set a flag the spin loop checks between callbacks.
+
+    rclpy's own handler shuts the context down at once, under whatever callback is running:
+    a 1,000-jumper monitor then died in take_message ("Unable to convert call argument"), and
+    every close() that logged ("published ...") printed "Failed to publish log message to
+    rosout: publisher's context is invalid". Here the context stays valid until the node has
+    finished (its file, its counts), and only then is it shut down.
+    """
+
+    requested = False
+
+    def __call__(self, _signum: int, _frame: object) -> None:
+        self.requested = True
+
 
 
 def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, *,
@@ -24,12 +46,18 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
     code = 0
     try:
         try:
-            rclpy.init(args=args)
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         except _rclpy.RCLError as exc:  # malformed --ros-args: a trailing -p, `-p :=`, a missing params file
             print(f"[ERROR] [{name}]: bad command line or parameter file: {_first_line(exc)}", file=sys.stderr)
             return 2
+        stop = _Stop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, stop)
         node = factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=POLL)
     except ConfigError as exc:
         rclpy.logging.get_logger(name).error(f"bad parameter {exc}")
         code = 2
@@ -45,6 +73,8 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
         elif rclpy.ok():
             raise
     finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the close short
+            signal.signal(sig, signal.SIG_IGN)
         if node is not None:
             node.close()
             node.destroy_node()

@@ -266,8 +266,11 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     for p in result["pairs"]:
         crit = p["critical_distance"]
         clear = p.get("clearance")
-        print(f"  {p['leader']}-{p['follower']}: critical {crit if crit is None else round(crit, 2)} m at "
-              f"{p['critical_time']} s vs Eq. 6 {p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}"
+        if crit is None:  # the follower's lines never stretched in this recording (it ended first)
+            print(f"  {p['leader']}-{p['follower']}: not reached (no line stretch of {p['follower']} recorded)")
+            continue
+        print(f"  {p['leader']}-{p['follower']}: critical {crit:.2f} m at {p['critical_time']:.3f} s vs Eq. 6 "
+              f"{p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}"
               f"; nearest parts {'-' if clear is None else round(clear, 2)} m")
     print(f"monitor warnings {'agree' if agree else 'DISAGREE'} with the offline breaches "
           f"({len(result['breaching_pairs_monitor'])} vs {len(result['breaching_pairs_offline'])} pairs)")

@@ -100,7 +100,7 @@ def _string_on(topic_pred, text_of):  # noqa: ANN001, ANN202
 
 def corpus(src_file: Path, tmp: Path, *, seed: int = 20261215) -> dict[str, tuple[Path, str]]:
     """name -> (file, what the analysis must name in its one error line or '' for exit 0 with full data)."""
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PoseArray, PoseStamped
     from rclpy.serialization import deserialize_message, serialize_message
 
     rng = np.random.default_rng(seed)
@@ -128,7 +128,7 @@ def corpus(src_file: Path, tmp: Path, *, seed: int = 20261215) -> dict[str, tupl
         seen: set[str] = set()
 
         def transform(m):  # noqa: ANN001, ANN202
-            if m.topic.endswith("/pose"):
+            if m.topic.endswith(("/pose", "/poses")):  # the per-jumper topics and the stick's PoseArray
                 if m.topic in seen:
                     return None
                 seen.add(m.topic)
@@ -139,6 +139,13 @@ def corpus(src_file: Path, tmp: Path, *, seed: int = 20261215) -> dict[str, tupl
         if m.topic.endswith("j01/pose"):
             msg = deserialize_message(m.data, PoseStamped)
             msg.pose.position.x = float("nan")
+            return [(m.topic, m.type_name, serialize_message(msg))]
+        return keep(m)
+
+    def nan_in_pose_array(m):  # noqa: ANN001, ANN202
+        if m.topic == "/airdrop/poses":
+            msg = deserialize_message(m.data, PoseArray)
+            msg.poses[-1].position.z = float("nan")
             return [(m.topic, m.type_name, serialize_message(msg))]
         return keep(m)
 
@@ -154,6 +161,8 @@ def corpus(src_file: Path, tmp: Path, *, seed: int = 20261215) -> dict[str, tupl
         "no_scenario": (drop_topic("/airdrop/scenario"), "/airdrop/scenario"),
         "one_pose_per_jumper": (first_pose_per_jumper(), "tick"),
         "nan_pose": (nan_pose, "not a finite number"),
+        "nan_in_pose_array": (nan_in_pose_array, "not a finite number"),
+        "string_on_poses": (_string_on(lambda m: m.topic == "/airdrop/poses", lambda m: "hi"), "/airdrop/poses"),
         "empty_scenario": (_string_on(lambda m: m.topic == "/airdrop/scenario", lambda m: ""), "scenario"),
         "digits_scenario": (_string_on(lambda m: m.topic == "/airdrop/scenario",
                                        lambda m: "/**:\n  ros__parameters:\n    aircraft:\n      speed: "

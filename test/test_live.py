@@ -24,7 +24,7 @@ def live(tmp_path_factory):
     out = tmp / "out"
     r = run_cli("live", "--config", str(cfg), "--out", str(out))
     assert r.returncode == 0, r.stdout + r.stderr
-    return cfg, out, out / "unsafe_stick.mcap", r
+    return cfg, out, out / "unsafe_stick" / "unsafe_stick_0.mcap", r
 
 
 def _logged_counts(path, verb):
@@ -36,8 +36,9 @@ def _logged_counts(path, verb):
 
 def test_every_published_message_is_in_the_file(live):
     _, out, mcap, r = live
-    published = {**_logged_counts(out / "logs" / "simulator.log", "published"),
-                 **_logged_counts(out / "logs" / "monitor.log", "published")}
+    published = _logged_counts(out / "logs" / "simulator.log", "published")
+    for topic, n in _logged_counts(out / "logs" / "monitor.log", "published").items():
+        published[topic] = published.get(topic, 0) + n  # both publish on /diagnostics
     recorded = {t: v["count"] for t, v in topics(mcap).items()}
     assert published == recorded
     assert published["/airdrop/j01/pose"] > 100 and published["/airdrop/interaction_warnings"] > 0
@@ -50,8 +51,10 @@ def test_channels_carry_qos_and_schemas_parse(live):
     with mcap.open("rb") as f:
         summary = make_reader(f).get_summary()
     by_topic = {c.topic: c for c in summary.channels.values()}
-    assert "durability: 1" in by_topic["/airdrop/j01/phase"].metadata["offered_qos_profiles"]  # transient local
-    assert "reliability: 2" in by_topic["/clock"].metadata["offered_qos_profiles"]  # best effort
+    assert "durability: transient_local" in by_topic["/airdrop/j01/phase"].metadata["offered_qos_profiles"]
+    assert "reliability: best_effort" in by_topic["/clock"].metadata["offered_qos_profiles"]
+    for c in summary.channels.values():  # rosbag2's type hash, as every publisher reports it
+        assert c.metadata["topic_type_hash"].startswith("RIHS01_") and len(c.metadata["topic_type_hash"]) == 71
     for sc in summary.schemas.values():
         typestore_from(sc.name, sc.data.decode())
 
@@ -66,14 +69,40 @@ def test_file_decodes_completely_with_two_independent_readers(live):
         other = stores[m.type_name].deserialize_cdr(m.data, m.type_name)
         if m.type_name == "geometry_msgs/msg/PoseStamped":
             assert other.pose.position.x == m.message.pose.position.x
-            assert m.publish_time == m.message.header.stamp.sec * 10**9 + m.message.header.stamp.nanosec
+        # rosbag2's times: publish = the send time, log = the receive time (wall ns), not the sim stamp
+        assert 0 <= m.log_time - m.publish_time < 60 * 10**9
         n += 1
     assert n == summary.statistics.message_count
 
 
+def test_the_recording_is_a_rosbag2_bag_that_rosbags_reads(live):
+    _, out, mcap, _ = live
+    bag = out / "unsafe_stick"
+    assert sorted(p.name for p in bag.iterdir()) == ["metadata.yaml", "unsafe_stick_0.mcap"]
+    assert (out / "summary.md").is_file() and (out / "logs").is_dir()  # beside the bag, not in it
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    counts = {t: v["count"] for t, v in topics(mcap).items()}
+    with Reader(bag) as reader:
+        assert reader.message_count == sum(counts.values())
+        seen = {}
+        for conn, _stamp, raw in reader.messages():
+            seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            if conn.topic == "/airdrop/poses":
+                assert len(store.deserialize_cdr(raw, conn.msgtype).poses) == 4
+        assert seen == counts
+        assert {c.topic: c.digest for c in reader.connections}["/airdrop/poses"].startswith("RIHS01_")
+    with mcap.open("rb") as f:
+        records = list(make_reader(f).iter_metadata())
+    assert [r.name for r in records] == ["rosbag2"] and "topics_with_message_count" in records[0].metadata[
+        "serialized_metadata"]
+
+
 def test_analyze_finds_the_monitors_pairs_and_jumps_critical_distances(live, tmp_path):
-    cfg, _, mcap, _ = live
-    r = run_cli("analyze", str(mcap), "--out", str(tmp_path / "an"), "--json")
+    cfg, out, mcap, _ = live
+    r = run_cli("analyze", str(out / "unsafe_stick"), "--out", str(tmp_path / "an"), "--json")
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout)
     assert result["breaching_pairs_offline"] == result["breaching_pairs_monitor"] != []

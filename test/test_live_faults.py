@@ -75,7 +75,7 @@ def test_sigkill_to_live_orphans_no_node_and_the_recording_is_finished(tmp_path)
     proc.wait()
     gone, alive = psutil.wait_procs(nodes, timeout=60)
     assert not alive, [p.cmdline() for p in alive]
-    assert _has_footer(out / "stick.mcap")  # the recorder finished on SIGTERM from the kernel
+    assert _has_footer(out / "stick" / "stick_0.mcap")  # the recorder finished on SIGTERM from the kernel
 
 
 @pytest.mark.parametrize("signals", [(signal.SIGINT, signal.SIGINT), (signal.SIGTERM,)], ids=["two-sigint", "sigterm"])
@@ -83,7 +83,8 @@ def test_interrupting_live_finishes_the_recording_and_the_summary(tmp_path, sign
     proc, out = _live(tmp_path)
     _wait_for(lambda: _log_has(out, "simulator", "waiting for"), what="the simulator")
     nodes = [_node(proc, n) for n in ("recorder", "monitor", "simulator")]
-    time.sleep(1.0)
+    _wait_for(lambda: _log_has(out, "simulator", "drop started"), what="the drop")
+    time.sleep(1.0)  # mid-drop: jumpers airborne, none landed
     for sig in signals:
         proc.send_signal(sig)
         time.sleep(0.3)
@@ -92,5 +93,11 @@ def test_interrupting_live_finishes_the_recording_and_the_summary(tmp_path, sign
     assert "Traceback" not in stderr and "ExternalShutdownException" not in stderr
     gone, alive = psutil.wait_procs(nodes, timeout=30)
     assert not alive
-    assert _has_footer(out / "stick.mcap")
+    assert _has_footer(out / "stick" / "stick_0.mcap")
     assert "Interrupted" in (out / "summary.md").read_text()
+    # A recording in which no jumper landed still analyses (it raised IndexError in plan_view).
+    r = subprocess.run([sys.executable, "-m", "para_sim_ros", "analyze", str(out / "stick"), "--out",
+                        str(tmp_path / "an")], capture_output=True, text=True, cwd=ROOT, env=os.environ.copy(),
+                       timeout=300)
+    assert r.returncode in (0, 3) and "Traceback" not in r.stderr, r.stdout + r.stderr
+    assert (tmp_path / "an" / "plan_view.png").read_bytes()[:4] == b"\x89PNG"

@@ -18,8 +18,9 @@ STICK = {"aircraft.speed": 100.0, "aircraft.altitude": 1000.0, "stick.masses": [
 
 def _record(tmp_path, sig):
     cfg = write_params(tmp_path / "stick.yaml", **STICK)
-    out = tmp_path / "rec.mcap"
-    rec = NodeProcess("recorder", "--ros-args", "-p", f"output:={out}", log_dir=tmp_path)
+    bag = tmp_path / "rec"
+    out = bag / "rec_0.mcap"  # a rosbag2 bag directory: <dir>/<dir>_0.mcap, metadata.yaml once finished
+    rec = NodeProcess("recorder", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path)
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
     try:
         # Wait for a file state, not for wall time: four chunks' worth of bytes on disk (compressed) hold a
@@ -46,6 +47,7 @@ def _pose_stamps(msgs):
 def test_sigint_and_sigterm_leave_a_finished_indexed_file(tmp_path, sig):
     out, code = _record(tmp_path, sig)
     assert code == 0
+    assert (out.parent / "metadata.yaml").is_file()
     with out.open("rb") as f:
         summary = make_reader(f).get_summary()
     assert summary is not None and summary.chunk_indexes and summary.statistics.message_count > 100
@@ -56,6 +58,7 @@ def test_sigint_and_sigterm_leave_a_finished_indexed_file(tmp_path, sig):
 def test_sigkill_leaves_every_complete_chunk_readable(tmp_path):
     out, code = _record(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
+    assert not (out.parent / "metadata.yaml").exists()  # as rosbag2's: written when the bag is closed
     try:
         list(read(out))
         raise AssertionError("an unfinished file must be refused without --recover")

@@ -102,7 +102,9 @@ def test_schema_text_holds_each_dependency_once():
 
 def test_qos_yaml_is_rosbag2s_layout():
     text = qos_yaml(QOS)
-    assert text.startswith("- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 2147483647")
+    assert text.startswith("- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n"
+                           "    sec: 9223372036\n    nsec: 854775807\n  lifespan:")  # rmw's infinite, as rosbag2 v9
+    assert "&" not in text and "*" not in text  # no YAML anchors: every profile spelled out, as rosbag2 writes it
 
 
 def test_bad_files_are_refused_with_one_clear_reason(tmp_path):

@@ -20,6 +20,8 @@ def files(tmp_path_factory):
     binary = tmp / "binary.yaml"
     binary.write_bytes(bytes(range(256)) * 8)
     (tmp / "dir.mcap").mkdir()
+    (tmp / "full").mkdir()
+    (tmp / "full" / "old.mcap").write_bytes(b"x")
     return tmp, binary
 
 
@@ -33,13 +35,14 @@ def files(tmp_path_factory):
     ("simulator", ["-p", "physics.dt:=1e-300"], "physics.dt"),
     ("monitor", ["-p", "monitor.stale_after_s:=-1.0"], "monitor.stale_after_s"),
     ("recorder", ["-p", "output:=DIR"], "output"),
-    ("recorder", ["-p", "output:=/proc/1/nope/x.mcap"], "output"),
+    ("recorder", ["-p", "output:=/proc/1/nope/bag"], "output"),
+    ("recorder", ["-p", "output:=FULL"], "not an empty directory"),
     ("recorder", ["-p", "topics:=['(']"], "topics[0]"),
     ("recorder", ["-p", "topics:=5"], "topics"),
 ])
 def test_bad_startup_input_is_one_line_and_exit_2(files, name, args, needle):
     tmp, binary = files
-    args = [str(binary) if a == "BINARY" else a.replace("DIR", str(tmp / "dir.mcap")) for a in args]
+    args = [str(binary) if a == "BINARY" else a.replace("DIR", str(tmp / "dir.mcap")).replace("FULL", str(tmp / "full")) for a in args]
     r = _run(name, *args)
     text = (r.stdout + r.stderr).strip()
     assert r.returncode == 2, text

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -71,41 +71,78 @@ def _event(kv: dict[str, str]) -> dict[str, object]:
     return out
 
 
-def _namespace(path: str | Path, *, recover: bool) -> str:
-    """The one namespace whose drop the recording holds (its airdrop/scenario's); refuses two."""
-    from para_sim_ros.recording.reader import topics
+@dataclass
+class _Drop:
+    """What a recording holds of one namespace's drop, as read (one per namespace seen)."""
 
-    names = topics(path, recover=recover)
-    spaces = sorted({g.group("ns") for t in names if (g := TOPIC.match(t)) and g.group("rest") == "scenario"})
-    if len(spaces) > 1:
-        raise RecordingError(f"{path}: drops of {len(spaces)} namespaces ({', '.join(s or '/' for s in spaces)}): "
-                             "record one drop per bag")
-    return spaces[0] if spaces else ""
+    poses: dict[str, dict[float, np.ndarray]] = field(default_factory=lambda: defaultdict(dict))
+    twists: dict[str, dict[float, np.ndarray]] = field(default_factory=lambda: defaultdict(dict))
+    stick_poses: dict[float, np.ndarray] = field(default_factory=dict)
+    stick_twists: dict[float, tuple[list[str], np.ndarray]] = field(default_factory=dict)
+    phases: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
+    events: list[dict[str, object]] = field(default_factory=list)
+    warnings: dict[tuple[str, str], list[float]] = field(default_factory=lambda: defaultdict(list))
+    scenario_text: str | None = None
+    has_events: bool = False
+
+    def add(self, kind: str, jumper: str | None, msg: object) -> None:  # noqa: C901 - one branch per topic kind
+        """One decoded message of this drop; raises ValueError/TypeError/... for a field it cannot hold."""
+        if kind == "pose":
+            q, o = msg.pose.position, msg.pose.orientation
+            self.poses[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
+                [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
+                 *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
+        elif kind == "poses":
+            rows = np.array([[p.position.x, p.position.y, p.position.z,
+                              *x_axis(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)]
+                             for p in msg.poses], dtype=float).reshape(-1, 6)
+            if not np.all(np.isfinite(rows)):
+                raise ValueError("a pose that is not a finite number")
+            self.stick_poses[round(_secs(msg.header.stamp), 9)] = rows
+        elif kind == "twist":
+            v = msg.twist.linear
+            self.twists[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
+                [_finite(v.x, "vx"), _finite(v.y, "vy"), _finite(v.z, "vz")])
+        elif kind == "twists":
+            vel = msg.points[0].velocities if msg.points else []
+            self.stick_twists[round(_secs(msg.header.stamp), 9)] = (
+                list(msg.joint_names),
+                np.array([[v.linear.x, v.linear.y, v.linear.z] for v in vel], dtype=float).reshape(-1, 3))
+        elif kind == "phase":
+            if msg.data not in PHASES:
+                raise ValueError(f"phase {msg.data!r:.20} is not one of {', '.join(PHASES)}")
+            self.phases[jumper].append(msg.data)
+        elif kind == "events":
+            self.has_events = True
+            self.events += [_event({kv.key: kv.value for kv in st.values}) for st in msg.status]
+        elif kind == "interaction_warnings":
+            for st in msg.status:
+                kv = {k.key: k.value for k in st.values}
+                if st.name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
+                    continue
+                if st.level in (1, b"\x01"):  # byte: int from mcap-ros2, bytes from rclpy
+                    if "leader" not in kv or "follower" not in kv:
+                        raise ValueError("a warning without leader and follower")
+                    self.warnings[(kv["leader"], kv["follower"])].append(round(_secs(msg.header.stamp), 9))
+        else:
+            self.scenario_text = msg.data
 
 
 def load(path: str | Path, *, recover: bool = False, report: Recovery | None = None) -> Playback:
     """Read every airdrop message of a recording and rebuild the stick's trajectories.
 
     The stick topics (airdrop/poses, airdrop/twists) carry every tick; recordings without
-    them (version 1) have the per-jumper topics. Raises RecordingError naming the topic and
-    message for anything a para_sim_ros recording cannot hold: a foreign type on a known
-    topic, a missing field, a non-finite number.
+    them (version 1) have the per-jumper topics. A recording holds one drop: its topics may
+    sit under a namespace (`-r __ns:=/team2`); two namespaces' drops are refused. Raises
+    RecordingError naming the topic and message for anything a para_sim_ros recording cannot
+    hold: a foreign type on a known topic, a missing field, a non-finite number.
     """
-    ns = _namespace(path, recover=recover)
-    poses: dict[str, dict[float, np.ndarray]] = defaultdict(dict)
-    twists: dict[str, dict[float, np.ndarray]] = defaultdict(dict)
-    stick_poses: dict[float, np.ndarray] = {}
-    stick_twists: dict[float, tuple[list[str], np.ndarray]] = {}
-    phases: dict[str, list[str]] = defaultdict(list)
-    events: list[dict[str, object]] = []
-    warnings: dict[tuple[str, str], list[float]] = defaultdict(list)
+    drops: dict[str, _Drop] = defaultdict(_Drop)
     counts: dict[str, int] = defaultdict(int)
-    scenario_text = None
     for m in read(path, recover=recover, report=report):
         counts[m.topic] += 1
-        where = f"{path}: {m.topic} message {counts[m.topic]}"
         g = TOPIC.match(m.topic)
-        if g is None or g.group("ns") != ns:
+        if g is None:
             continue
         rest = g.group("rest")
         jumper = PER_JUMPER.match(rest)
@@ -113,61 +150,31 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
         expected = TYPES.get(kind)
         if expected is None:
             continue
+        where = f"{path}: {m.topic} message {counts[m.topic]}"
         if m.type_name != expected:
             raise RecordingError(f"{where}: type {m.type_name!r:.60}, expected {expected}")
         try:
-            if kind == "pose":
-                q, o = m.message.pose.position, m.message.pose.orientation
-                poses[jumper.group("id")][round(_secs(m.message.header.stamp), 9)] = np.array(
-                    [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
-                     *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
-            elif kind == "poses":
-                rows = np.array([[p.position.x, p.position.y, p.position.z,
-                                  *x_axis(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)]
-                                 for p in m.message.poses], dtype=float).reshape(-1, 6)
-                if not np.all(np.isfinite(rows)):
-                    raise ValueError("a pose that is not a finite number")
-                stick_poses[round(_secs(m.message.header.stamp), 9)] = rows
-            elif kind == "twist":
-                v = m.message.twist.linear
-                twists[jumper.group("id")][round(_secs(m.message.header.stamp), 9)] = np.array(
-                    [_finite(v.x, "vx"), _finite(v.y, "vy"), _finite(v.z, "vz")])
-            elif kind == "twists":
-                vel = m.message.points[0].velocities if m.message.points else []
-                stick_twists[round(_secs(m.message.header.stamp), 9)] = (
-                    list(m.message.joint_names),
-                    np.array([[v.linear.x, v.linear.y, v.linear.z] for v in vel], dtype=float).reshape(-1, 3))
-            elif kind == "phase":
-                if m.message.data not in PHASES:
-                    raise ValueError(f"phase {m.message.data!r:.20} is not one of {', '.join(PHASES)}")
-                phases[jumper.group("id")].append(m.message.data)
-            elif kind == "events":
-                events += [_event({kv.key: kv.value for kv in st.values}) for st in m.message.status]
-            elif kind == "interaction_warnings":
-                for st in m.message.status:
-                    kv = {k.key: k.value for k in st.values}
-                    if st.name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
-                        continue
-                    if st.level in (1, b"\x01"):  # byte: int from mcap-ros2, bytes from rclpy
-                        if "leader" not in kv or "follower" not in kv:
-                            raise ValueError("a warning without leader and follower")
-                        warnings[(kv["leader"], kv["follower"])].append(round(_secs(m.message.header.stamp), 9))
-            else:
-                scenario_text = m.message.data
+            drops[g.group("ns")].add(kind, jumper.group("id") if jumper is not None else None, m.message)
         except (AttributeError, TypeError, ValueError, KeyError, OverflowError, IndexError) as exc:
             raise RecordingError(f"{where}: {exc}") from None
-    if not poses and not stick_poses:
+    spaces = sorted(ns for ns, d in drops.items() if d.scenario_text is not None) or sorted(drops)
+    if len(spaces) > 1:
+        raise RecordingError(f"{path}: drops of {len(spaces)} namespaces ({', '.join(s or '/' for s in spaces)}): "
+                             "record one drop per bag")
+    ns = spaces[0] if spaces else ""
+    d = drops[ns]
+    if not d.poses and not d.stick_poses:
         raise RecordingError(f"{path}: no {ns}/airdrop/poses (nor per-jumper pose topics) in the recording")
-    if not any(TOPIC.match(t) and TOPIC.match(t).group("rest") == "events" for t in counts):
-        raise RecordingError(f"{path}: no airdrop/events in the recording: the phases (who is airborne when) "
+    if not d.has_events:
+        raise RecordingError(f"{path}: no {ns}/airdrop/events in the recording: the phases (who is airborne when) "
                              "cannot be known")
-    n = len(next(iter(stick_poses.values()))) if stick_poses else len(poses)
-    scenario = _scenario(scenario_text, n=n, path=path)
-    if stick_poses:  # the stick topics are the record; the per-jumper ones (if any) repeat them
-        ids = [s.id for s in build_stick(scenario)]
-        poses, twists = _per_jumper(ids, stick_poses, stick_twists, path)
-    run, ticks = _rebuild(scenario, poses, twists, events)
-    return Playback(run, scenario, dict(phases), dict(warnings), dict(counts), ticks)
+    n = len(next(iter(d.stick_poses.values()))) if d.stick_poses else len(d.poses)
+    scenario = _scenario(d.scenario_text, n=n, path=path)
+    poses, twists = d.poses, d.twists
+    if d.stick_poses:  # the stick topics are the record; the per-jumper ones (if any) repeat them
+        poses, twists = _per_jumper([s.id for s in build_stick(scenario)], d.stick_poses, d.stick_twists, path)
+    run, ticks = _rebuild(scenario, poses, twists, d.events)
+    return Playback(run, scenario, dict(d.phases), dict(d.warnings), dict(counts), ticks)
 
 
 def _per_jumper(ids: list[str], stick_poses: dict[float, np.ndarray],

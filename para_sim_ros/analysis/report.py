@@ -116,13 +116,15 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
              + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
              "| leader | follower | critical t s | critical m | Eq. 6 m | safe | min m | at s | clearance m |",
              "|---|---|---|---|---|---|---|---|---|"]
+    def num(value: float | None, digits: int) -> str:
+        """A number, or '-' where the recording has none (a follower that never left, a pair never airborne)."""
+        return "-" if value is None else f"{value:.{digits}f}"
+
     for p in result["pairs"]:
-        crit = "-" if p["critical_distance"] is None else f"{p['critical_distance']:.2f}"
-        ct = "-" if p["critical_time"] is None else f"{p['critical_time']:.3f}"
-        clear = "-" if p.get("clearance") is None else f"{p['clearance']:.2f}"
-        lines.append(f"| {p['leader']} | {p['follower']} | {ct} | {crit} | {p['safety_distance']:.2f} | "
-                     f"{'yes' if p['safe'] else '**no**'} | {p['min_distance']:.2f} | {p['min_distance_time']:.2f} "
-                     f"| {clear} |")
+        safe = "-" if p["safe"] is None else "yes" if p["safe"] else "**no**"
+        lines.append(f"| {p['leader']} | {p['follower']} | {num(p['critical_time'], 3)} | "
+                     f"{num(p['critical_distance'], 2)} | {num(p['safety_distance'], 2)} | {safe} | "
+                     f"{num(p['min_distance'], 2)} | {num(p['min_distance_time'], 2)} | {num(p.get('clearance'), 2)} |")
     lines += ["", "Clearance: the nearest parts (jumper, lines, canopy disc) over the recording, the "
               "deploying segment drawn at its full length (the paid-out length is not recorded), the fill "
               "from the line-stretch event.", "", "## Monitor warnings vs offline breaches (all pairs)", "",

@@ -36,7 +36,11 @@ _QOS_DEFAULTS = {"history": "unknown", "depth": 0, "reliability": "reliable", "d
 
 def qos_profiles(profiles: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Offered QoS profiles with every key rosbag2 writes, in its order (policies by name, v9)."""
-    return [{k: p.get(k, _QOS_DEFAULTS[k]) for k in QOS_KEYS} for p in profiles]
+    def value(p: dict[str, Any], key: str) -> Any:
+        v = p.get(key, _QOS_DEFAULTS[key])
+        return dict(v) if isinstance(v, dict) else v  # a copy: shared dicts would become YAML anchors
+
+    return [{k: value(p, k) for k in QOS_KEYS} for p in profiles]
 
 
 def qos_yaml(profiles: list[dict[str, Any]]) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -22,6 +23,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from para_sim_ros.fileio import atomic_write_text
+from para_sim_ros.physics.parameters import ConfigError
 from para_sim_ros.ros.messages import seconds
 from para_sim_ros.ros.simulator import RELIABLE
 
@@ -184,9 +186,10 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     """Run the live airdrop; the scenario was validated by the caller."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
+    recording = out / name  # a rosbag2 bag directory; summary.md and logs/ beside it
+    _replace_bag(recording)
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
-    recording = out / name  # a rosbag2 bag directory; summary.md and logs/ beside it
     result = LiveResult(recording=recording, summary=out / "summary.md")
     params = ["--params-file", str(config)]
     print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
@@ -197,10 +200,6 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     node = None
     start = time.monotonic()
     try:
-        if recording.exists():  # a bag is never overwritten (rosbag2's rule): this run's replaces the last
-            import shutil
-
-            shutil.rmtree(recording)
         procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs)
         procs["monitor"] = _start("monitor", params, logs)
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -253,6 +252,15 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     result.offline = _recompute(recording)
     atomic_write_text(result.summary, summary_markdown(result, config))
     return result
+
+
+def _replace_bag(bag: Path) -> None:
+    """Remove an earlier run's bag at this path (the recorder never overwrites one); refuse anything else."""
+    if not bag.exists():
+        return
+    if not bag.is_dir() or any(p.name != "metadata.yaml" and p.suffix != ".mcap" for p in bag.iterdir()):
+        raise ConfigError("--out", f"{bag} exists and is not a bag of an earlier run: move it or choose another --out")
+    shutil.rmtree(bag)
 
 
 def _interrupt(signum: int, _frame: object) -> None:

@@ -50,8 +50,11 @@ EVENTS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, durabi
 #: one graph must not share /clock; a use_sim_time node under a namespace remaps /clock to it.
 POSES, TWISTS, PHASES, MARKERS = "airdrop/poses", "airdrop/twists", "airdrop/phases", "airdrop/markers"
 EVENTS_TOPIC, SCENARIO, CLOCK, DIAGNOSTICS = "airdrop/events", "airdrop/scenario", "clock", "diagnostics"
-#: Wall time the simulator waits at exit for its reliable subscribers to acknowledge everything, s.
+#: Wall time the simulator waits, once every system has landed, for its reliable subscribers to
+#: acknowledge everything, s (stopped by a signal: ACK_TIMEOUT_STOPPED; a killed subscriber is
+#: only dropped by DDS after its lease, and must not hold a Ctrl-C that long).
 ACK_TIMEOUT = 30.0
+ACK_TIMEOUT_STOPPED = 2.0
 #: Below this fraction of the requested tick rate the simulator reports itself behind (WARN).
 BEHIND = 0.95
 #: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
@@ -102,6 +105,7 @@ class Simulator(Node):
         self.create_service(Trigger, "~/reset", self._reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.diag_timer = None
+        self.finished = False  # every system landed and exit_when_landed: the run's natural end
         self._start_timer()
         self.waiting_since = time.monotonic()
         self.matched_at: float | None = None
@@ -191,6 +195,7 @@ class Simulator(Node):
             return
         if self.engine.done:
             if self.values["exit_when_landed"]:
+                self.finished = True
                 raise Finished
             return
         if self.fresh:
@@ -205,14 +210,15 @@ class Simulator(Node):
         if self.engine.done:
             self.get_logger().info(f"all {len(self.ids)} systems landed at t = {self.engine.t:.2f} s")
 
-    def rate_and_lag(self) -> tuple[float, float]:
-        """Achieved tick rate over the latest ticks (Hz) and how far sim time trails the wall clock × rtf (wall s)."""
+    def rate_and_lag(self, now: float | None = None) -> tuple[float, float]:
+        """Achieved tick rate over the latest ticks (Hz) and how far sim time trails the wall clock × rtf at now (s)."""
         walls = self.tick_walls
         rate = (len(walls) - 1) / (walls[-1] - walls[0]) if len(walls) > 1 and walls[-1] > walls[0] else float("nan")
         rtf = self.values["real_time_factor"]
         if self.started_wall is None or rtf == 0:
             return rate, 0.0
-        return rate, max(0.0, (time.monotonic() - self.started_wall) - self.k * self._sim_step() / rtf)
+        now = time.monotonic() if now is None else now
+        return rate, max(0.0, (now - self.started_wall) - self.k * self._sim_step() / rtf)
 
     def _health(self) -> None:
         """The simulator's own status on diagnostics: WARN (and a log line) when it falls behind its rate."""
@@ -291,7 +297,8 @@ class Simulator(Node):
 
     def close(self) -> None:
         """Wait for every reliable subscriber to acknowledge (a recording keeps its tail); log the counts."""
-        deadline = time.monotonic() + ACK_TIMEOUT
+        wait = ACK_TIMEOUT if self.finished else ACK_TIMEOUT_STOPPED
+        deadline = time.monotonic() + wait
         unacked = []
         for pub in self.all_pubs:
             if pub is self.clock_pub:  # best effort: nothing to acknowledge
@@ -300,7 +307,12 @@ class Simulator(Node):
             if not pub.wait_for_all_acked(Duration(seconds=left)):
                 unacked.append(pub.topic_name)
         if unacked:
-            self.get_logger().warning(f"not acknowledged within {ACK_TIMEOUT:g} s: {' '.join(unacked)}")
+            self.get_logger().warning(f"not acknowledged within {wait:g} s: {' '.join(unacked)}")
+        if self.started_wall is not None and len(self.tick_walls) > 1:
+            span = self.tick_walls[-1] - self.started_wall
+            rate, lag = (self.k / span if span > 0 else 0.0), self.rate_and_lag(self.tick_walls[-1])[1]
+            self.get_logger().info(f"ticks {self.k + 1} in {span:.2f} s: {rate:.2f} Hz "
+                                   f"of {self.values['publish_rate_hz']:g} requested, lag {lag:.3f} s")
         self.get_logger().info(counts_line("published", self.published))
 
 

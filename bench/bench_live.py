@@ -1,0 +1,119 @@
+"""Live-graph benchmarks (issue 11): `para-sim live` at 100 and 1,000 jumpers over real DDS, measured in one run.
+
+100 jumpers at 50 Hz and 10 × real time, 1,000 jumpers at 10 Hz in real time: the simulator's
+achieved tick rate, the start-up (the recorder's first log line to the simulator's "drop
+started"), the monitor's latency (a tick's send time to its evaluation; for warnings, to the
+warning), and whether every published message was recorded. Writes bench/live.json with the
+machine and versions. DDS stays on this machine (loopback, a domain id of its own). Never run
+by the test suite (timings are not tests).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(201 + os.getpid() % 30))
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from para_sim_ros.ros.live import run_live  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+MASSES = [90.0, 120.0, 70.0, 145.0]
+CASES = {
+    "100 jumpers, 50 Hz, 10x real time": {"n": 100, "publish_rate_hz": 50.0, "real_time_factor": 10.0,
+                                          "stick.interval": 0.4, "aircraft.altitude": 300.0,
+                                          "targets": {"rate_fraction_min": 0.95, "latency_p95_ms_max": 100.0}},
+    "1,000 jumpers, 10 Hz, real time": {"n": 1000, "publish_rate_hz": 10.0, "real_time_factor": 1.0,
+                                        "stick.interval": 0.1, "aircraft.altitude": 300.0,
+                                        "targets": {"startup_s_max": 10.0, "warning_latency_p95_ms_max": 200.0}},
+}
+STAMP = re.compile(r"^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$")
+TICKS = re.compile(r"ticks (\d+) in ([\d.]+) s: ([\d.]+) Hz of ([\d.]+) requested, lag ([\d.]+) s")
+LATENCY = re.compile(r"latency p50=(\S+) p95=(\S+) warning_p50=(\S+) warning_p95=(\S+) ms")
+
+
+def _lines(log: Path) -> list[tuple[float, str]]:
+    """(wall time s, message) of every rcutils log line."""
+    out = []
+    for line in log.read_text(errors="replace").splitlines():
+        m = STAMP.match(line)
+        if m:
+            out.append((float(m.group(1)), m.group(3)))
+    return out
+
+
+def _first(lines: list[tuple[float, str]], text: str) -> tuple[float, str]:
+    return next((t, m) for t, m in lines if text in m)
+
+
+def run_case(name: str, case: dict, work: Path) -> dict:
+    """One live run; its figures from the nodes' logs and the summary."""
+    n = case["n"]
+    values = {"aircraft.speed": 100.0, "aircraft.altitude": case["aircraft.altitude"],
+              "stick.masses": np.resize(MASSES, n).tolist(), "stick.queues": 2,
+              "stick.interval": case["stick.interval"], "publish_rate_hz": case["publish_rate_hz"],
+              "real_time_factor": case["real_time_factor"]}
+    cfg = work / f"stick{n}.yaml"
+    cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": values}}))
+    out = work / f"out{n}"
+    t0 = time.monotonic()
+    result = run_live(cfg, out, name=f"stick{n}")
+    wall = time.monotonic() - t0
+    logs = out / "logs"
+    rec, sim, mon = (_lines(logs / f"{x}.log") for x in ("recorder", "simulator", "monitor"))
+    started, _ = _first(sim, "drop started")
+    ticks = TICKS.search(_first(sim, "ticks ")[1])
+    lat = LATENCY.search(_first(mon, "latency ")[1])
+    lost = {t: k - result.recorded.get(t, 0) for t, k in result.published.items() if result.recorded.get(t, 0) != k}
+    row = {"case": name, "jumpers": n, "requested_hz": float(ticks.group(4)), "achieved_hz": float(ticks.group(3)),
+           "rate_fraction": float(ticks.group(3)) / float(ticks.group(4)), "ticks": int(ticks.group(1)),
+           "final_lag_s": float(ticks.group(5)), "startup_s": started - rec[0][0],
+           "latency_p50_ms": float(lat.group(1)), "latency_p95_ms": float(lat.group(2)),
+           "warning_latency_p50_ms": float(lat.group(3)), "warning_latency_p95_ms": float(lat.group(4)),
+           "published": sum(result.published.values()), "recorded": sum(result.recorded.values()),
+           "lossless": not lost, "lost": lost, "missed_ticks": result.coverage.get("missed"),
+           "monitor_agrees_offline": bool(result.offline.get("agree")), "wall_s": wall,
+           "exit_codes": result.codes}
+    row["targets"] = case["targets"]
+    row["met"] = row["lossless"] and all(row[k[:-4]] >= v if k.endswith("_min") else row[k[:-4]] <= v
+                                         for k, v in case["targets"].items())
+    return row
+
+
+def main() -> None:
+    """Run both cases, print a table, write bench/live.json."""
+    import numba
+    import rclpy  # noqa: F401 - the version below
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, case in CASES.items():
+            if os.environ.get("LIVE_CASES") and str(case["n"]) not in os.environ["LIVE_CASES"].split(","):
+                continue
+            print(f"{name} ...", flush=True)
+            rows.append(run_case(name, case, Path(tmp)))
+            r = rows[-1]
+            print(f"  {r['achieved_hz']:.2f} of {r['requested_hz']:g} Hz ({100 * r['rate_fraction']:.1f} %), "
+                  f"start-up {r['startup_s']:.2f} s, latency p50/p95 {r['latency_p50_ms']:.1f}/"
+                  f"{r['latency_p95_ms']:.1f} ms, warnings {r['warning_latency_p50_ms']:.1f}/"
+                  f"{r['warning_latency_p95_ms']:.1f} ms, {r['recorded']} of {r['published']} messages recorded, "
+                  f"missed ticks {r['missed_ticks']}, agree {r['monitor_agrees_offline']}, "
+                  f"targets {'met' if r['met'] else 'NOT met'}", flush=True)
+    doc = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "platform": platform.platform()},
+           "versions": {"numpy": np.__version__, "numba": numba.__version__}, "cases": rows}
+    (HERE / "live.json").write_text(json.dumps(doc, indent=2) + "\n")
+    print(f"wrote {HERE / 'live.json'}")
+
+
+if __name__ == "__main__":
+    main()

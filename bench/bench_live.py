@@ -82,12 +82,28 @@ def run_case(name: str, case: dict, work: Path) -> dict:
            "warning_latency_p50_ms": float(lat.group(3)), "warning_latency_p95_ms": float(lat.group(4)),
            "published": sum(result.published.values()), "recorded": sum(result.recorded.values()),
            "lossless": not lost, "lost": lost, "missed_ticks": result.coverage.get("missed"),
-           "monitor_agrees_offline": bool(result.offline.get("agree")), "wall_s": wall,
+           "monitor_agrees_offline": bool(result.offline.get("agree")),
+           "disagreeing_pairs": result.offline.get("disagreeing", [])[:20],
+           "offline_error": result.offline.get("error", ""), "wall_s": wall,
            "exit_codes": result.codes}
     row["targets"] = case["targets"]
     row["met"] = row["lossless"] and all(row[k[:-4]] >= v if k.endswith("_min") else row[k[:-4]] <= v
                                          for k, v in case["targets"].items())
     return row
+
+
+class _Kept:
+    """A directory that stays (LIVE_KEEP), in place of a temporary one."""
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def __enter__(self) -> str:
+        Path(self.path).mkdir(parents=True, exist_ok=True)
+        return self.path
+
+    def __exit__(self, *exc: object) -> None:
+        return None
 
 
 def main() -> None:
@@ -96,7 +112,8 @@ def main() -> None:
     import rclpy  # noqa: F401 - the version below
 
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
+    keep = os.environ.get("LIVE_KEEP")  # a directory to keep the runs in (bags, logs, summaries)
+    with (tempfile.TemporaryDirectory() if not keep else _Kept(keep)) as tmp:
         for name, case in CASES.items():
             if os.environ.get("LIVE_CASES") and str(case["n"]) not in os.environ["LIVE_CASES"].split(","):
                 continue

@@ -292,18 +292,34 @@ def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndar
 
 
 def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:
-    """Recorded ticks at which each pair (both airborne) is closer than Eq. 6: what a monitor should warn."""
-    from para_sim_ros.cluster.pairs import all_pairs, pair_thresholds, separations
+    """Recorded ticks at which each pair (both airborne) is closer than Eq. 6: what a monitor should warn.
 
-    run = pb.run
-    pairs = all_pairs(len(run.systems))
-    if not pairs:
+    Tick by tick over a k-d tree of the airborne jumpers (pairs within the largest Eq. 6
+    distance, then each against its own): memory O(n) per tick, not O(ticks × n²) (a
+    1,000-jumper recording's all-pair separation matrix would be gigabytes).
+    """
+    from scipy.spatial import cKDTree
+
+    from para_sim_ros.cluster.pairs import threshold_matrix
+
+    run, tr = pb.run, pb.run.trajectory
+    ids = [s.id for s in run.systems]
+    if len(ids) < 2:
         return {}
-    sep = separations(run, np.array(pairs))
-    thr = pair_thresholds(run, pairs)
+    thr = threshold_matrix([s.parachute for s in run.systems])
+    reach = float(thr.max())
+    airborne = (tr.phase > Phase.ABOARD) & (tr.phase < Phase.LANDED)
     out: dict[tuple[str, str], list[float]] = {}
-    for col, (a, b) in enumerate(pairs):
-        hit = np.flatnonzero(sep[:, col] < thr[col])
-        if hit.size:
-            out[(run.systems[a].id, run.systems[b].id)] = [float(round(t, 9)) for t in pb.ticks[hit]]
-    return out
+    for i, t in enumerate(pb.ticks):
+        idx = np.flatnonzero(airborne[i])
+        if idx.size < 2:
+            continue
+        pos = np.stack([tr.x[i, idx], tr.y[i, idx], tr.z[i, idx]], axis=1)
+        near = cKDTree(pos).query_pairs(reach, output_type="ndarray")
+        if not len(near):
+            continue
+        a, b = idx[near[:, 0]], idx[near[:, 1]]  # local i < j and idx ascending: a is the leader
+        d = np.linalg.norm(pos[near[:, 0]] - pos[near[:, 1]], axis=1)
+        for x, y in zip(a[d < thr[a, b]].tolist(), b[d < thr[a, b]].tolist(), strict=True):
+            out.setdefault((ids[x], ids[y]), []).append(float(round(t, 9)))
+    return {k: sorted(v) for k, v in out.items()}

@@ -15,6 +15,8 @@ from para_sim_ros.fileio import atomic_write, atomic_write_text
 from para_sim_ros.physics.dynamics import PHASE_LABELS, Phase
 from para_sim_ros.physics.engine import finite_or_none
 
+#: Adjacent pairs drawn in separation.png (and jumpers named in a legend) at most.
+MOST_PLOTTED = 12
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "full_inflation_time", "landing_time", "landing_speed",
                  "landing_x", "landing_y")
 
@@ -74,21 +76,27 @@ def figures(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     ax.set(xlabel="x along track (m)", ylabel="height above drop zone z (m)",
            title=f"Side view of the stick, first {window:g} s after the last exit (|: line stretch)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    if len(run.systems) <= MOST_PLOTTED:
+        ax.legend(fontsize=7, ncol=2)
     names.append(_save(fig, out / "side_view.png").name)
 
-    pairs = [(k, k + 1) for k in range(len(run.systems) - 1)]
-    if pairs:
+    reports = list(pair_reports(run))  # adjacent pairs
+    if len(reports) > MOST_PLOTTED:  # a large stick: its closest pairs at line stretch, not a thousand lines
+        reports = sorted(reports, key=lambda r: r.critical_distance if np.isfinite(r.critical_distance)
+                         else np.inf)[:MOST_PLOTTED]
+    if reports:
+        index = {s.id: k for k, s in enumerate(run.systems)}
+        pairs = [(index[r.leader], index[r.follower]) for r in reports]
         sep = separations(run, np.array(pairs))
         fig, ax = plt.subplots(figsize=(9, 4.5))
-        for col, (a, b) in enumerate(pairs):
+        for col, ((a, b), rep) in enumerate(zip(pairs, reports, strict=True)):
             line, = ax.plot(tr.t[keep], sep[keep, col], label=f"{run.systems[a].id}-{run.systems[b].id}")
-            rep = [r for r in pair_reports(run, pairs=[(a, b)])][0]
             ax.axhline(rep.safety_distance, color=line.get_color(), ls="--", lw=1.0, alpha=0.7)
             if np.isfinite(rep.critical_time):
                 ax.plot(rep.critical_time, rep.critical_distance, "o", color=line.get_color(), ms=5)
+        shown = "" if len(reports) == len(run.systems) - 1 else f" (the {len(reports)} closest at line stretch)"
         ax.set(xlabel="sim time t (s)", ylabel="separation (m)",
-               title="Adjacent-pair separation; dashed: Eq. 6 threshold; dots: critical distance at line stretch")
+               title=f"Adjacent-pair separation{shown}; dashed: Eq. 6; dots: critical distance at line stretch")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=3)
         names.append(_save(fig, out / "separation.png").name)
@@ -105,7 +113,8 @@ def figures(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
            title="Plan view: exit points (o), ground tracks and landing points (X)")
     ax.set_ylim(-3.0 * max(1.0, np.nanmax(np.abs(tr.y))), 3.0 * max(1.0, np.nanmax(np.abs(tr.y))))
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=3)
+    if len(run.systems) <= MOST_PLOTTED:
+        ax.legend(fontsize=7, ncol=3)
     names.append(_save(fig, out / "plan_view.png").name)
     return names
 

@@ -29,6 +29,8 @@ from para_sim_ros.ros.simulator import RELIABLE
 
 COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
 COVERAGE = re.compile(r"\]: coverage evaluated=(\d+) missed=(\d+) late=(\d+) spans=(\S+)")
+#: Warning lines `live` prints per wall second at most (a 1,000-jumper stick makes hundreds).
+CONSOLE_LINES = 40
 #: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
 
@@ -71,10 +73,24 @@ class WarningPrinter(Node):
     def __init__(self, pairs: dict[tuple[str, str], PairLog]) -> None:
         super().__init__("live_console")
         self.pairs = pairs
+        self.window_start, self.in_window, self.held = time.monotonic(), 0, 0  # console lines per wall second
         self.contacts: dict[tuple[str, str], float] = {}  # closest parts per pair at or below the threshold
         self.monitor_backlog: float | None = None  # sim s the monitor is behind, from its latest health status
         self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._health, RELIABLE)
+
+    def _say(self, line: str) -> None:
+        """Print a warning line; past CONSOLE_LINES a wall second, count it instead (summary.md has them all)."""
+        now = time.monotonic()
+        if now - self.window_start >= 1.0:
+            if self.held:
+                print(f"  ... and {self.held} more warning line(s) in that second (all in summary.md)", flush=True)
+            self.window_start, self.in_window, self.held = now, 0, 0
+        self.in_window += 1
+        if self.in_window <= CONSOLE_LINES:
+            print(line, flush=True)
+        else:
+            self.held += 1
 
     def _health(self, msg: DiagnosticArray) -> None:
         for st in msg.status:
@@ -90,8 +106,8 @@ class WarningPrinter(Node):
             if st.name.startswith("airdrop/clearance/"):  # parts within monitor.clearance_threshold
                 if key not in self.contacts:
                     self.contacts[key] = float(kv["clearance_m"])
-                    print(f"  t = {t:7.3f} s  CLEARANCE  {key[0]}-{key[1]}: parts {float(kv['clearance_m']):.2f} m "
-                          f"apart (threshold {float(kv['clearance_threshold_m']):g} m)", flush=True)
+                    self._say(f"  t = {t:7.3f} s  CLEARANCE  {key[0]}-{key[1]}: parts {float(kv['clearance_m']):.2f} "
+                              f"m apart (threshold {float(kv['clearance_threshold_m']):g} m)")
                 self.contacts[key] = min(self.contacts[key], float(kv["clearance_m"]))
                 continue
             sep = float(kv["separation_m"])
@@ -99,15 +115,15 @@ class WarningPrinter(Node):
             if st.level == DiagnosticStatus.WARN:
                 thr = float(kv["threshold_m"])
                 if log is None or not log.open:
-                    print(f"  t = {t:7.3f} s  WARN  {key[0]}-{key[1]}: {sep:5.2f} m < {thr:.2f} m "
-                          f"({kv['leader_phase']} / {kv['follower_phase']})", flush=True)
+                    self._say(f"  t = {t:7.3f} s  WARN  {key[0]}-{key[1]}: {sep:5.2f} m < {thr:.2f} m "
+                              f"({kv['leader_phase']} / {kv['follower_phase']})")
                 if log is None:
                     log = self.pairs[key] = PairLog(first=t, last=t, closest=sep, threshold=thr)
                 log.open, log.last, log.closest = True, t, min(log.closest, sep)
                 log.warnings += 1
             elif log is not None and log.open:
                 log.open = False
-                print(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m", flush=True)
+                self._say(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m")
 
 
 def _counts(log: Path, verb: str) -> dict[str, int]:
@@ -335,8 +351,11 @@ def print_summary(result: LiveResult) -> None:
         print(f"note: the monitor evaluated {cov['late']} tick(s) late (more than stale_after_s of sim behind)")
     if result.interrupted:
         print("interrupted: the drop was not flown to the end")
-    for (a, b), p in sorted(result.pairs.items()):
+    closest = sorted(result.pairs.items(), key=lambda kv: kv[1].closest)[:CONSOLE_LINES]
+    for (a, b), p in sorted(closest):
         print(f"{a}-{b}: below {p.threshold:.2f} m from {p.first:.2f} to {p.last:.2f} s, closest {p.closest:.2f} m")
+    if len(result.pairs) > len(closest):
+        print(f"... the {len(closest)} closest of {len(result.pairs)} breaching pairs; all of them in {result.summary}")
     lost = {t: n - result.recorded.get(t, 0) for t, n in result.published.items() if result.recorded.get(t, 0) != n}
     print(f"wrote {result.recording} and {result.summary}"
           + (f"; recorded counts differ from published: {lost}" if lost else "; every published message recorded"))

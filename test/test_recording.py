@@ -8,7 +8,6 @@ from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from std_msgs.msg import String
-from visualization_msgs.msg import MarkerArray
 
 from para_sim_ros.recording import schemas
 from para_sim_ros.recording.reader import RecordingError, read, topics
@@ -95,9 +94,11 @@ def test_schema_text_holds_each_dependency_once():
     assert "MSG: std_msgs/Header" in names and "MSG: builtin_interfaces/Time" in names
     assert all(sep == "=" * 80 for sep in (ln for ln in text.splitlines() if ln.startswith("===")))
     typestore_from("visualization_msgs/msg/MarkerArray", text)  # parses
-    data = serialize_message(MarkerArray(markers=messages.system_markers(1.0, 0, (1, 2, 3), (1, 2, 10), 8.0)))
-    store = typestore_from("visualization_msgs/msg/MarkerArray", text)
-    assert len(store.deserialize_cdr(data, "visualization_msgs/msg/MarkerArray").markers) == 3
+    data = messages.stick_markers_cdr(1.0, np.array([[1.0], [2.0], [3.0]]), np.array([[1.0], [2.0], [10.0]]),
+                                      np.array([8.0]))
+    store = typestore_from("visualization_msgs/msg/MarkerArray", text)  # an independent CDR decoder
+    markers = store.deserialize_cdr(data, "visualization_msgs/msg/MarkerArray").markers
+    assert len(markers) == 4 and markers[3].points[0].z == 10.0  # DELETEALL, jumpers, lines, one canopy size
 
 
 def test_qos_yaml_is_rosbag2s_layout():

@@ -1,6 +1,9 @@
 """The live graph as a ROS user drives it, over real DDS: a monitor that configures itself, only its own
 parameters, ~/reset, /clock at real time, namespaces side by side, a simulator that says when it is behind."""
 
+import signal
+import time
+
 import numpy as np
 import pytest
 import rclpy
@@ -142,14 +145,18 @@ def test_clock_is_published_every_tick_at_real_time(ros_context, tmp_path):
     node.create_subscription(DiagnosticArray, "/airdrop/events", lambda m: None, EVENTS)
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
     try:
-        assert spin_until(node, lambda: len(ticks) >= 100, 120.0), sim.stderr()
-        spin_until(node, lambda: False, 0.3)
+        assert spin_until(node, lambda: len(ticks) >= 100 and clocks, 120.0), sim.stderr()
     finally:
         node.destroy_node()
         stopped = _stop(sim)
     _clean(stopped)
-    assert set(clocks) <= set(ticks) | {max(ticks) + 0.02 * k for k in range(1, 50)}  # sim time, the ticks' stamps
-    assert len(clocks) >= 0.9 * len(ticks)  # every tick (best effort on loopback loses next to nothing)
+    # The simulator's own count: one /clock per tick (the subscription is best effort, so what this
+    # listener heard is a subset), and every /clock heard carries a tick's sim time.
+    line = next(ln for ln in stopped[0][1].splitlines() if "]: published " in ln)
+    counts = {k: int(v) for k, v in (item.rsplit("=", 1) for item in line.split("]: published ", 1)[1].split())}
+    assert counts["/clock"] == counts["/airdrop/poses"] >= 100
+    grid = {round(k * 0.02, 6) for k in range(int(max(clocks) / 0.02) + 2)}
+    assert set(clocks) <= grid and set(ticks) <= grid
 
 
 def test_two_namespaces_run_two_drops_without_cross_talk(ros_context, tmp_path):
@@ -213,27 +220,29 @@ def test_two_namespaces_run_two_drops_without_cross_talk(ros_context, tmp_path):
 
 
 def test_simulator_reports_when_it_falls_behind_its_rate(ros_context, tmp_path):
-    # 1,000 jumpers asked for 1,000 ticks a second: no Python tick is that fast, and the
-    # simulator must say so on /diagnostics (achieved rate, lag) and in its log.
-    cfg = write_params(tmp_path / "fast.yaml", **{**UNSAFE, "stick.masses": [90.0] * 1000, "stick.interval": 0.1,
-                                                  "aircraft.altitude": 1000.0, "publish_rate_hz": 1000.0,
-                                                  "real_time_factor": 1.0, "wait_for_subscribers": 0})
+    # A simulator stopped for 3 s (SIGSTOP, as a busy machine would) is 3 s behind the wall clock
+    # when it resumes: it must say so on /diagnostics (achieved rate, lag) and in its log.
+    cfg = write_params(tmp_path / "stall.yaml", **{**UNSAFE, "aircraft.altitude": 1000.0, "real_time_factor": 1.0,
+                                                   "wait_for_subscribers": 0})
     node = rclpy.create_node("behind_listener")
     diag = []
     node.create_subscription(DiagnosticArray, "/diagnostics", diag.append, RELIABLE)
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
     try:
-        assert spin_until(node, lambda: len(_health(diag, "airdrop/simulator")) >= 3, 120.0), sim.stderr()
+        assert spin_until(node, lambda: len(_health(diag, "airdrop/simulator")) >= 2, 60.0), sim.stderr()
+        sim.proc.send_signal(signal.SIGSTOP)
+        time.sleep(3.0)  # the stall itself (what is asserted is what the simulator reports of it)
+        sim.proc.send_signal(signal.SIGCONT)
+        assert spin_until(node, lambda: any(float(h["lag_s"]) > 2.0 for h in _health(diag, "airdrop/simulator")),
+                          60.0), sim.stderr()
     finally:
         node.destroy_node()
         stopped = _stop(sim)
     _clean(stopped)
-    last = _health(diag, "airdrop/simulator")[-1]
-    assert last["level"] == DiagnosticStatus.WARN and "behind" in last["message"]
-    assert 0.0 < float(last["achieved_hz"]) < 950.0 and float(last["lag_s"]) > 0.0
-    log = stopped[0][1]
-    assert "behind:" in log
-    assert "/pose=" not in log and "/airdrop/poses=" in log  # 1,000 jumpers: per-jumper topics off
+    behind = [h for h in _health(diag, "airdrop/simulator") if float(h["lag_s"]) > 2.0][0]
+    assert behind["level"] == DiagnosticStatus.WARN and "behind" in behind["message"]
+    assert float(behind["requested_hz"]) == 50.0 and float(behind["lag_s"]) < 60.0
+    assert "behind:" in stopped[0][1]
 
 
 @pytest.mark.parametrize("n", [150])

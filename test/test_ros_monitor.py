@@ -149,3 +149,53 @@ def test_monitor_bad_parameter_exits_nonzero(tmp_path, args, name):
     mon.stop()
     errors = [ln for ln in mon.stderr().splitlines() if "ERROR" in ln]
     assert code != 0 and len(errors) == 1 and name in errors[0], mon.stderr()
+
+
+def _events_msg(t, events=()):
+    """An airdrop/events array stamped t with (jumper, phase, time) events, as the simulator sends them."""
+    from para_sim_ros.ros import messages
+
+    return DiagnosticArray(header=messages.header(t), status=[
+        messages.status(DiagnosticStatus.OK, f"airdrop/{j}/phase", ph, jumper=j, phase=ph, time_s=repr(te),
+                        speed="60.0") for j, ph, te in events])
+
+
+@pytest.mark.parametrize("first", ["events", "poses"])
+def test_after_reset_each_tick_is_evaluated_with_its_own_drops_events(ros_context, first):
+    # After ~/reset both streams go back to t = 0, in either order, and an old-drop pose may still
+    # be queued: the new drop's exit event must survive, the old pose must not be taken for the new drop.
+    import time as _time
+
+    import yaml
+
+    from para_sim_ros.ros import messages
+    from para_sim_ros.ros.monitor import Monitor
+
+    mon = Monitor()
+    try:
+        scenario = {"/**": {"ros__parameters": {"stick.masses": [90.0, 90.0], "stick.interval": 0.4}}}
+        mon._scenario(String(data=yaml.safe_dump(scenario)))
+        pos = np.array([[0.0, 0.0], [0.0, 500.0], [1000.0, 1000.0]])  # far apart: nothing to warn
+        direction = np.array([[1.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+
+        def pose(t):
+            mon._poses(messages.pose_array_cdr(t, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
+
+        for k in range(11):  # the first drop, 0 … 0.4 s
+            t = round(0.04 * k, 6)
+            mon._events(_events_msg(t, [("j01", "deploying", 0.0)] if k == 0 else []))
+            pose(t)
+        assert mon.stats["evaluations"] == 11 and mon.tracks["j01"].phase_at(0.0) == "deploying"
+        restart = [lambda: mon._events(_events_msg(0.0, [("j01", "deploying", 0.0)])), lambda: pose(0.0)]
+        pose(0.44)  # the old drop's last pose, queued: its events never come
+        for step in (restart if first == "events" else restart[::-1]):
+            step()
+        for k in range(1, 11):
+            t = round(0.04 * k, 6)
+            mon._events(_events_msg(t))
+            pose(t)
+        assert mon.tracks["j01"].phase_at(0.2) == "deploying"  # the new drop's exit event survived
+        assert mon.stats["evaluations"] == 22 and mon.evaluated == pytest.approx(0.4)
+        assert mon.stats["missed_ticks"] == 0  # 0.44 was never announced: not a tick
+    finally:
+        mon.destroy_node()

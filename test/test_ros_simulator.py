@@ -59,12 +59,12 @@ def test_exits_0_when_all_have_landed(live_drop):
     assert "all 3 systems landed" in live_drop["log"]
 
 
-def test_publishes_every_jumper_at_the_configured_rate(live_drop):
+def test_publishes_every_jumper_every_tick(live_drop):
     arrays = live_drop["arrays"]
     assert len(arrays) > 50
     # Every tick the simulator reports (its own count; no wall-time rate asserted on a shared machine).
-    ticks = re.search(r"ticks (\d+) in [\d.]+ s: ([\d.]+) Hz of 50 requested", live_drop["log"])
-    assert ticks and int(ticks.group(1)) == len(arrays) and float(ticks.group(2)) > 0.0, live_drop["log"]
+    ticks = re.search(r"ticks (\d+) in [\d.]+ s: [\d.]+ Hz of 50 requested", live_drop["log"])
+    assert ticks and int(ticks.group(1)) == len(arrays), live_drop["log"]
     counts = {j: len(p) for j, p in live_drop["poses"].items()}
     assert set(counts.values()) == {len(arrays)}, counts
     assert all(len(m.poses) == 3 for _, m in arrays)

@@ -170,7 +170,7 @@ SPECS: dict[str, Spec] = {
     "physics.dt": Spec(0.001, "s", "RK4 step while deploying (20 × while inflating and settling); below 1e-5 s a jump costs minutes", 1e-5, 0.1),
     "physics.dt_descent": Spec(0.5, "s", "RK4 step in steady descent (a whole multiple of physics.dt; shortened per jumper where its relaxation time needs it)", 0.0, 1.0, low_open=True),
     "physics.start_phase": Spec("deploying", "", "deploying: exit at the aircraft; inflating: start at line stretch (Table 1 C-9 case)", choices=("deploying", "inflating")),
-    "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until airdrop/poses and airdrop/events (and every per-jumper pose topic) have this many subscribers", 0, 1000),
+    "wait_for_subscribers": Spec(0, "", "simulator: hold sim time 0 until airdrop/poses and airdrop/events have this many subscribers", 0, 1000),
     "wait_for_every_topic": Spec(False, "", "simulator: also hold sim time 0 until every topic it publishes has a subscriber (a recorder's: `live` sets it)"),
     "wait_timeout": Spec(10.0, "s", "simulator: start anyway after this wall time waiting for subscribers", 0.0, 3600.0),
     "exit_when_landed": Spec(False, "", "simulator: exit with status 0 once every system has landed"),

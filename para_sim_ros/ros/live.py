@@ -75,7 +75,7 @@ class WarningPrinter(Node):
         self.pairs = pairs
         self.window_start, self.in_window, self.held = time.monotonic(), 0, 0  # console lines per wall second
         self.contacts: dict[tuple[str, str], float] = {}  # closest parts per pair at or below the threshold
-        self.monitor_backlog: float | None = None  # sim s the monitor is behind, from its latest health status
+        self.monitor_accounted = -1  # ticks the monitor evaluated or counted missed, from its latest health status
         self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._health, RELIABLE)
 
@@ -96,7 +96,7 @@ class WarningPrinter(Node):
         for st in msg.status:
             if st.name == "airdrop/monitor":
                 kv = {v.key: v.value for v in st.values}
-                self.monitor_backlog = float(kv.get("backlog_s", "nan"))
+                self.monitor_accounted = int(kv.get("evaluations", -1)) + int(kv.get("missed_ticks", 0))
 
     def _on(self, msg: DiagnosticArray) -> None:
         t = seconds(msg.header.stamp)
@@ -229,12 +229,14 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
             for other in ("recorder", "monitor"):
                 if procs[other].poll() is not None:
                     raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
-        # The last warnings, and the monitor caught up: a health report with no backlog after the
-        # simulator has gone (at most CATCH_UP s; what it has not evaluated by then counts as missed).
-        node.monitor_backlog = None
+        # The monitor caught up: its health accounts for every tick the simulator announced (its
+        # exit line counts them), at most CATCH_UP s; what it has not evaluated by then is missed.
+        announced = _counts(logs / "simulator.log", "published").get(node.resolve_topic_name("airdrop/events"), 0)
         end = time.monotonic() + CATCH_UP
-        settle = time.monotonic() + 1.0
-        while time.monotonic() < end and (time.monotonic() < settle or node.monitor_backlog != 0.0):
+        while time.monotonic() < end and node.monitor_accounted < announced:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        settle = time.monotonic() + 0.5  # the last warnings' delivery
+        while time.monotonic() < settle:
             rclpy.spin_once(node, timeout_sec=0.05)
     except KeyboardInterrupt:
         result.interrupted = True
@@ -348,7 +350,8 @@ def print_summary(result: LiveResult) -> None:
         print("NOT CHECKED: the monitor's warnings disagree with the offline recomputation of the recording "
               f"({off.get('error') or ', '.join(off.get('disagreeing', []))})")
     if cov.get("late"):
-        print(f"note: the monitor evaluated {cov['late']} tick(s) late (more than stale_after_s of sim behind)")
+        print(f"note: the monitor evaluated {cov['late']} tick(s) late "
+              "(more than monitor.stale_after_s of wall time after they were sent)")
     if result.interrupted:
         print("interrupted: the drop was not flown to the end")
     closest = sorted(result.pairs.items(), key=lambda kv: kv[1].closest)[:CONSOLE_LINES]

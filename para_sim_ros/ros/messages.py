@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
@@ -42,18 +42,8 @@ def path_orientation(direction: Sequence[float], yaw: float = 0.0) -> Quaternion
 
     On a (numerically) vertical path the yaw is undefined; it is then `yaw` (rad), the track's.
     """
-    dx, dy, dz = (float(c) for c in direction)
-    if math.hypot(dx, dy) > 1e-9:
-        yaw = math.atan2(dy, dx)
-    yaw *= 0.5
-    pitch = -0.5 * math.asin(max(-1.0, min(1.0, dz)))
-    sz, cz, sy, cy = math.sin(yaw), math.cos(yaw), math.sin(pitch), math.cos(pitch)
-    return Quaternion(x=-sz * sy, y=cz * sy, z=sz * cy, w=cz * cy)
-
-
-def direction_of(q: Quaternion) -> tuple[float, float, float]:
-    """The unit x axis of an orientation: the flight-path direction a pose carries (path_orientation's inverse)."""
-    return x_axis(q.x, q.y, q.z, q.w)
+    x, y, z, w = path_quaternions(np.asarray(direction, float).reshape(3, 1), np.array([float(yaw)]))[0]
+    return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
 
 
 def pose(position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> Pose:
@@ -83,23 +73,6 @@ def _marker(t: float, ns: str, mid: int, kind: int, color: tuple[float, float, f
     return m
 
 
-def system_markers(t: float, index: int, jumper: Sequence[float], canopy: Sequence[float],
-                   canopy_diameter: float, warn: bool = False) -> list[Marker]:
-    """Jumper (sphere), canopy (flat cylinder sized by its drag area) and lines (line list)."""
-    body = _marker(t, "jumper", index, Marker.SPHERE, (0.9, 0.2, 0.2, 1.0) if warn else (0.2, 0.3, 0.9, 1.0))
-    body.pose.position = Point(x=float(jumper[0]), y=float(jumper[1]), z=float(jumper[2]))
-    body.scale = Vector3(x=0.6, y=0.6, z=1.8)
-    chute = _marker(t, "canopy", index, Marker.CYLINDER, (1.0, 0.6, 0.1, 0.8))
-    chute.pose.position = Point(x=float(canopy[0]), y=float(canopy[1]), z=float(canopy[2]))
-    d = max(float(canopy_diameter), 0.3)
-    chute.scale = Vector3(x=d, y=d, z=max(0.15 * d, 0.2))
-    lines = _marker(t, "lines", index, Marker.LINE_LIST, (0.8, 0.8, 0.8, 1.0))
-    lines.scale.x = 0.05
-    lines.points = [Point(x=float(jumper[0]), y=float(jumper[1]), z=float(jumper[2])),
-                    Point(x=float(canopy[0]), y=float(canopy[1]), z=float(canopy[2]))]
-    return [body, chute, lines]
-
-
 def key_values(**items: object) -> list[KeyValue]:
     """DiagnosticStatus key-values, floats with 3 decimals."""
     return [KeyValue(key=k, value=f"{v:.3f}" if isinstance(v, float) else str(v)) for k, v in items.items()]
@@ -117,7 +90,7 @@ def status(level: bytes, name: str, message: str, **items: object) -> Diagnostic
 # rclpy with one sentinel element in its big sequence, and numpy's bytes of all the elements
 # are spliced in its place. The elements here are all doubles (Pose 56 bytes, Twist 48, Point
 # 24: multiples of 8), so every later field keeps its CDR alignment and the result is exactly
-# what rclpy would have written (tested by deserialising it).
+# what rclpy would have written (test_messages deserialises every kind).
 
 #: Distinct, improbable doubles marking the sentinel element of sequence k.
 _MARK = 1.2345678901234567e-299
@@ -128,22 +101,29 @@ def _sentinel(k: int, width: int) -> np.ndarray:
     return _MARK * (1.0 + k + np.arange(width) / 64.0)
 
 
-def splice(template: bytes, elements: list[np.ndarray]) -> bytes:
-    """Replace sentinel element k (count 1) of `template` by the rows of elements[k] (float64, n × width)."""
-    if template[1] != 0x01:
+def splice(one: bytes, two: bytes, elements: list[np.ndarray]) -> bytes:
+    """`one` with sentinel sequence k (count 1) replaced by the rows of elements[k] (float64, n × width).
+
+    `two` is the same message serialised with two sentinel elements in every spliced sequence:
+    the count is the word, 4 or 8 bytes before the first sentinel (CDR pads a double to 8), that
+    reads 1 in `one` and 2 in `two`. Never found by its content alone: rclpy leaves padding
+    bytes uninitialised, and a padding word that happened to read 1 was taken for the count.
+    """
+    if one[1] != 0x01 or two[1] != 0x01:
         raise ValueError("expected little-endian CDR (this machine's rclpy writes it)")
-    out = bytearray(template)
-    shift = 0
+    out = bytearray(one)
+    shift, at_two = 0, 0
     for k, rows in enumerate(elements):
         rows = np.ascontiguousarray(rows, dtype="<f8")
         mark = _sentinel(k, rows.shape[1]).astype("<f8").tobytes()
-        i = out.index(mark, shift)
-        count = i - 4 if out[i - 4:i] == b"\x01\x00\x00\x00" else i - 8
-        if out[count:count + 4] != b"\x01\x00\x00\x00":
-            raise ValueError("sentinel sequence without a count of 1")
-        out[count:count + 4] = len(rows).to_bytes(4, "little")
+        i, j = out.index(mark, shift), two.index(mark, at_two)
+        back = [d for d in (4, 8) if out[i - d:i - d + 4] == b"\x01\x00\x00\x00"
+                and two[j - d:j - d + 4] == b"\x02\x00\x00\x00"]
+        if len(back) != 1:
+            raise ValueError("cannot locate the count of a spliced sequence")
+        out[i - back[0]:i - back[0] + 4] = len(rows).to_bytes(4, "little")
         out[i:i + len(mark)] = rows.tobytes()
-        shift = i + rows.nbytes
+        shift, at_two = i + rows.nbytes, j + 2 * len(mark)
     return bytes(out)
 
 
@@ -156,38 +136,40 @@ def path_quaternions(direction: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack([-sz * sy, cz * sy, sz * cy, cz * cy], axis=1)
 
 
-def pose_array_cdr(t: float, position: np.ndarray, direction: np.ndarray, yaw: np.ndarray) -> bytes:
-    """geometry_msgs/PoseArray of every jumper in exit order (position 3 × n m, path direction 3 × n), as CDR."""
+def _twice(build: Callable[[int], object]) -> tuple[bytes, bytes]:
+    """A stick message serialised with one and with two sentinel elements in each spliced sequence."""
     from rclpy.serialization import serialize_message
 
+    return serialize_message(build(1)), serialize_message(build(2))
+
+
+def pose_array_cdr(t: float, position: np.ndarray, direction: np.ndarray, yaw: np.ndarray) -> bytes:
+    """geometry_msgs/PoseArray of every jumper in exit order (position 3 × n m, path direction 3 × n), as CDR."""
     mark = _sentinel(0, 7)
-    template = PoseArray(header=header(t), poses=[Pose(
-        position=Point(x=mark[0], y=mark[1], z=mark[2]),
-        orientation=Quaternion(x=mark[3], y=mark[4], z=mark[5], w=mark[6]))])
+    sentinel = Pose(position=Point(x=mark[0], y=mark[1], z=mark[2]),
+                    orientation=Quaternion(x=mark[3], y=mark[4], z=mark[5], w=mark[6]))
     rows = np.hstack([np.asarray(position, float).T, path_quaternions(np.asarray(direction, float), yaw)])
-    return splice(serialize_message(template), [rows])
+    return splice(*_twice(lambda m: PoseArray(header=header(t), poses=[sentinel] * m)), [rows])
 
 
 def twists_cdr(t: float, ids: Sequence[str], velocity: np.ndarray) -> bytes:
     """trajectory_msgs/MultiDOFJointTrajectory: joint_names = ids, one point whose velocities are the jumpers' (m/s)."""
-    from rclpy.serialization import serialize_message
-
     mark = _sentinel(0, 6)
     twist = Twist(linear=Vector3(x=mark[0], y=mark[1], z=mark[2]), angular=Vector3(x=mark[3], y=mark[4], z=mark[5]))
-    template = MultiDOFJointTrajectory(header=header(t), joint_names=list(ids),
-                                       points=[MultiDOFJointTrajectoryPoint(velocities=[twist])])
     rows = np.hstack([np.asarray(velocity, float).T, np.zeros((np.shape(velocity)[1], 3))])
-    return splice(serialize_message(template), [rows])
+    names = list(ids)
+    return splice(*_twice(lambda m: MultiDOFJointTrajectory(
+        header=header(t), joint_names=names, points=[MultiDOFJointTrajectoryPoint(velocities=[twist] * m)])), [rows])
 
 
 def _list_marker(t: float, ns: str, mid: int, kind: int, color: tuple[float, float, float, float],
-                 scale: tuple[float, float, float], k: int) -> Marker:
-    """A SPHERE_LIST/LINE_LIST marker whose points are sentinel k (spliced by stick_markers_cdr)."""
-    m = _marker(t, ns, mid, kind, color)
-    m.scale = Vector3(x=scale[0], y=scale[1], z=scale[2])
+                 scale: tuple[float, float, float], k: int, m: int) -> Marker:
+    """A SPHERE_LIST/LINE_LIST marker whose points are m copies of sentinel k (spliced by stick_markers_cdr)."""
+    marker = _marker(t, ns, mid, kind, color)
+    marker.scale = Vector3(x=scale[0], y=scale[1], z=scale[2])
     mark = _sentinel(k, 3)
-    m.points = [Point(x=mark[0], y=mark[1], z=mark[2])]
-    return m
+    marker.points = [Point(x=mark[0], y=mark[1], z=mark[2])] * m
+    return marker
 
 
 def stick_markers_cdr(t: float, jumper: np.ndarray, canopy: np.ndarray, diameter: np.ndarray) -> bytes:
@@ -197,21 +179,23 @@ def stick_markers_cdr(t: float, jumper: np.ndarray, canopy: np.ndarray, diameter
     LINE_LIST of lines (jumper to canopy) and per canopy diameter (rounded to 0.1 m) one
     SPHERE_LIST of flattened spheres sized by it: a handful of markers whatever the stick's size.
     """
-    from rclpy.serialization import serialize_message
-
     jumper, canopy = np.asarray(jumper, float).T, np.asarray(canopy, float).T
     sizes = np.round(np.maximum(np.asarray(diameter, float), 0.3), 1)
-    markers = [Marker(header=header(t), action=Marker.DELETEALL)]
-    markers.append(_list_marker(t, "jumpers", 0, Marker.SPHERE_LIST, (0.2, 0.3, 0.9, 1.0), (0.6, 0.6, 1.8), 0))
-    markers.append(_list_marker(t, "lines", 0, Marker.LINE_LIST, (0.8, 0.8, 0.8, 1.0), (0.05, 0.0, 0.0), 1))
+    groups = np.unique(sizes)
     lines = np.empty((2 * len(jumper), 3))
     lines[0::2], lines[1::2] = jumper, canopy
-    rows = [jumper, lines]
-    for g, d in enumerate(np.unique(sizes)):
-        markers.append(_list_marker(t, "canopies", g, Marker.SPHERE_LIST, (1.0, 0.6, 0.1, 0.8),
-                                    (float(d), float(d), max(0.15 * float(d), 0.2)), 2 + g))
-        rows.append(canopy[sizes == d])
-    return splice(serialize_message(MarkerArray(markers=markers)), rows)
+    rows = [jumper, lines, *(canopy[sizes == d] for d in groups)]
+
+    def build(m: int) -> MarkerArray:
+        markers = [Marker(header=header(t), action=Marker.DELETEALL),
+                   _list_marker(t, "jumpers", 0, Marker.SPHERE_LIST, (0.2, 0.3, 0.9, 1.0), (0.6, 0.6, 1.8), 0, m),
+                   _list_marker(t, "lines", 0, Marker.LINE_LIST, (0.8, 0.8, 0.8, 1.0), (0.05, 0.0, 0.0), 1, m)]
+        markers += [_list_marker(t, "canopies", g, Marker.SPHERE_LIST, (1.0, 0.6, 0.1, 0.8),
+                                 (float(d), float(d), max(0.15 * float(d), 0.2)), 2 + g, m)
+                    for g, d in enumerate(groups)]
+        return MarkerArray(markers=markers)
+
+    return splice(*_twice(build), rows)
 
 
 def _align(offset: int, n: int) -> int:
@@ -234,6 +218,8 @@ def pose_array_from_cdr(data: bytes) -> tuple[float, np.ndarray, np.ndarray]:
     if count_at + 4 > len(body):
         raise ValueError("a PoseArray cut short")
     n = int(np.frombuffer(body, f"{order}u4", count=1, offset=count_at)[0])
+    if n == 0:
+        return int(sec) + int(nanosec) * 1e-9, np.zeros((0, 3)), np.zeros((0, 4))
     start = _align(count_at + 4, 8)
     if start + 56 * n > len(body):
         raise ValueError("a PoseArray cut short")
@@ -242,6 +228,5 @@ def pose_array_from_cdr(data: bytes) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 def directions_of(q: np.ndarray) -> np.ndarray:
-    """The unit x axis of each orientation row (x, y, z, w): direction_of for n × 4 at once (n × 3)."""
-    x, y, z, w = q.T
-    return np.stack([1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)], axis=1)
+    """The unit x axis of each orientation row (x, y, z, w), n × 3: the flight-path directions poses carry."""
+    return np.stack(x_axis(*q.T), axis=1)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -37,6 +38,8 @@ WARNINGS = "airdrop/interaction_warnings"
 #: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
 #: simulator's own history is the other half of what a stalled monitor can still get).
 POSE_DEPTH = 1000
+#: Wall time the monitor waits at exit for its subscribers to acknowledge its last messages, s.
+ACK_TIMEOUT = 5.0
 #: Evaluation latencies kept for the p50/p95 on diagnostics (the latest ones), ticks.
 LATENCY_WINDOW = 10_000
 
@@ -70,13 +73,13 @@ class Track:
 
 @dataclass
 class Tick:
-    """One received pose array: sim time s, positions and path directions (n × 3), wall receipt, send time ns."""
+    """One received pose array: sim time s, positions and path directions (n × 3), send time (wall s), drop."""
 
     t: float
     position: np.ndarray
     direction: np.ndarray
-    received: float
-    sent_ns: int
+    sent: float
+    drop: int  # how many times the pose stream had gone back in time when it came (its drop's index)
 
 
 class Monitor(Node):
@@ -85,7 +88,7 @@ class Monitor(Node):
     def __init__(self) -> None:
         super().__init__("monitor")
         self.values = params.load_own(self, "monitor")
-        self.add_on_set_parameters_callback(params.runtime_guard(self.values, lambda v: None))
+        self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.scenario_text: str | None = None
         self.ids: list[str] = []
         self.tracks: dict[str, Track] = {}
@@ -94,6 +97,10 @@ class Monitor(Node):
         self.pending: deque[Tick] = deque()
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
         self.last_pose = -np.inf
+        # A drop starts again at t = 0 (~/reset): each stream counts its own restarts, so a tick is
+        # evaluated only with the events of its own drop, whichever topic shows the restart first.
+        self.pose_drop = self.event_drop = 0
+        self.last_sent = float("nan")  # send time (wall s) of the newest tick evaluated
         self.announced: deque[float] = deque()  # ticks the simulator announced (events) not yet accounted for
         self.missed_spans: list[list[float]] = []  # [first, last] sim s of ticks never evaluated
         self.latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)  # send → evaluated, s
@@ -112,8 +119,13 @@ class Monitor(Node):
                       "late_ticks": 0, "clearance_warnings": 0}
         self.scenario_error = ""
         self.create_timer(0.1, self._flush)
-        self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
+        self.health_timer = self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
         self.get_logger().info(f"waiting for the stick on {self.resolve_topic_name(SCENARIO)}")
+
+    def _accepted(self, values: dict[str, Any]) -> None:
+        """A validated runtime change: thresholds apply from the next tick, the health rate now."""
+        self.destroy_timer(self.health_timer)
+        self.health_timer = self.create_timer(1.0 / values["monitor.diagnostics_rate_hz"], self._health)
 
     # -- what the simulator says ----------------------------------------------------------
     def _scenario(self, msg: String) -> None:
@@ -156,13 +168,14 @@ class Monitor(Node):
             self.events.setdefault(kv["jumper"], []).append(ev)
             if kv["jumper"] in self.tracks:
                 self.tracks[kv["jumper"]].add(*ev)
+        self._flush()  # ticks that waited for these events
 
     def _new_drop(self) -> None:
-        """Forget the previous drop (after a ~/reset): its unevaluated ticks stay counted as missed."""
+        """The events went back in time (~/reset): forget the previous drop; its unevaluated ticks stay missed."""
         self._account(None)
         self.get_logger().info("sim time went backwards: a new drop")
-        self.events_through, self.evaluated, self.last_pose = -np.inf, -np.inf, -np.inf
-        self.pending.clear()
+        self.event_drop += 1
+        self.events_through, self.evaluated = -np.inf, -np.inf
         self.breaching = {}
         self.events = {}
         for jid, tr in self.tracks.items():
@@ -175,20 +188,26 @@ class Monitor(Node):
         except ValueError as exc:
             self.get_logger().error(f"{self.resolve_topic_name(POSES)}: {exc}", throttle_duration_sec=5.0)
             return
-        if t < self.last_pose - 1e-9:  # this topic's time went backwards: a new drop
-            self._new_drop()
+        if t < self.last_pose - 1e-9:  # the pose stream went back in time: what is queued is the old drop's
+            self.pose_drop += 1
+            self.pending = deque(tk for tk in self.pending if tk.drop == self.pose_drop)
         self.last_pose = t
-        if t <= self.evaluated:
-            return
-        self.pending.append(Tick(t, position, messages.directions_of(orientation), time.monotonic(),
-                                 int(info.get("source_timestamp") or 0)))
+        sent = info.get("source_timestamp")
+        self.pending.append(Tick(t, position, messages.directions_of(orientation),
+                                 sent * 1e-9 if sent else time.time(), self.pose_drop))
         self._flush()
 
     # -- evaluation -----------------------------------------------------------------------
     def _flush(self) -> None:
-        """Evaluate queued ticks in order once their phase events are in (and the stick is known)."""
-        while self.pending and self.ids and self.events_through >= self.pending[0].t - 1e-9:
-            tick = self.pending.popleft()
+        """Evaluate queued ticks in order once their drop's phase events up to them are in (and the stick is known)."""
+        while self.pending and self.ids:
+            tick = self.pending[0]
+            if tick.drop < self.event_drop or (tick.drop == self.event_drop and tick.t <= self.evaluated):
+                self.pending.popleft()  # an earlier drop's (counted as missed), or already evaluated
+                continue
+            if tick.drop > self.event_drop or self.events_through < tick.t - 1e-9:
+                return  # its events are not in yet
+            self.pending.popleft()
             if len(tick.position) != len(self.ids):  # not this scenario's stick: cannot be evaluated
                 self.get_logger().error(f"a pose array of {len(tick.position)} poses for {len(self.ids)} systems",
                                         throttle_duration_sec=5.0)
@@ -216,9 +235,9 @@ class Monitor(Node):
         """All pairs of airborne jumpers at the tick: WARN each breach, OK each cleared one."""
         t = tick.t
         self._account(t)
-        if time.monotonic() - tick.received > self.values["monitor.stale_after_s"]:
-            self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after it arrived
-        self.evaluated = t
+        if time.time() - tick.sent > self.values["monitor.stale_after_s"]:
+            self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after it was sent
+        self.evaluated, self.last_sent = t, tick.sent
         phases = [self.tracks[j].phase_at(t) for j in self.ids]
         air = np.array([k for k, ph in enumerate(phases) if ph in AIRBORNE], dtype=int)
         statuses = []
@@ -271,11 +290,10 @@ class Monitor(Node):
         if statuses:
             self.warn_pub.publish(DiagnosticArray(header=messages.header(t), status=statuses))
             self.published[self.warn_pub.topic_name] += 1
-        if tick.sent_ns:
-            latency = max(0.0, time.time() - tick.sent_ns * 1e-9)
-            self.latencies.append(latency)
-            if now:
-                self.warn_latencies.append(latency)
+        latency = max(0.0, time.time() - tick.sent)
+        self.latencies.append(latency)
+        if now:
+            self.warn_latencies.append(latency)
 
     def _parts(self, ids: list[str], pos: np.ndarray, directions: np.ndarray, phases: list[str], t: float) -> Parts:
         """The systems' parts from poses and phases, each drawn at its largest (never nearer than it is).
@@ -335,7 +353,10 @@ class Monitor(Node):
         active = sum(1 for j in self.ids if self.tracks[j].phase_at(t) in AIRBORNE)
         missed = self.stats["missed_ticks"]
         newest = max(self.events_through, self.last_pose)
-        backlog = max(0.0, newest - t) if np.isfinite(newest) else 0.0
+        backlog = max(0.0, newest - t) if np.isfinite(newest) else 0.0  # sim s heard but not evaluated yet
+        # How far behind the monitor runs: the newest evaluated tick's send-to-evaluation time (wall s).
+        # (The executor takes one message per topic a pass, so what DDS still queues is not in `backlog`.)
+        lag = self.latencies[-1] if self.latencies else 0.0
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)
         stale = self.values["monitor.stale_after_s"]
@@ -344,15 +365,15 @@ class Monitor(Node):
             msg = (f"{missed} tick(s) NOT evaluated ({self.spans_text()} s): no all-clear for them" if missed
                    else f"no valid scenario on {self.resolve_topic_name(SCENARIO)}: nothing can be evaluated"
                    + (f" ({self.scenario_error})" if self.scenario_error else ""))
-        elif self.breaching or self.stats["late_ticks"] or backlog > stale:
+        elif self.breaching or self.stats["late_ticks"] or lag > stale:
             level = DiagnosticStatus.WARN
             msg = (f"{len(self.breaching)} pair(s) below the Eq. 6 distance" if self.breaching
-                   else f"{backlog:.2f} s of sim behind the simulator" if backlog > stale
+                   else f"{lag:.2f} s (wall) behind the simulator" if lag > stale
                    else f"{self.stats['late_ticks']} tick(s) evaluated late")
         else:
             level, msg = DiagnosticStatus.OK, "no pair below Eq. 6"
         st = messages.status(level, "airdrop/monitor", msg, tracked=len(self.ids), airborne=active,
-                             breaching_now=len(self.breaching), last_stamp=t, backlog_s=backlog,
+                             breaching_now=len(self.breaching), last_stamp=t, backlog_s=backlog, lag_s=lag,
                              queued_ticks=len(self.pending), latency_p50_ms=p50, latency_p95_ms=p95,
                              warning_latency_p50_ms=w50, warning_latency_p95_ms=w95,
                              missed_spans=self.spans_text(), **self.stats)
@@ -368,6 +389,8 @@ class Monitor(Node):
         self._flush()
         self.pending.clear()
         self._account(None)
+        for pub in (self.warn_pub, self.diag_pub):  # the last warnings reach the recorder before it stops
+            pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)
         self.get_logger().info(counts_line("published", self.published))

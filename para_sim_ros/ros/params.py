@@ -21,6 +21,8 @@ from para_sim_ros.physics.parameters import (
     node_parameters,
 )
 
+#: Parameters a running node cannot honour a change of: refused at runtime, not accepted and ignored.
+FIXED_AT_START = frozenset({"per_jumper_topics"})
 _TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: Parameter.Type.BOOL,
           str: Parameter.Type.STRING, list: Parameter.Type.DOUBLE_ARRAY}
 
@@ -99,6 +101,9 @@ def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], 
                     continue
                 if p.name not in values:
                     return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of this node")
+                if p.name in FIXED_AT_START and p.value != values[p.name]:
+                    return SetParametersResult(successful=False, reason=f"{p.name}: fixed at start-up "
+                                               "(the topics are created then); restart the node to change it")
                 merged[p.name] = check_value(p.name, plain(p.value))
             Scenario.from_values(merged)
         except ConfigError as exc:

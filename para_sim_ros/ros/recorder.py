@@ -10,6 +10,7 @@ from typing import Any
 
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -19,6 +20,8 @@ from para_sim_ros.ros.spin import counts_line, spin
 
 #: The default topics, relative to the recorder's namespace (`-r __ns:=/team2` records that drop).
 DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics"]
+#: Wall time the recorder spends at most taking already-delivered messages after a stop signal, s.
+DRAIN_TIMEOUT = 10.0
 #: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.
 DEPTH = 1000
 
@@ -107,6 +110,15 @@ class Recorder(Node):
         """One message: log time the receive time, publish time the send time (rmw's, ns since the epoch)."""
         received = info.get("received_timestamp") or time.time_ns()
         self.writer.write(channel, data, log_time_ns=received, publish_time_ns=info.get("source_timestamp") or received)
+
+    def drain(self, executor: Executor) -> None:
+        """Before finishing: take every message DDS has already delivered, until a round adds none (bounded)."""
+        end = time.monotonic() + DRAIN_TIMEOUT
+        last = -1
+        while time.monotonic() < end and sum(self.writer.counts.values()) != last:
+            last = sum(self.writer.counts.values())
+            for _ in range(20):
+                executor.spin_once(timeout_sec=0.01)
 
     def close(self) -> None:
         """Finish the file (summary, indexes) and report what was written."""

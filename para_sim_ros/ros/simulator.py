@@ -36,9 +36,12 @@ HISTORY_BUDGET = 20_000
 
 
 def stick_qos(n_jumpers: int) -> QoSProfile:
-    """Reliable keep-last QoS of the per-jumper topics: HISTORY_BUDGET samples over the stick's topics."""
+    """Reliable keep-last QoS of the per-jumper topics: HISTORY_BUDGET samples over the jumpers' topics."""
     return QoSProfile(depth=int(min(1000, max(100, HISTORY_BUDGET // max(1, n_jumpers)))),
                       reliability=ReliabilityPolicy.RELIABLE)
+#: The stick topics (airdrop/poses, airdrop/twists): one message a tick, keep last 1,000 ticks
+#: whatever the stick's size (at 1,000 jumpers a PoseArray is 56 kB: 56 MB of history).
+STICK = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 #: The per-tick phase events: what the monitor evaluates each tick with and how it knows which
@@ -88,8 +91,8 @@ class Simulator(Node):
         self.pose_pubs = [self.create_publisher(PoseStamped, f"airdrop/{i}/pose", qos) for i in ids]
         self.twist_pubs = [self.create_publisher(TwistStamped, f"airdrop/{i}/twist", qos) for i in ids]
         self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", LATCHED) for i in ids]
-        self.poses_pub = self.create_publisher(PoseArray, POSES, qos)
-        self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, qos)
+        self.poses_pub = self.create_publisher(PoseArray, POSES, STICK)
+        self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, STICK)
         self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS, RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, BEST_EFFORT)
@@ -136,14 +139,19 @@ class Simulator(Node):
                                             clock=self.steady)
 
     def _accepted(self, values: dict[str, Any]) -> None:
-        """A validated runtime change: rates apply now, physics at the next ~/reset."""
+        """A validated runtime change: rates apply from this tick on (sim time continues), physics at ~/reset."""
+        self.base_t, self.base_k = self.engine.t, self.k
+        if self.started_wall is not None:
+            self.started_wall = time.monotonic()
+            self.tick_walls.clear()
         self._start_timer()
         self.get_logger().info("parameters accepted; physics changes apply at the next ~/reset")
 
     def _begin_drop(self, scenario: Scenario) -> None:
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
         self.scenario, self.engine = scenario, self._new_engine(scenario)
-        self.k = 0
+        self.k = self.base_k = 0
+        self.base_t = 0.0  # sim time at tick base_k: ticks after it are base_t + (k - base_k) · step
         self.fresh = True  # the t = 0 state has not been published yet
         self.last_phase: list[str | None] = [None] * len(self.ids)
         self.event_cursor = 0
@@ -202,7 +210,7 @@ class Simulator(Node):
             self.fresh = False
         else:
             self.k += 1
-            self.engine.advance_to(self.k * self._sim_step())
+            self.engine.advance_to(self.base_t + (self.k - self.base_k) * self._sim_step())
         self._publish()
         now = time.monotonic()
         self.started_wall = self.started_wall or now
@@ -218,7 +226,7 @@ class Simulator(Node):
         if self.started_wall is None or rtf == 0:
             return rate, 0.0
         now = time.monotonic() if now is None else now
-        return rate, max(0.0, (now - self.started_wall) - self.k * self._sim_step() / rtf)
+        return rate, max(0.0, (now - self.started_wall) - (self.k - self.base_k) * self._sim_step() / rtf)
 
     def _health(self) -> None:
         """The simulator's own status on diagnostics: WARN (and a log line) when it falls behind its rate."""
@@ -310,7 +318,8 @@ class Simulator(Node):
             self.get_logger().warning(f"not acknowledged within {wait:g} s: {' '.join(unacked)}")
         if self.started_wall is not None and len(self.tick_walls) > 1:
             span = self.tick_walls[-1] - self.started_wall
-            rate, lag = (self.k / span if span > 0 else 0.0), self.rate_and_lag(self.tick_walls[-1])[1]
+            ticks = self.k - self.base_k
+            rate, lag = (ticks / span if span > 0 else 0.0), self.rate_and_lag(self.tick_walls[-1])[1]
             self.get_logger().info(f"ticks {self.k + 1} in {span:.2f} s: {rate:.2f} Hz "
                                    f"of {self.values['publish_rate_hz']:g} requested, lag {lag:.3f} s")
         self.get_logger().info(counts_line("published", self.published))

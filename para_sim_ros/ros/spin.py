@@ -58,15 +58,17 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
         executor.add_node(node)
         while not stop.requested and rclpy.ok():
             executor.spin_once(timeout_sec=POLL)
+        drain = getattr(node, "drain", None)  # the recorder takes what DDS has already delivered
+        if drain is not None and rclpy.ok():
+            drain(executor)
     except ConfigError as exc:
         rclpy.logging.get_logger(name).error(f"bad parameter {exc}")
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException, *done):
         pass
     except (_rclpy.RCLError, ParameterException) as exc:
-        # A SIGINT/SIGTERM that shuts the context down while the executor builds its wait
-        # set surfaces as "context is not valid": a clean shutdown all the same. Before the
-        # node exists it is a parameter the middleware refused (a binary file, mixed arrays).
+        # Before the node exists: a parameter the middleware refused (a binary file, mixed arrays).
+        # After, with the context shut down from outside (not by our signals): a clean exit too.
         if node is None:
             print(f"[ERROR] [{name}]: bad parameter: {_first_line(exc)}", file=sys.stderr)
             code = 2

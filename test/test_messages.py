@@ -1,0 +1,101 @@
+"""The stick messages serialised by numpy (ros/messages.py): every kind decodes as rclpy's own, exactly."""
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+from rclpy.serialization import deserialize_message, serialize_message
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+from visualization_msgs.msg import Marker, MarkerArray
+
+from para_sim_ros.physics.systems import x_axis
+from para_sim_ros.ros import messages
+
+RNG = np.random.default_rng(11)
+
+
+def _stick(n):
+    position = RNG.normal(0.0, 100.0, (3, n))
+    direction = RNG.normal(0.0, 1.0, (3, n))
+    direction /= np.linalg.norm(direction, axis=0)
+    return position, direction, RNG.uniform(-np.pi, np.pi, n)
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 7, 1000])
+def test_pose_array_decodes_as_rclpy_would_have_written_it(n):
+    position, direction, yaw = _stick(n)
+    msg = deserialize_message(messages.pose_array_cdr(12.345, position, direction, yaw), PoseArray)
+    assert msg.header.frame_id == "map" and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345000000)
+    assert len(msg.poses) == n
+    for k, p in enumerate(msg.poses):
+        q = messages.path_orientation(direction[:, k], yaw[k])
+        assert (p.position.x, p.position.y, p.position.z) == tuple(position[:, k])
+        assert (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w) == (q.x, q.y, q.z, q.w)
+        assert np.allclose(x_axis(q.x, q.y, q.z, q.w), direction[:, k], atol=1e-12)  # along the path
+
+
+@pytest.mark.parametrize("frame", ["", "m", "map", "mapx", "a_long_frame_name"])
+@pytest.mark.parametrize("n", [0, 3])
+def test_pose_array_reader_reads_what_rclpy_writes(frame, n):
+    position, direction, yaw = _stick(n)
+    msg = PoseArray(header=messages.header(3.25))
+    msg.header.frame_id = frame
+    msg.poses = [messages.pose(position[:, k], direction[:, k], yaw[k]) for k in range(n)]
+    t, pos, quat = messages.pose_array_from_cdr(serialize_message(msg))
+    assert t == pytest.approx(3.25, abs=1e-12) and pos.shape == (n, 3) and quat.shape == (n, 4)
+    assert np.array_equal(pos, position.T)
+    assert np.allclose(messages.directions_of(quat), direction.T, atol=1e-12)
+
+
+def test_pose_array_reader_reads_big_endian_and_refuses_a_cut_buffer():
+    # A big-endian PoseArray, written field by field: stamp 2 s + 5 ns, frame "map", one pose.
+    body = (np.array([2], ">i4").tobytes() + np.array([5, 4], ">u4").tobytes() + b"map\x00"
+            + np.array([1], ">u4").tobytes() + b"\x00" * 4 + np.arange(1.0, 8.0).astype(">f8").tobytes())
+    t, pos, quat = messages.pose_array_from_cdr(b"\x00\x00\x00\x00" + body)
+    assert t == pytest.approx(2.000000005) and pos.tolist() == [[1.0, 2.0, 3.0]] and quat.tolist() == [[4, 5, 6, 7]]
+    good = messages.pose_array_cdr(1.0, *_stick(4))
+    with pytest.raises(ValueError, match="cut short"):
+        messages.pose_array_from_cdr(good[:-8])
+
+
+@pytest.mark.parametrize("n", [0, 1, 250])
+def test_twists_carry_the_ids_and_velocities_in_exit_order(n):
+    ids = [f"j{k:03d}" for k in range(n)]
+    velocity = RNG.normal(0.0, 30.0, (3, n))
+    msg = deserialize_message(messages.twists_cdr(4.5, ids, velocity), MultiDOFJointTrajectory)
+    assert list(msg.joint_names) == ids and len(msg.points) == 1 and not msg.points[0].transforms
+    got = np.array([[v.linear.x, v.linear.y, v.linear.z] for v in msg.points[0].velocities]).reshape(-1, 3)
+    assert np.array_equal(got, velocity.T)
+    assert all(v.angular.x == v.angular.y == v.angular.z == 0.0 for v in msg.points[0].velocities)
+
+
+def test_markers_group_canopies_by_size_and_keep_every_point():
+    n = 40
+    jumper, canopy = RNG.normal(0.0, 50.0, (3, n)), RNG.normal(0.0, 50.0, (3, n))
+    diameter = np.where(np.arange(n) % 3 == 0, 8.19, np.where(np.arange(n) % 3 == 1, 2.04, 0.0))
+    msg = deserialize_message(messages.stick_markers_cdr(7.0, jumper, canopy, diameter), MarkerArray)
+    kinds = [(m.ns, m.type, m.action) for m in msg.markers]
+    assert kinds[0][2] == Marker.DELETEALL
+    assert kinds[1:3] == [("jumpers", Marker.SPHERE_LIST, Marker.ADD), ("lines", Marker.LINE_LIST, Marker.ADD)]
+    assert np.array_equal([[p.x, p.y, p.z] for p in msg.markers[1].points], jumper.T)
+    lines = np.array([[p.x, p.y, p.z] for p in msg.markers[2].points])
+    assert np.array_equal(lines[0::2], jumper.T) and np.array_equal(lines[1::2], canopy.T)
+    sizes = sorted(m.scale.x for m in msg.markers[3:])
+    assert sizes == pytest.approx([0.3, 2.0, 8.2])  # rounded to 0.1 m, at least 0.3 m
+    got = sorted(tuple(p.x for p in [q]) + (q.y, q.z) for m in msg.markers[3:] for q in m.points)
+    assert got == sorted(map(tuple, canopy.T))  # every canopy once
+
+
+def test_splice_finds_the_count_by_layout_not_by_a_padding_word_that_reads_one():
+    # rclpy leaves CDR padding uninitialised: the word before a PoseArray's first double is padding,
+    # and when it happened to read 1 the count used to be written there (a 1-pose array came out).
+    mark = messages._sentinel(0, 7)
+    pose = Pose(position=Point(x=mark[0], y=mark[1], z=mark[2]),
+                orientation=Quaternion(x=mark[3], y=mark[4], z=mark[5], w=mark[6]))
+    one = bytearray(serialize_message(PoseArray(header=messages.header(1.0), poses=[pose])))
+    two = serialize_message(PoseArray(header=messages.header(1.0), poses=[pose, pose]))
+    i = one.index(mark.astype("<f8").tobytes())
+    assert one[i - 8:i - 4] == b"\x01\x00\x00\x00"  # the count; the word after it is padding
+    one[i - 4:i] = b"\x01\x00\x00\x00"  # padding that reads 1, as it can in a real process
+    rows = np.arange(35.0).reshape(5, 7)
+    msg = deserialize_message(messages.splice(bytes(one), two, [rows]), PoseArray)
+    assert len(msg.poses) == 5 and msg.poses[4].orientation.w == 34.0

@@ -234,7 +234,8 @@ class Simulator(Node):
             return
         rate, lag = self.rate_and_lag()
         want = self.values["publish_rate_hz"]
-        behind = self.values["real_time_factor"] > 0 and (rate < BEHIND * want or lag > 1.0)
+        settled = len(self.tick_walls) > want  # a rate over a second of ticks, not the first few
+        behind = self.values["real_time_factor"] > 0 and ((settled and rate < BEHIND * want) or lag > 1.0)
         msg = (f"behind: {rate:.1f} of {want:g} Hz, sim time {lag:.2f} s (wall) behind" if behind
                else f"{rate:.1f} Hz, on time")
         if behind:

@@ -199,3 +199,31 @@ def test_after_reset_each_tick_is_evaluated_with_its_own_drops_events(ros_contex
         assert mon.stats["missed_ticks"] == 0  # 0.44 was never announced: not a tick
     finally:
         mon.destroy_node()
+
+
+def test_a_monitor_joining_after_the_events_history_takes_the_latched_phases(ros_context):
+    # Joined 50 s into a drop whose early exit events have left the events' history: the latched
+    # airdrop/phases says who is airborne; without it both would count as aboard and their pair,
+    # 2 m apart, would go unchecked.
+    import time as _time
+
+    import yaml
+
+    from para_sim_ros.ros import messages
+    from para_sim_ros.ros.monitor import Monitor
+
+    mon = Monitor()
+    try:
+        scenario = {"/**": {"ros__parameters": {"stick.masses": [90.0, 90.0], "stick.interval": 0.4}}}
+        mon._scenario(String(data=yaml.safe_dump(scenario)))
+        mon._joined(DiagnosticArray(header=messages.header(50.0), status=[messages.status(
+            DiagnosticStatus.OK, "airdrop/phases", "phase per jumper", j01="descending", j02="descending")]))
+        mon._events(_events_msg(50.02))
+        pos = np.array([[0.0, 2.0], [0.0, 0.0], [500.0, 500.0]])
+        direction = np.array([[0.0, 0.0], [0.0, 0.0], [-1.0, -1.0]])
+        mon._poses(messages.pose_array_cdr(50.02, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
+        assert mon.stats["evaluations"] == 1 and mon.stats["pairs_checked"] == 1
+        assert set(mon.breaching) == {("j01", "j02")}  # 2 m apart, below Eq. 6
+        assert mon.tracks["j01"].phase_at(49.0) == "aboard"  # before it joined: not known, never assumed
+    finally:
+        mon.destroy_node()

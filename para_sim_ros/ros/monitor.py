@@ -30,10 +30,11 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import DIAGNOSTICS, EVENTS, EVENTS_TOPIC, LATCHED, POSES, RELIABLE, SCENARIO
+from para_sim_ros.ros.simulator import DIAGNOSTICS, EVENTS, EVENTS_TOPIC, LATCHED, PHASES, POSES, RELIABLE, SCENARIO
 from para_sim_ros.ros.spin import counts_line, spin
 
 AIRBORNE = ("deploying", "inflating", "descending")
+PHASE_NAMES = ("aboard", *AIRBORNE, "landed")
 WARNINGS = "airdrop/interaction_warnings"
 #: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
 #: simulator's own history is the other half of what a stalled monitor can still get).
@@ -52,15 +53,20 @@ class Track:
     times: list[float] = field(default_factory=list)
     phases: list[str] = field(default_factory=list)
     stretch: tuple[float, float] | None = None
+    joined: tuple[float, str] | None = None  # (stamp s, phase) of the stick's phases when the monitor joined
 
     def phase_at(self, t: float) -> str:
         """The phase at sim time t from the simulator's exact phase events; before any, aboard.
 
         Never a later phase message: a lagging monitor evaluating an old tick would otherwise
         see a jumper that exits after it as already deploying (false warnings at 100 jumpers).
+        The one exception is a monitor that joined after the events' history: from the stamp of
+        the phases it found latched on joining, a jumper without events has that phase.
         """
         k = bisect.bisect_right(self.times, t + 1e-9)
-        return self.phases[k - 1] if k else "aboard"
+        if k:
+            return self.phases[k - 1]
+        return self.joined[1] if self.joined is not None and t >= self.joined[0] - 1e-9 else "aboard"
 
     def add(self, t: float, phase: str, speed: float | None) -> None:
         """One phase event, kept in time order."""
@@ -107,6 +113,8 @@ class Monitor(Node):
         self.warn_latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)  # send → warning published, s
         self.create_subscription(String, SCENARIO, self._scenario, LATCHED)
         self.create_subscription(DiagnosticArray, EVENTS_TOPIC, self._events, EVENTS)
+        self.create_subscription(DiagnosticArray, PHASES, self._joined, LATCHED)
+        self.joined: tuple[float, dict[str, str]] | None = None  # the first phases heard of this drop
         self.create_subscription(PoseArray, POSES, self._poses,
                                  QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self.warn_pub = self.create_publisher(DiagnosticArray, WARNINGS, RELIABLE)
@@ -148,6 +156,7 @@ class Monitor(Node):
                 if jid in self.tracks:
                     self.tracks[jid].add(*ev)
         self.thresholds = threshold_matrix([s.parachute for s in stick])
+        self._seed_joined()
         self.breaching = {}
         self.get_logger().info(f"{'new scenario' if changed else 'scenario'}: monitoring {len(self.ids)} systems "
                                f"at {scenario.speed:g} m/s, {len(self.events)} with phase events so far")
@@ -170,6 +179,19 @@ class Monitor(Node):
                 self.tracks[kv["jumper"]].add(*ev)
         self._flush()  # ticks that waited for these events
 
+    def _joined(self, msg: DiagnosticArray) -> None:
+        """The stick's phases latched when this monitor joined (only the first of a drop is kept)."""
+        if self.joined is None and msg.status:
+            self.joined = (messages.seconds(msg.header.stamp), {v.key: v.value for v in msg.status[0].values})
+            self._seed_joined()
+
+    def _seed_joined(self) -> None:
+        """Give each track the phase it had when the monitor joined (used only where it has no events)."""
+        if self.joined is not None:
+            stamp, phases = self.joined
+            for jid, tr in self.tracks.items():
+                tr.joined = (stamp, phases[jid]) if phases.get(jid) in PHASE_NAMES else None
+
     def _new_drop(self) -> None:
         """The events went back in time (~/reset): forget the previous drop; its unevaluated ticks stay missed."""
         self._account(None)
@@ -178,6 +200,7 @@ class Monitor(Node):
         self.events_through, self.evaluated = -np.inf, -np.inf
         self.breaching = {}
         self.events = {}
+        self.joined = None  # a new drop starts with everyone aboard and its events all heard
         for jid, tr in self.tracks.items():
             self.tracks[jid] = Track(parachute=tr.parachute)
 

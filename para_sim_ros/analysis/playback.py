@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from para_sim_ros.cluster.clearance import observed_parts
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary
 from para_sim_ros.physics.parameters import ConfigError, Scenario, scenario_from_text
@@ -265,29 +265,14 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
 
 def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndarray, phase: np.ndarray,
            events: list[Event]) -> tuple[np.ndarray, ...]:
-    """The systems' parts at every tick as the monitor draws them (cluster.clearance; canopy.trailing_parts).
+    """The systems' parts at every tick as the monitor draws them (clearance.observed_parts).
 
-    The recording has the path direction (pose orientation) and the phase events; the canopy's
-    fill comes from the line-stretch event under the time law, the deploying segment is drawn at
-    its full length (the paid-out length is not recorded).
+    The recording has the path direction (pose orientation) and the phase events, not the
+    paid-out length.
     """
-    chutes = [s.parachute for s in systems]
     stretch = {e.jumper: (e.time, e.speed) for e in events if e.phase == Phase.INFLATING}
-    opened = np.full(phase.shape, np.nan)
-    for k, c in enumerate(chutes):
-        inflating, descending = phase[:, k] == Phase.INFLATING, phase[:, k] == Phase.DESCENDING
-        if k in stretch and c.inflation_law == "time":
-            t2, v_s = stretch[k]
-            opened[inflating, k] = opened_by_time_law(ticks[inflating] - t2, v_s, k1=c.k1, s1=c.initial_fill_distance,
-                                                      beta=c.beta, ca0=c.drag_area)
-        else:
-            opened[inflating, k] = 1.0
-        opened[descending, k] = 1.0
-    deployed = np.array([c.deployed_length for c in chutes])
-    segment, disc_at, radius = trailing_parts(
-        opened=opened, paid_out=np.where(phase == Phase.DEPLOYING, deployed, 0.0),
-        lines=np.array([c.system_length for c in chutes]), deployed=deployed,
-        projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]))
+    segment, disc_at, radius = observed_parts(parachutes=[s.parachute for s in systems], phase=phase, t=ticks,
+                                              stretch=stretch)
     return pos, direction, segment, disc_at, radius
 
 

@@ -14,10 +14,15 @@ analysis calls it every sample for the pairs that could be near).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numba
 import numpy as np
+
+from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
+from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.parameters import Parachute
 
 #: Edges of the polygon standing for a canopy's rim.
 RIM_EDGES = 16
@@ -198,3 +203,33 @@ def clearance(a: Parts, b: Parts, *, bound: np.ndarray | None = None) -> np.ndar
 def reach(segment: np.ndarray, radius: np.ndarray) -> np.ndarray:
     """How far, m, a system's parts reach from its jumper: no part is farther than this."""
     return np.sqrt(segment * segment + radius * radius)
+
+
+def observed_parts(*, parachutes: Sequence[Parachute], phase: np.ndarray, t: np.ndarray,
+                   stretch: Mapping[int, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(segment, disc distance, disc radius), m, of systems seen only through poses and phase events.
+
+    phase: (n, m) Phase codes at the n times t (s) of the m systems; stretch: system column ->
+    (line-stretch time s, speed m/s) from its event. Each part is drawn at its largest, so never
+    nearer than it is: a pose does not carry the paid-out length, so deploying the segment is the
+    whole deployed length; inflating under the time law the fill follows from the line-stretch
+    event (Eq. 5 at v_s·(t − t2), as the engine has it), under the distance law (or without the
+    event) the disc is full; once open the canopy is the disc of projected diameter at the lines'
+    end. The monitor (one tick) and `analyze` (every recorded tick) both draw parts this way.
+    """
+    phase, t = np.asarray(phase), np.asarray(t, dtype=float)
+    opened = np.full(phase.shape, np.nan)
+    for k, c in enumerate(parachutes):
+        inflating = phase[:, k] == Phase.INFLATING
+        if k in stretch and c.inflation_law == "time":
+            t2, v_s = stretch[k]
+            opened[inflating, k] = opened_by_time_law(t[inflating] - t2, v_s, k1=c.k1, s1=c.initial_fill_distance,
+                                                      beta=c.beta, ca0=c.drag_area)
+        else:
+            opened[inflating, k] = 1.0
+        opened[phase[:, k] == Phase.DESCENDING, k] = 1.0
+    deployed = np.array([c.deployed_length for c in parachutes])
+    return trailing_parts(opened=opened, paid_out=np.where(phase == Phase.DEPLOYING, deployed, 0.0),
+                          lines=np.array([c.system_length for c in parachutes]), deployed=deployed,
+                          projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter
+                                                     for c in parachutes]))

@@ -14,85 +14,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from para_sim_ros.physics.atmosphere import MAX_ALTITUDE, MIN_ALTITUDE
-
-#: Longest error message, characters (a value's repr can be megabytes: the line stays one line).
-MAX_MESSAGE = 400
-#: Largest parameter file read, bytes (a stick of MAX_SYSTEMS masses and a sounding fit easily).
-MAX_CONFIG_BYTES = 1 << 20
-#: Deepest YAML nesting accepted (a parameter file nests a handful of levels).
-MAX_YAML_DEPTH = 64
-
-
-class ConfigError(ValueError):
-    """A parameter is missing, unknown, of the wrong type or outside its range."""
-
-    def __init__(self, name: str, message: str) -> None:
-        name, message = str(name)[:120], " ".join(str(message).split())
-        if len(message) > MAX_MESSAGE:
-            message = message[:MAX_MESSAGE] + "… (cut)"
-        super().__init__(f"{name}: {message}")
-        self.name = name
-
-
-class _Loader(yaml.SafeLoader):
-    """PyYAML's safe loader with rcl's reading of plain scalars, no aliases and bounded nesting.
-
-    rcl (the nodes' parser) reads `1e-3` as a double where YAML 1.1 sees a string; aliases
-    are refused (an alias bomb expands exponentially, and rcl does not take them either).
-    """
-
-    depth = 0
-
-    def compose_node(self, parent, index) -> yaml.Node:  # noqa: ANN001 - PyYAML's signature
-        if self.check_event(yaml.AliasEvent):
-            mark = self.peek_event().start_mark
-            raise yaml.YAMLError(f"YAML aliases (*name) are not accepted (line {mark.line + 1})")
-        self.depth += 1
-        if self.depth > MAX_YAML_DEPTH:
-            raise yaml.YAMLError(f"nested deeper than {MAX_YAML_DEPTH} levels")
-        try:
-            return super().compose_node(parent, index)
-        finally:
-            self.depth -= 1
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    __import__("re").compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."))
-
-
-def parse_yaml(text: str, *, field: str) -> Any:
-    """A YAML document read as the nodes read it (see _Loader); raises ConfigError naming `field`."""
-    try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        what = getattr(exc, "problem", None) or str(exc)
-        raise ConfigError(field, f"not valid YAML{where}: {what}") from None
-    except (ValueError, RecursionError) as exc:  # a 5,000-digit integer; pathological nesting
-        raise ConfigError(field, f"not a readable YAML value ({type(exc).__name__}: {exc})") from None
-
-
-def read_config_text(path: str | Path, *, field: str, limit: int = MAX_CONFIG_BYTES) -> str:
-    """A regular UTF-8 file of at most `limit` bytes, read whole; raises ConfigError naming `field`."""
-    p = Path(path)
-    try:
-        if not p.is_file():
-            raise ConfigError(field, f"{path} is not a regular file" if p.exists() else f"{path}: no such file")
-        if p.stat().st_size > limit:
-            raise ConfigError(field, f"{path} is larger than {limit} bytes: not a parameter file")
-        with p.open("rb") as f:
-            raw = f.read(limit + 1)
-        return raw.decode("utf-8")
-    except OSError as exc:
-        raise ConfigError(field, f"cannot read {path}: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(field, f"{path} is not UTF-8 text") from None
+from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, ConfigError, parse_yaml, read_config_text
 
 
 @dataclass(frozen=True)

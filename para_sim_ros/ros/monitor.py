@@ -27,14 +27,14 @@ from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.clearance import Parts
 from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
+from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.simulator import DIAGNOSTICS, EVENTS, EVENTS_TOPIC, LATCHED, PHASES, POSES, RELIABLE, SCENARIO
 from para_sim_ros.ros.spin import counts_line, spin
 
 AIRBORNE = ("deploying", "inflating", "descending")
-PHASE_NAMES = ("aboard", *AIRBORNE, "landed")
+PHASE_CODES = {p.label: int(p) for p in Phase}
 WARNINGS = "airdrop/interaction_warnings"
 #: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
 #: simulator's own history is the other half of what a stalled monitor can still get).
@@ -126,7 +126,6 @@ class Monitor(Node):
         self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "missed_ticks": 0,
                       "late_ticks": 0, "clearance_warnings": 0}
         self.scenario_error = ""
-        self.create_timer(0.1, self._flush)
         self.health_timer = self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
         self.get_logger().info(f"waiting for the stick on {self.resolve_topic_name(SCENARIO)}")
 
@@ -160,6 +159,7 @@ class Monitor(Node):
         self.breaching = {}
         self.get_logger().info(f"{'new scenario' if changed else 'scenario'}: monitoring {len(self.ids)} systems "
                                f"at {scenario.speed:g} m/s, {len(self.events)} with phase events so far")
+        self._flush()  # ticks that waited for the stick
 
     def _events(self, msg: DiagnosticArray) -> None:
         """Phase events at their exact sim time; the stamp says all events up to it are in, and is a tick."""
@@ -190,7 +190,7 @@ class Monitor(Node):
         if self.joined is not None:
             stamp, phases = self.joined
             for jid, tr in self.tracks.items():
-                tr.joined = (stamp, phases[jid]) if phases.get(jid) in PHASE_NAMES else None
+                tr.joined = (stamp, phases[jid]) if phases.get(jid) in PHASE_CODES else None
 
     def _new_drop(self) -> None:
         """The events went back in time (~/reset): forget the previous drop; its unevaluated ticks stay missed."""
@@ -319,34 +319,13 @@ class Monitor(Node):
             self.warn_latencies.append(latency)
 
     def _parts(self, ids: list[str], pos: np.ndarray, directions: np.ndarray, phases: list[str], t: float) -> Parts:
-        """The systems' parts from poses and phases, each drawn at its largest (never nearer than it is).
-
-        A pose carries the path direction but not how much has paid out: deploying, the segment is
-        the whole deployed length. Inflating under the time law the fill follows from the line
-        stretch event (Eq. 5 at v_s·(t - t2)), as the engine has it; under the distance law the
-        disc is drawn full. Once open the canopy is the disc of projected diameter at the lines' end.
-        """
-        chutes = [self.tracks[j].parachute for j in ids]
-        deployed = np.array([c.deployed_length for c in chutes])
-        segment, disc_at, radius = trailing_parts(
-            opened=np.array([self._opened(self.tracks[j], c, ph, t) for j, c, ph in zip(ids, chutes, phases,
-                                                                                       strict=True)]),
-            paid_out=np.where([ph == "deploying" for ph in phases], deployed, 0.0),
-            lines=np.array([c.system_length for c in chutes]), deployed=deployed,
-            projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter for c in chutes]))
-        return clearance.parts(position=pos, direction=directions, segment=segment, disc_at=disc_at, radius=radius)
-
-    @staticmethod
-    def _opened(tr: Track, c: Parachute, phase: str, t: float) -> float:
-        """sqrt((CA)s/(CA)0) of a canopy at sim time t (1: open, NaN: not stretched yet)."""
-        if phase == "descending":
-            return 1.0
-        if phase != "inflating":
-            return float("nan")
-        if c.inflation_law != "time" or tr.stretch is None:
-            return 1.0  # the fill is not known from poses: the largest disc
-        return float(opened_by_time_law(t - tr.stretch[0], tr.stretch[1], k1=c.k1,
-                                        s1=c.initial_fill_distance, beta=c.beta, ca0=c.drag_area))
+        """The airborne systems' parts at sim time t from poses and phase events (clearance.observed_parts)."""
+        tracks = [self.tracks[j] for j in ids]
+        segment, disc_at, radius = clearance.observed_parts(
+            parachutes=[tr.parachute for tr in tracks], phase=np.array([[PHASE_CODES[ph] for ph in phases]]),
+            t=np.array([t]), stretch={k: tr.stretch for k, tr in enumerate(tracks) if tr.stretch is not None})
+        return clearance.parts(position=pos, direction=directions, segment=segment[0], disc_at=disc_at[0],
+                               radius=radius[0])
 
     def _near_parts(self, geo: Parts, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pairs (i < j) whose parts may be within the clearance threshold: (i, j, clearance m)."""

@@ -78,10 +78,16 @@ def trailing_parts(*, opened: np.ndarray, paid_out: np.ndarray, lines: np.ndarra
     trailing beyond it (lines + canopy·(1 − opened)). Used by the engine, the monitor and the
     planner for the clearance (cluster.clearance).
     """
-    flying = np.isfinite(opened)
-    k = np.where(flying, opened, 0.0)
-    segment = np.where(flying, lines + (deployed - lines) * (1.0 - k), paid_out)
-    return segment, np.where(flying, lines, 0.0), projected_radius * k
+    return parts_behind(opened, paid_out, lines, deployed, projected_radius)
+
+
+def parts_behind(opened: np.ndarray, paid_out: np.ndarray, lines: np.ndarray, deployed: np.ndarray,
+                 projected_radius: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """trailing_parts with positional arguments, in arithmetic that numpy and numba both run (scalars too)."""
+    k = np.fmax(opened, 0.0)  # NaN (before line stretch) -> 0
+    f = 1.0 * np.isfinite(opened)
+    segment = f * (lines + (deployed - lines) * (1.0 - k)) + (1.0 - f) * paid_out
+    return segment, f * lines, projected_radius * k
 
 
 def opened_by_time_law(elapsed: np.ndarray, v_s: np.ndarray, k1: np.ndarray, s1: np.ndarray, beta: np.ndarray,

@@ -15,11 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from para_sim_ros.physics import dynamics as k
-from para_sim_ros.physics import stepping
+from para_sim_ros.physics import stepping, viewing
 from para_sim_ros.physics import wind as air
-from para_sim_ros.physics.canopy import trailing_parts
 from para_sim_ros.physics.dynamics import ABOARD, DEPLOYING, DESCENDING, INFLATING, LANDED, PHASE_LABELS, Phase
-from para_sim_ros.physics.interpolation import hermite
 from para_sim_ros.physics.systems import System, SystemArrays
 
 #: Inflation and the post-opening transient are stepped at this multiple of physics.dt:
@@ -145,6 +143,7 @@ class Engine:
             self.params[:, k.P_GX] += w[0]
             self.params[:, k.P_GY] += w[1]
         self.events: list[Event] = []
+        self._new = np.zeros((0, 2), dtype=np.int64)
         self._view()
 
     # -- time ----------------------------------------------------------------------------
@@ -166,9 +165,7 @@ class Engine:
         what a caller sees never changes what the engine computes: ticks and samples are free.
         """
         target = max(self.tick, round(t / self.dt))
-        kp = self._kernel_phase
-        idx = np.flatnonzero(((self.ticks < target) | (kp == ABOARD)) & (kp != LANDED))
-        active = np.count_nonzero((kp[idx] != ABOARD) | (self.p.exit_time[idx] <= t))
+        idx, active = viewing.due(target, t, self.dt, self.ticks, self._kernel_phase, self.p.exit_time)
         driver = stepping.advance_parallel if active >= stepping.PARALLEL_FROM else stepping.advance_serial
         driver(target, self.state, self._kernel_phase, self.ticks, self.params, *self.wind, self.dt,
                self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events,
@@ -193,14 +190,11 @@ class Engine:
             self._view()
 
     def _collect(self) -> list[Event]:
-        """Events up to the engine's time not yet handed out, in time order."""
-        with np.errstate(invalid="ignore"):
-            new = (self._events[:, :, k.E_TIME] <= self.t + TIME_TOL) & ~self._seen
-        if not new.any():
+        """Events up to the engine's time not yet handed out (found by the view), in time order."""
+        if not self._new.shape[0]:
             return []
-        self._seen |= new
-        js, slots = np.nonzero(new)
-        out = [self._event(int(j), int(slot)) for j, slot in zip(js, slots, strict=True)]
+        out = [self._event(int(j), int(slot)) for j, slot in self._new]
+        self._new = self._new[:0]
         out.sort(key=lambda ev: (ev.time, ev.jumper, ev.phase))
         self.events.extend(out)
         return out
@@ -223,62 +217,24 @@ class Engine:
         return v
 
     def _view(self) -> None:
-        """Phases, positions, velocities and deployed lengths of every jumper at the engine's time."""
-        t = self.t
-        ev_t = self._events[:, :, k.E_TIME]
-        with np.errstate(invalid="ignore"):
-            happened = ev_t <= t + TIME_TOL
-        self.phase = np.where(happened, self._events[:, :, k.E_PHASE], ABOARD).max(axis=1).astype(np.int64)
-        pos, vel = self.state[:, k.X:k.Z + 1].copy(), self._ground(self.state)
-        ell = self.state[:, k.ELL].copy()
-        aboard, landed = self.phase == ABOARD, self.phase == LANDED
-        pos[aboard, 0] = self.params[aboard, k.P_X0] + self.params[aboard, k.P_GX] * t
-        pos[aboard, 1] = self.params[aboard, k.P_Y0] + self.params[aboard, k.P_GY] * t
-        pos[aboard, 2] = self.params[aboard, k.P_Z0]
-        vel[aboard] = np.column_stack([self.params[aboard, k.P_GX], self.params[aboard, k.P_GY],
-                                       np.zeros(int(aboard.sum()))])
-        pos[landed] = self._events[landed, k.EV_LANDED, k.E_X:k.E_Z + 1]
-        pos[landed, 2] = 0.0
-        vel[landed] = 0.0
-        t1 = np.where(self._kernel_phase == LANDED, self.summary.landing_time, self.ticks * self.dt)
-        ahead = np.flatnonzero(~aboard & ~landed & (t1 > t + TIME_TOL))
-        if ahead.size:
-            t0 = self.prev[ahead, k.N_STATE]
-            with np.errstate(invalid="ignore"):
-                inside = ((ev_t[ahead] > t0[:, None] + TIME_TOL) & (ev_t[ahead] <= t1[ahead, None] + TIME_TOL)).any(1)
-            plain, knotted = ahead[~inside], ahead[inside]
-            if plain.size:
-                a = self.prev[plain, :k.N_STATE]
-                p_t, v_t = hermite(t, self.prev[plain, k.N_STATE], a[:, k.X:k.Z + 1], self._ground(a, plain), t1[plain],
-                                   pos[plain], vel[plain])
-                f = ((t - self.prev[plain, k.N_STATE]) / (t1[plain] - self.prev[plain, k.N_STATE]))
-                ell[plain] = a[:, k.ELL] + f * (ell[plain] - a[:, k.ELL])
-                pos[plain], vel[plain] = p_t, v_t
-            for j in knotted:
-                pos[j], vel[j] = self._piecewise(int(j), t, t1[j], pos[j], vel[j])
-        self._pos, self._vel, self._ell = pos, vel, ell
+        """Phases, positions, velocities, paths, parts and busy flags of every jumper at the engine's time.
 
-    def _piecewise(self, j: int, t: float, t1: float, p1: np.ndarray, v1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Jumper j at t inside a last step that holds events: Hermite between the knots around t."""
-        a = self.prev[j, :k.N_STATE]
-        knots = [(self.prev[j, k.N_STATE], a[k.X:k.Z + 1], self._ground(a[None], np.array([j]))[0])]
-        for slot in range(4):
-            e = self._events[j, slot]
-            te = e[k.E_TIME]
-            if not knots[0][0] + TIME_TOL < te <= t1 + TIME_TOL:
-                continue
-            pe, ve = e[k.E_X:k.E_Z + 1], e[k.E_VX:k.E_VZ + 1]
-            knots.append((te, pe, ve))
-            if slot == k.EV_STRETCH:  # the merge changes the speed, not the direction
-                w = self._wind(np.array([pe[2]]), np.array([j]))[:, 0]
-                air = ve - np.array([w[0], w[1], 0.0])
-                ve = air * (self._summary[j, k.S_V2] / e[k.E_SPEED]) + np.array([w[0], w[1], 0.0])
-            knots.append((te, pe, ve))
-        knots.append((t1, p1, v1))
-        i = max(n for n, kn in enumerate(knots[:-1]) if kn[0] <= t + TIME_TOL)
-        (ta, pa, va), (tb, pb, vb) = knots[i], knots[i + 1]
-        p_t, v_t = hermite(t, np.array([ta]), pa[None], va[None], np.array([tb]), pb[None], vb[None])
-        return p_t[0], v_t[0]
+        One compiled pass (physics/viewing.py): each jumper's state at t is the cubic Hermite
+        inside its last step, its events as exact knots; the events at or before t not yet
+        handed out are kept for ``_collect``.
+        """
+        n = self.state.shape[0]
+        self.phase = np.empty(n, dtype=np.int64)
+        self._pos, self._vel, self._dir = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        self._ell, self._segment, self._disc_at, self._radius = (np.empty(n) for _ in range(4))
+        self._busy = np.empty(n, dtype=np.bool_)
+        new = np.empty((4 * n, 2), dtype=np.int64)
+        count = viewing.view(self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME, self.state,
+                             self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind, self._summary,
+                             self._events, self.prev, self.current[:, k.C_CA].copy(), self._seen, self.phase,
+                             self._pos, self._vel, self._ell, self._dir, self._segment, self._disc_at,
+                             self._radius, self._busy, new)
+        self._new = np.concatenate([self._new, new[:count]]) if self._new.shape[0] else new[:count]
 
     def velocity(self) -> np.ndarray:
         """(3, N) velocity over the ground in the map frame, m/s (0 once landed)."""
@@ -302,11 +258,8 @@ class Engine:
         return np.linalg.norm(self.air_velocity(), axis=0)
 
     def path_direction(self) -> np.ndarray:
-        """(3, N) unit vector along the air-relative flight path (the aircraft's track aboard)."""
-        u = self.air_velocity()
-        landed = self.phase == LANDED
-        u[:, landed] = self.state[landed, k.UX:k.UZ + 1].T  # the path at touchdown
-        return u / np.maximum(np.linalg.norm(u, axis=0), 1e-300)
+        """(3, N) unit vector along the air-relative path (the track aboard, the touchdown path landed)."""
+        return self._dir.T.copy()
 
     def track_yaw(self) -> np.ndarray:
         """(N,) direction of the aircraft's track, rad counter-clockwise from east (REP 103 yaw)."""
@@ -355,13 +308,7 @@ class Engine:
         out; once stretched, the lines L0 end in the canopy disc of projected radius
         Dp/2·sqrt((CA)s/(CA)0), the part of the canopy not yet open trailing beyond it.
         """
-        ph = self.phase
-        flying = (ph == INFLATING) | (ph == DESCENDING)
-        opened = np.where(flying, np.sqrt(np.clip(self.canopy_drag_area / self.p.ca0, 0.0, 1.0)), np.nan)
-        segment, disc_at, radius = trailing_parts(
-            opened=opened, paid_out=np.where(ph == DEPLOYING, self._ell, 0.0), lines=self.p.lines,
-            deployed=self.p.length, projected_radius=0.5 * self.p.dp_ratio * self.p.d0)
-        return self._pos.copy(), self.path_direction().T, segment, disc_at, radius
+        return self._pos.copy(), self._dir.copy(), self._segment.copy(), self._disc_at.copy(), self._radius.copy()
 
     def busy(self, horizon: float) -> bool:
         """Whether any jumper deploys, inflates, settles or exits within `horizon` s from now."""
@@ -369,6 +316,8 @@ class Engine:
 
     def busy_each(self, horizon: float) -> np.ndarray:
         """(N,) whether each jumper deploys, inflates, settles or exits within `horizon` s from now."""
+        if horizon == self.coarse_ticks * self.dt:
+            return self._busy.copy()  # the view's, for the samplers' horizon
         ph, t = self.phase, self.t
         with np.errstate(invalid="ignore"):
             settling = (ph == DESCENDING) & (t < self.summary.full_inflation_time + SETTLE_TIME)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 #: The files whose code the compiled kernels contain.
 SOURCES = ("atmosphere.py", "canopy.py", "deployment.py", "inflation.py", "dynamics.py", "stepping.py",
-           "turbulence.py")
+           "turbulence.py", "viewing.py")
 
 
 def refresh(here: Path | None = None) -> bool:

@@ -1,0 +1,217 @@
+"""The compiled view: every jumper's state at the engine's time, as samplers and nodes read it.
+
+Each jumper steps on its own grid, so the state at a tick t lies inside its last step: it is
+the cubic Hermite between the step's two ends (position and ground velocity), the step's
+events as exact knots (at line stretch the merge changes the speed, not the direction). The
+same pass gives the phase at t, the path direction, the parts the clearance draws
+(``canopy.trailing_parts``), whether each jumper is busy (exits, deploys, inflates or settles
+within a horizon) and the events not yet handed out. One call per sample, O(N) in compiled
+code (the numpy form it replaced cost 0.4 ms a sample at 1,000 jumpers).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from para_sim_ros.physics import canopy
+from para_sim_ros.physics.dynamics import (
+    ABOARD,
+    DEPLOYING,
+    DESCENDING,
+    E_PHASE,
+    E_SPEED,
+    E_TIME,
+    E_VX,
+    E_X,
+    E_Z,
+    ELL,
+    EV_LANDED,
+    EV_STRETCH,
+    INFLATING,
+    LANDED,
+    N_STATE,
+    P_CA0,
+    P_D0,
+    P_DP_RATIO,
+    P_EXIT_TIME,
+    P_GX,
+    P_GY,
+    P_LENGTH,
+    P_UX0,
+    P_UY0,
+    P_WIND,
+    P_X0,
+    P_Y0,
+    P_Z0,
+    S_TFI,
+    S_TLAND,
+    S_V2,
+    UX,
+    UZ,
+    X,
+    wind_at,
+)
+from para_sim_ros.physics.stepping import EXIT_TOL
+
+_jit = numba.njit(cache=True, error_model="numpy")
+_parts_behind = _jit(canopy.parts_behind)
+
+
+@_jit
+def hermite3(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray, vb: np.ndarray,
+             pos: np.ndarray, vel: np.ndarray) -> None:
+    """interpolation.hermite for one jumper, written into pos and vel (3,): the same cubic, term by term."""
+    h = tb - ta
+    s = (t - ta) / h if h > 0.0 else 0.0
+    hh = h if h > 0.0 else 0.0
+    s2, s3 = s * s, s * s * s
+    for c in range(3):  # both read before either is written: pos, vel may be pb, vb
+        pc = ((2 * s3 - 3 * s2 + 1) * pa[c] + (s3 - 2 * s2 + s) * hh * va[c] + (-2 * s3 + 3 * s2) * pb[c]
+              + (s3 - s2) * hh * vb[c])
+        if hh > 0.0:
+            vc = ((6 * s - 6 * s2) * (pb[c] - pa[c])) / hh + (3 * s2 - 4 * s + 1) * va[c] + (3 * s2 - 2 * s) * vb[c]
+        else:
+            vc = va[c]
+        pos[c], vel[c] = pc, vc
+
+
+@_jit
+def _ground(x: np.ndarray, p: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, out: np.ndarray) -> None:
+    """Ground velocity (3,) of a state row: air-relative plus the wind of the jumper's table at its height."""
+    r = int(p[P_WIND])
+    e, n, _, _ = wind_at(x[X + 2], wz, we[r], wn[r])
+    out[0], out[1], out[2] = x[UX] + e, x[UX + 1] + n, x[UZ]
+
+
+@_jit
+def view(t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray, kphase: np.ndarray,
+         ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
+         summary: np.ndarray, events: np.ndarray, prev: np.ndarray, current_ca: np.ndarray, seen: np.ndarray,
+         phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray, direction: np.ndarray,
+         segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray, new: np.ndarray) -> int:
+    """Fill the per-jumper outputs at time t (s); returns how many (jumper, slot) rows of `new` it wrote.
+
+    phase (N,), pos/vel (N, 3) m and m/s over the ground, ell (N,) deployed length m, direction
+    (N, 3) unit air-relative path (the track aboard, the touchdown path landed), segment/disc_at/
+    radius (N,) m (canopy.trailing_parts), busy (N,) within `horizon` s; `new` (4N, 2) gets the
+    events at or before t not yet marked in `seen` (which it marks).
+    """
+    n_new = 0
+    knot_t = np.empty(10)
+    knot_p = np.empty((10, 3))
+    knot_v = np.empty((10, 3))
+    g = np.empty(3)
+    for j in range(state.shape[0]):
+        p = params[j]
+        ph = ABOARD
+        for slot in range(4):
+            te = events[j, slot, E_TIME]
+            if te <= t + tol:
+                ph = max(ph, int(events[j, slot, E_PHASE]))
+                if not seen[j, slot]:
+                    seen[j, slot] = True
+                    new[n_new, 0], new[n_new, 1] = j, slot
+                    n_new += 1
+        phase[j] = ph
+        ell[j] = state[j, ELL]
+        if ph == ABOARD:
+            pos[j, 0], pos[j, 1], pos[j, 2] = p[P_X0] + p[P_GX] * t, p[P_Y0] + p[P_GY] * t, p[P_Z0]
+            vel[j, 0], vel[j, 1], vel[j, 2] = p[P_GX], p[P_GY], 0.0
+        elif ph == LANDED:
+            pos[j, 0], pos[j, 1], pos[j, 2] = events[j, EV_LANDED, E_X], events[j, EV_LANDED, E_X + 1], 0.0
+            vel[j, 0], vel[j, 1], vel[j, 2] = 0.0, 0.0, 0.0
+        else:
+            for c in range(3):
+                pos[j, c] = state[j, X + c]
+            _ground(state[j], p, wz, we, wn, vel[j])
+            t1 = summary[j, S_TLAND] if kphase[j] == LANDED else ticks[j] * dt
+            if t1 > t + tol:
+                t0 = prev[j, N_STATE]
+                inside = False
+                for slot in range(4):
+                    te = events[j, slot, E_TIME]
+                    if te > t0 + tol and te <= t1 + tol:
+                        inside = True
+                _ground(prev[j], p, wz, we, wn, g)
+                if not inside:
+                    f = (t - t0) / (t1 - t0)
+                    ell[j] = prev[j, ELL] + f * (state[j, ELL] - prev[j, ELL])
+                    hermite3(t, t0, prev[j, X:X + 3], g, t1, pos[j], vel[j], pos[j], vel[j])
+                else:
+                    knot_t[0] = t0
+                    knot_p[0] = prev[j, X:X + 3]
+                    knot_v[0] = g
+                    m = 1
+                    for slot in range(4):
+                        te = events[j, slot, E_TIME]
+                        if not (knot_t[0] + tol < te <= t1 + tol):
+                            continue
+                        knot_t[m] = te
+                        knot_p[m] = events[j, slot, E_X:E_Z + 1]
+                        knot_v[m] = events[j, slot, E_VX:E_VX + 3]
+                        m += 1
+                        knot_t[m] = te
+                        knot_p[m] = events[j, slot, E_X:E_Z + 1]
+                        knot_v[m] = events[j, slot, E_VX:E_VX + 3]
+                        if slot == EV_STRETCH:  # the merge changes the speed, not the direction
+                            r = int(p[P_WIND])
+                            e, nn, _, _ = wind_at(events[j, slot, E_Z], wz, we[r], wn[r])
+                            k = summary[j, S_V2] / events[j, slot, E_SPEED]
+                            knot_v[m, 0] = (knot_v[m, 0] - e) * k + e
+                            knot_v[m, 1] = (knot_v[m, 1] - nn) * k + nn
+                            knot_v[m, 2] = (knot_v[m, 2] - 0.0) * k + 0.0
+                        m += 1
+                    knot_t[m] = t1
+                    knot_p[m] = pos[j]
+                    knot_v[m] = vel[j]
+                    i = 0
+                    for q in range(m):
+                        if knot_t[q] <= t + tol:
+                            i = q
+                    hermite3(t, knot_t[i], knot_p[i], knot_v[i], knot_t[i + 1], knot_p[i + 1], knot_v[i + 1], pos[j],
+                             vel[j])
+        # the air-relative path and the parts along it
+        if ph == ABOARD:
+            ax, ay, az = p[P_UX0], p[P_UY0], 0.0
+        elif ph == LANDED:
+            ax, ay, az = state[j, UX], state[j, UX + 1], state[j, UZ]
+        else:
+            r = int(p[P_WIND])
+            e, nn, _, _ = wind_at(pos[j, 2], wz, we[r], wn[r])
+            ax, ay, az = vel[j, 0] - e, vel[j, 1] - nn, vel[j, 2]
+        norm = max(math.sqrt(ax * ax + ay * ay + az * az), 1e-300)
+        direction[j, 0], direction[j, 1], direction[j, 2] = ax / norm, ay / norm, az / norm
+        flying = ph == INFLATING or ph == DESCENDING
+        opened = math.sqrt(min(max(current_ca[j] / p[P_CA0], 0.0), 1.0)) if flying else np.nan
+        segment[j], disc_at[j], radius[j] = _parts_behind(opened, ell[j] if ph == DEPLOYING else 0.0, lines[j],
+                                                          p[P_LENGTH], 0.5 * p[P_DP_RATIO] * p[P_D0])
+        busy[j] = (ph == DEPLOYING or ph == INFLATING or (ph == DESCENDING and t < summary[j, S_TFI] + settle)
+                   or (ph == ABOARD and p[P_EXIT_TIME] <= t + horizon))
+    return n_new
+
+
+@_jit
+def due(target: int, t: float, dt: float, ticks: np.ndarray, kphase: np.ndarray,
+        exit_time: np.ndarray) -> tuple[np.ndarray, int]:
+    """Jumpers to step to fine tick `target`, and how many of them fly by t.
+
+    Those behind it in the air, and those aboard whose exit tick (stepping.advance_jumper's rule)
+    is reached: a jumper still aboard afterwards has nothing to step (the view places it with
+    the aircraft), so a long stick's waiting jumpers cost nothing per sample.
+    """
+    idx = np.empty(ticks.size, dtype=np.int64)
+    m, flying = 0, 0
+    for j in range(ticks.size):
+        if kphase[j] == ABOARD:
+            take = int(math.floor((exit_time[j] + EXIT_TOL) / dt)) <= target
+        else:
+            take = ticks[j] < target and kphase[j] != LANDED
+        if take:
+            idx[m] = j
+            m += 1
+            if kphase[j] != ABOARD or exit_time[j] <= t:
+                flying += 1
+    return idx[:m], flying

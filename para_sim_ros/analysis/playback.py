@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from para_sim_ros.cluster.clearance import observed_parts
+from para_sim_ros.cluster.ledger import close_pairs
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary
@@ -279,20 +280,15 @@ def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndar
 def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:
     """Recorded ticks at which each pair (both airborne) is closer than Eq. 6: what a monitor should warn.
 
-    Tick by tick over a k-d tree of the airborne jumpers (pairs within the largest Eq. 6
-    distance, then each against its own): memory O(n) per tick, not O(ticks × n²) (a
-    1,000-jumper recording's all-pair separation matrix would be gigabytes).
+    Tick by tick, by the ledger's compiled neighbour search over the airborne jumpers (the
+    monitor's own ``close_pairs``): memory O(n) per tick, not O(ticks × n²).
     """
-    from scipy.spatial import cKDTree
-
-    from para_sim_ros.cluster.pairs import threshold_matrix
-
     run, tr = pb.run, pb.run.trajectory
     ids = [s.id for s in run.systems]
     if len(ids) < 2:
         return {}
-    thr = threshold_matrix([s.parachute for s in run.systems])
-    reach = float(thr.max())
+    d0 = np.array([s.parachute.nominal_diameter for s in run.systems], dtype=float)
+    l0 = np.array([s.parachute.system_length for s in run.systems], dtype=float)
     airborne = (tr.phase > Phase.ABOARD) & (tr.phase < Phase.LANDED)
     out: dict[tuple[str, str], list[float]] = {}
     for i, t in enumerate(pb.ticks):
@@ -300,11 +296,7 @@ def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:
         if idx.size < 2:
             continue
         pos = np.stack([tr.x[i, idx], tr.y[i, idx], tr.z[i, idx]], axis=1)
-        near = cKDTree(pos).query_pairs(reach, output_type="ndarray")
-        if not len(near):
-            continue
-        a, b = idx[near[:, 0]], idx[near[:, 1]]  # local i < j and idx ascending: a is the leader
-        d = np.linalg.norm(pos[near[:, 0]] - pos[near[:, 1]], axis=1)
-        for x, y in zip(a[d < thr[a, b]].tolist(), b[d < thr[a, b]].tolist(), strict=True):
+        a, b, _ = close_pairs(pos, d0=d0[idx], l0=l0[idx])  # local i < j and idx ascending: a is the leader
+        for x, y in zip(idx[a].tolist(), idx[b].tolist(), strict=True):
             out.setdefault((ids[x], ids[y]), []).append(float(round(t, 9)))
     return {k: sorted(v) for k, v in out.items()}

@@ -159,29 +159,36 @@ def disc_disc(c1: np.ndarray, n1: np.ndarray, r1: float, c2: np.ndarray, n2: np.
 
 
 @_jit
+def pair_clearance(ja: np.ndarray, ta: np.ndarray, ca: np.ndarray, na: np.ndarray, ra: float, jb: np.ndarray,
+                   tb: np.ndarray, cb: np.ndarray, nb: np.ndarray, rb: float, bound: float) -> float:
+    """Clearance of one pair of systems (jumper, tail, disc centre, disc normal, disc radius each), m.
+
+    Where it cannot be below `bound` a value ≥ bound (a lower bound) is returned instead: every
+    disc lies within its radius of its system's segment, and a disc within its radius of its
+    centre, so the costly rim work is skipped whenever these bounds already exceed the best
+    distance known.
+    """
+    d = segment_segment(ja, ta, jb, tb)  # covers the two jumpers too
+    if d - ra - rb >= min(bound, d):
+        return d - ra - rb if d - ra - rb >= bound else d
+    if rb > 0.0 and point_segment(cb, ja, ta) - rb < d:
+        d = min(d, segment_disc(ja, ta, cb, nb, rb))
+    if ra > 0.0 and point_segment(ca, jb, tb) - ra < d:
+        d = min(d, segment_disc(jb, tb, ca, na, ra))
+    if ra > 0.0 and rb > 0.0 and d > 0.0:
+        cx, cy, cz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
+        if math.sqrt(cx * cx + cy * cy + cz * cz) - ra - rb < d:
+            d = min(d, disc_disc(ca, na, ra, cb, nb, rb))
+    return d
+
+
+@_jit
 def _clearances(ja: np.ndarray, ta: np.ndarray, ca: np.ndarray, na: np.ndarray, ra: np.ndarray, jb: np.ndarray,
                 tb: np.ndarray, cb: np.ndarray, nb: np.ndarray, rb: np.ndarray, bound: np.ndarray) -> np.ndarray:
-    """Clearance of each pair; where it cannot be below bound[i] a value ≥ bound[i] (a lower bound) instead.
-
-    Every disc lies within its radius of its system's segment, and a disc within its radius
-    of its centre, so the costly rim work is skipped whenever these bounds already exceed
-    the best distance known.
-    """
+    """pair_clearance of each row."""
     out = np.empty(ja.shape[0])
     for i in range(ja.shape[0]):
-        d = segment_segment(ja[i], ta[i], jb[i], tb[i])  # covers the two jumpers too
-        if d - ra[i] - rb[i] >= min(bound[i], d):
-            out[i] = d - ra[i] - rb[i] if d - ra[i] - rb[i] >= bound[i] else d
-            continue
-        if rb[i] > 0.0 and point_segment(cb[i], ja[i], ta[i]) - rb[i] < d:
-            d = min(d, segment_disc(ja[i], ta[i], cb[i], nb[i], rb[i]))
-        if ra[i] > 0.0 and point_segment(ca[i], jb[i], tb[i]) - ra[i] < d:
-            d = min(d, segment_disc(jb[i], tb[i], ca[i], na[i], ra[i]))
-        if ra[i] > 0.0 and rb[i] > 0.0 and d > 0.0:
-            cx, cy, cz = ca[i, 0] - cb[i, 0], ca[i, 1] - cb[i, 1], ca[i, 2] - cb[i, 2]
-            if math.sqrt(cx * cx + cy * cy + cz * cz) - ra[i] - rb[i] < d:
-                d = min(d, disc_disc(ca[i], na[i], ra[i], cb[i], nb[i], rb[i]))
-        out[i] = d
+        out[i] = pair_clearance(ja[i], ta[i], ca[i], na[i], ra[i], jb[i], tb[i], cb[i], nb[i], rb[i], bound[i])
     return out
 
 

@@ -127,7 +127,8 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float]) -> d
                       "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
                       "critical_distance": _quantiles(b.crit[ok, c]), "min_distance": _quantiles(b.dmin[ok, c]),
                       "clearance": _quantiles(b.clearance[ok, c]),
-                      "p_contact": float(np.mean(b.clearance[ok, c] <= 0.0)) if n else None})
+                      "p_contact": float(np.mean(b.clearance[ok, c] <= 0.0)) if n else None,
+                      "order_swapped_runs": int(b.swapped[ok, c].sum())})
     k_any = int(b.any_breach[ok].sum())
     landing = []
     for j, jid in enumerate(ids):
@@ -156,7 +157,7 @@ def table(study: Study, *, ids: Sequence[str]) -> dict[str, np.ndarray]:
     for c in range(len(ids) - 1):
         tag = f"{ids[c]}_{ids[c + 1]}"
         cols[f"crit_{tag}"], cols[f"dmin_{tag}"], cols[f"breach_{tag}"] = b.crit[:, c], b.dmin[:, c], b.breach[:, c]
-        cols[f"clearance_{tag}"] = b.clearance[:, c]
+        cols[f"clearance_{tag}"], cols[f"swapped_{tag}"] = b.clearance[:, c], b.swapped[:, c]
     for j, jid in enumerate(ids):
         cols[f"exit_{jid}"], cols[f"mass_{jid}"] = b.exit_time[:, j], b.mass[:, j]
         cols[f"x_{jid}"], cols[f"y_{jid}"] = b.landing_x[:, j], b.landing_y[:, j]

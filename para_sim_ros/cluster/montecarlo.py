@@ -19,16 +19,12 @@ from itertools import islice
 
 import numpy as np
 
-from para_sim_ros.cluster import clearance
-from para_sim_ros.cluster.clearance import Parts
-from para_sim_ros.cluster.dispersion import Dispersion, Draw, draw, heights
-from para_sim_ros.cluster.pairs import safety_distance_eq6
+from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
+from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.physics import wind as air
-from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
-from para_sim_ros.physics.engine import TIME_TOL, Engine, Event
-from para_sim_ros.physics.interpolation import hermite
+from para_sim_ros.physics.dynamics import LANDED
+from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import ConfigError, Scenario
-from para_sim_ros.physics.run import position_between
 from para_sim_ros.physics.stepping import OK
 
 #: z of a two-sided 95 % normal interval.
@@ -61,12 +57,14 @@ def wilson(k: int, n: int, *, z: float = Z95) -> tuple[float, float]:
 class Batch:
     """Results of runs [start, start + R) of an N-jumper stick (P = N − 1 adjacent pairs).
 
-    crit (R, P): critical distance at the follower's line stretch, m; crit_time (R, P), s from
-    the run's first nominal exit; dmin (R, P): the adjacent pair's closest approach, m (crit
-    included); clearance (R, P): the nearest distance between their parts, m; breach (R, P):
-    dmin below the pair's Eq. 6 distance; any_breach (R,): any pair of the run (not only
-    adjacent) closer than its Eq. 6 distance at a sample, or an adjacent critical distance
-    below it; closest (R,): the closest approach of any pair, m; landing_x, landing_y (R, N),
+    crit (R, P): critical distance at the line stretch of whichever of the pair left later
+    (never to a jumper aboard), m; crit_time (R, P), s from the run's first nominal exit; dmin
+    (R, P): the adjacent pair's closest approach, m (crit included); clearance (R, P): the
+    nearest distance between their parts, m; breach (R, P): dmin below the pair's Eq. 6
+    distance (leader: the one that left first); swapped (R, P): the pair left in the other
+    order (exit jitter); any_breach (R,): any pair of the run (not only adjacent) closer than
+    its Eq. 6 distance at a sample or an exit instant, or a critical distance below it; closest
+    (R,): the closest approach of any pair, m (ledger.Ledger.closest_approach); landing_x, landing_y (R, N),
     m; landing_time (R, N), s; exit_time, mass (R, N): the draws; failed (R,): a jumper's
     state stopped being finite or plausible (the run is left out).
     """
@@ -77,6 +75,7 @@ class Batch:
     dmin: np.ndarray
     clearance: np.ndarray
     breach: np.ndarray
+    swapped: np.ndarray
     any_breach: np.ndarray
     closest: np.ndarray
     landing_x: np.ndarray
@@ -103,141 +102,6 @@ class Batch:
         return Batch(self.start, *(getattr(self, k)[:n] for k in names))
 
 
-class _RunPairs:
-    """Pair analysis of the runs of a batch, each run fed only at its own samples."""
-
-    def __init__(self, draws: Sequence[Draw]) -> None:
-        systems = draws[0].systems
-        self.r, self.n = len(draws), len(systems)
-        i, j = np.triu_indices(self.n, 1)
-        self.i, self.j = i, j
-        chutes = [s.parachute for s in systems]
-        self.thr = np.array([safety_distance_eq6(leader=chutes[a], follower=chutes[b])
-                             for a, b in zip(i, j, strict=True)])
-        self.adj = np.flatnonzero(j == i + 1)  # columns of the adjacent pairs, in exit order
-        self.safety = self.thr[self.adj]
-        r, p = self.r, self.n - 1
-        self.crit, self.crit_time = np.full((r, p), np.nan), np.full((r, p), np.nan)
-        self.dmin = np.full((r, p), np.inf)
-        self.cl = np.full((r, p), np.inf)  # nearest parts of each adjacent pair (cluster.clearance)
-        self.deployed = np.array([s.parachute.deployed_length for s in systems])
-        self.inside = np.zeros(r, dtype=bool)
-        self.closest = np.full(r, np.inf)
-        self.thr_matrix = np.zeros((self.n, self.n))
-        self.thr_matrix[i, j] = self.thr
-        self.prev_t = np.full(r, np.nan)
-        self.prev_pos = np.zeros((r, self.n, 3))
-        self.prev_vel = np.zeros((r, self.n, 3))
-        self.prev_phase = np.zeros((r, self.n), dtype=np.int64)
-        self.exited = np.zeros((r, self.n), dtype=bool)
-
-    def _exits(self, r: int, t: float, P: np.ndarray, V: np.ndarray, evs: list[Event]) -> None:
-        """Run r's pairs at each exit instant since its last sample (PairTracker._exits, all pairs)."""
-        n = self.n
-        first = [ev for ev in evs if not self.exited[r, ev.jumper - r * n]]
-        for ev in first:
-            self.exited[r, ev.jumper - r * n] = True
-        if math.isnan(self.prev_t[r]):
-            return
-        moved = {ev.jumper - r * n for ev in evs}
-        for ev in first:
-            k, te = ev.jumper - r * n, ev.time
-            if te >= t - TIME_TOL:
-                continue
-            ph = self.prev_phase[r].copy()
-            for e in evs:
-                if e.time <= te:
-                    ph[e.jumper - r * n] = max(ph[e.jumper - r * n], int(e.phase))
-            others = np.flatnonzero((ph > ABOARD) & (ph < LANDED))
-            others = others[others != k]
-            if not others.size:
-                continue
-            pos, _ = hermite(te, np.full(others.size, self.prev_t[r]), self.prev_pos[r, others],
-                             self.prev_vel[r, others], np.full(others.size, t), P[others], V[others])
-            for q, o in enumerate(others):
-                if o in moved:
-                    pos[q] = position_between(r * n + o, te, self.prev_t[r], self.prev_pos[r, o],
-                                              self.prev_vel[r, o], t, P[o], V[o], evs)
-            d = np.linalg.norm(pos - np.array(ev.position), axis=1)
-            a, b = np.minimum(others, k), np.maximum(others, k)
-            adj = b == a + 1
-            self.dmin[r, a[adj]] = np.fmin(self.dmin[r, a[adj]], d[adj])
-            if np.any(d < self.thr_matrix[a, b]):
-                self.inside[r] = True
-
-    def update(self, t: float, pos: np.ndarray, vel: np.ndarray, phase: np.ndarray, due: np.ndarray,
-               pending: list[list[Event]], geometry: tuple[np.ndarray, ...]) -> None:
-        """Take the sample at t (s) for the runs `due`, with each run's events since its last sample.
-
-        geometry: Engine.parts() at t, for the clearances.
-        """
-        rs = np.flatnonzero(due)
-        n = self.n
-        P, V = pos.reshape(self.r, n, 3)[rs], vel.reshape(self.r, n, 3)[rs]
-        direction, segment, disc_at, radius = (g.reshape(self.r, n, *g.shape[1:]) for g in geometry[1:])
-        for q, r in enumerate(rs):
-            evs = pending[r]
-            if not evs:
-                continue
-            self._exits(r, t, P[q], V[q], evs)
-            for ev in evs:  # critical distance at each follower's line stretch (as PairTracker does)
-                k = ev.jumper - r * n
-                if ev.phase != INFLATING or k < 1:
-                    continue
-                if math.isnan(self.prev_t[r]) or ev.time >= t:
-                    lead = P[q, k - 1].copy()
-                else:
-                    lead = position_between(ev.jumper - 1, ev.time, self.prev_t[r], self.prev_pos[r, k - 1],
-                                            self.prev_vel[r, k - 1], t, P[q, k - 1], V[q, k - 1], evs)
-                self.crit[r, k - 1] = float(np.linalg.norm(lead - np.array(ev.position)))
-                self.crit_time[r, k - 1] = ev.time
-                a = clearance.parts(position=lead[None], direction=direction[r, [k - 1]],
-                                    segment=segment[r, [k - 1]], disc_at=disc_at[r, [k - 1]],
-                                    radius=radius[r, [k - 1]])
-                b = clearance.parts(position=np.array(ev.position)[None], direction=direction[r, [k]],
-                                    segment=self.deployed[[k]], disc_at=np.zeros(1), radius=np.zeros(1))
-                self.cl[r, k - 1] = min(self.cl[r, k - 1], float(clearance.clearance(a, b)[0]))
-            pending[r] = []
-        ph = phase.reshape(self.r, n)[rs]
-        air_ = (ph > ABOARD) & (ph < LANDED)
-        both = air_[:, self.i] & air_[:, self.j]
-        diff = (P[:, self.i] - P[:, self.j]).reshape(-1, 3)
-        d = np.sqrt(np.einsum("ij,ij->i", diff, diff)).reshape(len(rs), -1)
-        d[~both] = np.nan
-        da = d[:, self.adj]
-        self._clearances(rs, da, P, direction[rs], segment[rs], disc_at[rs], radius[rs])
-        with np.errstate(invalid="ignore"):
-            self.dmin[rs] = np.fmin(self.dmin[rs], da)
-            self.inside[rs] |= (d < self.thr).any(axis=1)
-        self.closest[rs] = np.fmin(self.closest[rs], np.fmin.reduce(d, axis=1, initial=np.inf))
-        self.prev_t[rs], self.prev_pos[rs], self.prev_vel[rs], self.prev_phase[rs] = t, P, V, ph
-
-    def _clearances(self, rs: np.ndarray, da: np.ndarray, P: np.ndarray, direction: np.ndarray,
-                    segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray) -> None:
-        """Adjacent pairs' nearest parts, computed only where they could beat the running minimum."""
-        reach = clearance.reach(segment, radius)
-        with np.errstate(invalid="ignore"):
-            q, c = np.nonzero(da - reach[:, :-1] - reach[:, 1:] < self.cl[rs])
-        if not q.size:
-            return
-        geo = clearance.parts(position=P, direction=direction, segment=segment, disc_at=disc_at, radius=radius)
-        lead = Parts(*(g[q, c] for g in (geo.jumper, geo.tail, geo.centre, geo.normal, geo.radius)))
-        fol = Parts(*(g[q, c + 1] for g in (geo.jumper, geo.tail, geo.centre, geo.normal, geo.radius)))
-        self.cl[rs[q], c] = np.minimum(self.cl[rs[q], c], clearance.clearance(lead, fol, bound=self.cl[rs[q], c]))
-
-    def results(self) -> tuple[np.ndarray, ...]:
-        """(crit, crit_time, dmin, breach, any_breach, closest) per run."""
-        dmin = np.where(np.isfinite(self.dmin), self.dmin, np.nan)
-        dmin = np.fmin(dmin, self.crit)  # the closest approach includes the critical instant
-        with np.errstate(invalid="ignore"):
-            breach = dmin < self.safety
-            any_breach = self.inside | (self.crit < self.safety).any(axis=1)
-        closest = np.fmin(np.where(np.isfinite(self.closest), self.closest, np.nan), np.nanmin(
-            np.where(np.isnan(self.crit), np.inf, self.crit), axis=1, initial=np.inf))
-        return (self.crit, self.crit_time, dmin, breach, any_breach, np.where(np.isfinite(closest), closest, np.nan),
-                np.where(np.isfinite(self.cl), self.cl, np.nan))
-
-
 def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: int, stop: int,
               threads: int | None = None) -> Batch:
     """Runs [start, stop) of a study seeded `seed`, flown together through one Engine."""
@@ -252,7 +116,8 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
     systems = [s for d in draws for s in d.systems]
     engine = Engine(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, wind=wind, wind_index=index,
                     strict=False)
-    pairs = _RunPairs(draws)
+    adjacent = np.array([(q * n + k, q * n + k + 1) for q in range(r) for k in range(n - 1)], dtype=np.int64)
+    pairs = Ledger(systems, runs=r, report=adjacent)
     dt, limit = engine.dt, round(T_MAX / engine.dt)
     fine, coarse = engine.medium_ticks, engine.coarse_ticks
     next_tick = np.zeros(r, dtype=np.int64)
@@ -265,8 +130,11 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
             pending[ev.jumper // n].append(ev)
         due = active & (next_tick == engine.tick)
         if due.any():
-            pairs.update(engine.t, engine.position().T, engine.velocity().T, engine.phase, due, pending,
-                         engine.parts())
+            evs = sorted((ev for q in np.flatnonzero(due) for ev in pending[q]), key=lambda ev: ev.time)
+            for q in np.flatnonzero(due):
+                pending[q] = []
+            pairs.update(t=engine.t, position=engine.position().T, velocity=engine.velocity().T, phase=engine.phase,
+                         events=evs, parts=engine.parts(), due=due)
             landed = (engine.phase.reshape(r, n) == LANDED).all(axis=1)
             bad = (engine.status.reshape(r, n) != OK).any(axis=1)
             fin = due & (landed | bad | (engine.tick >= limit))
@@ -280,13 +148,16 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
         if not active.any():
             break
         new = engine.advance_to(int(next_tick[active].min()) * dt)
-    crit, crit_time, dmin, breach, any_breach, closest, clear = pairs.results()
     shift = np.array([d.time_shift for d in draws])
     s = engine.summary
-    shape = (r, n)
-    return Batch(start=start, crit=crit, crit_time=crit_time - shift[:, None], dmin=dmin, clearance=clear,
-                 breach=breach,
-                 any_breach=any_breach, closest=closest, landing_x=s.landing_x.reshape(shape).copy(),
+    shape, per_pair = (r, n), (r, n - 1)
+    dmin = pairs.minimum()[0].reshape(per_pair)
+    with np.errstate(invalid="ignore"):
+        breach = dmin < pairs.crit_thr.reshape(per_pair)
+    return Batch(start=start, crit=pairs.crit.reshape(per_pair), crit_time=pairs.t2.reshape(per_pair) - shift[:, None],
+                 dmin=dmin, clearance=pairs.clearance().reshape(per_pair), breach=breach,
+                 swapped=pairs.swapped.reshape(per_pair), any_breach=pairs.any_breach(),
+                 closest=pairs.closest_approach(), landing_x=s.landing_x.reshape(shape).copy(),
                  landing_y=s.landing_y.reshape(shape).copy(),
                  landing_time=s.landing_time.reshape(shape) - shift[:, None],
                  exit_time=s.exit_time.reshape(shape) - shift[:, None],

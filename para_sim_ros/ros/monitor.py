@@ -25,7 +25,7 @@ from std_msgs.msg import String
 
 from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.clearance import Parts
-from para_sim_ros.cluster.pairs import close_pairs, threshold_matrix
+from para_sim_ros.cluster.ledger import close_pairs, near_pairs, safety_distance
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text
@@ -98,7 +98,7 @@ class Monitor(Node):
         self.scenario_text: str | None = None
         self.ids: list[str] = []
         self.tracks: dict[str, Track] = {}
-        self.thresholds = np.zeros((0, 0))  # Eq. 6 for every pair, by exit rank
+        self.d0, self.l0 = np.zeros(0), np.zeros(0)  # each system's D0 and L0 (Eq. 6), by exit rank
         self.events: dict[str, list[tuple[float, str, float | None]]] = {}  # heard before the scenario, too
         self.pending: deque[Tick] = deque()
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
@@ -154,7 +154,8 @@ class Monitor(Node):
             for ev in evs:
                 if jid in self.tracks:
                     self.tracks[jid].add(*ev)
-        self.thresholds = threshold_matrix([s.parachute for s in stick])
+        self.d0 = np.array([s.parachute.nominal_diameter for s in stick], dtype=float)
+        self.l0 = np.array([s.parachute.system_length for s in stick], dtype=float)
         self._seed_joined()
         self.breaching = {}
         self.get_logger().info(f"{'new scenario' if changed else 'scenario'}: monitoring {len(self.ids)} systems "
@@ -271,8 +272,8 @@ class Monitor(Node):
             for j, p in zip(ids, pos, strict=True):
                 self.last_positions[j] = p
             ph = [phases[k] for k in air]
-            thr = self.thresholds[np.ix_(air, air)]
-            ii, jj, dd = close_pairs(pos, thr)
+            ii, jj, dd = close_pairs(pos, d0=self.d0[air], l0=self.l0[air])
+            thr = safety_distance(self.d0[air][ii], self.l0[air][jj])
             self.stats["pairs_checked"] += air.size * (air.size - 1) // 2
             geo = self._parts(ids, pos, directions, ph, t)
             ci, cj, cd = self._near_parts(geo, pos)
@@ -281,13 +282,13 @@ class Monitor(Node):
             if missing:  # every Eq. 6 warning carries its clearance
                 a, b = np.array(missing).T
                 clear.update(zip(missing, clearance.clearance(geo.take(a), geo.take(b)).tolist(), strict=True))
-            for i, j, d in zip(ii.tolist(), jj.tolist(), dd.tolist(), strict=True):
+            for w, (i, j, d) in enumerate(zip(ii.tolist(), jj.tolist(), dd.tolist(), strict=True)):
                 key = (ids[i], ids[j])
                 now[key] = d
                 statuses.append(messages.status(
                     DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
-                    f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr[i, j]:.2f} m",
-                    leader=key[0], follower=key[1], separation_m=d, threshold_m=float(thr[i, j]),
+                    f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr[w]:.2f} m",
+                    leader=key[0], follower=key[1], separation_m=d, threshold_m=float(thr[w]),
                     clearance_m=float(clear[(i, j)]), leader_phase=ph[i], follower_phase=ph[j], stamp=t))
             limit = self.values["monitor.clearance_threshold"]
             for (i, j), c in sorted(clear.items()):
@@ -330,9 +331,9 @@ class Monitor(Node):
     def _near_parts(self, geo: Parts, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Pairs (i < j) whose parts may be within the clearance threshold: (i, j, clearance m)."""
         reach = clearance.reach(np.linalg.norm(geo.tail - geo.jumper, axis=1), geo.radius)
-        i, j = np.triu_indices(len(pos), 1)
-        gap = np.linalg.norm(pos[i] - pos[j], axis=1) - reach[i] - reach[j]
-        keep = gap <= self.values["monitor.clearance_threshold"]
+        limit = self.values["monitor.clearance_threshold"]
+        i, j, d = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+        keep = d - reach[i] - reach[j] <= limit
         i, j = i[keep], j[keep]
         if not i.size:
             return i, j, np.zeros(0)

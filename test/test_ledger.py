@@ -1,0 +1,226 @@
+"""The pair ledger against an independent brute-force oracle (numpy over every pair), and its definitions.
+
+The oracle evaluates every pair at every sample of a recorded trajectory and at every exit
+instant between samples (the other jumper placed by the trajectory's own Hermite), and finds
+the spans below Eq. 6 by linear crossings between a pair's evaluations: the ledger's rules,
+written a second time without its neighbour search, its active window or its compiled code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from para_sim_ros.cluster.dispersion import Dispersion, Spread, draw
+from para_sim_ros.cluster.ledger import Ledger, close_pairs, near_pairs, safety_distance
+from para_sim_ros.cluster.montecarlo import fly_batch
+from para_sim_ros.cluster.pairs import PairTracker, critical_distance, fly_stick, track
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.dynamics import ABOARD, LANDED
+from para_sim_ros.physics.engine import TIME_TOL
+from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.run import simulate
+
+
+def brute_pairs(positions: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i < j) of the (n, 3) positions closer than thresholds[i, j]: every pair, by numpy."""
+    n = positions.shape[0]
+    i, j = np.triu_indices(n, 1)
+    d = np.linalg.norm(positions[i] - positions[j], axis=1)
+    hit = d < thresholds[i, j]
+    return i[hit], j[hit], d[hit]
+
+
+def oracle_spans(run) -> list[tuple[int, int, float, float, float]]:
+    """(leader, follower, start, end, min distance) of every span below Eq. 6, every pair checked."""
+    tr = run.trajectory
+    n = len(run.systems)
+    i, j = np.triu_indices(n, 1)
+    d0 = np.array([s.parachute.nominal_diameter for s in run.systems])
+    l0 = np.array([s.parachute.system_length for s in run.systems])
+    thr = d0[i] / 2.0 + l0[j]
+    col = {(a, b): c for c, (a, b) in enumerate(zip(i.tolist(), j.tolist(), strict=True))}
+    prev_t, prev_d = np.full(i.size, np.nan), np.full(i.size, np.nan)
+    start, low = np.full(i.size, np.nan), np.full(i.size, np.inf)
+    spans = []
+    events = sorted(tr.events, key=lambda e: e.time)
+    exit_at = {}
+    for e in events:
+        exit_at.setdefault(e.jumper, e)
+
+    def evaluate(cols, t, d):
+        c, d = np.asarray(list(cols), dtype=int), np.asarray(d, dtype=float)
+        with np.errstate(invalid="ignore"):
+            was, now = prev_d[c] < thr[c], d < thr[c]
+            up = np.where(d == prev_d[c], prev_t[c], prev_t[c] + (thr[c] - prev_d[c]) * (t - prev_t[c])
+                          / (d - prev_d[c]))
+        opening, staying, closing = now & ~was, now & was, was & ~now
+        start[c[opening]] = np.where(np.isfinite(prev_d[c[opening]]), up[opening], t)
+        low[c[opening]] = d[opening]
+        low[c[staying]] = np.minimum(low[c[staying]], d[staying])
+        ends = np.where(np.isfinite(d[closing]), up[closing], prev_t[c[closing]])
+        for cc, e in zip(c[closing], ends, strict=True):
+            spans.append((int(i[cc]), int(j[cc]), float(start[cc]), float(e), float(low[cc])))
+        prev_t[c], prev_d[c] = t, d
+
+    for k, t in enumerate(tr.t):
+        if k:
+            for e in exit_at.values():
+                if tr.t[k - 1] < e.time < t - TIME_TOL:
+                    others, ds = [], []
+                    for o in range(n):
+                        if o == e.jumper:
+                            continue
+                        ph = max([int(tr.phase[k - 1, o])] + [int(x.phase) for x in events
+                                                                 if x.jumper == o and x.time <= e.time])
+                        if ABOARD < ph < LANDED:
+                            others.append(col[(min(o, e.jumper), max(o, e.jumper))])
+                            ds.append(float(np.linalg.norm(tr.position_at(o, e.time) - np.array(e.position))))
+                    # the exit instant comes before the sample: evaluate there first
+                    evaluate(others, e.time, ds)
+        air = (tr.phase[k] > ABOARD) & (tr.phase[k] < LANDED)
+        both = air[i] & air[j]
+        d = np.sqrt((tr.x[k, i] - tr.x[k, j]) ** 2 + (tr.y[k, i] - tr.y[k, j]) ** 2 + (tr.z[k, i] - tr.z[k, j]) ** 2)
+        d = np.where(both, d, np.nan)
+        evaluate(range(i.size), float(t), d)
+    for c in np.flatnonzero(prev_d < thr):
+        spans.append((int(i[c]), int(j[c]), float(start[c]), float(tr.t[-1]), float(low[c])))
+    return sorted(spans, key=lambda s: (s[2], s[0], s[1]))
+
+
+def _random_scenario(rng: np.random.Generator, n: int) -> Scenario:
+    values: dict[str, object] = {
+        "stick.masses": rng.choice([70.0, 90.0, 120.0, 145.0], size=n).tolist(),
+        "stick.queues": int(rng.integers(1, 3)), "stick.interval": float(rng.uniform(0.25, 0.8)),
+        "aircraft.speed": float(rng.uniform(60.0, 110.0)), "aircraft.altitude": float(rng.uniform(120.0, 250.0)),
+        "aircraft.heading": float(rng.uniform(0.0, 360.0)),
+    }
+    if rng.random() < 0.6:
+        values.update({"wind.profile": "power", "wind.speed": float(rng.uniform(2.0, 9.0)),
+                       "wind.direction": float(rng.uniform(0.0, 360.0))})
+    if rng.random() < 0.5:  # mixed parachutes: Eq. 6 differs by pair
+        values.update({"stick.nominal_diameters": rng.choice([11.7, 8.5], size=n).tolist(),
+                       "stick.system_lengths": rng.choice([8.0, 6.0], size=n).tolist()})
+    return Scenario.from_values(values)
+
+
+@pytest.mark.parametrize(("n", "seed"), [(2, 1), (3, 2), (9, 3), (40, 4), (120, 5), (300, 6)])
+def test_the_ledger_agrees_with_the_brute_force_oracle(n, seed):
+    sc = _random_scenario(np.random.default_rng(seed), n)
+    run = simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent, wind=sc.wind)
+    tracker = track(run)
+    got = [(int(b.leader[1:]) - 1, int(b.follower[1:]) - 1, b.start, b.end, b.min_distance)
+           for b in tracker.breaches()]
+    want = oracle_spans(run)
+    assert [g[:2] for g in got] == [w[:2] for w in want]
+    assert np.allclose([g[2:] for g in got], [w[2:] for w in want], rtol=0.0, atol=1e-9) if want else not got
+    for rep, k in zip(tracker.reports(), range(n - 1), strict=True):
+        t2, d = critical_distance(run, leader=k, follower=k + 1)
+        assert rep.critical_time == t2
+        assert rep.critical_distance == pytest.approx(d, abs=1e-9)
+        assert rep.safety_distance == safety_distance(run.systems[k].parachute.nominal_diameter,
+                                                      run.systems[k + 1].parachute.system_length)
+
+
+def test_streamed_and_replayed_ledgers_agree():
+    # Flown with the ledger as an observer (the engine's parts: clearances) and replayed from the
+    # trajectory: the same spans and critical distances.
+    sc = _random_scenario(np.random.default_rng(11), 25)
+    run, live = fly_stick(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent, wind=sc.wind, trajectory=True)
+    replay = track(run)
+    assert live.breaches() == replay.breaches()
+    for a, b in zip(live.reports(), replay.reports(), strict=True):
+        assert a.critical_distance == b.critical_distance and a.min_distance == b.min_distance
+        assert np.isfinite(a.clearance) and np.isnan(b.clearance)  # a trajectory without parts has none
+
+
+def test_one_tick_search_is_the_brute_force_search():
+    rng = np.random.default_rng(3)
+    for n in (2, 10, 200, 1000):
+        pos = rng.uniform(-60.0, 60.0, size=(n, 3)) * np.array([8.0, 1.0, 0.5])
+        d0 = rng.choice([11.7, 8.5], size=n)
+        l0 = rng.choice([8.0, 6.0], size=n)
+        thr = d0[:, None] / 2.0 + l0[None, :]
+        bi, bj, bd = brute_pairs(pos, thr)
+        ci, cj, cd = close_pairs(pos, d0=d0, l0=l0)
+        order = np.lexsort((cj, ci))
+        assert np.array_equal(ci[order], bi) and np.array_equal(cj[order], bj)
+        assert np.allclose(cd[order], bd, rtol=0.0, atol=1e-12)
+        ni, nj, _ = near_pairs(pos, within=5.0)
+        i, j = np.triu_indices(n, 1)
+        assert len(ni) == int(np.sum(np.linalg.norm(pos[i] - pos[j], axis=1) <= 5.0))
+
+
+def test_a_batch_ledger_is_each_run_alone():
+    # Three different sticks side by side in one ledger (runs = 3) give each stick's own answer.
+    scs = [_random_scenario(np.random.default_rng(s), 6) for s in (21, 22, 23)]
+    scs = [replace(sc, wind=None) for sc in scs]
+    runs = [simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent) for sc in scs]
+    alone = [track(r) for r in runs]
+    systems = [s for r in runs for s in r.systems]
+    report = np.array([(q * 6 + k, q * 6 + k + 1) for q in range(3) for k in range(5)])
+    led = Ledger(systems, runs=3, report=report)
+    grids = [r.trajectory for r in runs]
+    times = sorted(set().union(*(set(g.t.tolist()) for g in grids)))
+    cursor = [0, 0, 0]
+    events = [sorted(g.events, key=lambda e: e.time) for g in grids]
+    pos, vel, ph = np.zeros((18, 3)), np.zeros((18, 3)), np.zeros(18, dtype=np.int64)
+    for t in times:
+        due = np.zeros(3, dtype=bool)
+        evs = []
+        for q, g in enumerate(grids):
+            k = int(np.searchsorted(g.t, t))
+            if k < g.t.size and g.t[k] == t:
+                due[q] = True
+                sl = slice(q * 6, q * 6 + 6)
+                pos[sl] = np.stack([g.x[k], g.y[k], g.z[k]], axis=1)
+                vel[sl] = np.stack([g.vx[k], g.vy[k], g.vz[k]], axis=1)
+                ph[sl] = g.phase[k]
+                last = k == g.t.size - 1
+                take = [e for e in events[q][cursor[q]:] if last or e.time <= t]
+                cursor[q] += len(take)
+                evs += [replace(e, jumper=e.jumper + q * 6) for e in take]
+        led.update(t=t, position=pos, velocity=vel, phase=ph, events=sorted(evs, key=lambda e: e.time), parts=None,
+                   due=due)
+    for q in range(3):
+        reps = alone[q].reports()
+        assert led.crit[q * 5:(q + 1) * 5] == pytest.approx([r.critical_distance for r in reps], abs=1e-12)
+        assert led.minimum()[0][q * 5:(q + 1) * 5] == pytest.approx([r.min_distance for r in reps], abs=1e-12)
+        assert bool(led.any_breach()[q]) == (bool(alone[q].breaches()) or any(not r.safe for r in reps))
+    mine = sorted((s.leader // 6, s.leader % 6, s.follower % 6, s.start, s.end) for s in led.spans())
+    theirs = sorted((q, int(b.leader[1:]) - 1, int(b.follower[1:]) - 1, b.start, b.end)
+                    for q, r in enumerate(alone) for b in r.breaches())
+    assert [m[:3] for m in mine] == [x[:3] for x in theirs]
+    assert np.allclose([m[3:] for m in mine], [x[3:] for x in theirs], rtol=0.0, atol=1e-12)
+
+
+def test_a_swapped_exit_order_is_measured_in_the_order_they_left():
+    # Exit jitter (uniform ±0.6 s on a 0.4 s interval) swaps pairs: the critical distance is then
+    # taken at the line stretch of the one that left later, to the one that left first (never to a
+    # jumper aboard), exactly as a stick flown in that order gives it.
+    sc = Scenario.from_values({"stick.masses": [90.0, 90.0, 90.0, 90.0], "stick.queues": 1,
+                               "aircraft.altitude": 300.0})
+    disp = Dispersion(spreads={"exit_time": Spread("uniform", 0.6)})
+    b = fly_batch(sc, disp, seed=4, start=0, stop=24)
+    assert b.swapped.any() and not b.swapped.all()
+    for r, c in zip(*np.nonzero(b.swapped), strict=True):
+        d = draw(sc, disp, seed=4, index=int(r))
+        ordered = sorted(d.systems, key=lambda s: s.exit_time)
+        _, tr = fly_stick(ordered, dt=sc.dt, dt_descent=sc.dt_descent, wind=d.wind)
+        slot = [s.id for s in ordered]
+        k = slot.index(d.systems[c + 1].id)  # the follower slot left first
+        if slot[k + 1] != d.systems[c].id:
+            continue  # a third jumper came between them: not an adjacent pair of the flown order
+        rep = tr.reports()[k]
+        assert b.crit[r, c] == pytest.approx(rep.critical_distance, abs=1e-9)
+    assert PairTracker(build_stick(sc)).ledger.search == 1
+
+
+def test_a_later_exit_does_not_count_the_leader_aboard():
+    # The same stick without jitter never swaps.
+    sc = Scenario.from_values({"stick.masses": [90.0, 120.0, 70.0], "aircraft.altitude": 200.0})
+    b = fly_batch(sc, Dispersion(), seed=1, start=0, stop=2)
+    assert not b.swapped.any()
+    assert np.all(b.crit_time > 0.0)

@@ -14,7 +14,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND := Agg
 
-.PHONY: venv test demo bench bench-mc bench-live lint clean
+.PHONY: venv test demo bench bench-mc bench-live bench-pairs lint clean
 
 venv: $(STAMP)
 
@@ -36,12 +36,17 @@ demo: $(STAMP)
 bench: $(STAMP)
 	$(INSTALL)
 	$(PY) bench/bench_engine.py
+	$(PY) bench/bench_pairs.py
 	$(PY) bench/bench_montecarlo.py
 	$(PY) bench/bench_live.py
 
 bench-live: $(STAMP)
 	$(INSTALL)
 	$(PY) bench/bench_live.py
+
+bench-pairs: $(STAMP)
+	$(INSTALL)
+	$(PY) bench/bench_pairs.py
 
 bench-mc: $(STAMP)
 	$(INSTALL)

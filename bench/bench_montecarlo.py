@@ -34,7 +34,13 @@ STICK = {"stick.masses": [90.0, 120.0, 70.0, 145.0, 90.0, 90.0, 120.0, 70.0, 145
 SPREAD = {"exit_time": {"sigma": 0.05}, "mass": {"sigma": 3.0}, "fill_constant": {"sigma": 0.3},
           "wind": {"speed": {"sigma": 1.0}, "direction": {"dist": "uniform", "half_width": 15.0}},
           "turbulence": "light"}
+#: A stick whose pairs are neither always nor never closer than Eq. 6: ten 90 kg systems, one
+#: queue, 0.65 s apart at 300 m with 0.1 s exit jitter (the exit gap straddles the breaching gap
+#: of test_montecarlo's computable case, 0.5-0.9 s).
+EDGE = {"stick.masses": [90.0] * 10, "stick.queues": 1, "stick.interval": 0.65, "aircraft.altitude": 300.0}
+EDGE_SPREAD = {"exit_time": {"sigma": 0.1}}
 DROPS = int(os.environ.get("MC_DROPS", "100000"))
+SCALING_DROPS = int(os.environ.get("MC_SCALING_DROPS", "4096"))
 
 
 def engine_only(sc: Scenario, d: object, runs: int) -> float:
@@ -74,6 +80,25 @@ def main() -> None:
         row(f"Monte Carlo in this process, batch {batch}: {runs} drops", runs / s, "drops/s")
         row(f"Monte Carlo in this process, batch {batch}: jumper-jumps", runs * n / s, "jumper-jumps/s")
     workers = os.cpu_count() or 1
+    walls = {}
+    for k in sorted({1, workers}):
+        t0 = time.perf_counter()
+        run_study(sc, d, runs=SCALING_DROPS, seed=7, batch=256, workers=k)
+        walls[k] = time.perf_counter() - t0
+        row(f"{SCALING_DROPS} drops on a {k}-worker LocalCluster: throughput", SCALING_DROPS * n / walls[k],
+            "jumper-jumps/s")
+    row(f"speed-up of {workers} workers over 1", walls[1] / walls[workers], "x")
+    edge, edge_d = Scenario.from_values(EDGE), parse(EDGE_SPREAD)
+    t0 = time.perf_counter()
+    es = run_study(edge, edge_d, runs=SCALING_DROPS, seed=11, batch=256, workers=workers)
+    s = time.perf_counter() - t0
+    ok = ~es.runs.failed
+    row(f"edge stick (P(breach) inside (0, 1)): {SCALING_DROPS} drops on Dask: throughput",
+        SCALING_DROPS * len(edge.masses) / s, "jumper-jumps/s")
+    p_pair = es.runs.breach[ok].mean(axis=0)
+    row("edge stick: P(breach), smallest adjacent pair", float(p_pair.min()), "")
+    row("edge stick: P(breach), largest adjacent pair", float(p_pair.max()), "")
+    row("edge stick: P(any breach)", float(es.runs.any_breach[ok].mean()), "")
     t0 = time.perf_counter()
     study = run_study(sc, d, runs=DROPS, seed=2026, batch=256, workers=workers)
     s = time.perf_counter() - t0
@@ -86,7 +111,7 @@ def main() -> None:
                        "numba_threads": numba.config.NUMBA_NUM_THREADS},
            "versions": {"numpy": np.__version__, "numba": numba.__version__, "dask": dask.__version__,
                         "distributed": distributed.__version__},
-           "stick": STICK, "dispersion": SPREAD, "rows": rows}
+           "stick": STICK, "dispersion": SPREAD, "edge_stick": EDGE, "edge_dispersion": EDGE_SPREAD, "rows": rows}
     (HERE / "montecarlo.json").write_text(json.dumps(out, indent=2) + "\n")
     print(f"wrote {HERE / 'montecarlo.json'}")
 

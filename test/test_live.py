@@ -194,3 +194,19 @@ def test_recover_says_how_much_it_dropped(live, tmp_path):
     rec = json.loads(r.stdout)["recovery"]
     assert rec["stopped_at"] is not None and rec["stopped_at"] <= len(data) * 3 // 4 and rec["messages"] > 0
     assert "stopped at byte" in r.stderr and "bytes dropped" in r.stderr
+
+
+def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(tmp_path):
+    from para_sim_ros.ros.live import PAGE_PAIRS, PAIRS_TABLE, LiveResult, PairLog, pairs_csv, summary_markdown
+
+    pairs = {(f"j{k:04d}", f"j{k + 1:04d}"): PairLog(first=0.1 * k, last=0.1 * k + 1.0, closest=20.0 - 0.01 * k,
+                                                     threshold=13.85, warnings=3) for k in range(500)}
+    result = LiveResult(recording=tmp_path / "bag", summary=tmp_path / "summary.md", pairs=pairs,
+                        coverage={"evaluated": 10, "missed": 0, "late": 0, "spans": []},
+                        offline={"agree": True, "pairs_monitor": list(pairs), "pairs_offline": list(pairs)})
+    page = summary_markdown(result, tmp_path / "stick.yaml")
+    rows = [line for line in page.splitlines() if line.startswith("| j")]
+    assert len(rows) == PAGE_PAIRS and rows[0].startswith("| j0499-j0500 |")  # the closest first
+    assert f"500 pairs came within their Eq. 6 distance; the {PAGE_PAIRS} closest" in page and PAIRS_TABLE in page
+    table = pairs_csv(result).splitlines()
+    assert len(table) == 501 and table[1].startswith("j0499,j0500,") and table[-1].startswith("j0000,j0001,")

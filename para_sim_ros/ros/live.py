@@ -31,6 +31,9 @@ COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
 COVERAGE = re.compile(r"\]: coverage evaluated=(\d+) missed=(\d+) late=(\d+) spans=(\S+)")
 #: Warning lines `live` prints per wall second at most (a 1,000-jumper stick makes hundreds).
 CONSOLE_LINES = 40
+#: Pairs summary.md lists (the closest); with more, all go to PAIRS_TABLE beside it.
+PAGE_PAIRS = 40
+PAIRS_TABLE = "warned_pairs.csv"
 #: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
 
@@ -268,6 +271,8 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
             result.coverage["missed"] += unheard
             result.coverage["spans"].append(f"{unheard} tick(s) never received")
     result.offline = _recompute(recording)
+    if len(result.pairs) > PAGE_PAIRS:  # the page keeps the worst; every pair goes to a table beside it
+        atomic_write_text(result.summary.with_name(PAIRS_TABLE), pairs_csv(result))
     atomic_write_text(result.summary, summary_markdown(result, config))
     return result
 
@@ -305,8 +310,12 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
     lines = [f"# Live airdrop: {config.name}", "", f"Recording: `{result.recording.name}`", "",
              "## Interaction warnings (monitor, Eq. 6)", ""]
     if result.pairs:
+        worst = sorted(result.pairs.items(), key=lambda kv: (kv[1].closest, kv[0]))[:PAGE_PAIRS]
+        if len(result.pairs) > len(worst):
+            lines += [f"{len(result.pairs):,} pairs came within their Eq. 6 distance; the {len(worst)} closest "
+                      f"are below, every one in [`{PAIRS_TABLE}`]({PAIRS_TABLE}).", ""]
         lines += ["| pair | first s | last s | closest m | threshold m | warnings |", "|---|---|---|---|---|---|"]
-        for (a, b), p in sorted(result.pairs.items()):
+        for (a, b), p in worst:
             lines.append(f"| {a}-{b} | {p.first:.3f} | {p.last:.3f} | {p.closest:.2f} | {p.threshold:.2f} "
                          f"| {p.warnings} |")
     elif result.safe_to_report:
@@ -326,7 +335,10 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
     if "error" in off:
         lines.append(f"- Offline recomputation failed: {off['error']}")
     elif off:
-        verdict = "agree tick by tick" if off["agree"] else f"**DISAGREE** ({', '.join(off['disagreeing'])})"
+        names = off.get("disagreeing", [])
+        more = f" and {len(names) - PAGE_PAIRS} more" if len(names) > PAGE_PAIRS else ""
+        shown = ", ".join(names[:PAGE_PAIRS]) + more
+        verdict = "agree tick by tick" if off["agree"] else f"**DISAGREE** ({shown})"
         lines.append(f"- Offline recomputation of the recording: the monitor's warnings {verdict} "
                      f"({len(off['pairs_monitor'])} vs {len(off['pairs_offline'])} breaching pairs).")
     lines += ["", "## Messages", "", "| topic | published | recorded |", "|---|---|---|"]
@@ -334,6 +346,14 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
         lines.append(f"| `{topic}` | {result.published.get(topic, '-')} | {result.recorded.get(topic, '-')} |")
     lines += ["", "Exit codes: " + ", ".join(f"{k} {v}" for k, v in result.codes.items())]
     return "\n".join(lines) + "\n"
+
+
+def pairs_csv(result: LiveResult) -> str:
+    """Every pair the monitor warned of, one CSV row each (closest first): what summary.md leaves out."""
+    rows = ["leader,follower,first_s,last_s,closest_m,threshold_m,warnings"]
+    for (a, b), p in sorted(result.pairs.items(), key=lambda kv: (kv[1].closest, kv[0])):
+        rows.append(f"{a},{b},{p.first:.6f},{p.last:.6f},{p.closest:.4f},{p.threshold:.4f},{p.warnings}")
+    return "\n".join(rows) + "\n"
 
 
 def print_summary(result: LiveResult) -> None:

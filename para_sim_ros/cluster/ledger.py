@@ -34,10 +34,11 @@ from numba import types
 from numba.typed import Dict, List
 
 from para_sim_ros.cluster.clearance import pair_clearance
-from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
-from para_sim_ros.physics.engine import TIME_TOL, Event
+from para_sim_ros.physics.dynamics import ABOARD, C_CA, E_PHASE, E_TIME, E_VX, E_X, INFLATING, LANDED, P_EXIT_TIME
+from para_sim_ros.physics.engine import SETTLE_TIME, TIME_TOL, Engine, Event
+from para_sim_ros.physics.stepping import EXIT_TOL, OK, _largest_wind_squared, advance_jumper
 from para_sim_ros.physics.systems import System
-from para_sim_ros.physics.viewing import hermite3
+from para_sim_ros.physics.viewing import hermite3, view_rows
 
 _jit = numba.njit(cache=True)
 
@@ -382,6 +383,161 @@ def _update(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray, ph
                 prev_vel[o, c] = vel[o, c]
 
 
+# -- the compiled flight: engine and ledger in one loop ---------------------------------------
+
+@_jit
+def _event_order(js: np.ndarray, slots: np.ndarray, events: np.ndarray) -> np.ndarray:
+    """Order of (jumper, slot) events by (time, jumper, phase), as Engine._collect hands them out."""
+    m = js.size
+    t, ph = np.empty(m), np.empty(m)
+    for q in range(m):
+        t[q], ph[q] = events[js[q], slots[q], E_TIME], events[js[q], slots[q], E_PHASE]
+    o = np.argsort(ph, kind="mergesort")
+    o = o[np.argsort(js[o], kind="mergesort")]
+    return o[np.argsort(t[o], kind="mergesort")]
+
+
+@_jit
+def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray,
+         wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int, settle: float,
+         summary: np.ndarray, events: np.ndarray, current: np.ndarray, status: np.ndarray, prev: np.ndarray,
+         phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray, direction: np.ndarray,
+         segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray, limit: int, strict: bool,
+         n: int, next_tick: np.ndarray, active: np.ndarray, failed: np.ndarray, has_parts: bool,
+         d0: np.ndarray, l0: np.ndarray, deployed: np.ndarray, reach: np.ndarray, search: int, allowed: Dict,
+         exit_t: np.ndarray, lo: np.ndarray, hi: np.ndarray, prev_t: np.ndarray, prev_pos: np.ndarray,
+         prev_vel: np.ndarray, prev_phase: np.ndarray, rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray,
+         rep_idx: np.ndarray, t2: np.ndarray, crit: np.ndarray, crit_thr: np.ndarray, crit_cl: np.ndarray,
+         swapped: np.ndarray, dmin: np.ndarray, tmin: np.ndarray, cl: np.ndarray, cl_t: np.ndarray, open_: Dict,
+         closed: List, inside: np.ndarray, closest: np.ndarray) -> tuple[int, int]:
+    """Fly R runs of n jumpers to the ground, each sampled on its own grid, the ledger fed at every sample.
+
+    The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: the engine
+    advanced to the earliest next sample of the runs still flying (stepping.advance_jumper), the
+    view taken over the jumpers in the air or about to exit only (viewing.view_rows), each due
+    run's sample handed to the ledger with its events since its last one, then its next sample
+    fixed (every medium step while one of its jumpers exits, deploys, inflates or settles, else
+    every coarse step). Returns (final tick, first jumper whose state went bad, or -1: strict
+    stops there).
+    """
+    big_j = state.shape[0]
+    runs = next_tick.size
+    w2 = _largest_wind_squared(we, wn)
+    exit_time = params[:, P_EXIT_TIME]
+    order = np.argsort(exit_time, kind="mergesort")
+    horizon = 2.0 * coarse * dt  # jumpers that exit within this much of now are looked at
+    live = np.empty(big_j, dtype=np.int64)
+    n_live, p_next = 0, 0
+    seen = np.zeros((big_j, 4), dtype=np.bool_)
+    new = np.empty((4 * big_j, 2), dtype=np.int64)
+    pend = np.empty((4 * big_j, 2), dtype=np.int64)
+    n_pend = 0
+    landed = np.zeros(runs, dtype=np.int64)
+    bad = np.zeros(runs, dtype=np.bool_)
+    run_busy = np.zeros(runs, dtype=np.bool_)
+    due = np.zeros(runs, dtype=np.bool_)
+    target, tick = 0, 0
+    stamp = 0.0
+    while True:
+        t = target * dt
+        while p_next < big_j and exit_time[order[p_next]] <= t + horizon:
+            j = order[p_next]
+            p_next += 1
+            if active[j // n]:
+                live[n_live] = j
+                n_live += 1
+        for q in range(n_live):
+            j = live[q]
+            if kphase[j] == ABOARD:
+                step = int(math.floor((exit_time[j] + EXIT_TOL) / dt)) <= target
+            else:
+                step = ticks[j] < target and kphase[j] != LANDED
+            if step:
+                advance_jumper(j, target, state, kphase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                               summary, events, current, status, prev, w2)
+                if status[j] != OK:
+                    bad[j // n] = True
+                    if strict:
+                        return target, j
+        tick = target
+        count = view_rows(live[:n_live], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
+                          wz, we, wn, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell, direction,
+                          segment, disc_at, radius, busy, new)
+        for q in range(count):
+            pend[n_pend] = new[q]
+            n_pend += 1
+        # the runs' samples at this tick
+        any_due = False
+        for r in range(runs):
+            due[r] = active[r] and next_tick[r] == tick
+            any_due = any_due or due[r]
+        if any_due:
+            keep, m = 0, 0
+            take = np.empty(n_pend, dtype=np.int64)
+            for q in range(n_pend):
+                if due[pend[q, 0] // n]:
+                    take[m] = q
+                    m += 1
+            js, slots = pend[take[:m], 0].copy(), pend[take[:m], 1].copy()
+            for q in range(n_pend):
+                if not due[pend[q, 0] // n]:
+                    pend[keep] = pend[q]
+                    keep += 1
+            n_pend = keep
+            o = _event_order(js, slots, events)
+            js, slots = js[o], slots[o]
+            ev_j, ev_ph = js.copy(), np.empty(m, dtype=np.int64)
+            ev_t, ev_pos, ev_vel = np.empty(m), np.empty((m, 3)), np.empty((m, 3))
+            for q in range(m):
+                e = events[js[q], slots[q]]
+                ev_ph[q], ev_t[q] = int(e[E_PHASE]), e[E_TIME]
+                for c in range(3):
+                    ev_pos[q, c], ev_vel[q, c] = e[E_X + c], e[E_VX + c]
+            stamp += 1.0
+            _update(t, stamp, n, due, pos, phase, has_parts, direction, segment, disc_at, radius, ev_j, ev_ph, ev_t,
+                    ev_pos, ev_vel, d0, l0, deployed, reach, search, allowed, exit_t, lo, hi, prev_t, prev_pos,
+                    prev_vel, vel, prev_phase, rep_a, rep_b, rep_ptr, rep_idx, t2, crit, crit_thr, crit_cl, swapped,
+                    dmin, tmin, cl, cl_t, open_, closed, inside, closest)
+        # retire the jumpers that have landed (their view is final) and those of finished runs
+        run_busy[:] = False
+        keep = 0
+        for q in range(n_live):
+            j = live[q]
+            r = j // n
+            if phase[j] == LANDED:
+                landed[r] += 1
+                continue
+            run_busy[r] = run_busy[r] or busy[j]
+            live[keep] = j
+            keep += 1
+        n_live = keep
+        any_active = False
+        for r in range(runs):
+            if due[r]:
+                fin = landed[r] == n or bad[r] or tick >= limit
+                failed[r] = failed[r] or (fin and bad[r])
+                if fin:
+                    active[r] = False
+                else:
+                    k = medium if run_busy[r] else coarse
+                    next_tick[r] = min((tick // k + 1) * k, limit)
+            any_active = any_active or active[r]
+        if not any_active:
+            break
+        if any_due:  # a finished run's jumpers are no longer stepped
+            keep = 0
+            for q in range(n_live):
+                if active[live[q] // n]:
+                    live[keep] = live[q]
+                    keep += 1
+            n_live = keep
+        target = limit
+        for r in range(runs):
+            if active[r]:
+                target = min(target, next_tick[r])
+    return tick, -1
+
+
 @dataclass(frozen=True)
 class SpanRow:
     """One span closer than Eq. 6: indices of leader and follower (the one that left first leads), s, m."""
@@ -476,6 +632,35 @@ class Ledger:
                 np.ascontiguousarray(velocity, dtype=float), self.prev_phase, self.rep_a, self.rep_b, self.rep_ptr,
                 self.rep_idx, self.t2, self.crit, self.crit_thr, self.crit_cl, self.swapped, self.dmin, self.tmin,
                 self.cl, self.cl_t, self.open, self.closed, self.inside, self.closest)
+
+    def fly(self, engine: Engine, *, t_max: float, strict: bool = True) -> np.ndarray:
+        """Fly the engine's R runs to the ground (or t_max, s) with this ledger fed at every sample.
+
+        The engine holds this ledger's systems (R runs of N); each run is sampled on its own
+        grid by ``run.simulate``'s rule, so a run's results do not depend on the batch it flies
+        in. Afterwards the engine is at the last sample, its events collected. Returns (R,)
+        whether each run failed (a state that stopped being finite or plausible: with strict
+        the engine's NumericalError is raised instead).
+        """
+        limit = round(t_max / engine.dt)
+        next_tick = np.zeros(self.runs, dtype=np.int64)
+        active = np.ones(self.runs, dtype=np.bool_)
+        failed = np.zeros(self.runs, dtype=np.bool_)
+        e = engine
+        tick, bad = _fly(e.state, e._kernel_phase, e.ticks, e.params, e.p.lines, *e.wind, e.dt, e.medium_ticks,
+                         e.coarse_ticks, SETTLE_TIME, e._summary, e._events, e.current, e.status, e.prev, e.phase,
+                         e._pos, e._vel, e._ell, e._dir, e._segment, e._disc_at, e._radius, e._busy, limit, strict,
+                         self.n, next_tick, active, failed, True, self.d0, self.l0, self.deployed, self.reach,
+                         self.search, self.allowed, self.exit_t, self.lo, self.hi, self.prev_t, self.prev_pos,
+                         self.prev_vel, self.prev_phase, self.rep_a, self.rep_b, self.rep_ptr, self.rep_idx, self.t2,
+                         self.crit, self.crit_thr, self.crit_cl, self.swapped, self.dmin, self.tmin, self.cl,
+                         self.cl_t, self.open, self.closed, self.inside, self.closest)
+        engine.tick = int(tick)
+        engine._view()
+        engine._collect()
+        if bad >= 0:
+            raise engine.numerical_error(int(bad))
+        return failed
 
     # -- results ------------------------------------------------------------------------------
     def minimum(self) -> tuple[np.ndarray, np.ndarray]:

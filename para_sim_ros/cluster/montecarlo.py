@@ -22,10 +22,8 @@ import numpy as np
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.physics import wind as air
-from para_sim_ros.physics.dynamics import LANDED
-from para_sim_ros.physics.engine import Engine, Event
+from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import ConfigError, Scenario
-from para_sim_ros.physics.stepping import OK
 
 #: z of a two-sided 95 % normal interval.
 Z95 = 1.959963984540054
@@ -118,36 +116,7 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
                     strict=False)
     adjacent = np.array([(q * n + k, q * n + k + 1) for q in range(r) for k in range(n - 1)], dtype=np.int64)
     pairs = Ledger(systems, runs=r, report=adjacent)
-    dt, limit = engine.dt, round(T_MAX / engine.dt)
-    fine, coarse = engine.medium_ticks, engine.coarse_ticks
-    next_tick = np.zeros(r, dtype=np.int64)
-    active = np.ones(r, dtype=bool)
-    failed = np.zeros(r, dtype=bool)
-    pending: list[list[Event]] = [[] for _ in range(r)]
-    new = engine.advance_to(0.0)
-    while True:
-        for ev in new:
-            pending[ev.jumper // n].append(ev)
-        due = active & (next_tick == engine.tick)
-        if due.any():
-            evs = sorted((ev for q in np.flatnonzero(due) for ev in pending[q]), key=lambda ev: ev.time)
-            for q in np.flatnonzero(due):
-                pending[q] = []
-            pairs.update(t=engine.t, position=engine.position().T, velocity=engine.velocity().T, phase=engine.phase,
-                         events=evs, parts=engine.parts(), due=due)
-            landed = (engine.phase.reshape(r, n) == LANDED).all(axis=1)
-            bad = (engine.status.reshape(r, n) != OK).any(axis=1)
-            fin = due & (landed | bad | (engine.tick >= limit))
-            failed |= fin & bad
-            active &= ~fin
-            cont = due & ~fin
-            if cont.any():
-                busy = engine.busy_each(coarse * dt).reshape(r, n).any(axis=1)
-                step = np.where(busy, fine, coarse)
-                next_tick[cont] = np.minimum((engine.tick // step + 1) * step, limit)[cont]
-        if not active.any():
-            break
-        new = engine.advance_to(int(next_tick[active].min()) * dt)
+    failed = pairs.fly(engine, t_max=T_MAX, strict=False)
     shift = np.array([d.time_shift for d in draws])
     s = engine.summary
     shape, per_pair = (r, n), (r, n - 1)

@@ -9,7 +9,7 @@ import numpy as np
 
 from para_sim_ros.cluster.ledger import Ledger, safety_distance
 from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.engine import finite_or_none
+from para_sim_ros.physics.engine import Engine, finite_or_none
 from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.run import Run, Sample, simulate
 from para_sim_ros.physics.systems import System
@@ -158,11 +158,19 @@ def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,
 
 
 def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float, trajectory: bool = False,
-              wind: WindTable | None = None) -> tuple[Run, PairTracker]:
-    """Fly a stick with the pair analysis streaming alongside (memory O(N) unless trajectory)."""
+              wind: WindTable | None = None, t_max: float = 36_000.0) -> tuple[Run, PairTracker]:
+    """Fly a stick with the pair analysis alongside (memory O(N) unless trajectory).
+
+    Without a trajectory the flight and the ledger run in one compiled loop (``Ledger.fly``);
+    with one, ``run.simulate`` samples it in Python and feeds the same ledger.
+    """
     tracker = PairTracker(systems)
-    run = simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=trajectory, observers=[tracker], wind=wind)
-    return run, tracker
+    if trajectory:
+        return simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=True, observers=[tracker], wind=wind,
+                        t_max=t_max), tracker
+    engine = Engine(systems, dt=dt, dt_descent=dt_descent, wind=wind)
+    tracker.ledger.fly(engine, t_max=t_max)
+    return Run(tuple(systems), engine.summary, None, tuple(engine.events)), tracker
 
 
 def pair_reports(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[PairReport]:

@@ -173,14 +173,17 @@ class Engine:
         self.tick = target
         bad = np.flatnonzero(self.status != stepping.OK)
         if bad.size and self.strict:
-            j = int(bad[0])
-            what = ("the state stopped being finite" if self.status[j] == stepping.NON_FINITE
-                    else "the speed grew beyond what drag allows (the step is too long for this system)")
-            raise NumericalError(
-                f"{self.systems[j].id}: {what} near t = {self.ticks[j] * self.dt:.3f} s while "
-                f"{PHASE_LABELS[self._kernel_phase[j]]}; lower physics.dt or check the mass and canopy sizes")
+            raise self.numerical_error(int(bad[0]))
         self._view()
         return self._collect()
+
+    def numerical_error(self, j: int) -> NumericalError:
+        """The error of jumper j whose state went bad (strict engines raise it)."""
+        what = ("the state stopped being finite" if self.status[j] == stepping.NON_FINITE
+                else "the speed grew beyond what drag allows (the step is too long for this system)")
+        return NumericalError(
+            f"{self.systems[j].id}: {what} near t = {self.ticks[j] * self.dt:.3f} s while "
+            f"{PHASE_LABELS[self._kernel_phase[j]]}; lower physics.dt or check the mass and canopy sizes")
 
     def run(self, *, t_max: float = 36_000.0) -> None:
         """Fly until every system has landed (or t_max, s); afterwards t is the last landing."""
@@ -224,16 +227,17 @@ class Engine:
         handed out are kept for ``_collect``.
         """
         n = self.state.shape[0]
+        self._rows = np.arange(n, dtype=np.int64)
         self.phase = np.empty(n, dtype=np.int64)
         self._pos, self._vel, self._dir = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         self._ell, self._segment, self._disc_at, self._radius = (np.empty(n) for _ in range(4))
         self._busy = np.empty(n, dtype=np.bool_)
         new = np.empty((4 * n, 2), dtype=np.int64)
-        count = viewing.view(self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME, self.state,
-                             self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind, self._summary,
-                             self._events, self.prev, self.current[:, k.C_CA].copy(), self._seen, self.phase,
-                             self._pos, self._vel, self._ell, self._dir, self._segment, self._disc_at,
-                             self._radius, self._busy, new)
+        count = viewing.view_rows(self._rows, self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME,
+                                  self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind,
+                                  self._summary, self._events, self.prev, self.current[:, k.C_CA].copy(), self._seen,
+                                  self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
+                                  self._disc_at, self._radius, self._busy, new)
         self._new = np.concatenate([self._new, new[:count]]) if self._new.shape[0] else new[:count]
 
     def velocity(self) -> np.ndarray:

@@ -13,23 +13,26 @@ from pathlib import Path
 
 #: The files whose code the compiled kernels contain.
 SOURCES = ("atmosphere.py", "canopy.py", "deployment.py", "inflation.py", "dynamics.py", "stepping.py",
-           "turbulence.py", "viewing.py")
+           "turbulence.py", "viewing.py", "../cluster/clearance.py", "../cluster/ledger.py")
+#: The folders whose numba caches hold such kernels (the pair ledger's flight inlines the engine's).
+CACHES = (".", "../cluster")
 
 
 def refresh(here: Path | None = None) -> bool:
     """Remove the cached kernels if the sources changed since they were compiled; True if removed."""
     here = here or Path(__file__).resolve().parent
     digest = hashlib.sha256(b"".join((here / name).read_bytes() for name in SOURCES)).hexdigest()
-    cache = here / "__pycache__"
-    stamp = cache / "kernel-source.sha256"
+    stamp = here / "__pycache__" / "kernel-source.sha256"
     try:
         if stamp.is_file() and stamp.read_text() == digest:
             return False
         removed = False
-        for f in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
-            f.unlink(missing_ok=True)
-            removed = True
-        cache.mkdir(exist_ok=True)
+        for folder in CACHES:
+            cache = here / folder / "__pycache__"
+            for f in [*cache.glob("*.nbi"), *cache.glob("*.nbc")]:
+                f.unlink(missing_ok=True)
+                removed = True
+        stamp.parent.mkdir(exist_ok=True)
         stamp.write_text(digest)
         return removed
     except OSError:  # a read-only install: numba then does not cache there either

@@ -87,12 +87,13 @@ def _ground(x: np.ndarray, p: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np
 
 
 @_jit
-def view(t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray, kphase: np.ndarray,
+def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray,
+              kphase: np.ndarray,
          ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
          summary: np.ndarray, events: np.ndarray, prev: np.ndarray, current_ca: np.ndarray, seen: np.ndarray,
          phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray, direction: np.ndarray,
          segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray, new: np.ndarray) -> int:
-    """Fill the per-jumper outputs at time t (s); returns how many (jumper, slot) rows of `new` it wrote.
+    """Fill the outputs of jumpers `rows` at time t (s); returns how many (jumper, slot) rows of `new` it wrote.
 
     phase (N,), pos/vel (N, 3) m and m/s over the ground, ell (N,) deployed length m, direction
     (N, 3) unit air-relative path (the track aboard, the touchdown path landed), segment/disc_at/
@@ -104,7 +105,8 @@ def view(t: float, tol: float, dt: float, horizon: float, settle: float, state: 
     knot_p = np.empty((10, 3))
     knot_v = np.empty((10, 3))
     g = np.empty(3)
-    for j in range(state.shape[0]):
+    for row in range(rows.size):
+        j = rows[row]
         p = params[j]
         ph = ABOARD
         for slot in range(4):

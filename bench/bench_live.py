@@ -36,6 +36,10 @@ CASES = {
     "1,000 jumpers, 10 Hz, real time": {"n": 1000, "publish_rate_hz": 10.0, "real_time_factor": 1.0,
                                         "stick.interval": 0.1, "aircraft.altitude": 300.0,
                                         "targets": {"startup_s_max": 10.0, "warning_latency_p95_ms_max": 200.0}},
+    "1,000 jumpers, 50 Hz, real time": {"n": 1000, "publish_rate_hz": 50.0, "real_time_factor": 1.0,
+                                        "stick.interval": 0.1, "aircraft.altitude": 300.0,
+                                        "targets": {"rate_fraction_min": 0.95, "warning_latency_p95_ms_max": 100.0,
+                                                    "offline_over_drop_max": 1.0}},
 }
 STAMP = re.compile(r"^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$")
 TICKS = re.compile(r"ticks (\d+) in ([\d.]+) s: ([\d.]+) Hz of ([\d.]+) requested, lag ([\d.]+) s")
@@ -85,7 +89,10 @@ def run_case(name: str, case: dict, work: Path) -> dict:
            "monitor_agrees_offline": bool(result.offline.get("agree")),
            "disagreeing_pairs": result.offline.get("disagreeing", [])[:20],
            "offline_error": result.offline.get("error", ""), "wall_s": wall,
+           "offline_s": float(result.offline.get("seconds", float("nan"))),
+           "drop_s": int(ticks.group(1)) * case["real_time_factor"] / case["publish_rate_hz"],
            "exit_codes": result.codes}
+    row["offline_over_drop"] = row["offline_s"] / row["drop_s"]  # live's offline check against the drop's sim time
     row["targets"] = case["targets"]
     row["met"] = row["lossless"] and all(row[k[:-4]] >= v if k.endswith("_min") else row[k[:-4]] <= v
                                          for k, v in case["targets"].items())
@@ -124,7 +131,8 @@ def main() -> None:
                   f"start-up {r['startup_s']:.2f} s, latency p50/p95 {r['latency_p50_ms']:.1f}/"
                   f"{r['latency_p95_ms']:.1f} ms, warnings {r['warning_latency_p50_ms']:.1f}/"
                   f"{r['warning_latency_p95_ms']:.1f} ms, {r['recorded']} of {r['published']} messages recorded, "
-                  f"missed ticks {r['missed_ticks']}, agree {r['monitor_agrees_offline']}, "
+                  f"missed ticks {r['missed_ticks']}, agree {r['monitor_agrees_offline']} "
+                  f"(offline check {r['offline_s']:.1f} s for a {r['drop_s']:.0f} s drop), "
                   f"targets {'met' if r['met'] else 'NOT met'}", flush=True)
     doc = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "platform": platform.platform()},
            "versions": {"numpy": np.__version__, "numba": numba.__version__}, "cases": rows}

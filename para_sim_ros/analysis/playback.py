@@ -13,7 +13,7 @@ from para_sim_ros.cluster.clearance import observed_parts
 from para_sim_ros.cluster.ledger import close_pairs
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.engine import Event, Summary
+from para_sim_ros.physics.engine import Event, Summary, SystemParts
 from para_sim_ros.physics.parameters import ConfigError, Scenario, scenario_from_text
 from para_sim_ros.physics.run import Run, Trajectory
 from para_sim_ros.physics.systems import x_axis
@@ -265,7 +265,7 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
 
 
 def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndarray, phase: np.ndarray,
-           events: list[Event]) -> tuple[np.ndarray, ...]:
+           events: list[Event]) -> SystemParts:
     """The systems' parts at every tick as the monitor draws them (clearance.observed_parts).
 
     The recording has the path direction (pose orientation) and the phase events, not the
@@ -274,7 +274,7 @@ def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndar
     stretch = {e.jumper: (e.time, e.speed) for e in events if e.phase == Phase.INFLATING}
     segment, disc_at, radius = observed_parts(parachutes=[s.parachute for s in systems], phase=phase, t=ticks,
                                               stretch=stretch)
-    return pos, direction, segment, disc_at, radius
+    return SystemParts(pos, direction, segment, disc_at, radius)
 
 
 def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:

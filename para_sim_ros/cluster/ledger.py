@@ -35,7 +35,7 @@ from numba.typed import Dict, List
 
 from para_sim_ros.cluster.clearance import pair_clearance
 from para_sim_ros.physics.dynamics import ABOARD, C_CA, E_PHASE, E_TIME, E_VX, E_X, INFLATING, LANDED, P_EXIT_TIME
-from para_sim_ros.physics.engine import SETTLE_TIME, TIME_TOL, Engine, Event
+from para_sim_ros.physics.engine import SETTLE_TIME, TIME_TOL, Engine, Event, SystemParts
 from para_sim_ros.physics.stepping import EXIT_TOL, OK, _largest_wind_squared, advance_jumper
 from para_sim_ros.physics.systems import System
 from para_sim_ros.physics.viewing import hermite3, view_rows
@@ -606,11 +606,11 @@ class Ledger:
         self.last_t = np.full(runs, np.nan)
 
     def update(self, *, t: float, position: np.ndarray, velocity: np.ndarray, phase: np.ndarray,
-               events: Sequence[Event], parts: tuple[np.ndarray, ...] | None, due: np.ndarray | None = None) -> None:
+               events: Sequence[Event], parts: SystemParts | None, due: np.ndarray | None = None) -> None:
         """Take the sample at t (s) of the runs `due` (default: all).
 
         position, velocity (J, 3) m and m/s over the ground; phase (J,); events: those runs'
-        events since their previous sample; parts: Engine.parts()'s arrays (None: no clearances).
+        events since their previous sample; parts: Engine.parts() (None: no clearances).
         """
         self.stamp += 1.0
         due = np.ones(self.runs, dtype=np.bool_) if due is None else np.asarray(due, dtype=np.bool_)
@@ -624,7 +624,8 @@ class Ledger:
             z1, z3 = np.zeros(1), np.zeros((1, 3))
             geo = (z3, z1, z1, z1)
         else:
-            geo = tuple(np.ascontiguousarray(g, dtype=float) for g in parts[1:])
+            geo = tuple(np.ascontiguousarray(g, dtype=float) for g in (parts.direction, parts.segment, parts.disc_at,
+                                                                       parts.radius))
         _update(float(t), self.stamp, self.n, due, np.ascontiguousarray(position, dtype=float),
                 np.ascontiguousarray(phase, dtype=np.int64), parts is not None, *geo, ev_j, ev_ph, ev_t, ev_pos,
                 ev_vel, self.d0, self.l0, self.deployed, self.reach, self.search, self.allowed, self.exit_t,

@@ -151,7 +151,7 @@ def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,
     lo = 0
     for i, t in enumerate(tr.t):
         hi = int(np.searchsorted(times, t, side="right")) if i < tr.t.size - 1 else len(ev)
-        parts = None if tr.parts is None else tuple(a[i] for a in tr.parts)
+        parts = None if tr.parts is None else tr.parts.at(i)
         tracker.update(Sample(float(t), pos[i], vel[i], tr.phase[i], tuple(ev[lo:hi]), parts))
         lo = hi
     return tracker

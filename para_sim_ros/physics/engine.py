@@ -94,6 +94,27 @@ class Event:
     path_angle: float  # rad, of the air-relative path
 
 
+@dataclass(frozen=True)
+class SystemParts:
+    """The systems' geometry at one time, as cluster.clearance draws it: arrays (N, 3) and (N,).
+
+    position: the jumpers, m; direction: unit air-relative path; segment: the line/bag segment's
+    length behind the jumper, m; disc_at: the canopy disc's distance behind the jumper, m;
+    radius: its projected radius, m (0 before line stretch). Stacked over samples, each gains a
+    leading time axis (a playback's Trajectory.parts).
+    """
+
+    position: np.ndarray
+    direction: np.ndarray
+    segment: np.ndarray
+    disc_at: np.ndarray
+    radius: np.ndarray
+
+    def at(self, i: int) -> SystemParts:
+        """Sample i of parts stacked over samples."""
+        return SystemParts(self.position[i], self.direction[i], self.segment[i], self.disc_at[i], self.radius[i])
+
+
 class Engine:
     """Integrates a stick of systems in time; ``advance_to`` is what a timer calls."""
 
@@ -305,14 +326,15 @@ class Engine:
         flying = (self.phase == INFLATING) | (self.phase == DESCENDING)
         return np.where(flying, self.p.dp_ratio * self.p.d0 * np.sqrt(ratio), 0.0)
 
-    def parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def parts(self) -> SystemParts:
         """(position (N, 3), path direction (N, 3), segment m, disc distance m, disc radius m) at t.
 
         The system as cluster.clearance sees it: deploying, the line/bag segment is what has paid
         out; once stretched, the lines L0 end in the canopy disc of projected radius
         Dp/2·sqrt((CA)s/(CA)0), the part of the canopy not yet open trailing beyond it.
         """
-        return self._pos.copy(), self._dir.copy(), self._segment.copy(), self._disc_at.copy(), self._radius.copy()
+        return SystemParts(self._pos.copy(), self._dir.copy(), self._segment.copy(), self._disc_at.copy(),
+                           self._radius.copy())
 
     def busy(self, horizon: float) -> bool:
         """Whether any jumper deploys, inflates, settles or exits within `horizon` s from now."""

@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from para_sim_ros.physics.dynamics import LANDED
-from para_sim_ros.physics.engine import Engine, Event, Summary
+from para_sim_ros.physics.engine import Engine, Event, Summary, SystemParts
 from para_sim_ros.physics.interpolation import hermite
 from para_sim_ros.physics.systems import System
 
@@ -53,7 +53,7 @@ class Trajectory:
     phase: np.ndarray
     canopy_drag_area: np.ndarray
     events: tuple[Event, ...]
-    parts: tuple[np.ndarray, ...] | None = None  # per sample, Engine.parts()'s arrays (playback: rebuilt)
+    parts: SystemParts | None = None  # Engine.parts() stacked over the samples (playback: rebuilt)
 
     def position_at(self, j: int, t: float) -> np.ndarray:
         """Jumper j's position (3,), m, at time t (s): cubic Hermite between samples."""
@@ -81,7 +81,7 @@ class Sample:
     velocity: np.ndarray
     phase: np.ndarray
     events: tuple[Event, ...]
-    parts: tuple[np.ndarray, ...] | None = None  # Engine.parts(): the systems' geometry, for clearances
+    parts: SystemParts | None = None  # Engine.parts(): the systems' geometry, for clearances
 
 
 class Observer(Protocol):

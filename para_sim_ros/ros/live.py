@@ -296,11 +296,12 @@ def _recompute(recording: Path) -> dict[str, object]:
     from para_sim_ros.analysis import playback, report
     from para_sim_ros.recording.reader import RecordingError
 
+    t0 = time.monotonic()
     try:
         result = report.summarize(playback.load(recording))
     except RecordingError as exc:
         return {"agree": False, "error": str(exc)}
-    return {"agree": all(w["agree"] for w in result["warnings"]),
+    return {"agree": all(w["agree"] for w in result["warnings"]), "seconds": time.monotonic() - t0,
             "pairs_offline": result["breaching_pairs_offline"], "pairs_monitor": result["breaching_pairs_monitor"],
             "disagreeing": [f"{w['leader']}-{w['follower']}" for w in result["warnings"] if not w["agree"]]}
 

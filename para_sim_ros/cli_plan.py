@@ -102,8 +102,10 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
                                    "stick.exit_times": list(s.exit_times)})
         study = run_study(sc, d, runs=args.runs, seed=args.seed + 1, batch=64, workers=args.workers)
         ids = [f"j{k + 1:02d}" for k in range(len(s.order))]
-        mc = summarize(study, ids=ids, safety=[need] * (len(ids) - 1))
+        mc = summarize(study, ids=ids, safety=[need] * (len(ids) - 1), margin=args.margin)
+        worst = max((p["p_breach"] or 0.0 for p in mc["pairs"]), default=0.0)
         return {"name": s.name, "order": list(s.order), "exit_times": list(s.exit_times),
+                "meets_target": worst <= args.probability,
                 "last_exit_time": s.last_exit_time, "check_runs": mc["runs"], "check_seed": args.seed + 1,
                 "pairs": [{k: p[k] for k in ("leader", "follower", "p_breach", "p_breach_ci95")} for p in mc["pairs"]],
                 "p_any_breach": mc["p_any_breach"], "p_any_breach_ci95": mc["p_any_breach_ci95"]}
@@ -124,6 +126,7 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
         worst = max(item["pairs"], key=lambda p: p["p_breach"] or 0.0, default=None)
         w = f"{worst['leader']}-{worst['follower']} P {worst['p_breach']:.4f} [{worst['p_breach_ci95'][0]:.4f}, " \
             f"{worst['p_breach_ci95'][1]:.4f}]" if worst else "-"
+        flag = "" if item["meets_target"] else f"  ABOVE THE TARGET {args.probability:g} in its own check"
         print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
-              f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}")
+              f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}{flag}")
     return 0

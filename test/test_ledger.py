@@ -224,3 +224,44 @@ def test_a_later_exit_does_not_count_the_leader_aboard():
     b = fly_batch(sc, Dispersion(), seed=1, start=0, stop=2)
     assert not b.swapped.any()
     assert np.all(b.crit_time > 0.0)
+
+
+def test_a_tick_is_evaluated_as_every_pair_would_be():
+    # The monitor's evaluation (no DDS): Eq. 6 breaches and touching parts of a real drop's tick
+    # against every pair by numpy and every pair's clearance.
+    from para_sim_ros.cluster import clearance
+    from para_sim_ros.cluster.ledger import evaluate_tick
+    from para_sim_ros.physics.engine import Engine
+
+    sc = Scenario.from_values({"stick.masses": [90.0, 120.0, 70.0, 145.0] * 10, "stick.interval": 0.15,
+                               "aircraft.altitude": 200.0, "stick.nominal_diameters": [11.7, 8.5] * 20,
+                               "stick.system_lengths": [8.0, 6.0, 8.0, 7.0] * 10})
+    stick = build_stick(sc)
+    engine = Engine(stick, dt=sc.dt, dt_descent=sc.dt_descent)
+    stretch = {}
+    seen_any = 0
+    for t in np.arange(0.5, 12.0, 0.5):
+        for ev in engine.advance_to(t):
+            if int(ev.phase) == 2:
+                stretch[ev.jumper] = (ev.time, ev.speed)
+        air = np.flatnonzero((engine.phase > ABOARD) & (engine.phase < LANDED))
+        pos, direction = engine.position().T[air], engine.path_direction().T[air]
+        chutes = [stick[k].parachute for k in air]
+        local = {q: stretch[k] for q, k in enumerate(air) if k in stretch}
+        v = evaluate_tick(position=pos, direction=direction, parachutes=chutes, phase=engine.phase[air], t=engine.t,
+                          stretch=local, limit=1.0)
+        d0 = np.array([c.nominal_diameter for c in chutes])
+        l0 = np.array([c.system_length for c in chutes])
+        bi, bj, bd = brute_pairs(pos, d0[:, None] / 2.0 + l0[None, :])
+        order = np.lexsort((v.j, v.i))
+        assert np.array_equal(v.i[order], bi) and np.array_equal(v.j[order], bj)
+        assert np.allclose(v.distance[order], bd, atol=1e-12)
+        seg, disc, rad = clearance.observed_parts(parachutes=chutes, phase=engine.phase[air][None],
+                                                  t=np.array([engine.t]), stretch=local)
+        geo = clearance.parts(position=pos, direction=direction, segment=seg[0], disc_at=disc[0], radius=rad[0])
+        i, j = np.triu_indices(len(air), 1)
+        every = clearance.clearance(geo.take(i), geo.take(j)) if i.size else np.zeros(0)
+        want = {(a, b) for a, b, c in zip(i.tolist(), j.tolist(), every.tolist(), strict=True) if c <= 1.0}
+        assert set(zip(v.near_i.tolist(), v.near_j.tolist(), strict=True)) == want
+        seen_any += len(bi)
+    assert seen_any > 0

@@ -88,3 +88,25 @@ def test_bad_uncertain_plan_inputs_exit_2(tmp_path, args, field):
     extra = [] if args[:2] == ["--probability", "0.05"] else ["--dispersion", str(d)]
     r = run_cli("plan", "--masses", "90,90", *extra, *args)
     assert r.returncode == 2 and field in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_the_plans_check_counts_breaches_against_the_margin_it_was_asked_for(tmp_path):
+    # margin 2: the check Monte Carlo must count runs closer than 2 × Eq. 6 (27.7 m), not 1 ×.
+    from para_sim_ros.cluster.mc_output import summarize
+    from para_sim_ros.cluster.montecarlo import run_study
+
+    sc = Scenario.from_values({**PAIR, "stick.exit_times": [0.0, 0.9]})
+    study = run_study(sc, parse({"exit_time": {"dist": "normal", "sigma": 0.05}}), runs=40, seed=3, workers=0)
+    one = summarize(study, ids=["j01", "j02"], safety=[13.85])
+    two = summarize(study, ids=["j01", "j02"], safety=[27.7], margin=2.0)
+    dmin = study.runs.dmin[:, 0]
+    assert one["pairs"][0]["p_breach"] == float(np.mean(dmin < 13.85))
+    assert two["pairs"][0]["p_breach"] == float(np.mean(dmin < 27.7)) > one["pairs"][0]["p_breach"]
+    d = tmp_path / "d.yaml"
+    d.write_text("dispersion:\n  exit_time: {dist: normal, sigma: 0.05}\n")
+    r = run_cli("plan", "--masses", "90,90", "--queues", "1", "--altitude", "300", "--dispersion", str(d),
+                "--probability", "0.1", "--runs", "200", "--margin", "2", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["planned"]["meets_target"] == (out["planned"]["pairs"][0]["p_breach"] <= 0.1)
+    assert out["deterministic"]["meets_target"] is False  # the deterministic gaps carry no margin for jitter

@@ -225,18 +225,38 @@ def observed_parts(*, parachutes: Sequence[Parachute], phase: np.ndarray, t: np.
     end. The monitor (one tick) and `analyze` (every recorded tick) both draw parts this way.
     """
     phase, t = np.asarray(phase), np.asarray(t, dtype=float)
-    opened = np.full(phase.shape, np.nan)
-    for k, c in enumerate(parachutes):
-        inflating = phase[:, k] == Phase.INFLATING
-        if k in stretch and c.inflation_law == "time":
-            t2, v_s = stretch[k]
-            opened[inflating, k] = opened_by_time_law(t[inflating] - t2, v_s, k1=c.k1, s1=c.initial_fill_distance,
-                                                      beta=c.beta, ca0=c.drag_area)
-        else:
-            opened[inflating, k] = 1.0
-        opened[phase[:, k] == Phase.DESCENDING, k] = 1.0
-    deployed = np.array([c.deployed_length for c in parachutes])
+    m = len(parachutes)
+    t2, v_s = np.full(m, np.nan), np.full(m, np.nan)
+    for k, (a, b) in stretch.items():
+        t2[k], v_s[k] = a, b
+    const = _constants(parachutes)  # (m, 8): time law?, k1, S1, beta, (CA)0, deployed, L0, projected radius
+    law = np.isfinite(t2) & (const[:, 0] > 0.5)
+    inflating = phase == Phase.INFLATING
+    by_law = inflating & law[None, :]
+    opened = np.where(inflating | (phase == Phase.DESCENDING), 1.0, np.nan)
+    if by_law.any():  # every system on one call (a 1,000-jumper tick: no loop over systems)
+        rows, cols = np.nonzero(by_law)
+        opened[rows, cols] = opened_by_time_law(t[rows] - t2[cols], v_s[cols], k1=const[cols, 1], s1=const[cols, 2],
+                                                beta=const[cols, 3], ca0=const[cols, 4])
+    deployed = const[:, 5]
     return trailing_parts(opened=opened, paid_out=np.where(phase == Phase.DEPLOYING, deployed, 0.0),
-                          lines=np.array([c.system_length for c in parachutes]), deployed=deployed,
-                          projected_radius=np.array([0.5 * c.projected_diameter_ratio * c.nominal_diameter
-                                                     for c in parachutes]))
+                          lines=const[:, 6], deployed=deployed, projected_radius=const[:, 7])
+
+
+def _constants(parachutes: Sequence[Parachute]) -> np.ndarray:
+    """(m, 8) per system: time law (1/0), k1, S1, beta, (CA)0, deployed length, L0, projected radius (m, m²).
+
+    Worked out once per distinct parachute (a stick shares a few): a 1,000-system tick costs
+    dictionary look-ups, not 8,000 attribute reads.
+    """
+    index, rows = np.empty(len(parachutes), dtype=np.int64), {}
+    table: list[tuple[float, ...]] = []
+    for k, c in enumerate(parachutes):
+        q = rows.get(id(c))
+        if q is None:
+            q = rows[id(c)] = len(table)
+            table.append((1.0 if c.inflation_law == "time" else 0.0, c.k1, c.initial_fill_distance, c.beta,
+                          c.drag_area, c.deployed_length, c.system_length,
+                          0.5 * c.projected_diameter_ratio * c.nominal_diameter))
+        index[k] = q
+    return np.array(table, dtype=float).reshape(-1, 8)[index]

@@ -25,7 +25,7 @@ those few hundred cost.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numba
@@ -33,9 +33,11 @@ import numpy as np
 from numba import types
 from numba.typed import Dict, List
 
+from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.clearance import pair_clearance
 from para_sim_ros.physics.dynamics import ABOARD, C_CA, E_PHASE, E_TIME, E_VX, E_X, INFLATING, LANDED, P_EXIT_TIME
 from para_sim_ros.physics.engine import SETTLE_TIME, TIME_TOL, Engine, Event, SystemParts
+from para_sim_ros.physics.parameters import Parachute
 from para_sim_ros.physics.stepping import EXIT_TOL, OK, _largest_wind_squared, advance_jumper
 from para_sim_ros.physics.systems import System
 from para_sim_ros.physics.viewing import hermite3, view_rows
@@ -139,6 +141,53 @@ def near_pairs(positions: np.ndarray, *, within: float) -> tuple[np.ndarray, np.
     return _sweep(pos, np.arange(pos.shape[0], dtype=np.int64), float(within))
 
 
+@dataclass(frozen=True)
+class TickPairs:
+    """One tick's verdict on the systems in the air (indices into the arrays given, exit order: i leads).
+
+    breaches: (i, j) closer than Eq. 6, their distance m, threshold m and parts' clearance m;
+    touching: (i, j) whose parts come within the clearance limit, and that clearance m.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    distance: np.ndarray
+    threshold: np.ndarray
+    clearance: np.ndarray
+    near_i: np.ndarray
+    near_j: np.ndarray
+    near_clearance: np.ndarray
+
+
+def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Sequence[Parachute],
+                  phase: np.ndarray, t: float, stretch: Mapping[int, tuple[float, float]],
+                  limit: float) -> TickPairs:
+    """The monitor's evaluation of one tick of n airborne systems, seen through poses and phase events.
+
+    position, direction (n, 3) m and unit path; phase (n,) codes at t (s); stretch: system ->
+    (line-stretch time s, speed m/s) from its event. Eq. 6 pairs by the compiled sweep; the parts
+    drawn as ``clearance.observed_parts`` draws them (never nearer than they are); every breach
+    carries its clearance, and every pair whose parts come within `limit` m is listed.
+    """
+    pos = np.ascontiguousarray(position, dtype=float)
+    d0 = np.array([c.nominal_diameter for c in parachutes], dtype=float)
+    l0 = np.array([c.system_length for c in parachutes], dtype=float)
+    ii, jj, dd = close_pairs(pos, d0=d0, l0=l0)
+    segment, disc_at, radius = clearance.observed_parts(parachutes=parachutes, phase=np.asarray(phase)[None],
+                                                        t=np.array([t]), stretch=stretch)
+    geo = clearance.parts(position=pos, direction=direction, segment=segment[0], disc_at=disc_at[0],
+                          radius=radius[0])
+    reach = clearance.reach(segment[0], radius[0])
+    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+    keep = nd - reach[ni] - reach[nj] <= limit
+    ni, nj = ni[keep], nj[keep]
+    near = clearance.clearance(geo.take(ni), geo.take(nj)) if ni.size else np.zeros(0)
+    within = near <= limit
+    return TickPairs(ii, jj, dd, np.asarray(safety_distance(d0[ii], l0[jj]), dtype=float),
+                     clearance.clearance(geo.take(ii), geo.take(jj)) if ii.size else np.zeros(0),
+                     ni[within], nj[within], near[within])
+
+
 # -- the streaming ledger ------------------------------------------------------------------
 
 @_jit
@@ -240,15 +289,25 @@ def _update(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray, ph
     here = np.empty(3)
     ga, gb = np.empty((4, 3)), np.empty((4, 3))
     evals = Dict.empty(key_type=types.int64, value_type=_EVAL)
+    # the events grouped by run (time order kept): each run looks only at its own
+    order = np.argsort(ev_j // n, kind="mergesort")
+    all_j, all_ph, all_t, all_pos, all_vel = ev_j[order], ev_ph[order], ev_t[order], ev_pos[order], ev_vel[order]
+    ptr = np.zeros(due.size + 1, dtype=np.int64)
+    for e in range(all_j.size):
+        ptr[all_j[e] // n + 1] += 1
+    for r in range(due.size):
+        ptr[r + 1] += ptr[r]
     for r in range(due.size):
         if not due[r]:
             continue
         first = math.isnan(prev_t[r])
         base = r * n
+        a0, a1 = ptr[r], ptr[r + 1]
+        ev_j, ev_ph, ev_t, ev_pos, ev_vel = all_j[a0:a1], all_ph[a0:a1], all_t[a0:a1], all_pos[a0:a1], all_vel[a0:a1]
         # exits: the first event of a jumper; its pairs at that instant if it lies between samples
         for e in range(ev_j.size):
             j = ev_j[e]
-            if j < base or j >= base + n or not math.isnan(exit_t[j]):
+            if not math.isnan(exit_t[j]):
                 continue
             exit_t[j] = ev_t[e]
             hi[r] = max(hi[r], j - base + 1)
@@ -284,7 +343,7 @@ def _update(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray, ph
         # critical distance at the line stretch of whichever of the pair left later
         for e in range(ev_j.size):
             f = ev_j[e]
-            if f < base or f >= base + n or ev_ph[e] != INFLATING:
+            if ev_ph[e] != INFLATING:
                 continue
             for k in range(rep_ptr[f], rep_ptr[f + 1]):
                 p = rep_idx[k]
@@ -538,6 +597,44 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     return tick, -1
 
 
+@_jit
+def _containers() -> tuple[Dict, List, Dict]:
+    """The ledger's typed containers (open spans, closed spans, allowed pairs), made in compiled code.
+
+    Made from Python, numba's typed containers compile their methods on first use (0.6 s a
+    process); made here they come from the cache, and only compiled code touches them.
+    """
+    return (Dict.empty(key_type=types.int64, value_type=_SPAN), List.empty_list(_CLOSED),
+            Dict.empty(key_type=types.int64, value_type=types.int64))
+
+
+@_jit
+def _allow(allowed: Dict, a: np.ndarray, b: np.ndarray, big_j: int) -> None:
+    """Only these pairs are searched."""
+    for q in range(a.size):
+        allowed[min(a[q], b[q]) * big_j + max(a[q], b[q])] = 1
+
+
+@_jit
+def _span_rows(open_: Dict, closed: List, big_j: int, n: int, prev_t: np.ndarray) -> np.ndarray:
+    """(S, 6) span rows: leader, follower, start s, end s, min distance m, threshold m.
+
+    The closed spans, then the open ones ending at their run's last sample.
+    """
+    out = np.empty((len(closed) + len(open_), 6))
+    q = 0
+    for row in closed:
+        for c in range(6):
+            out[q, c] = row[c]
+        q += 1
+    for key, s in open_.items():
+        a, b = key // big_j, key % big_j
+        lead, fol = (a, b) if s[6] > 0.5 else (b, a)
+        out[q, 0], out[q, 1], out[q, 2], out[q, 3], out[q, 4], out[q, 5] = lead, fol, s[0], prev_t[a // n], s[1], s[5]
+        q += 1
+    return out
+
+
 @dataclass(frozen=True)
 class SpanRow:
     """One span closer than Eq. 6: indices of leader and follower (the one that left first leads), s, m."""
@@ -572,15 +669,15 @@ class Ledger:
         self.deployed = np.array([c.deployed_length for c in chutes], dtype=float)
         by_run = lambda a: a.reshape(runs, self.n).max(axis=1)  # noqa: E731
         self.reach = np.asarray(safety_distance(by_run(self.d0), by_run(self.l0)), dtype=float)
-        self.allowed = Dict.empty(key_type=types.int64, value_type=types.int64)
+        self.open, self.closed, self.allowed = _containers()
         if isinstance(search, str):
             if search not in ("all", "none"):
                 raise ValueError(f"search: 'all', 'none' or a list of pairs, got {search!r}")
             self.search = 1 if search == "all" else 0
         else:
             self.search = 2
-            for a, b in search:
-                self.allowed[int(min(a, b)) * big_j + int(max(a, b))] = 1
+            pairs = np.asarray(list(search), dtype=np.int64).reshape(-1, 2)
+            _allow(self.allowed, pairs[:, 0].copy(), pairs[:, 1].copy(), big_j)
         rep = np.asarray(report, dtype=np.int64).reshape(-1, 2)
         self.rep_a, self.rep_b = rep[:, 0].copy(), rep[:, 1].copy()
         members = np.concatenate([self.rep_a, self.rep_b])
@@ -598,8 +695,6 @@ class Ledger:
         self.prev_t = np.full(runs, np.nan)
         self.prev_pos, self.prev_vel = np.zeros((big_j, 3)), np.zeros((big_j, 3))
         self.prev_phase = np.zeros(big_j, dtype=np.int64)
-        self.open = Dict.empty(key_type=types.int64, value_type=_SPAN)
-        self.closed = List.empty_list(_CLOSED)
         self.inside = np.zeros(runs, dtype=np.bool_)
         self.closest = np.full(runs, np.inf)
         self.stamp = 0.0
@@ -693,10 +788,6 @@ class Ledger:
 
     def spans(self) -> list[SpanRow]:
         """Every span closer than Eq. 6 so far (open ones end at their run's last sample), in time order."""
-        rows = [SpanRow(int(a), int(b), s, e, d, thr) for a, b, s, e, d, thr in self.closed]
-        big_j = len(self.systems)
-        for key, s in self.open.items():
-            a, b = divmod(int(key), big_j)
-            lead, fol = (a, b) if s[6] > 0.5 else (b, a)
-            rows.append(SpanRow(lead, fol, s[0], float(self.prev_t[a // self.n]), s[1], s[5]))
-        return sorted(rows, key=lambda r: (r.start, r.leader, r.follower))
+        rows = _span_rows(self.open, self.closed, len(self.systems), self.n, self.prev_t)
+        out = [SpanRow(int(a), int(b), float(s), float(e), float(d), float(thr)) for a, b, s, e, d, thr in rows]
+        return sorted(out, key=lambda r: (r.start, r.leader, r.follower))

@@ -113,14 +113,21 @@ def _quantiles(x: np.ndarray) -> dict[str, float | None]:
     return {"5": float(q[0]), "50": float(q[1]), "95": float(q[2])}
 
 
-def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float]) -> dict[str, object]:
-    """montecarlo.json (DESIGN §8 fields) of a study."""
+def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float],
+              margin: float = 1.0) -> dict[str, object]:
+    """montecarlo.json (DESIGN §8 fields) of a study.
+
+    p_breach counts the runs whose pair came closer than margin × its Eq. 6 distance (the
+    planner's check asks for its own margin; the study itself for 1).
+    """
     b = study.runs
     ok = ~b.failed
     n = int(ok.sum())
+    with np.errstate(invalid="ignore"):
+        below = b.dmin < margin * b.threshold
     pairs = []
     for c in range(len(ids) - 1):
-        k = int(b.breach[ok, c].sum())
+        k = int(below[ok, c].sum())
         kc = int((b.crit[ok, c] < safety[c]).sum())
         pairs.append({"leader": ids[c], "follower": ids[c + 1], "safety_distance": float(safety[c]),
                       "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),

@@ -59,10 +59,11 @@ class Batch:
     (never to a jumper aboard), m; crit_time (R, P), s from the run's first nominal exit; dmin
     (R, P): the adjacent pair's closest approach, m (crit included); clearance (R, P): the
     nearest distance between their parts, m; breach (R, P): dmin below the pair's Eq. 6
-    distance (leader: the one that left first); swapped (R, P): the pair left in the other
-    order (exit jitter); any_breach (R,): any pair of the run (not only adjacent) closer than
-    its Eq. 6 distance at a sample or an exit instant, or a critical distance below it; closest
-    (R,): the closest approach of any pair, m (ledger.Ledger.closest_approach); landing_x, landing_y (R, N),
+    distance (leader: the one that left first); threshold (R, P): that Eq. 6 distance, m;
+    swapped (R, P): the pair left in the other order (exit jitter); any_breach (R,): any pair
+    of the run (not only adjacent) closer than its Eq. 6 distance at a sample or an exit
+    instant, or a critical distance below it; closest (R,): the closest approach of any pair, m
+    (ledger.Ledger.closest_approach); landing_x, landing_y (R, N),
     m; landing_time (R, N), s; exit_time, mass (R, N): the draws; failed (R,): a jumper's
     state stopped being finite or plausible (the run is left out).
     """
@@ -73,6 +74,7 @@ class Batch:
     dmin: np.ndarray
     clearance: np.ndarray
     breach: np.ndarray
+    threshold: np.ndarray
     swapped: np.ndarray
     any_breach: np.ndarray
     closest: np.ndarray
@@ -121,10 +123,11 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
     s = engine.summary
     shape, per_pair = (r, n), (r, n - 1)
     dmin = pairs.minimum()[0].reshape(per_pair)
+    threshold = pairs.crit_thr.reshape(per_pair)
     with np.errstate(invalid="ignore"):
-        breach = dmin < pairs.crit_thr.reshape(per_pair)
+        breach = dmin < threshold
     return Batch(start=start, crit=pairs.crit.reshape(per_pair), crit_time=pairs.t2.reshape(per_pair) - shift[:, None],
-                 dmin=dmin, clearance=pairs.clearance().reshape(per_pair), breach=breach,
+                 dmin=dmin, clearance=pairs.clearance().reshape(per_pair), breach=breach, threshold=threshold,
                  swapped=pairs.swapped.reshape(per_pair), any_breach=pairs.any_breach(),
                  closest=pairs.closest_approach(), landing_x=s.landing_x.reshape(shape).copy(),
                  landing_y=s.landing_y.reshape(shape).copy(),

@@ -23,9 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from para_sim_ros.cluster import clearance
-from para_sim_ros.cluster.clearance import Parts
-from para_sim_ros.cluster.ledger import close_pairs, near_pairs, safety_distance
+from para_sim_ros.cluster.ledger import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text
@@ -98,7 +96,6 @@ class Monitor(Node):
         self.scenario_text: str | None = None
         self.ids: list[str] = []
         self.tracks: dict[str, Track] = {}
-        self.d0, self.l0 = np.zeros(0), np.zeros(0)  # each system's D0 and L0 (Eq. 6), by exit rank
         self.events: dict[str, list[tuple[float, str, float | None]]] = {}  # heard before the scenario, too
         self.pending: deque[Tick] = deque()
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
@@ -154,8 +151,6 @@ class Monitor(Node):
             for ev in evs:
                 if jid in self.tracks:
                     self.tracks[jid].add(*ev)
-        self.d0 = np.array([s.parachute.nominal_diameter for s in stick], dtype=float)
-        self.l0 = np.array([s.parachute.system_length for s in stick], dtype=float)
         self._seed_joined()
         self.breaching = {}
         self.get_logger().info(f"{'new scenario' if changed else 'scenario'}: monitoring {len(self.ids)} systems "
@@ -272,33 +267,29 @@ class Monitor(Node):
             for j, p in zip(ids, pos, strict=True):
                 self.last_positions[j] = p
             ph = [phases[k] for k in air]
-            ii, jj, dd = close_pairs(pos, d0=self.d0[air], l0=self.l0[air])
-            thr = safety_distance(self.d0[air][ii], self.l0[air][jj])
+            tracks = [self.tracks[j] for j in ids]
+            limit = self.values["monitor.clearance_threshold"]
+            verdict = evaluate_tick(position=pos, direction=directions, parachutes=[tr.parachute for tr in tracks],
+                                    phase=np.array([PHASE_CODES[p] for p in ph]), t=t, limit=limit,
+                                    stretch={k: tr.stretch for k, tr in enumerate(tracks) if tr.stretch is not None})
             self.stats["pairs_checked"] += air.size * (air.size - 1) // 2
-            geo = self._parts(ids, pos, directions, ph, t)
-            ci, cj, cd = self._near_parts(geo, pos)
-            clear = dict(zip(zip(ci.tolist(), cj.tolist(), strict=True), cd.tolist(), strict=True))
-            missing = [(i, j) for i, j in zip(ii.tolist(), jj.tolist(), strict=True) if (i, j) not in clear]
-            if missing:  # every Eq. 6 warning carries its clearance
-                a, b = np.array(missing).T
-                clear.update(zip(missing, clearance.clearance(geo.take(a), geo.take(b)).tolist(), strict=True))
-            for w, (i, j, d) in enumerate(zip(ii.tolist(), jj.tolist(), dd.tolist(), strict=True)):
+            for i, j, d, thr, c in zip(verdict.i.tolist(), verdict.j.tolist(), verdict.distance.tolist(),
+                                       verdict.threshold.tolist(), verdict.clearance.tolist(), strict=True):
                 key = (ids[i], ids[j])
                 now[key] = d
                 statuses.append(messages.status(
                     DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
-                    f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr[w]:.2f} m",
-                    leader=key[0], follower=key[1], separation_m=d, threshold_m=float(thr[w]),
-                    clearance_m=float(clear[(i, j)]), leader_phase=ph[i], follower_phase=ph[j], stamp=t))
-            limit = self.values["monitor.clearance_threshold"]
-            for (i, j), c in sorted(clear.items()):
-                if c <= limit:
-                    self.stats["clearance_warnings"] += 1
-                    statuses.append(messages.status(
-                        DiagnosticStatus.WARN, f"airdrop/clearance/{ids[i]}-{ids[j]}",
-                        f"{ids[i]}-{ids[j]} parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m",
-                        leader=ids[i], follower=ids[j], clearance_m=float(c), clearance_threshold_m=float(limit),
-                        leader_phase=ph[i], follower_phase=ph[j], stamp=t))
+                    f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr:.2f} m",
+                    leader=key[0], follower=key[1], separation_m=d, threshold_m=thr, clearance_m=c,
+                    leader_phase=ph[i], follower_phase=ph[j], stamp=t))
+            for i, j, c in sorted(zip(verdict.near_i.tolist(), verdict.near_j.tolist(),
+                                      verdict.near_clearance.tolist(), strict=True)):
+                self.stats["clearance_warnings"] += 1
+                statuses.append(messages.status(
+                    DiagnosticStatus.WARN, f"airdrop/clearance/{ids[i]}-{ids[j]}",
+                    f"{ids[i]}-{ids[j]} parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m",
+                    leader=ids[i], follower=ids[j], clearance_m=c, clearance_threshold_m=float(limit),
+                    leader_phase=ph[i], follower_phase=ph[j], stamp=t))
         for key in sorted(set(self.breaching) - set(now)):
             a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
             sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
@@ -318,26 +309,6 @@ class Monitor(Node):
         self.latencies.append(latency)
         if now:
             self.warn_latencies.append(latency)
-
-    def _parts(self, ids: list[str], pos: np.ndarray, directions: np.ndarray, phases: list[str], t: float) -> Parts:
-        """The airborne systems' parts at sim time t from poses and phase events (clearance.observed_parts)."""
-        tracks = [self.tracks[j] for j in ids]
-        segment, disc_at, radius = clearance.observed_parts(
-            parachutes=[tr.parachute for tr in tracks], phase=np.array([[PHASE_CODES[ph] for ph in phases]]),
-            t=np.array([t]), stretch={k: tr.stretch for k, tr in enumerate(tracks) if tr.stretch is not None})
-        return clearance.parts(position=pos, direction=directions, segment=segment[0], disc_at=disc_at[0],
-                               radius=radius[0])
-
-    def _near_parts(self, geo: Parts, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pairs (i < j) whose parts may be within the clearance threshold: (i, j, clearance m)."""
-        reach = clearance.reach(np.linalg.norm(geo.tail - geo.jumper, axis=1), geo.radius)
-        limit = self.values["monitor.clearance_threshold"]
-        i, j, d = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
-        keep = d - reach[i] - reach[j] <= limit
-        i, j = i[keep], j[keep]
-        if not i.size:
-            return i, j, np.zeros(0)
-        return i, j, clearance.clearance(geo.take(i), geo.take(j))
 
     # -- reporting ------------------------------------------------------------------------
     def latency_ms(self, which: deque[float] | None = None) -> tuple[float, float]:

@@ -129,10 +129,18 @@ class WarningPrinter(Node):
                 self._say(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m")
 
 
+def _log_lines(log: Path) -> list[str]:
+    """A node's log lines; none if it never wrote one (stopped before it started: nothing to count)."""
+    try:
+        return log.read_text(errors="replace").splitlines()
+    except FileNotFoundError:
+        return []
+
+
 def _counts(log: Path, verb: str) -> dict[str, int]:
     """The per-topic counts a node logged at exit ('published a=1 b=2' or 'recorded ...')."""
     out: dict[str, int] = {}
-    for line in log.read_text(errors="replace").splitlines():
+    for line in _log_lines(log):
         m = COUNTS.search(line)
         if m and m.group(1) == verb:
             out.update({k: int(v) for k, v in (item.rsplit("=", 1) for item in m.group(2).split())})
@@ -142,7 +150,7 @@ def _counts(log: Path, verb: str) -> dict[str, int]:
 def _coverage(log: Path) -> dict[str, object]:
     """The monitor's last coverage line: ticks evaluated, missed, evaluated late, missed spans."""
     out: dict[str, object] = {}
-    for line in log.read_text(errors="replace").splitlines():
+    for line in _log_lines(log):
         m = COVERAGE.search(line)
         if m:
             out = {"evaluated": int(m.group(1)), "missed": int(m.group(2)), "late": int(m.group(3)),

@@ -118,7 +118,10 @@ def corpus(src_file: Path, tmp: Path, *, seed: int = 20261215) -> dict[str, tupl
         b[bit // 8] ^= 1 << (bit % 8)
         p = tmp / f"flip{k:02d}.mcap"
         p.write_bytes(bytes(b))
-        inside = any(a <= bit // 8 < e for a, e in chunks)
+        # Inside a chunk's CRC-covered part (after its opcode, length and message start and end
+        # times, which no checksum covers: a flip there must leave the analysis whole, as any
+        # other flip outside the records).
+        inside = any(a + 9 + 16 <= bit // 8 < e for a, e in chunks)
         out[p.name] = (p, "flip-chunk" if inside else "flip")
 
     def drop_topic(name):  # noqa: ANN001, ANN202

@@ -159,8 +159,9 @@ def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, t
     # Truncations, bit flips, foreign types and schemas, missing fields and topics, NaN, an alias
     # bomb and a decompression bomb, all made from the real recording: each is exit 2 with one
     # line naming what is wrong, in bounded time and memory (3 GiB address space), or, for a
-    # flip outside the chunks (indexes, summary), exit 0 with every message still there; a flip
-    # inside a chunk is always caught by its CRC (exit 2).
+    # flip outside the chunks' checksummed records (indexes, summary, a chunk's start and end
+    # times), exit 0 with every message still there; a flip inside them is always caught by
+    # the chunk's CRC (exit 2).
     import hostile
 
     _, _, mcap, _ = live

@@ -49,15 +49,18 @@ def _node(proc, name: str) -> psutil.Process:
 
 
 def test_a_monitor_stalled_mid_drop_is_not_an_all_clear(tmp_path):
-    # 200 ticks a second: a 10 s stall outlasts the 1,000 samples DDS keeps per topic for the
-    # stopped monitor, so ticks are lost (a 5 s stall at 50 Hz is now buffered and survived).
+    # 200 ticks a second, 0.02 s of sim each: the drop's ~1,500 ticks. The monitor is stopped
+    # mid-breach and kept stopped until the simulator has published the last tick, so well over
+    # the 1,000 samples DDS keeps per topic for it went out meanwhile and ticks are lost, however
+    # fast or slow the machine runs the simulator (a wait on the simulator's own word, not on the clock).
     proc, out = _live(tmp_path, publish_rate_hz=200.0)
     _wait_for(lambda: _log_has(out, "simulator", "waiting for"), what="the simulator")
     monitor = _node(proc, "monitor")
     _wait_for(lambda: _log_has(out, "simulator", "drop started"), what="the drop")
     time.sleep(0.6)
     monitor.suspend()  # SIGSTOP mid-breach
-    time.sleep(10.0)
+    _wait_for(lambda: _log_has(out, "simulator", "systems landed at t"), timeout=240.0,
+              what="the simulator's last tick")
     monitor.resume()
     stdout, stderr = proc.communicate(timeout=300)
     summary = (out / "summary.md").read_text()

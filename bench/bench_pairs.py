@@ -4,7 +4,8 @@
   time as a user runs it (a fresh process: imports and cached kernels included), beside the
   engine alone flying the same stick (Engine.run, no sampling) in the same run;
 - the monitor's per-tick evaluation at 1,000 jumpers in the air (its calls, without DDS):
-  Eq. 6 pairs by the compiled sweep, the parts from poses and phases, the clearances.
+  neighbours.evaluate_tick (Eq. 6 pairs by the compiled sweep, the parts from poses and phases,
+  every warning's clearance).
 
 Timings are never tests: `make bench` runs this, the suite does not.
 """
@@ -23,8 +24,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from para_sim_ros.cluster import clearance
-from para_sim_ros.cluster.ledger import close_pairs, near_pairs
+from para_sim_ros.cluster.neighbours import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Engine
@@ -70,8 +70,8 @@ def monitor_evaluation(n: int = 1000, ticks: int = 200) -> dict[str, float]:
     """p50/p95 (ms) of the monitor's evaluation of one tick with ~n jumpers in the air.
 
     1,000 jumpers at 0.1 s from 300 m (the issue's live case), taken at 50 Hz ticks once the
-    last has left: the calls Monitor._evaluate makes (close_pairs, observed_parts, near_pairs,
-    clearance), on the engine's positions and paths.
+    last has left: neighbours.evaluate_tick, the monitor's own call (Monitor._evaluate), on the
+    engine's positions and paths.
     """
     sc = Scenario.load(str(ROOT / "config" / "two_queue_stick.yaml"),
                        {"stick.masses": [95.0] * n, "stick.interval": 0.1, "aircraft.altitude": 300.0})
@@ -79,28 +79,16 @@ def monitor_evaluation(n: int = 1000, ticks: int = 200) -> dict[str, float]:
     engine = Engine(stick, dt=sc.dt, dt_descent=sc.dt_descent)
     engine.advance_to(stick[-1].exit_time + 1.0)
     chutes = [s.parachute for s in stick]
-    d0 = np.array([c.nominal_diameter for c in chutes])
-    l0 = np.array([c.system_length for c in chutes])
     stretch = {ev.jumper: (ev.time, ev.speed) for ev in engine.events if ev.phase == Phase.INFLATING}
     times, airborne = [], []
     for _ in range(ticks):
         engine.advance_to(engine.t + 0.02)
-        pos, direction = engine.position().T, engine.path_direction().T
-        ph = engine.phase
+        pos, direction, ph = engine.position().T, engine.path_direction().T, engine.phase
         t0 = time.perf_counter()
         air = np.flatnonzero((ph > Phase.ABOARD) & (ph < Phase.LANDED))
-        p = pos[air]
-        close_pairs(p, d0=d0[air], l0=l0[air])
-        segment, disc_at, radius = clearance.observed_parts(
-            parachutes=[chutes[k] for k in air], phase=ph[air][None], t=np.array([engine.t]),
-            stretch={q: stretch[k] for q, k in enumerate(air) if k in stretch})
-        geo = clearance.parts(position=p, direction=direction[air], segment=segment[0], disc_at=disc_at[0],
-                              radius=radius[0])
-        reach = clearance.reach(segment[0], radius[0])
-        i, j, d = near_pairs(p, within=2.0 * float(reach.max(initial=0.0)))
-        keep = d - reach[i] - reach[j] <= 0.0
-        if keep.any():
-            clearance.clearance(geo.take(i[keep]), geo.take(j[keep]))
+        evaluate_tick(position=pos[air], direction=direction[air], parachutes=[chutes[k] for k in air],
+                      phase=ph[air], t=engine.t, stretch={q: stretch[k] for q, k in enumerate(air) if k in stretch},
+                      limit=0.0)
         times.append(time.perf_counter() - t0)
         airborne.append(air.size)
     ms = 1e3 * np.array(times[5:])

@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from para_sim_ros.cluster.dispersion import Dispersion, Spread, draw
-from para_sim_ros.cluster.ledger import Ledger, close_pairs, near_pairs, safety_distance
+from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.montecarlo import fly_batch
+from para_sim_ros.cluster.neighbours import close_pairs, near_pairs, safety_distance
 from para_sim_ros.cluster.pairs import PairTracker, critical_distance, fly_stick, track
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import ABOARD, LANDED
@@ -205,6 +206,7 @@ def test_a_swapped_exit_order_is_measured_in_the_order_they_left():
     disp = Dispersion(spreads={"exit_time": Spread("uniform", 0.6)})
     b = fly_batch(sc, disp, seed=4, start=0, stop=24)
     assert b.swapped.any() and not b.swapped.all()
+    compared = 0
     for r, c in zip(*np.nonzero(b.swapped), strict=True):
         d = draw(sc, disp, seed=4, index=int(r))
         ordered = sorted(d.systems, key=lambda s: s.exit_time)
@@ -215,6 +217,9 @@ def test_a_swapped_exit_order_is_measured_in_the_order_they_left():
             continue  # a third jumper came between them: not an adjacent pair of the flown order
         rep = tr.reports()[k]
         assert b.crit[r, c] == pytest.approx(rep.critical_distance, abs=1e-9)
+        assert b.crit_time[r, c] > b.exit_time[r, c]  # the line stretch of slot c, which left second
+        compared += 1
+    assert compared > 0
     assert PairTracker(build_stick(sc)).ledger.search == 1
 
 
@@ -224,13 +229,15 @@ def test_a_later_exit_does_not_count_the_leader_aboard():
     b = fly_batch(sc, Dispersion(), seed=1, start=0, stop=2)
     assert not b.swapped.any()
     assert np.all(b.crit_time > 0.0)
+    # each critical instant is the follower's line stretch, after the follower's own exit
+    assert np.all(b.crit_time > b.exit_time[:, 1:]) and np.all(b.crit_time < b.exit_time[:, 1:] + 1.0)
 
 
 def test_a_tick_is_evaluated_as_every_pair_would_be():
     # The monitor's evaluation (no DDS): Eq. 6 breaches and touching parts of a real drop's tick
     # against every pair by numpy and every pair's clearance.
     from para_sim_ros.cluster import clearance
-    from para_sim_ros.cluster.ledger import evaluate_tick
+    from para_sim_ros.cluster.neighbours import evaluate_tick
     from para_sim_ros.physics.engine import Engine
 
     sc = Scenario.from_values({"stick.masses": [90.0, 120.0, 70.0, 145.0] * 10, "stick.interval": 0.15,

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from para_sim_ros.cluster.clearance import observed_parts
-from para_sim_ros.cluster.ledger import close_pairs
+from para_sim_ros.cluster.neighbours import close_pairs
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary, SystemParts

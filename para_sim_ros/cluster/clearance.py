@@ -54,11 +54,41 @@ def parts(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, d
     """Parts of systems at position (n, 3) m flying along direction (n, 3).
 
     segment: the line/bag segment's length behind the jumper, m; disc_at: the canopy disc's
-    distance behind the jumper, m; radius: its projected radius, m.
+    distance behind the jumper, m; radius: its projected radius, m. Each system as
+    ``system_parts`` draws it.
     """
-    e = direction / np.maximum(np.linalg.norm(direction, axis=-1, keepdims=True), _EPS)
-    return Parts(np.asarray(position, dtype=float), position - segment[..., None] * e,
-                 position - disc_at[..., None] * e, e, np.asarray(radius, dtype=float))
+    pos = np.ascontiguousarray(position, dtype=float)
+    rows = _parts_rows(pos.reshape(-1, 3), np.ascontiguousarray(direction, dtype=float).reshape(-1, 3),
+                       np.ascontiguousarray(segment, dtype=float).reshape(-1),
+                       np.ascontiguousarray(disc_at, dtype=float).reshape(-1))
+    shape = pos.shape
+    return Parts(pos, rows[:, 1].reshape(shape), rows[:, 2].reshape(shape), rows[:, 3].reshape(shape),
+                 np.asarray(radius, dtype=float))
+
+
+@_jit
+def system_parts(at: np.ndarray, direction: np.ndarray, segment: float, disc_at: float, out: np.ndarray) -> None:
+    """One system's parts as rows of out (4, 3): jumper, segment's tail, disc centre, unit path (the disc normal).
+
+    The system at `at` flying along `direction` (any length): the segment trails `segment` m
+    behind the jumper along the path, the disc `disc_at` m behind it.
+    """
+    ex, ey, ez = direction[0], direction[1], direction[2]
+    norm = max(math.sqrt(ex * ex + ey * ey + ez * ez), _EPS)
+    out[3, 0], out[3, 1], out[3, 2] = ex / norm, ey / norm, ez / norm
+    for c in range(3):
+        out[0, c] = at[c]
+        out[1, c] = at[c] - segment * out[3, c]
+        out[2, c] = at[c] - disc_at * out[3, c]
+
+
+@_jit
+def _parts_rows(position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray) -> np.ndarray:
+    """system_parts of every row: (n, 4, 3)."""
+    out = np.empty((position.shape[0], 4, 3))
+    for i in range(position.shape[0]):
+        system_parts(position[i], direction[i], segment[i], disc_at[i], out[i])
+    return out
 
 
 @_jit

@@ -20,6 +20,7 @@ from itertools import islice
 import numpy as np
 
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
+from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.engine import Engine
@@ -118,7 +119,7 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
                     strict=False)
     adjacent = np.array([(q * n + k, q * n + k + 1) for q in range(r) for k in range(n - 1)], dtype=np.int64)
     pairs = Ledger(systems, runs=r, report=adjacent)
-    failed = pairs.fly(engine, t_max=T_MAX, strict=False)
+    failed = fly(pairs, engine, t_max=T_MAX, strict=False)
     shift = np.array([d.time_shift for d in draws])
     s = engine.summary
     shape, per_pair = (r, n), (r, n - 1)

@@ -7,7 +7,9 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from para_sim_ros.cluster.ledger import Ledger, safety_distance
+from para_sim_ros.cluster.flight import fly
+from para_sim_ros.cluster.ledger import Ledger
+from para_sim_ros.cluster.neighbours import safety_distance
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Engine, finite_or_none
 from para_sim_ros.physics.parameters import Parachute
@@ -161,7 +163,7 @@ def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float, trajec
               wind: WindTable | None = None, t_max: float = 36_000.0) -> tuple[Run, PairTracker]:
     """Fly a stick with the pair analysis alongside (memory O(N) unless trajectory).
 
-    Without a trajectory the flight and the ledger run in one compiled loop (``Ledger.fly``);
+    Without a trajectory the flight and the ledger run in one compiled loop (``flight.fly``);
     with one, ``run.simulate`` samples it in Python and feeds the same ledger.
     """
     tracker = PairTracker(systems)
@@ -169,7 +171,7 @@ def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float, trajec
         return simulate(systems, dt=dt, dt_descent=dt_descent, trajectory=True, observers=[tracker], wind=wind,
                         t_max=t_max), tracker
     engine = Engine(systems, dt=dt, dt_descent=dt_descent, wind=wind)
-    tracker.ledger.fly(engine, t_max=t_max)
+    fly(tracker.ledger, engine, t_max=t_max)
     return Run(tuple(systems), engine.summary, None, tuple(engine.events)), tracker
 
 

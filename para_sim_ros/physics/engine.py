@@ -165,6 +165,7 @@ class Engine:
             self.params[:, k.P_GY] += w[1]
         self.events: list[Event] = []
         self._new = np.zeros((0, 2), dtype=np.int64)
+        self._rows = np.arange(n, dtype=np.int64)  # every jumper, for the view
         self._view()
 
     # -- time ----------------------------------------------------------------------------
@@ -198,6 +199,28 @@ class Engine:
         self._view()
         return self._collect()
 
+    def kernel_arrays(self) -> tuple:
+        """The engine's state for a compiled loop that steps and views it (cluster.flight), in its order.
+
+        State, kernel phases, own ticks, parameters, line lengths, the wind tables, dt, the medium
+        and coarse steps (ticks), the settling time, summary, event slots, current forces,
+        status, each step's start; then the view's outputs (phase, position, velocity, deployed
+        length, path, segment, disc distance, disc radius, busy), written in place.
+        """
+        return (self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind, self.dt,
+                self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events, self.current,
+                self.status, self.prev, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
+                self._disc_at, self._radius, self._busy)
+
+    def adopt(self, tick: int) -> list[Event]:
+        """Take fine tick `tick` as the engine's time after a compiled loop stepped its arrays there.
+
+        The view is taken anew and the events up to it are handed out, as ``advance_to`` does.
+        """
+        self.tick = int(tick)
+        self._view()
+        return self._collect()
+
     def numerical_error(self, j: int) -> NumericalError:
         """The error of jumper j whose state went bad (strict engines raise it)."""
         what = ("the state stopped being finite" if self.status[j] == stepping.NON_FINITE
@@ -217,9 +240,9 @@ class Engine:
         """Events up to the engine's time not yet handed out (found by the view), in time order."""
         if not self._new.shape[0]:
             return []
-        out = [self._event(int(j), int(slot)) for j, slot in self._new]
+        new = self._new[viewing.event_order(self._new[:, 0].copy(), self._new[:, 1].copy(), self._events)]
+        out = [self._event(int(j), int(slot)) for j, slot in new]
         self._new = self._new[:0]
-        out.sort(key=lambda ev: (ev.time, ev.jumper, ev.phase))
         self.events.extend(out)
         return out
 
@@ -230,15 +253,9 @@ class Engine:
                      float(e[k.E_SPEED]), float(e[k.E_PATH]))
 
     # -- the state at t, as the nodes and samplers read it ---------------------------------
-    def _wind(self, z: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """(2, n) wind (east, north), m/s, at heights z (m) of jumpers `rows` (default: all)."""
-        return air.at_rows(self.wind, self.wind_index if rows is None else self.wind_index[rows], z)
-
-    def _ground(self, x: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
-        """(n, 3) ground velocity of (n, N_STATE) states of jumpers `rows`: air-relative plus the wind."""
-        v = x[:, k.UX:k.UZ + 1].copy()
-        v[:, :2] += self._wind(x[:, k.Z], rows).T
-        return v
+    def _wind(self, z: np.ndarray) -> np.ndarray:
+        """(2, N) wind (east, north), m/s, of every jumper's table at heights z (m)."""
+        return air.at_rows(self.wind, self.wind_index, z)
 
     def _view(self) -> None:
         """Phases, positions, velocities, paths, parts and busy flags of every jumper at the engine's time.
@@ -248,7 +265,6 @@ class Engine:
         handed out are kept for ``_collect``.
         """
         n = self.state.shape[0]
-        self._rows = np.arange(n, dtype=np.int64)
         self.phase = np.empty(n, dtype=np.int64)
         self._pos, self._vel, self._dir = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         self._ell, self._segment, self._disc_at, self._radius = (np.empty(n) for _ in range(4))
@@ -256,7 +272,7 @@ class Engine:
         new = np.empty((4 * n, 2), dtype=np.int64)
         count = viewing.view_rows(self._rows, self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME,
                                   self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind,
-                                  self._summary, self._events, self.prev, self.current[:, k.C_CA].copy(), self._seen,
+                                  self._summary, self._events, self.prev, self.current[:, k.C_CA], self._seen,
                                   self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
                                   self._disc_at, self._radius, self._busy, new)
         self._new = np.concatenate([self._new, new[:count]]) if self._new.shape[0] else new[:count]
@@ -327,7 +343,7 @@ class Engine:
         return np.where(flying, self.p.dp_ratio * self.p.d0 * np.sqrt(ratio), 0.0)
 
     def parts(self) -> SystemParts:
-        """(position (N, 3), path direction (N, 3), segment m, disc distance m, disc radius m) at t.
+        """The systems' parts at t: positions, unit paths (N, 3), segment, disc distance and radius (N,), m.
 
         The system as cluster.clearance sees it: deploying, the line/bag segment is what has paid
         out; once stretched, the lines L0 end in the canopy disc of projected radius
@@ -336,16 +352,13 @@ class Engine:
         return SystemParts(self._pos.copy(), self._dir.copy(), self._segment.copy(), self._disc_at.copy(),
                            self._radius.copy())
 
-    def busy(self, horizon: float) -> bool:
-        """Whether any jumper deploys, inflates, settles or exits within `horizon` s from now."""
-        return bool(np.any(self.busy_each(horizon)))
+    def busy(self) -> bool:
+        """Whether any jumper deploys, inflates, settles or exits within one coarse step from now."""
+        return bool(np.any(self._busy))
 
-    def busy_each(self, horizon: float) -> np.ndarray:
-        """(N,) whether each jumper deploys, inflates, settles or exits within `horizon` s from now."""
-        if horizon == self.coarse_ticks * self.dt:
-            return self._busy.copy()  # the view's, for the samplers' horizon
-        ph, t = self.phase, self.t
-        with np.errstate(invalid="ignore"):
-            settling = (ph == DESCENDING) & (t < self.summary.full_inflation_time + SETTLE_TIME)
-        exiting = (ph == ABOARD) & (self.p.exit_time <= t + horizon)
-        return (ph == DEPLOYING) | (ph == INFLATING) | settling | exiting
+    def busy_each(self) -> np.ndarray:
+        """(N,) whether each jumper deploys, inflates, settles or exits within one coarse step from now.
+
+        The view's flags (viewing.view_rows): the horizon of the sampling rule.
+        """
+        return self._busy.copy()

@@ -1,16 +1,39 @@
-"""Cubic Hermite interpolation of positions from states at two times: the one interpolant of the package."""
+"""Cubic Hermite interpolation of positions from states at two times: the one interpolant of the package.
+
+``cubic`` is the one statement of the cubic, plain arithmetic: numpy runs it on arrays
+(``hermite``), numba compiles it for one jumper (``hermite3``, ``hermite_between``: the
+engine's view, the pair ledger, a trajectory's positions between samples).
+"""
 
 from __future__ import annotations
 
+import numba
 import numpy as np
+
+_jit = numba.njit(cache=True, error_model="numpy")
+
+
+def cubic(s: np.ndarray | float, hh: np.ndarray | float, pa: np.ndarray | float, va: np.ndarray | float,
+          pb: np.ndarray | float, vb: np.ndarray | float) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """Position (m) and velocity (m/s) of the cubic at s = (t − ta)/hh in [0, 1] of a span of hh > 0 s.
+
+    The cubic matches both ends' positions pa, pb and velocities va, vb, so its error is O(h⁴)
+    in position; the velocity is its time derivative (ds/dt = 1/hh).
+    """
+    s2, s3 = s * s, s * s * s
+    pos = (2 * s3 - 3 * s2 + 1) * pa + (s3 - 2 * s2 + s) * hh * va + (-2 * s3 + 3 * s2) * pb + (s3 - s2) * hh * vb
+    vel = ((6 * s - 6 * s2) * (pb - pa)) / hh + (3 * s2 - 4 * s + 1) * va + (3 * s2 - 2 * s) * vb
+    return pos, vel
+
+
+_cubic = _jit(cubic)
 
 
 def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb: np.ndarray | float,
             pb: np.ndarray, vb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Position (m) and velocity (m/s) at time t between (ta, pa, va) and (tb, pb, vb).
 
-    Times in s; positions and velocities (..., 3) with one row per time pair. The cubic matches
-    both ends' positions and velocities, so its error is O(h⁴) in position; where tb <= ta it
+    Times in s; positions and velocities (..., 3) with one row per time pair; where tb <= ta it
     returns the start.
     """
     ta, tb = np.asarray(ta, dtype=float), np.asarray(tb, dtype=float)
@@ -18,10 +41,37 @@ def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb
     safe = np.where(h > 0.0, h, 1.0)
     s = np.where(h > 0.0, (t - ta) / safe, 0.0)[..., None]
     hh = np.where(h > 0.0, h, 0.0)[..., None]
-    s2, s3 = s * s, s * s * s
-    pos = (2 * s3 - 3 * s2 + 1) * pa + (s3 - 2 * s2 + s) * hh * va + (-2 * s3 + 3 * s2) * pb + (s3 - s2) * hh * vb
-    # d/dt of the same cubic (ds/dt = 1/h)
-    vel = np.where(hh > 0.0, ((6 * s - 6 * s2) * (pb - pa)) / np.where(hh > 0.0, hh, 1.0), 0.0) \
-        + (3 * s2 - 4 * s + 1) * va + (3 * s2 - 2 * s) * vb
-    vel = np.where(hh > 0.0, vel, va)
-    return pos, vel
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pos, vel = cubic(s, hh, pa, va, pb, vb)
+    return pos, np.where(hh > 0.0, vel, va)
+
+
+@_jit
+def hermite3(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray, vb: np.ndarray,
+             pos: np.ndarray, vel: np.ndarray) -> None:
+    """``hermite`` for one jumper, written into pos and vel (3,) (which may be pb and vb)."""
+    h = tb - ta
+    s = (t - ta) / h if h > 0.0 else 0.0
+    hh = h if h > 0.0 else 0.0
+    for c in range(3):  # both read before either is written
+        pc, vc = _cubic(s, hh, pa[c], va[c], pb[c], vb[c])
+        pos[c], vel[c] = pc, (vc if hh > 0.0 else va[c])
+
+
+@_jit
+def hermite_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray,
+                    vb: np.ndarray, ev_j: np.ndarray, ev_t: np.ndarray, ev_pos: np.ndarray, ev_vel: np.ndarray,
+                    out: np.ndarray) -> None:
+    """Jumper j's position at t from the samples (ta, pa, va), (tb, pb, vb) bracketing it, into out (3,).
+
+    Its events (ev_*: jumper, time, position, velocity rows) strictly inside the interval are
+    exact samples: the cubic runs between the two knots around t.
+    """
+    pa_, va_, pb_, vb_ = pa, va, pb, vb
+    for e in range(ev_j.size):
+        if ev_j[e] == j and ta < ev_t[e] < tb:
+            if t <= ev_t[e]:
+                tb, pb_, vb_ = ev_t[e], ev_pos[e], ev_vel[e]
+            else:
+                ta, pa_, va_ = ev_t[e], ev_pos[e], ev_vel[e]
+    hermite3(t, ta, pa_, va_, tb, pb_, vb_, out, np.empty(3))

@@ -17,20 +17,26 @@ import numpy as np
 
 from para_sim_ros.physics.dynamics import LANDED
 from para_sim_ros.physics.engine import Engine, Event, Summary, SystemParts
-from para_sim_ros.physics.interpolation import hermite
+from para_sim_ros.physics.interpolation import hermite_between
 from para_sim_ros.physics.systems import System
+from para_sim_ros.physics.viewing import next_sample
 
 
 def position_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float,
                      pb: np.ndarray, vb: np.ndarray, events: Sequence[Event]) -> np.ndarray:
-    """Jumper j's position at t from the samples bracketing it; its events inside are exact samples."""
-    for ev in events:
-        if ev.jumper == j and ta < ev.time < tb:
-            if t <= ev.time:
-                tb, pb, vb = ev.time, np.array(ev.position), np.array(ev.velocity)
-            else:
-                ta, pa, va = ev.time, np.array(ev.position), np.array(ev.velocity)
-    return hermite(t, ta, pa, va, tb, pb, vb)[0]
+    """Jumper j's position at t from the samples bracketing it; its events inside are exact samples.
+
+    interpolation.hermite_between, with j's events between the samples as its knots.
+    """
+    mine = [e for e in events if e.jumper == j and ta < e.time < tb]
+    k = len(mine)
+    out = np.empty(3)
+    hermite_between(j, float(t), float(ta), np.asarray(pa, dtype=float), np.asarray(va, dtype=float), float(tb),
+                    np.asarray(pb, dtype=float), np.asarray(vb, dtype=float), np.full(k, j, dtype=np.int64),
+                    np.array([e.time for e in mine], dtype=float), np.array([e.position for e in mine],
+                                                                            dtype=float).reshape(k, 3),
+                    np.array([e.velocity for e in mine], dtype=float).reshape(k, 3), out)
+    return out
 
 
 @dataclass(frozen=True)
@@ -156,11 +162,10 @@ def simulate(systems: Sequence[System], *, dt: float = 0.001, dt_descent: float 
             keep.add(s, engine)
         if engine.done or engine.tick >= limit:
             break
-        step = fine if engine.busy(coarse * dt) else coarse
         count += 1
         if progress is not None and count % 1000 == 0:
             progress(engine.t, float(np.mean(engine.phase == LANDED)))
-        new = engine.advance_to(min((engine.tick // step + 1) * step, limit) * dt)
+        new = engine.advance_to(next_sample(engine.tick, engine.busy(), fine, coarse, limit) * dt)
     if progress is not None:
         progress(engine.t, float(np.mean(engine.phase == LANDED)))
     events = tuple(engine.events)

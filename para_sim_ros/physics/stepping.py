@@ -297,7 +297,7 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
 
 
 @_jit
-def _largest_wind_squared(we: np.ndarray, wn: np.ndarray) -> float:
+def largest_wind_squared(we: np.ndarray, wn: np.ndarray) -> float:
     """The largest wind speed squared of (T, M) tables, m²/s² (crossing a shear adds up to that much air speed)."""
     w2 = 0.0
     for r in range(we.shape[0]):
@@ -312,7 +312,7 @@ def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.
                    settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                    status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, one after another (few to step: no thread start-up)."""
-    w2 = _largest_wind_squared(we, wn)
+    w2 = largest_wind_squared(we, wn)
     for n in range(idx.size):
         j = idx[n]
         advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
@@ -325,7 +325,7 @@ def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: n
                      settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                      status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent)."""
-    w2 = _largest_wind_squared(we, wn)
+    w2 = largest_wind_squared(we, wn)
     for n in numba.prange(idx.size):
         j = idx[n]
         advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,

@@ -54,28 +54,11 @@ from para_sim_ros.physics.dynamics import (
     X,
     wind_at,
 )
+from para_sim_ros.physics.interpolation import hermite3
 from para_sim_ros.physics.stepping import EXIT_TOL
 
 _jit = numba.njit(cache=True, error_model="numpy")
 _parts_behind = _jit(canopy.parts_behind)
-
-
-@_jit
-def hermite3(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray, vb: np.ndarray,
-             pos: np.ndarray, vel: np.ndarray) -> None:
-    """interpolation.hermite for one jumper, written into pos and vel (3,): the same cubic, term by term."""
-    h = tb - ta
-    s = (t - ta) / h if h > 0.0 else 0.0
-    hh = h if h > 0.0 else 0.0
-    s2, s3 = s * s, s * s * s
-    for c in range(3):  # both read before either is written: pos, vel may be pb, vb
-        pc = ((2 * s3 - 3 * s2 + 1) * pa[c] + (s3 - 2 * s2 + s) * hh * va[c] + (-2 * s3 + 3 * s2) * pb[c]
-              + (s3 - s2) * hh * vb[c])
-        if hh > 0.0:
-            vc = ((6 * s - 6 * s2) * (pb[c] - pa[c])) / hh + (3 * s2 - 4 * s + 1) * va[c] + (3 * s2 - 2 * s) * vb[c]
-        else:
-            vc = va[c]
-        pos[c], vel[c] = pc, vc
 
 
 @_jit
@@ -196,24 +179,52 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
 
 
 @_jit
+def needs_step(j: int, target: int, dt: float, ticks: np.ndarray, kphase: np.ndarray, exit_time: np.ndarray) -> bool:
+    """Whether jumper j has steps to take to reach fine tick `target`.
+
+    In the air: behind it. Aboard: once its exit tick (stepping.advance_jumper's rule) is
+    reached; before, the view places it with the aircraft, so a long stick's waiting jumpers
+    cost nothing per sample. Landed: never.
+    """
+    if kphase[j] == ABOARD:
+        return int(math.floor((exit_time[j] + EXIT_TOL) / dt)) <= target
+    return ticks[j] < target and kphase[j] != LANDED
+
+
+@_jit
 def due(target: int, t: float, dt: float, ticks: np.ndarray, kphase: np.ndarray,
         exit_time: np.ndarray) -> tuple[np.ndarray, int]:
-    """Jumpers to step to fine tick `target`, and how many of them fly by t.
-
-    Those behind it in the air, and those aboard whose exit tick (stepping.advance_jumper's rule)
-    is reached: a jumper still aboard afterwards has nothing to step (the view places it with
-    the aircraft), so a long stick's waiting jumpers cost nothing per sample.
-    """
+    """Jumpers to step to fine tick `target` (``needs_step``), and how many of them fly by t."""
     idx = np.empty(ticks.size, dtype=np.int64)
     m, flying = 0, 0
     for j in range(ticks.size):
-        if kphase[j] == ABOARD:
-            take = int(math.floor((exit_time[j] + EXIT_TOL) / dt)) <= target
-        else:
-            take = ticks[j] < target and kphase[j] != LANDED
-        if take:
+        if needs_step(j, target, dt, ticks, kphase, exit_time):
             idx[m] = j
             m += 1
             if kphase[j] != ABOARD or exit_time[j] <= t:
                 flying += 1
     return idx[:m], flying
+
+
+def next_sample(tick: int, busy: bool, medium: int, coarse: int, limit: int) -> int:
+    """The fine tick of a run's next sample (at most `limit`): the sampling rule.
+
+    The next multiple of the medium step while the run is busy (one of its jumpers exits,
+    deploys, inflates or settles), of the coarse step otherwise. Every such tick is a multiple
+    of every jumper's own step, so sampling never changes a result. Plain integer arithmetic:
+    Python (``run.simulate``) and the compiled flight alike.
+    """
+    step = medium if busy else coarse
+    return min((tick // step + 1) * step, limit)
+
+
+@_jit
+def event_order(js: np.ndarray, slots: np.ndarray, events: np.ndarray) -> np.ndarray:
+    """The order in which (jumper, slot) events are handed out: by time, then jumper, then phase."""
+    m = js.size
+    t, ph = np.empty(m), np.empty(m)
+    for q in range(m):
+        t[q], ph[q] = events[js[q], slots[q], E_TIME], events[js[q], slots[q], E_PHASE]
+    o = np.argsort(ph, kind="mergesort")
+    o = o[np.argsort(js[o], kind="mergesort")]
+    return o[np.argsort(t[o], kind="mergesort")]

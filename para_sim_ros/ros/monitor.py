@@ -23,7 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from para_sim_ros.cluster.ledger import evaluate_tick
+from para_sim_ros.cluster.neighbours import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text

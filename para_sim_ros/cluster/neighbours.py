@@ -1,0 +1,157 @@
+"""Who is near whom at one instant: Eq. 6, the compiled neighbour search and the monitor's tick.
+
+``safety_distance`` is the one statement of Eq. 6. ``sweep`` finds every pair of a set of
+jumpers within a reach (a sort-and-sweep along their widest axis: each is compared only with
+those after it in that order whose coordinate is within reach), compiled; the pair ledger calls
+it at every sample, ``close_pairs`` and ``near_pairs`` at one tick (the monitor, `analyze`).
+``evaluate_tick`` is the monitor's evaluation of a tick, testable without DDS.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from para_sim_ros.cluster import clearance
+from para_sim_ros.physics.parameters import Parachute
+
+_jit = numba.njit(cache=True)
+
+
+def safety_distance(leader_d0: float | np.ndarray, follower_l0: float | np.ndarray) -> float | np.ndarray:
+    """S = D0/2 + L0, m (Eq. 6): the inflated leader's radius plus the deployed follower's length.
+
+    The one statement of Eq. 6 (plain arithmetic: numpy columns and the compiled ledger alike).
+    """
+    return leader_d0 / 2.0 + follower_l0
+
+
+#: Eq. 6 compiled (the pair ledger's kernels call it).
+eq6 = _jit(safety_distance)
+
+
+@_jit
+def sweep(pos: np.ndarray, idx: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs of the jumpers idx within `reach` m of each other: (i, j, distance), i < j as indices.
+
+    Sort-and-sweep along the axis of widest spread: each jumper is compared only with those
+    after it in that order whose coordinate is within reach.
+    """
+    m = idx.size
+    axis, widest = 0, -1.0
+    for c in range(3):
+        lo, hi = np.inf, -np.inf
+        for q in range(m):
+            v = pos[idx[q], c]
+            lo, hi = min(lo, v), max(hi, v)
+        if m and hi - lo > widest:
+            axis, widest = c, hi - lo
+    key = np.empty(m)
+    for q in range(m):
+        key[q] = pos[idx[q], axis]
+    order = np.argsort(key, kind="mergesort")
+    cap = 4 * m + 16
+    out_i, out_j, out_d = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
+    n = 0
+    r2 = reach * reach
+    for u in range(m):
+        a = idx[order[u]]
+        ka = key[order[u]]
+        for w in range(u + 1, m):
+            if key[order[w]] - ka > reach:
+                break
+            b = idx[order[w]]
+            dx, dy, dz = pos[a, 0] - pos[b, 0], pos[a, 1] - pos[b, 1], pos[a, 2] - pos[b, 2]
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 <= r2:
+                if n == cap:
+                    cap *= 2
+                    out_i, out_j, out_d = _grow(out_i, cap), _grow(out_j, cap), _grow(out_d, cap)
+                out_i[n], out_j[n], out_d[n] = min(a, b), max(a, b), math.sqrt(d2)
+                n += 1
+    return out_i[:n], out_j[:n], out_d[:n]
+
+
+@_jit
+def _grow(a: np.ndarray, cap: int) -> np.ndarray:
+    out = np.empty(cap, a.dtype)
+    out[:a.size] = a
+    return out
+
+
+def close_pairs(positions: np.ndarray, *, d0: np.ndarray, l0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i < j, i the leader: exit order) of the (n, 3) positions closer than Eq. 6: (i, j, distance m).
+
+    d0, l0: each system's nominal diameter and line length, m. One tick of the monitor or of
+    `analyze`: the compiled sweep over the pairs within the largest Eq. 6 distance, then each
+    against its own.
+    """
+    pos = np.ascontiguousarray(positions, dtype=float)
+    n = pos.shape[0]
+    if n < 2:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    reach = float(safety_distance(np.max(d0), np.max(l0)))
+    i, j, d = sweep(pos, np.arange(n, dtype=np.int64), reach)
+    hit = d < safety_distance(np.asarray(d0)[i], np.asarray(l0)[j])
+    return i[hit], j[hit], d[hit]
+
+
+def near_pairs(positions: np.ndarray, *, within: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i < j) of the (n, 3) positions within `within` m: (i, j, distance m), by the same sweep."""
+    pos = np.ascontiguousarray(positions, dtype=float)
+    if pos.shape[0] < 2 or not within >= 0.0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0)
+    return sweep(pos, np.arange(pos.shape[0], dtype=np.int64), float(within))
+
+
+@dataclass(frozen=True)
+class TickPairs:
+    """One tick's verdict on the systems in the air (indices into the arrays given, exit order: i leads).
+
+    breaches: (i, j) closer than Eq. 6, their distance m, threshold m and parts' clearance m;
+    touching: (i, j) whose parts come within the clearance limit, and that clearance m.
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    distance: np.ndarray
+    threshold: np.ndarray
+    clearance: np.ndarray
+    near_i: np.ndarray
+    near_j: np.ndarray
+    near_clearance: np.ndarray
+
+
+def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Sequence[Parachute],
+                  phase: np.ndarray, t: float, stretch: Mapping[int, tuple[float, float]],
+                  limit: float) -> TickPairs:
+    """The monitor's evaluation of one tick of n airborne systems, seen through poses and phase events.
+
+    position, direction (n, 3) m and unit path; phase (n,) codes at t (s); stretch: system ->
+    (line-stretch time s, speed m/s) from its event. Eq. 6 pairs by the compiled sweep; the parts
+    drawn as ``clearance.observed_parts`` draws them (never nearer than they are); every breach
+    carries its clearance, and every pair whose parts come within `limit` m is listed.
+    """
+    pos = np.ascontiguousarray(position, dtype=float)
+    d0 = np.array([c.nominal_diameter for c in parachutes], dtype=float)
+    l0 = np.array([c.system_length for c in parachutes], dtype=float)
+    ii, jj, dd = close_pairs(pos, d0=d0, l0=l0)
+    segment, disc_at, radius = clearance.observed_parts(parachutes=parachutes, phase=np.asarray(phase)[None],
+                                                        t=np.array([t]), stretch=stretch)
+    geo = clearance.parts(position=pos, direction=direction, segment=segment[0], disc_at=disc_at[0],
+                          radius=radius[0])
+    reach = clearance.reach(segment[0], radius[0])
+    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+    keep = nd - reach[ni] - reach[nj] <= limit
+    ni, nj = ni[keep], nj[keep]
+    near = clearance.clearance(geo.take(ni), geo.take(nj)) if ni.size else np.zeros(0)
+    within = near <= limit
+    return TickPairs(ii, jj, dd, np.asarray(safety_distance(d0[ii], l0[jj]), dtype=float),
+                     clearance.clearance(geo.take(ii), geo.take(jj)) if ii.size else np.zeros(0),
+                     ni[within], nj[within], near[within])

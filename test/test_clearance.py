@@ -7,6 +7,7 @@ from para_sim_ros.cluster.clearance import (
     RIM_EDGES,
     clearance,
     disc_disc,
+    pair_clearances,
     parts,
     point_disc,
     point_segment,
@@ -87,3 +88,60 @@ def test_jump_reports_clearance_below_the_critical_distance(config_dir):
         assert 0.0 <= p["clearance"] <= p["min_distance"] + 1e-9
         assert 0.0 <= p["critical_clearance"] < p["critical_distance"]
         assert p["clearance"] <= p["critical_clearance"] + 1e-9
+
+
+def _rim_np(c, n, r):
+    """The rim polygon's vertices (RIM_EDGES + 1, 3), drawn here independently of the module."""
+    helper = Z if abs(n[2]) < 0.9 else X
+    u = np.cross(n, helper)
+    u /= np.linalg.norm(u)
+    w = np.cross(n, u)
+    ang = 2.0 * np.pi * np.arange(RIM_EDGES + 1) / RIM_EDGES
+    return c + r * (np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * w)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def test_pruned_disc_distances_equal_every_edge_worked_out():
+    """disc_disc and segment_disc skip rim edges a bound rules out: the same minimum as all edges' (random discs)."""
+    rng = np.random.default_rng(7)
+    for _ in range(400):
+        c1, c2 = rng.normal(0, 4, 3), rng.normal(0, 4, 3)
+        # near-vertical normals (descending canopies) and any direction alike
+        n1 = _unit(rng.normal(0, 1, 3) + (6 * Z if rng.random() < 0.5 else 0))
+        n2 = _unit(rng.normal(0, 1, 3) + (6 * Z if rng.random() < 0.5 else 0))
+        r1, r2 = rng.uniform(0.5, 4.5), rng.uniform(0.5, 4.5)
+        rim1, rim2 = _rim_np(c1, n1, r1), _rim_np(c2, n2, r2)
+        every = min(min(segment_disc(rim1[k], rim1[k + 1], c2, n2, r2) for k in range(RIM_EDGES)),
+                    min(segment_disc(rim2[k], rim2[k + 1], c1, n1, r1) for k in range(RIM_EDGES)))
+        assert disc_disc(c1, n1, r1, c2, n2, r2) == pytest.approx(every, abs=1e-9)
+        a0, a1 = rng.normal(0, 4, 3), rng.normal(0, 4, 3)
+        edges = min(segment_segment(a0, a1, rim2[k], rim2[k + 1]) for k in range(RIM_EDGES))
+        pierce = segment_disc(a0, a1, c2, n2, r2) == 0.0
+        from_ends = min(point_disc(a0, c2, n2, r2), point_disc(a1, c2, n2, r2))
+        assert pierce or segment_disc(a0, a1, c2, n2, r2) == pytest.approx(min(edges, from_ends), abs=1e-9)
+        bound = 0.5 * every
+        assert disc_disc(c1, n1, r1, c2, n2, r2, bound) >= min(bound, every) - 1e-12  # a bound: never below it
+
+
+def test_pair_clearances_by_index_equal_the_drawn_parts():
+    rng = np.random.default_rng(3)
+    n = 40
+    pos = rng.normal(0, 8, (n, 3))
+    direction = rng.normal(0, 1, (n, 3)) + 3 * Z
+    segment, disc_at = rng.uniform(2, 14, n), rng.uniform(0, 8, n)
+    radius = np.where(rng.random(n) < 0.3, 0.0, rng.uniform(1, 4.5, n))
+    i, j = np.triu_indices(n, 1)
+    geo = parts(position=pos, direction=direction, segment=segment, disc_at=disc_at, radius=radius)
+    whole = clearance(geo.take(i), geo.take(j))
+    indexed = pair_clearances(position=pos, direction=direction, segment=segment, disc_at=disc_at, radius=radius,
+                              i=i, j=j)
+    np.testing.assert_array_equal(indexed, whole)
+    assert (whole == 0.0).any() and (whole > 5.0).any()  # touching and clear pairs both tried
+    bounded = pair_clearances(position=pos, direction=direction, segment=segment, disc_at=disc_at, radius=radius,
+                              i=i, j=j, bound=2.0)
+    below = whole < 2.0
+    np.testing.assert_array_equal(bounded[below], whole[below])
+    assert (bounded[~below] >= 2.0).all()

@@ -27,7 +27,12 @@ from para_sim_ros.physics.parameters import Parachute
 #: Edges of the polygon standing for a canopy's rim.
 RIM_EDGES = 16
 _EPS = 1e-12
+#: Rounding allowance of the pruning bounds, m (far above float error, far below any clearance that matters).
+_SLACK = 1e-9
 _jit = numba.njit(cache=True)
+#: cos and sin of the rim vertices' angles 2πk/RIM_EDGES (the C library's, as math.cos compiled gives them).
+_RIM_COS = np.array([math.cos(2.0 * math.pi * k / RIM_EDGES) for k in range(RIM_EDGES + 1)])
+_RIM_SIN = np.array([math.sin(2.0 * math.pi * k / RIM_EDGES) for k in range(RIM_EDGES + 1)])
 
 
 @dataclass(frozen=True)
@@ -138,21 +143,25 @@ def point_disc(p: np.ndarray, c: np.ndarray, n: np.ndarray, r: float) -> float:
 
 @_jit
 def _rim(c: np.ndarray, n: np.ndarray, r: float) -> np.ndarray:
-    """(RIM_EDGES + 1, 3) vertices of a disc's rim, closed."""
-    helper = np.array([0.0, 0.0, 1.0]) if abs(n[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    u = np.cross(n, helper)
-    u /= max(math.sqrt(_dot(u, u)), _EPS)
-    w = np.cross(n, u)
+    """(RIM_EDGES + 1, 3) vertices of a disc's rim, closed (scalar arithmetic: one allocation)."""
+    hx, hy, hz = (0.0, 0.0, 1.0) if abs(n[2]) < 0.9 else (1.0, 0.0, 0.0)
+    ux, uy, uz = n[1] * hz - n[2] * hy, n[2] * hx - n[0] * hz, n[0] * hy - n[1] * hx  # n x helper
+    norm = max(math.sqrt(ux * ux + uy * uy + uz * uz), _EPS)
+    ux, uy, uz = ux / norm, uy / norm, uz / norm
+    wx, wy, wz = n[1] * uz - n[2] * uy, n[2] * ux - n[0] * uz, n[0] * uy - n[1] * ux  # n x u
     out = np.empty((RIM_EDGES + 1, 3))
     for k in range(RIM_EDGES + 1):
-        ang = 2.0 * math.pi * k / RIM_EDGES
-        out[k] = c + r * (math.cos(ang) * u + math.sin(ang) * w)
+        ca, sa = _RIM_COS[k], _RIM_SIN[k]
+        out[k, 0] = c[0] + r * (ca * ux + sa * wx)
+        out[k, 1] = c[1] + r * (ca * uy + sa * wy)
+        out[k, 2] = c[2] + r * (ca * uz + sa * wz)
     return out
 
 
 @_jit
-def _segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: float, rim: np.ndarray) -> float:
-    """segment_disc with the disc's rim polygon given (computed once per disc)."""
+def _segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: float, rim: np.ndarray,
+                  bound: float) -> float:
+    """segment_disc with the disc's rim polygon given (computed once per disc); a value ≥ bound where not below it."""
     h0 = (a0[0] - c[0]) * n[0] + (a0[1] - c[1]) * n[1] + (a0[2] - c[2]) * n[2]
     h1 = (a1[0] - c[0]) * n[0] + (a1[1] - c[1]) * n[1] + (a1[2] - c[2]) * n[2]
     if h0 * h1 <= 0.0:
@@ -162,29 +171,79 @@ def _segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, 
         hz = a0[2] + t * (a1[2] - a0[2]) - c[2]
         if math.sqrt(hx * hx + hy * hy + hz * hz) <= r:
             return 0.0
-    best = min(point_disc(a0, c, n, r), point_disc(a1, c, n, r))
-    if r > 0.0:
+    best = min(point_disc(a0, c, n, r), point_disc(a1, c, n, r), bound)
+    if r > 0.0 and best > 0.0:
+        # an edge is no nearer the segment than its nearer vertex less half its length (disc_disc's bound)
+        ps = np.empty(RIM_EDGES + 1)
+        for k in range(RIM_EDGES + 1):
+            ps[k] = point_segment(rim[k], a0, a1)
+        h = 0.5 * _span(rim[0], rim[1]) + _SLACK
+        low = np.empty(RIM_EDGES)
         for k in range(RIM_EDGES):
-            best = min(best, segment_segment(a0, a1, rim[k], rim[k + 1]))
+            low[k] = min(ps[k], ps[k + 1]) - h
+        first = np.argmin(low)  # the likeliest nearest first: most of the rest are then ruled out
+        best = min(best, segment_segment(a0, a1, rim[first], rim[first + 1]))
+        for k in range(RIM_EDGES):
+            if k != first and low[k] < best:
+                best = min(best, segment_segment(a0, a1, rim[k], rim[k + 1]))
     return best
 
 
 @_jit
-def segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: float) -> float:
-    """Distance, m, between segment [a0, a1] and a disc: 0 if the segment pierces it."""
-    return _segment_disc(a0, a1, c, n, r, _rim(c, n, r))
+def segment_disc(a0: np.ndarray, a1: np.ndarray, c: np.ndarray, n: np.ndarray, r: float,
+                 bound: float = np.inf) -> float:
+    """Distance, m, between segment [a0, a1] and a disc: 0 if the segment pierces it (≥ bound where not below it)."""
+    return _segment_disc(a0, a1, c, n, r, _rim(c, n, r), bound)
 
 
 @_jit
-def disc_disc(c1: np.ndarray, n1: np.ndarray, r1: float, c2: np.ndarray, n2: np.ndarray, r2: float) -> float:
-    """Distance, m, between two discs: the nearer of either rim to the other disc (0 if they cut)."""
-    best = np.inf
-    rim1, rim2 = _rim(c1, n1, r1), _rim(c2, n2, r2)
+def _span(a: np.ndarray, b: np.ndarray) -> float:
+    """|b - a|, m."""
+    dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@_jit
+def disc_disc(c1: np.ndarray, n1: np.ndarray, r1: float, c2: np.ndarray, n2: np.ndarray, r2: float,
+              bound: float = np.inf) -> float:
+    """Distance, m, between two discs: the nearer of either rim to the other disc (0 if they cut).
+
+    Each rim edge's distance is worked out only where it can be below the best found so far
+    (or `bound`: a value ≥ bound comes back where the distance is not below it): a point of an
+    edge lies within half the edge's length of one of its vertices, and the distance to a disc
+    changes no faster than the point moves, so an edge is no nearer than its nearer vertex less
+    half its length. The vertices' own distances are among the values taken, so the result is
+    the unpruned minimum.
+    """
+    return _disc_disc(c1, n1, r1, _rim(c1, n1, r1), c2, n2, r2, _rim(c2, n2, r2), bound)
+
+
+@_jit
+def _disc_disc(c1: np.ndarray, n1: np.ndarray, r1: float, rim1: np.ndarray, c2: np.ndarray, n2: np.ndarray,
+               r2: float, rim2: np.ndarray, bound: float) -> float:
+    """disc_disc with both rims given."""
+    pd1, pd2 = np.empty(RIM_EDGES + 1), np.empty(RIM_EDGES + 1)
+    best = bound
+    for k in range(RIM_EDGES + 1):
+        pd1[k] = point_disc(rim1[k], c2, n2, r2)
+        pd2[k] = point_disc(rim2[k], c1, n1, r1)
+        best = min(best, pd1[k], pd2[k])
+    h1, h2 = 0.5 * _span(rim1[0], rim1[1]) + _SLACK, 0.5 * _span(rim2[0], rim2[1]) + _SLACK
+    low = np.empty(2 * RIM_EDGES)  # edges of rim 1, then of rim 2
     for k in range(RIM_EDGES):
-        best = min(best, _segment_disc(rim1[k], rim1[k + 1], c2, n2, r2, rim2),
-                   _segment_disc(rim2[k], rim2[k + 1], c1, n1, r1, rim1))
+        low[k] = min(pd1[k], pd1[k + 1]) - h1
+        low[RIM_EDGES + k] = min(pd2[k], pd2[k + 1]) - h2
+    first = np.argmin(low)  # the likeliest nearest first: most of the rest are then ruled out
+    for q in range(2 * RIM_EDGES + 1):
+        e = first if q == 0 else q - 1
         if best == 0.0:
             break
+        if (q > 0 and e == first) or low[e] >= best:
+            continue
+        if e < RIM_EDGES:
+            best = min(best, _segment_disc(rim1[e], rim1[e + 1], c2, n2, r2, rim2, best))
+        else:
+            best = min(best, _segment_disc(rim2[e - RIM_EDGES], rim2[e - RIM_EDGES + 1], c1, n1, r1, rim1, best))
     return best
 
 
@@ -201,14 +260,15 @@ def pair_clearance(ja: np.ndarray, ta: np.ndarray, ca: np.ndarray, na: np.ndarra
     d = segment_segment(ja, ta, jb, tb)  # covers the two jumpers too
     if d - ra - rb >= min(bound, d):
         return d - ra - rb if d - ra - rb >= bound else d
+    rim_a, rim_b = _rim(ca, na, ra), _rim(cb, nb, rb)  # each disc's rim drawn once for the pair
     if rb > 0.0 and point_segment(cb, ja, ta) - rb < d:
-        d = min(d, segment_disc(ja, ta, cb, nb, rb))
+        d = min(d, _segment_disc(ja, ta, cb, nb, rb, rim_b, d))
     if ra > 0.0 and point_segment(ca, jb, tb) - ra < d:
-        d = min(d, segment_disc(jb, tb, ca, na, ra))
+        d = min(d, _segment_disc(jb, tb, ca, na, ra, rim_a, d))
     if ra > 0.0 and rb > 0.0 and d > 0.0:
         cx, cy, cz = ca[0] - cb[0], ca[1] - cb[1], ca[2] - cb[2]
         if math.sqrt(cx * cx + cy * cy + cz * cz) - ra - rb < d:
-            d = min(d, disc_disc(ca, na, ra, cb, nb, rb))
+            d = min(d, _disc_disc(ca, na, ra, rim_a, cb, nb, rb, rim_b, d))
     return d
 
 
@@ -220,6 +280,34 @@ def _clearances(ja: np.ndarray, ta: np.ndarray, ca: np.ndarray, na: np.ndarray, 
     for i in range(ja.shape[0]):
         out[i] = pair_clearance(ja[i], ta[i], ca[i], na[i], ra[i], jb[i], tb[i], cb[i], nb[i], rb[i], bound[i])
     return out
+
+
+@_jit
+def _indexed(position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
+             radius: np.ndarray, i: np.ndarray, j: np.ndarray, bound: float) -> np.ndarray:
+    """pair_clearance of systems i[q] and j[q], each drawn by system_parts where it is needed."""
+    out = np.empty(i.size)
+    ga, gb = np.empty((4, 3)), np.empty((4, 3))
+    for q in range(i.size):
+        a, b = i[q], j[q]
+        system_parts(position[a], direction[a], segment[a], disc_at[a], ga)
+        system_parts(position[b], direction[b], segment[b], disc_at[b], gb)
+        out[q] = pair_clearance(ga[0], ga[1], ga[2], ga[3], radius[a], gb[0], gb[1], gb[2], gb[3], radius[b], bound)
+    return out
+
+
+def pair_clearances(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
+                    radius: np.ndarray, i: np.ndarray, j: np.ndarray, bound: float = np.inf) -> np.ndarray:
+    """(P,) clearance, m, of the pairs (i[q], j[q]) of systems drawn as ``parts`` draws them.
+
+    position, direction (n, 3); segment, disc_at, radius (n,) m. Where a pair's clearance cannot
+    be below `bound`, a value at or above it. One compiled pass (the monitor's tick: no copies).
+    """
+    def arr(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(x, dtype=float)
+
+    return _indexed(arr(position), arr(direction), arr(segment), arr(disc_at), arr(radius),
+                    np.ascontiguousarray(i, dtype=np.int64), np.ascontiguousarray(j, dtype=np.int64), float(bound))
 
 
 def clearance(a: Parts, b: Parts, *, bound: np.ndarray | None = None) -> np.ndarray:
@@ -242,7 +330,7 @@ def reach(segment: np.ndarray, radius: np.ndarray) -> np.ndarray:
     return np.sqrt(segment * segment + radius * radius)
 
 
-def observed_parts(*, parachutes: Sequence[Parachute], phase: np.ndarray, t: np.ndarray,
+def observed_parts(*, parachutes: Sequence[Parachute] | np.ndarray, phase: np.ndarray, t: np.ndarray,
                    stretch: Mapping[int, tuple[float, float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(segment, disc distance, disc radius), m, of systems seen only through poses and phase events.
 
@@ -253,13 +341,14 @@ def observed_parts(*, parachutes: Sequence[Parachute], phase: np.ndarray, t: np.
     event (Eq. 5 at v_s·(t − t2), as the engine has it), under the distance law (or without the
     event) the disc is full; once open the canopy is the disc of projected diameter at the lines'
     end. The monitor (one tick) and `analyze` (every recorded tick) both draw parts this way.
+    parachutes: the systems' parachutes, or their ``constants`` table.
     """
     phase, t = np.asarray(phase), np.asarray(t, dtype=float)
-    m = len(parachutes)
+    const = parachutes if isinstance(parachutes, np.ndarray) else constants(parachutes)
+    m = const.shape[0]
     t2, v_s = np.full(m, np.nan), np.full(m, np.nan)
     for k, (a, b) in stretch.items():
         t2[k], v_s[k] = a, b
-    const = _constants(parachutes)  # (m, 8): time law?, k1, S1, beta, (CA)0, deployed, L0, projected radius
     law = np.isfinite(t2) & (const[:, 0] > 0.5)
     inflating = phase == Phase.INFLATING
     by_law = inflating & law[None, :]
@@ -273,20 +362,16 @@ def observed_parts(*, parachutes: Sequence[Parachute], phase: np.ndarray, t: np.
                           lines=const[:, 6], deployed=deployed, projected_radius=const[:, 7])
 
 
-def _constants(parachutes: Sequence[Parachute]) -> np.ndarray:
-    """(m, 8) per system: time law (1/0), k1, S1, beta, (CA)0, deployed length, L0, projected radius (m, m²).
+def constants(parachutes: Sequence[Parachute]) -> np.ndarray:
+    """(m, 9) per system: time law (1/0), k1, S1, beta, (CA)0, deployed length, L0, projected radius, D0 (m, m²).
 
     Worked out once per distinct parachute (a stick shares a few): a 1,000-system tick costs
-    dictionary look-ups, not 8,000 attribute reads.
+    an id per system, not 9,000 attribute reads.
     """
-    index, rows = np.empty(len(parachutes), dtype=np.int64), {}
-    table: list[tuple[float, ...]] = []
-    for k, c in enumerate(parachutes):
-        q = rows.get(id(c))
-        if q is None:
-            q = rows[id(c)] = len(table)
-            table.append((1.0 if c.inflation_law == "time" else 0.0, c.k1, c.initial_fill_distance, c.beta,
-                          c.drag_area, c.deployed_length, c.system_length,
-                          0.5 * c.projected_diameter_ratio * c.nominal_diameter))
-        index[k] = q
-    return np.array(table, dtype=float).reshape(-1, 8)[index]
+    ids = list(map(id, parachutes))
+    distinct = {i: c for i, c in zip(ids, parachutes, strict=True)}
+    row = {i: q for q, i in enumerate(distinct)}
+    table = [(1.0 if c.inflation_law == "time" else 0.0, c.k1, c.initial_fill_distance, c.beta, c.drag_area,
+              c.deployed_length, c.system_length, 0.5 * c.projected_diameter_ratio * c.nominal_diameter,
+              c.nominal_diameter) for c in distinct.values()]
+    return np.array(table, dtype=float).reshape(-1, 9)[np.fromiter(map(row.__getitem__, ids), np.int64, len(ids))]

@@ -139,19 +139,30 @@ def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Se
     carries its clearance, and every pair whose parts come within `limit` m is listed.
     """
     pos = np.ascontiguousarray(position, dtype=float)
-    d0 = np.array([c.nominal_diameter for c in parachutes], dtype=float)
-    l0 = np.array([c.system_length for c in parachutes], dtype=float)
+    const = clearance.constants(parachutes)
+    d0, l0 = const[:, 8], const[:, 6]
     ii, jj, dd = close_pairs(pos, d0=d0, l0=l0)
-    segment, disc_at, radius = clearance.observed_parts(parachutes=parachutes, phase=np.asarray(phase)[None],
+    segment, disc_at, radius = clearance.observed_parts(parachutes=const, phase=np.asarray(phase)[None],
                                                         t=np.array([t]), stretch=stretch)
-    geo = clearance.parts(position=pos, direction=direction, segment=segment[0], disc_at=disc_at[0],
-                          radius=radius[0])
+    drawn = {"position": pos, "direction": direction, "segment": segment[0], "disc_at": disc_at[0],
+             "radius": radius[0]}
     reach = clearance.reach(segment[0], radius[0])
     ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
     keep = nd - reach[ni] - reach[nj] <= limit
     ni, nj = ni[keep], nj[keep]
-    near = clearance.clearance(geo.take(ni), geo.take(nj)) if ni.size else np.zeros(0)
+    breach_cl = clearance.pair_clearances(**drawn, i=ii, j=jj)
+    # a near pair's clearance matters only at or below the limit (above it a bound will do), and
+    # a breaching pair's is known already (both sweeps list pairs i < j)
+    n = pos.shape[0]
+    order = np.argsort(ii * n + jj)
+    keys = (ii * n + jj)[order]
+    at = np.searchsorted(keys, ni * n + nj)
+    hit = at < keys.size
+    hit[hit] = keys[at[hit]] == (ni * n + nj)[hit]
+    near = np.empty(ni.size)
+    near[hit] = breach_cl[order[at[hit]]]
+    rest = np.flatnonzero(~hit)
+    near[rest] = clearance.pair_clearances(**drawn, i=ni[rest], j=nj[rest], bound=np.nextafter(limit, np.inf))
     within = near <= limit
-    return TickPairs(ii, jj, dd, np.asarray(safety_distance(d0[ii], l0[jj]), dtype=float),
-                     clearance.clearance(geo.take(ii), geo.take(jj)) if ii.size else np.zeros(0),
+    return TickPairs(ii, jj, dd, np.asarray(safety_distance(d0[ii], l0[jj]), dtype=float), breach_cl,
                      ni[within], nj[within], near[within])

@@ -8,51 +8,69 @@ STAMP := $(VENV)/.installed
 # Install the package itself (its kernel cache refreshes itself: physics/kernel_cache.py).
 INSTALL = $(PY) -m pip install --quiet --no-deps --force-reinstall .
 OUT ?= demo_out
+# The suite's workers: most of a test's wall time is waiting (DDS discovery, nodes starting), so
+# more workers than cores pays; each has its own DDS domain (test/conftest.py).
+TEST_WORKERS ?= 4
 
 # DDS stays on this machine: every process that may start rclpy inherits these.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND := Agg
 
-.PHONY: venv test demo bench bench-mc bench-live bench-pairs lint clean
+.PHONY: venv test check demo bench bench-mc bench-live bench-pairs lint clean
 
 venv: $(STAMP)
 
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet -r requirements.txt
-	$(INSTALL)
 	touch $(STAMP)
 
-test: $(STAMP)
-	$(INSTALL)
-	$(PY) -m pytest -q test
+# The package is reinstalled only when its files changed; after a reinstall every kernel is
+# compiled (or loaded) once, in one process, before the parallel suite: a changed kernel source
+# empties numba's cache (physics/kernel_cache.py), and four workers compiling the same kernels
+# at once would each pay for it and overwrite each other's cache index.
+PKG_FILES := $(shell find para_sim_ros -type f -not -path '*/__pycache__/*') setup.py setup.cfg package.xml
+PKG_STAMP := $(VENV)/.package
+WARM_STAMP := $(VENV)/.kernels
 
-demo: $(STAMP)
+$(PKG_STAMP): $(STAMP) $(PKG_FILES)
 	$(INSTALL)
+	touch $(PKG_STAMP)
+
+$(WARM_STAMP): $(PKG_STAMP) test/warm_kernels.py
+	$(PY) test/warm_kernels.py
+	touch $(WARM_STAMP)
+
+# PYTHONSAFEPATH: the suite imports the installed package (one kernel cache, warmed above), not
+# the work tree beside it, in its own process and in every `python -m para_sim_ros` it starts.
+test: $(WARM_STAMP)
+	PYTHONSAFEPATH=1 $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=15 test
+
+# The inner loop: the tests that start no subprocess and no DDS (marked by test/conftest.py).
+check: $(WARM_STAMP)
+	PYTHONSAFEPATH=1 $(PY) -m pytest -q -n 2 --dist loadfile -m "not process" --durations=5 test
+
+demo: $(PKG_STAMP)
 	$(VENV)/bin/para-sim live --config config/two_queue_stick.yaml --out $(OUT)
 	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick --out $(OUT)/analysis
 
-bench: $(STAMP)
-	$(INSTALL)
+bench: $(PKG_STAMP)
 	$(PY) bench/bench_engine.py
 	$(PY) bench/bench_pairs.py
 	$(PY) bench/bench_montecarlo.py
 	$(PY) bench/bench_live.py
 
-bench-live: $(STAMP)
-	$(INSTALL)
+bench-live: $(PKG_STAMP)
 	$(PY) bench/bench_live.py
 
-bench-pairs: $(STAMP)
-	$(INSTALL)
+bench-pairs: $(PKG_STAMP)
 	$(PY) bench/bench_pairs.py
 
-bench-mc: $(STAMP)
-	$(INSTALL)
+bench-mc: $(PKG_STAMP)
 	$(PY) bench/bench_montecarlo.py
 
-lint: $(STAMP)
+lint: $(PKG_STAMP)
 	$(PY) -m ruff check para_sim_ros test bench
 
 clean:

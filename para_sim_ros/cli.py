@@ -252,7 +252,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         pb = playback.load(args.recording, recover=args.recover, report=recovery)
     except RecordingError as exc:
         raise ConfigError("RUN.mcap", str(exc)) from None
-    result = report.write(pb, out, Path(args.recording).name)
+    result = report.write(pb, out, Path(args.recording).name, figures=not args.no_figures)
     agree = all(w["agree"] for w in result["warnings"])
     if recovery is not None:
         result["recovery"] = {"messages": recovery.messages, "stopped_at": recovery.stopped_at,
@@ -356,6 +356,8 @@ def build_parser() -> argparse.ArgumentParser:
                     ".mcap's name)")
     an.add_argument("--json", action="store_true", help="print JSON")
     an.add_argument("--recover", action="store_true", help="read the complete chunks of an unfinished file")
+    an.add_argument("--no-figures", action="store_true",
+                    help="numbers only (analysis.json, analysis.md, trajectories.csv): for many recordings")
     an.set_defaults(func=cmd_analyze)
     return parser
 

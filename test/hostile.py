@@ -23,7 +23,8 @@ for path in sys.argv[2:]:
     t0 = time.monotonic()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
         try:
-            code = main(["analyze", path, "--out", sys.argv[1] + "/" + path.rsplit("/", 1)[-1] + ".out", "--json"])
+            code = main(["analyze", path, "--out", sys.argv[1] + "/" + path.rsplit("/", 1)[-1] + ".out", "--json",
+                         "--no-figures"])
         except BaseException as exc:  # what escaped main is a failure of the test
             code = f"escaped {type(exc).__name__}: {exc}"
     out[path] = {"code": code, "stderr": err.getvalue(), "seconds": time.monotonic() - t0,
@@ -33,7 +34,11 @@ print(json.dumps(out))
 
 
 def analyse_all(paths: list[Path], work: Path) -> dict[str, dict]:
-    """Run `para-sim analyze` on every path in one limited subprocess; per path: code, stderr, seconds."""
+    """Run `para-sim analyze --no-figures` on every path in one limited subprocess; per path: code, stderr, seconds.
+
+    The figures are drawn from the numbers compared (a flip that leaves the analysis identical
+    leaves them identical too); the untouched recording's analysis draws them.
+    """
     import subprocess
 
     r = subprocess.run([sys.executable, "-c", DRIVER, str(work), *map(str, paths)], capture_output=True, text=True,

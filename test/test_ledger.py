@@ -48,11 +48,15 @@ def oracle_spans(run) -> list[tuple[int, int, float, float, float]]:
     spans = []
     events = sorted(tr.events, key=lambda e: e.time)
     exit_at = {}
+    own: dict[int, list] = {}  # each jumper's events, time order
     for e in events:
         exit_at.setdefault(e.jumper, e)
+        own.setdefault(e.jumper, []).append(e)
+    exits = sorted(exit_at.values(), key=lambda e: e.time)
+    nxt = 0  # the first exit not yet past
 
     def evaluate(cols, t, d):
-        c, d = np.asarray(list(cols), dtype=int), np.asarray(d, dtype=float)
+        c, d = np.asarray(cols, dtype=int), np.asarray(d, dtype=float)
         with np.errstate(invalid="ignore"):
             was, now = prev_d[c] < thr[c], d < thr[c]
             up = np.where(d == prev_d[c], prev_t[c], prev_t[c] + (thr[c] - prev_d[c]) * (t - prev_t[c])
@@ -67,15 +71,19 @@ def oracle_spans(run) -> list[tuple[int, int, float, float, float]]:
         prev_t[c], prev_d[c] = t, d
 
     for k, t in enumerate(tr.t):
+        while nxt < len(exits) and exits[nxt].time <= (tr.t[k - 1] if k else -np.inf):
+            nxt += 1
         if k:
-            for e in exit_at.values():
-                if tr.t[k - 1] < e.time < t - TIME_TOL:
+            for e in exits[nxt:]:
+                if e.time >= t - TIME_TOL:
+                    break
+                if tr.t[k - 1] < e.time:
                     others, ds = [], []
                     for o in range(n):
                         if o == e.jumper:
                             continue
-                        ph = max([int(tr.phase[k - 1, o])] + [int(x.phase) for x in events
-                                                                 if x.jumper == o and x.time <= e.time])
+                        ph = max([int(tr.phase[k - 1, o])] + [int(x.phase) for x in own.get(o, [])
+                                                                 if x.time <= e.time])
                         if ABOARD < ph < LANDED:
                             others.append(col[(min(o, e.jumper), max(o, e.jumper))])
                             ds.append(float(np.linalg.norm(tr.position_at(o, e.time) - np.array(e.position))))
@@ -85,7 +93,8 @@ def oracle_spans(run) -> list[tuple[int, int, float, float, float]]:
         both = air[i] & air[j]
         d = np.sqrt((tr.x[k, i] - tr.x[k, j]) ** 2 + (tr.y[k, i] - tr.y[k, j]) ** 2 + (tr.z[k, i] - tr.z[k, j]) ** 2)
         d = np.where(both, d, np.nan)
-        evaluate(range(i.size), float(t), d)
+        live = np.flatnonzero(both | np.isfinite(prev_d))  # a pair out of the air now and before: nothing to do
+        evaluate(live, float(t), d[live])
     for c in np.flatnonzero(prev_d < thr):
         spans.append((int(i[c]), int(j[c]), float(start[c]), float(tr.t[-1]), float(low[c])))
     return sorted(spans, key=lambda s: (s[2], s[0], s[1]))

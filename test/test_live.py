@@ -168,6 +168,7 @@ def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, t
     files = hostile.corpus(mcap, tmp_path)
     results = hostile.analyse_all([p for p, _ in files.values()], tmp_path)
     base = json.loads(run_cli("analyze", str(mcap), "--out", str(tmp_path / "base"), "--json").stdout)
+    assert sorted(p.name for p in (tmp_path / "base").glob("*.png"))  # the figures, drawn once
     for name, (path, expect) in files.items():
         r = results[str(path)]
         lines = r["stderr"].strip().splitlines()
@@ -176,6 +177,7 @@ def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, t
         if expect == "flip" and r["code"] in (0, 3):
             got = json.loads((tmp_path / f"{path.name}.out" / "analysis.json").read_text())
             assert got["topics"] == base["topics"] and got["pairs"] == base["pairs"], name
+            assert not list((tmp_path / f"{path.name}.out").glob("*.png"))  # --no-figures
             continue
         assert r["code"] == 2, (name, r)
         assert len(lines) == 1 and "Traceback" not in r["stderr"] and len(lines[0]) < 700, (name, r["stderr"][:800])

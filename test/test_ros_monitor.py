@@ -47,6 +47,8 @@ def _fly(tmp, name, interval, *, late=False, monitor_args=(), **extra):
     node.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", warnings.append, RELIABLE)
     node.create_subscription(DiagnosticArray, "/diagnostics", health.append, RELIABLE)
     node.create_subscription(PoseArray, "/airdrop/poses", lambda m: ticks.append(_stamp(m)), RELIABLE)
+    # the simulator counts a subscriber on its poses and its events: this listener is one of the two
+    node.create_subscription(DiagnosticArray, "/airdrop/events", lambda m: None, RELIABLE)
     node.create_subscription(String, "/airdrop/scenario", scenario.append, LATCHED)
     procs = []
     try:
@@ -72,6 +74,7 @@ def _fly(tmp, name, interval, *, late=False, monitor_args=(), **extra):
     assert codes == {"simulator": 0, "monitor": 0}, (codes, mon.stderr(), sim.stderr())
     for p in procs:  # a clean SIGINT: no rosout complaint, no traceback
         assert "rosout" not in p.stderr() and "Traceback" not in p.stderr(), p.stderr()
+    assert "after the wait timeout" not in sim.stderr()  # both subscribers were there when it started
     return cfg, warnings, ticks, health
 
 

@@ -55,7 +55,7 @@ def trajectory_csv(pb: Playback) -> str:
     return buf.getvalue()
 
 
-def figures(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
+def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     """Side view x-z, separation vs time per adjacent pair with its threshold, plan view x-y."""
     import matplotlib.pyplot as plt
 
@@ -147,12 +147,12 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(pb: Playback, out: Path, source: str) -> dict[str, Any]:
-    """Write figures, trajectories.csv, analysis.md and analysis.json into out; return the summary."""
+def write(pb: Playback, out: Path, source: str, *, figures: bool = True) -> dict[str, Any]:
+    """Write the figures (unless not `figures`), trajectories.csv, analysis.md and analysis.json; return the summary."""
     import json
 
     result = summarize(pb)
-    figs = figures(pb, out)
+    figs = draw(pb, out) if figures else []
     atomic_write_text(out / "trajectories.csv", trajectory_csv(pb))
     atomic_write_text(out / "analysis.md", markdown(result, source, figs))
     atomic_write(out / "analysis.json", lambda p: p.write_text(json.dumps(result, indent=2) + "\n"))

@@ -25,7 +25,7 @@ stick with a few hundred airborne costs what those few hundred cost.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,6 +100,7 @@ class Ledger:
         self.closest = np.full(runs, np.inf)
         self.stamp = 0.0
         self.state = LedgerState(**{name: getattr(self, name) for name in LedgerState._fields})
+        self._take: Callable[..., None] | None = None
 
     def update(self, *, t: float, position: np.ndarray, velocity: np.ndarray, phase: np.ndarray,
                events: Sequence[Event], parts: SystemParts | None, due: np.ndarray | None = None) -> None:
@@ -122,9 +123,17 @@ class Ledger:
         else:
             geo = tuple(np.ascontiguousarray(g, dtype=float) for g in (parts.direction, parts.segment, parts.disc_at,
                                                                        parts.radius))
-        take_sample(float(t), self.stamp, self.n, due, np.ascontiguousarray(position, dtype=float),
+        args = (float(t), self.stamp, self.n, due, np.ascontiguousarray(position, dtype=float),
                 np.ascontiguousarray(velocity, dtype=float), np.ascontiguousarray(phase, dtype=np.int64),
                 parts is not None, *geo, ev_j, ev_ph, ev_t, ev_pos, ev_vel, self.state)
+        if self._take is None:
+            # every argument has one type for the ledger's life (normalised above), so the compiled
+            # function is looked up once: numba's dispatcher would type the 30-field state again
+            # at every call (1.4 ms a sample at 300 jumpers, more than the sample's arithmetic)
+            take_sample(*args)
+            self._take = take_sample.overloads[tuple(take_sample.typeof_pyval(a) for a in args)].entry_point
+        else:
+            self._take(*args)
 
     # -- results ------------------------------------------------------------------------------
     def minimum(self) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from para_sim_ros.physics.parameters import ConfigError, Scenario, check_value, parse_override
+from para_sim_ros.errors import ConfigError, UsageError
+from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
 
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time",
                  "full_inflation_speed", "peak_snatch_force", "peak_opening_force", "landing_time",
@@ -21,10 +22,6 @@ JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_i
 #: Exit status when a safety check failed: the monitor's warnings disagree with the offline
 #: recomputation, or it left ticks unevaluated (0 ok, 1 internal failure, 2 bad input).
 DISAGREE = 3
-
-
-class UsageError(ConfigError):
-    """Bad command-line usage (reported like any bad input: one line, exit 2)."""
 
 
 class _Parser(argparse.ArgumentParser):

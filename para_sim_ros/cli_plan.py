@@ -7,8 +7,8 @@ import itertools
 import json
 from typing import Any
 
-from para_sim_ros.cli import UsageError
-from para_sim_ros.physics.parameters import ConfigError, Scenario, check_value
+from para_sim_ros.errors import ConfigError, UsageError
+from para_sim_ros.physics.parameters import Scenario, check_value
 
 
 def _masses(text: str) -> list[float]:

@@ -7,7 +7,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from para_sim_ros.physics.parameters import ConfigError
+from para_sim_ros.errors import ConfigError
 
 
 def check_writable_dir(path: str | Path, *, field: str) -> Path:

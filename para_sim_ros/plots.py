@@ -16,7 +16,7 @@ from para_sim_ros.physics.dynamics import Phase  # noqa: E402
 from para_sim_ros.physics.run import Run  # noqa: E402
 
 
-def _save(fig: plt.Figure, path: str | Path) -> Path:
+def save(fig: plt.Figure, path: str | Path) -> Path:
     """Save a figure as PNG atomically and close it."""
     out = atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight"))
     plt.close(fig)
@@ -72,7 +72,7 @@ def velocity_figure(curves: Sequence[Curve], path: str | Path, *, title: str, t_
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     _draw_velocity(ax, curves, t_end=t_end)
     _finish(ax, title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def trajectory_figure(curves: Sequence[Curve], path: str | Path, *, title: str, t_end: float = 20.0) -> Path:
@@ -80,7 +80,7 @@ def trajectory_figure(curves: Sequence[Curve], path: str | Path, *, title: str, 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     _draw_trajectory(ax, curves, t_end=t_end)
     _finish(ax, title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def velocity_and_trajectory(curves: Sequence[Curve], path: str | Path, *, title: str, t_end: float = 5.0) -> Path:
@@ -90,7 +90,7 @@ def velocity_and_trajectory(curves: Sequence[Curve], path: str | Path, *, title:
     _draw_trajectory(ax_t, curves, t_end=t_end)
     _finish(ax_v, f"{title}: velocity")
     _finish(ax_t, f"{title}: trajectory")
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], path: str | Path, *, title: str,
@@ -112,7 +112,7 @@ def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], pa
         ax.plot([x], [y], marker, ms=size, mew=2, label=label)
     ax.set(xlabel=xlabel, ylabel=ylabel)
     _finish(ax, title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def histogram_figure(samples: Sequence[tuple[str, np.ndarray]], path: str | Path, *, title: str, xlabel: str,
@@ -129,7 +129,7 @@ def histogram_figure(samples: Sequence[tuple[str, np.ndarray]], path: str | Path
         ax.axvline(x, color="red", ls=style, lw=1.2, label=label)
     ax.set(xlabel=xlabel, ylabel="runs")
     _finish(ax, title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def probability_figure(labels: Sequence[str], p: Sequence[float], ci: Sequence[tuple[float, float]],
@@ -145,7 +145,7 @@ def probability_figure(labels: Sequence[str], p: Sequence[float], ci: Sequence[t
     ax.set_xticks(x, labels, rotation=45 if len(labels) > 8 else 0)
     ax.set(ylabel=ylabel, ylim=(0.0, max(1e-3, float(np.max(pv + hi)) * 1.15) if pv.size else 1.0))
     _finish(ax, title)
-    return _save(fig, path)
+    return save(fig, path)
 
 
 def footprint_figure(points: Sequence[tuple[str, np.ndarray, np.ndarray]],
@@ -174,4 +174,4 @@ def footprint_figure(points: Sequence[tuple[str, np.ndarray, np.ndarray]],
     ax.set(xlabel="east m", ylabel="north m", aspect="equal")
     ax.autoscale_view()
     _finish(ax, title)
-    return _save(fig, path)
+    return save(fig, path)

@@ -39,7 +39,7 @@ def test_the_kernels_density_table_matches_the_closed_form():
     from para_sim_ros.physics import dynamics
 
     h = np.linspace(-4999.0, 11_000.0, 200_001)
-    table = np.array([dynamics._density(x) for x in h[::97]])
+    table = np.array([dynamics.density(x) for x in h[::97]])
     exact = density(h[::97])
     assert np.max(np.abs(table / exact - 1.0)) < 1e-8
-    assert dynamics._density(1000.0) == pytest.approx(density(1000.0), rel=1e-12)  # on a node: exact
+    assert dynamics.density(1000.0) == pytest.approx(density(1000.0), rel=1e-12)  # on a node: exact

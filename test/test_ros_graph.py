@@ -18,7 +18,7 @@ from std_srvs.srv import Trigger
 
 from para_sim_ros.cli import jump_result
 from para_sim_ros.physics.parameters import Scenario
-from para_sim_ros.ros.simulator import EVENTS
+from para_sim_ros.ros.topics import EVENTS
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)

@@ -15,7 +15,7 @@ from std_msgs.msg import String
 
 from para_sim_ros.cli import jump_result
 from para_sim_ros.physics.parameters import Scenario
-from para_sim_ros.ros.simulator import EVENTS
+from para_sim_ros.ros.topics import EVENTS
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -12,9 +12,10 @@ import numpy as np
 from para_sim_ros.cluster.clearance import observed_parts
 from para_sim_ros.cluster.neighbours import close_pairs
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary, SystemParts
-from para_sim_ros.physics.parameters import ConfigError, Scenario, scenario_from_text
+from para_sim_ros.physics.parameters import Scenario, scenario_from_text
 from para_sim_ros.physics.run import Run, Trajectory
 from para_sim_ros.physics.systems import x_axis
 from para_sim_ros.recording.reader import RecordingError, Recovery, read

@@ -59,7 +59,7 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     """Side view x-z, separation vs time per adjacent pair with its threshold, plan view x-y."""
     import matplotlib.pyplot as plt
 
-    from para_sim_ros.plots import _save
+    from para_sim_ros.plots import save
 
     run, tr = pb.run, pb.run.trajectory
     end = float(max(s.exit_time for s in run.systems)) + window
@@ -78,7 +78,7 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     ax.grid(alpha=0.3)
     if len(run.systems) <= MOST_PLOTTED:
         ax.legend(fontsize=7, ncol=2)
-    names.append(_save(fig, out / "side_view.png").name)
+    names.append(save(fig, out / "side_view.png").name)
 
     reports = list(pair_reports(run))  # adjacent pairs
     if len(reports) > MOST_PLOTTED:  # a large stick: its closest pairs at line stretch, not a thousand lines
@@ -99,7 +99,7 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
                title=f"Adjacent-pair separation{shown}; dashed: Eq. 6; dots: critical distance at line stretch")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=3)
-        names.append(_save(fig, out / "separation.png").name)
+        names.append(save(fig, out / "separation.png").name)
 
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for k, s in enumerate(run.systems):
@@ -115,7 +115,7 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     ax.grid(alpha=0.3)
     if len(run.systems) <= MOST_PLOTTED:
         ax.legend(fontsize=7, ncol=3)
-    names.append(_save(fig, out / "plan_view.png").name)
+    names.append(save(fig, out / "plan_view.png").name)
     return names
 
 

@@ -21,7 +21,8 @@ import numpy as np
 
 from para_sim_ros.cluster.planner import aircraft_axes
 from para_sim_ros.cluster.schedule import build_stick
-from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import simulate
 
 #: Knot, m/s (international nautical mile per hour).

@@ -22,9 +22,10 @@ import numpy as np
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.engine import Engine
-from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.parameters import Scenario
 
 #: z of a two-sided 95 % normal interval.
 Z95 = 1.959963984540054

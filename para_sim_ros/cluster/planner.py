@@ -21,10 +21,11 @@ import numpy as np
 from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind
 from para_sim_ros.physics.canopy import trailing_parts
 from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.parameters import ConfigError, Scenario
+from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import Run, simulate
 from para_sim_ros.physics.systems import System, track_axes
 

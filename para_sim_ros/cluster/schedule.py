@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from para_sim_ros.physics.parameters import ConfigError, Parachute, Scenario
+from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics.parameters import Parachute, Scenario
 from para_sim_ros.physics.systems import System
 
 

@@ -2,7 +2,7 @@
 
 A config is user input: it is read as rcl reads it (`1e-3` is a number), without aliases, at
 most MAX_YAML_DEPTH levels and MAX_CONFIG_BYTES bytes, from regular UTF-8 files only, and every
-problem is one ConfigError naming the field.
+problem is one ConfigError (para_sim_ros.errors) naming the field.
 """
 
 from __future__ import annotations
@@ -12,23 +12,12 @@ from typing import Any
 
 import yaml
 
-#: Longest error message, characters (a value's repr can be megabytes: the line stays one line).
-MAX_MESSAGE = 400
+from para_sim_ros.errors import ConfigError
+
 #: Largest parameter file read, bytes (a stick of MAX_SYSTEMS masses and a sounding fit easily).
 MAX_CONFIG_BYTES = 1 << 20
 #: Deepest YAML nesting accepted (a parameter file nests a handful of levels).
 MAX_YAML_DEPTH = 64
-
-
-class ConfigError(ValueError):
-    """A parameter is missing, unknown, of the wrong type or outside its range."""
-
-    def __init__(self, name: str, message: str) -> None:
-        name, message = str(name)[:120], " ".join(str(message).split())
-        if len(message) > MAX_MESSAGE:
-            message = message[:MAX_MESSAGE] + "… (cut)"
-        super().__init__(f"{name}: {message}")
-        self.name = name
 
 
 class _Loader(yaml.SafeLoader):

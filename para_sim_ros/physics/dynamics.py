@@ -74,17 +74,17 @@ EVENT_TOL = 1e-10
 EVENT_ITERATIONS = 40
 
 _jit = numba.njit(cache=True, error_model="numpy")
-# The paper's equations, compiled from their plain sources (one source of each equation).
-_density = _jit(atmosphere.density)
+# The paper's equations, compiled from their plain sources (one source of each equation); the
+# public names (added_mass, merge_at_line_stretch, density) are the stepping kernel's too.
 _filling_drag_area = _jit(canopy.filling_drag_area)
 _filling_drag_area_slope = _jit(canopy.filling_drag_area_slope)
-_added_mass = _jit(canopy.added_mass)
+added_mass = _jit(canopy.added_mass)
 _added_mass_slope = _jit(canopy.added_mass_slope)
 _deployed_mass = _jit(canopy.deployed_mass)
 _linear_density = _jit(canopy.linear_density)
 _snatch_force_eq2 = _jit(deployment.snatch_force_eq2)
 _deployment_accelerations_eq1 = _jit(deployment.deployment_accelerations_eq1)
-_merge_at_line_stretch = _jit(deployment.merge_at_line_stretch)
+merge_at_line_stretch = _jit(deployment.merge_at_line_stretch)
 _inflation_acceleration_eq3 = _jit(inflation.inflation_acceleration_eq3)
 _opening_force_eq4 = _jit(inflation.opening_force_eq4)
 
@@ -98,8 +98,12 @@ _DENSITY_TABLE = atmosphere.density(atmosphere.MIN_ALTITUDE + DENSITY_STEP * np.
 
 
 @_jit
-def _density(altitude_msl: float) -> float:
-    """ISA density, kg/m³, at an altitude above MSL (m): the tabulated closed form, linearly interpolated."""
+def density(altitude_msl: float) -> float:
+    """ISA density, kg/m³, at an altitude above MSL (m): atmosphere.density tabulated, linearly interpolated.
+
+    The kernel's one density (the closed form's power function, compiled, cost 0.52 against
+    0.30 ms per jump).
+    """
     x = (altitude_msl - atmosphere.MIN_ALTITUDE) / DENSITY_STEP
     i = min(max(int(x), 0), _DENSITY_TABLE.size - 2)
     f = x - i
@@ -153,7 +157,7 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
     v = math.sqrt(ux * ux + uy * uy + uz * uz)
     ex, ey, ez = ux / v, uy / v, uz / v
     sin_t = ez
-    rho = _density(s[Z] + p[P_ELEVATION])
+    rho = density(s[Z] + p[P_ELEVATION])
     w_e, w_n, dwe, dwn = wind_at(s[Z], wz, we, wn)
     f_l = 0.0
     f_k = 0.0
@@ -181,13 +185,13 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
             sd = s[S]
             ca_s = _filling_drag_area(sd, k1=p[P_K1], s1=p[P_S1], beta=p[P_BETA])
             slope = _filling_drag_area_slope(sd, k1=p[P_K1], s1=p[P_S1], beta=p[P_BETA])
-            m_f = _added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+            m_f = added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
             # dm_f/dt = rate·dm_f/dS; Eq. 3-4 take it as v·dm_f/dS_path, so scale by rate/v.
             dmf_ds = _added_mass_slope(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO],
                                        k_a=p[P_KA]) * slope * (rate / v)
         else:  # descending: Eq. 5 is (CA)0 and the added mass no longer grows
             ca_s = p[P_CA0]
-            m_f = _added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+            m_f = added_mass(ca_s, rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
             dmf_ds = 0.0
         q = 0.5 * rho * v * v
         q_s = q * (ca_s + p[P_CA_YS])

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.atmosphere import MAX_ALTITUDE, MIN_ALTITUDE
-from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, ConfigError, parse_yaml, read_config_text
+from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, parse_yaml, read_config_text
 
 
 @dataclass(frozen=True)

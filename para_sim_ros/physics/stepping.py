@@ -85,16 +85,17 @@ from para_sim_ros.physics.dynamics import (
     X,
     Y,
     Z,
-    _added_mass,
-    _density,
-    _jit,
-    _merge_at_line_stretch,
+    added_mass,
+    density,
     event_function,
     locate,
+    merge_at_line_stretch,
     rhs,
     rk4,
     wind_at,
 )
+
+_jit = numba.njit(cache=True, error_model="numpy")
 
 #: Steady descent takes the coarse step only while coarse step × the jumper's fastest rate
 #: (speed relaxation 2gM/((M+m_f)v), path turning g/v near the vertical) stays below this;
@@ -174,8 +175,8 @@ def _step_ticks(phase: int, t: float, tfi: float, medium: int, coarse: int, sett
     k = medium if (phase == INFLATING or t < tfi + settle) else coarse
     if k * dt * 2.0 * G0 / v <= COARSE_STABILITY:  # the rate never exceeds 2g/v: nothing to refuse
         return k
-    rho = _density(s[Z] + p[P_ELEVATION])
-    m_f = _added_mass(p[P_CA0], rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
+    rho = density(s[Z] + p[P_ELEVATION])
+    m_f = added_mass(p[P_CA0], rho, ca0=p[P_CA0], d0=p[P_D0], dp_ratio=p[P_DP_RATIO], k_a=p[P_KA])
     rate = max(2.0 * G0 * p[P_MASS] / ((p[P_MASS] + m_f) * v), G0 / v)
     while k > 1 and k * dt * rate > COARSE_STABILITY:
         k = medium if k > medium else 1
@@ -196,7 +197,7 @@ def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.nda
         _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn)
         v = events[j, EV_STRETCH, E_SPEED]
         m_front = p[P_JUMPER_MASS] + p[P_CANOPY_MASS]
-        v_new = _merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
+        v_new = merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
         f = v_new / v
         summary[j, S_T2], summary[j, S_V2] = t, v_new
         return INFLATING, (s[X], s[Y], s[Z], s[UX] * f, s[UY] * f, s[UZ] * f, v_new, p[P_LENGTH], 0.0)

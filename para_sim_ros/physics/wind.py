@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from para_sim_ros.physics.parameters import ConfigError
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.turbulence import gust_heights, gust_profile
 
 #: Largest CSV sounding read, bytes (a sounding is a few hundred rows).

@@ -22,10 +22,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.fileio import atomic_write_text
-from para_sim_ros.physics.parameters import ConfigError
 from para_sim_ros.ros.messages import seconds
-from para_sim_ros.ros.simulator import RELIABLE
+from para_sim_ros.ros.topics import EVENTS_TOPIC, RELIABLE
 
 COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
 COVERAGE = re.compile(r"\]: coverage evaluated=(\d+) missed=(\d+) late=(\d+) spans=(\S+)")
@@ -242,7 +242,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
                     raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
         # The monitor caught up: its health accounts for every tick the simulator announced (its
         # exit line counts them), at most CATCH_UP s; what it has not evaluated by then is missed.
-        announced = _counts(logs / "simulator.log", "published").get(node.resolve_topic_name("airdrop/events"), 0)
+        announced = _counts(logs / "simulator.log", "published").get(node.resolve_topic_name(EVENTS_TOPIC), 0)
         end = time.monotonic() + CATCH_UP
         while time.monotonic() < end and node.monitor_accounted < announced:
             rclpy.spin_once(node, timeout_sec=0.05)

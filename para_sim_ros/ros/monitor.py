@@ -25,15 +25,25 @@ from std_msgs.msg import String
 
 from para_sim_ros.cluster.neighbours import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.parameters import ConfigError, Parachute, scenario_from_text
+from para_sim_ros.physics.parameters import Parachute, scenario_from_text
 from para_sim_ros.ros import messages, params
-from para_sim_ros.ros.simulator import DIAGNOSTICS, EVENTS, EVENTS_TOPIC, LATCHED, PHASES, POSES, RELIABLE, SCENARIO
 from para_sim_ros.ros.spin import counts_line, spin
+from para_sim_ros.ros.topics import (
+    DIAGNOSTICS,
+    EVENTS,
+    EVENTS_TOPIC,
+    LATCHED,
+    PHASES,
+    POSES,
+    RELIABLE,
+    SCENARIO,
+    WARNINGS,
+)
 
 AIRBORNE = ("deploying", "inflating", "descending")
 PHASE_CODES = {p.label: int(p) for p in Phase}
-WARNINGS = "airdrop/interaction_warnings"
 #: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
 #: simulator's own history is the other half of what a stalled monitor can still get).
 POSE_DEPTH = 1000

@@ -11,10 +11,10 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import (
     DISPERSION_KEY,
     SPECS,
-    ConfigError,
     Scenario,
     Spec,
     check_value,

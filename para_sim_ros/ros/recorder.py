@@ -14,7 +14,7 @@ from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from para_sim_ros.physics.parameters import ConfigError
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.writer import INFINITE, BagWriter
 from para_sim_ros.ros.spin import counts_line, spin
 

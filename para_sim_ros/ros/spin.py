@@ -13,7 +13,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from para_sim_ros.physics.parameters import ConfigError
+from para_sim_ros.errors import ConfigError
 
 #: Longest wait for work before the loop looks at the stop flag again, s (a Ctrl-C's latency).
 POLL = 0.1

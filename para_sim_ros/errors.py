@@ -1,0 +1,26 @@
+"""The exceptions every layer shares: bad input (ConfigError) and bad command-line usage (UsageError).
+
+A leaf module (it imports nothing of the package), so the physics, the studies, the nodes and
+the command line all raise and catch the same types without importing each other for them.
+Every ConfigError is reported as one line naming the field, exit status 2.
+"""
+
+from __future__ import annotations
+
+#: Longest error message, characters (a value's repr can be megabytes: the line stays one line).
+MAX_MESSAGE = 400
+
+
+class ConfigError(ValueError):
+    """A parameter is missing, unknown, of the wrong type or outside its range."""
+
+    def __init__(self, name: str, message: str) -> None:
+        name, message = str(name)[:120], " ".join(str(message).split())
+        if len(message) > MAX_MESSAGE:
+            message = message[:MAX_MESSAGE] + "… (cut)"
+        super().__init__(f"{name}: {message}")
+        self.name = name
+
+
+class UsageError(ConfigError):
+    """Bad command-line usage (reported like any bad input: one line, exit 2)."""

@@ -102,3 +102,32 @@ def test_a_stick_larger_than_the_stated_limit_is_refused_before_anything_runs():
 
     with pytest.raises(ConfigError, match=r"^stick.masses: 10001 systems: at most 10000"):
         Scenario.from_values({"stick.masses": [90.0] * (MAX_SYSTEMS + 1)})
+
+
+def test_every_declared_rate_is_one_a_timer_can_run():
+    # Issue 22 item 2: rcl keeps a timer's period in int64 ns; 1e-10 Hz inside (0, 100] overflowed it.
+    from para_sim_ros.physics.parameters import SPECS
+
+    rates = {name: spec for name, spec in SPECS.items() if spec.unit == "Hz"}
+    assert set(rates) >= {"publish_rate_hz", "monitor.diagnostics_rate_hz", "simulator.diagnostics_rate_hz"}
+    for name, spec in rates.items():
+        assert spec.low is not None and spec.low > 0.0 and not spec.low_open, name
+        assert 1e9 / spec.low < 2**63 - 1, name
+
+
+def test_a_scenario_the_simulator_accepts_is_one_its_readers_accept():
+    # Issue 22 item 1: one validator and one limit for the document the simulator latches.
+    from para_sim_ros.errors import ConfigError
+    from para_sim_ros.physics.parameters import checked_scenario, scenario_from_text
+
+    values = {"stick.masses": [90.0, 120.0], "wind.profile": "table",
+              "wind.table": [[0.0, 3.0, 270.0], [500.0, 6.0, 280.0]]}
+    scenario, text = checked_scenario(values)
+    again = scenario_from_text(text, field="airdrop/scenario")
+    assert again.masses == scenario.masses and again.values == scenario.values
+    rows = [[10.0 + 0.01 * k, 5.0, 270.0] for k in range(100_000)]  # accepted row by row, 6 MB as a document
+    with pytest.raises(ConfigError, match=r"airdrop/scenario: the scenario document would be (over )?[\d,]+ bytes"):
+        checked_scenario({**values, "wind.table": rows})
+    rows = [[10.0 + 0.01 * k, 5.0, 270.0] for k in range(40_000)]  # under the quick bound, over once written out
+    with pytest.raises(ConfigError, match=r"the scenario document would be [\d,]+ bytes, above"):
+        checked_scenario({**values, "wind.table": rows})

@@ -145,13 +145,17 @@ def test_safe_stick_gets_no_warning(ros_context, tmp_path):
 
 
 @pytest.mark.parametrize(("args", "name"), [(["-p", "monitor.stale_after_s:=-1.0"], "monitor.stale_after_s"),
-                                            (["-p", "parachute.size:=3.0"], "parachute.size")])
+                                            (["-p", "parachute.size:=3.0"], "parachute.size"),
+                                            # issue 22 item 2: inside the old (0, 100], a timer rcl cannot run
+                                            (["-p", "monitor.diagnostics_rate_hz:=1e-12"],
+                                             "monitor.diagnostics_rate_hz")])
 def test_monitor_bad_parameter_exits_nonzero(tmp_path, args, name):
     mon = NodeProcess("monitor", "--ros-args", *args, log_dir=tmp_path)
     code = mon.proc.wait(timeout=30)
     mon.stop()
     errors = [ln for ln in mon.stderr().splitlines() if "ERROR" in ln]
-    assert code != 0 and len(errors) == 1 and name in errors[0], mon.stderr()
+    assert code == 2 and len(errors) == 1 and name in errors[0], mon.stderr()
+    assert "Traceback" not in mon.stderr()
 
 
 def _events_msg(t, events=()):
@@ -228,5 +232,47 @@ def test_a_monitor_joining_after_the_events_history_takes_the_latched_phases(ros
         assert mon.stats["evaluations"] == 1 and mon.stats["pairs_checked"] == 1
         assert set(mon.breaching) == {("j01", "j02")}  # 2 m apart, below Eq. 6
         assert mon.tracks["j01"].phase_at(49.0) == "aboard"  # before it joined: not known, never assumed
+    finally:
+        mon.destroy_node()
+
+
+def test_a_scenario_that_does_not_validate_stops_every_all_clear(ros_context):
+    # Issue 22 item 1: a monitor that cannot take the current scenario never goes on checking
+    # against the previous one: nothing is evaluated, /diagnostics says ERROR, and every tick
+    # announced meanwhile is counted missed, until a scenario that validates arrives.
+    import time as _time
+
+    import yaml
+
+    from para_sim_ros.ros import messages
+    from para_sim_ros.ros.monitor import Monitor
+
+    mon = Monitor()
+    health = []
+    mon.diag_pub.publish = health.append  # what it would say on /diagnostics
+    try:
+        good = {"/**": {"ros__parameters": {"stick.masses": [90.0, 90.0], "stick.interval": 0.4}}}
+        mon._scenario(String(data=yaml.safe_dump(good)))
+        pos = np.array([[0.0, 2.0], [0.0, 0.0], [500.0, 500.0]])  # 2 m apart: a breach
+        direction = np.array([[0.0, 0.0], [0.0, 0.0], [-1.0, -1.0]])
+
+        def tick(t):
+            mon._events(_events_msg(t, [("j01", "descending", 0.0), ("j02", "descending", 0.0)] if t == 1.0 else []))
+            mon._poses(messages.pose_array_cdr(t, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
+
+        tick(1.0)
+        assert mon.stats["evaluations"] == 1 and set(mon.breaching) == {("j01", "j02")}
+        bad = {"/**": {"ros__parameters": {"stick.masses": [90.0, -5.0], "stick.interval": 0.4}}}
+        mon._scenario(String(data=yaml.safe_dump(bad)))
+        assert mon.ids == [] and mon.breaching == {}
+        for t in (1.02, 1.04, 1.06):
+            tick(t)
+        assert mon.stats["evaluations"] == 1  # nothing checked against the old stick
+        mon._health()
+        status = health[-1].status[0]
+        assert status.level == DiagnosticStatus.ERROR and "stick.masses" in status.message, status.message
+        mon._scenario(String(data=yaml.safe_dump(good)))  # a valid one again: checking resumes
+        tick(1.08)
+        assert mon.stats["evaluations"] == 2 and mon.stats["missed_ticks"] == 3  # the three, never an all-clear
     finally:
         mon.destroy_node()

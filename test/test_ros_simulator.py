@@ -139,12 +139,20 @@ def test_runtime_change_is_refused_with_a_reason_and_the_drop_goes_on(ros_contex
 
         client = AsyncParameterClient(node, "simulator")
         assert client.wait_for_services(timeout_sec=10.0)
-        for bad in (Parameter("stick.masses", value=[-1.0, 90.0, 90.0]), Parameter("publish_rate_hz", value=0.0),
-                    Parameter("aircraft.speed", value=float("nan"))):
+        # issue 22: a rate inside the old (0, 100] that rcl's timer cannot run (it killed the node), and a
+        # sounding whose scenario document the monitor could not read (it kept checking the old one)
+        sounding = [v for k in range(100_000) for v in (10.0 + 0.01 * k, 5.0, 270.0)]
+        for bad, says in ((Parameter("stick.masses", value=[-1.0, 90.0, 90.0]), "stick.masses"),
+                          (Parameter("publish_rate_hz", value=0.0), "publish_rate_hz"),
+                          (Parameter("aircraft.speed", value=float("nan")), "aircraft.speed"),
+                          (Parameter("simulator.diagnostics_rate_hz", value=1e-12), "0.01"),
+                          (Parameter("wind.table", value=sounding), "bytes its readers")):
             future = client.set_parameters([bad])
-            assert spin_until(node, future.done, 10.0)
+            assert spin_until(node, future.done, 30.0)
             result = future.result().results[0]
-            assert not result.successful and result.reason, bad.name
+            assert not result.successful and says in result.reason, (bad.name, result.reason)
+        future = client.set_parameters([Parameter("simulator.diagnostics_rate_hz", value=0.01)])  # the slowest: runs
+        assert spin_until(node, future.done, 10.0) and future.result().results[0].successful
         # An array parameter is settable at runtime (rclpy hands it over as array('d')): its own value.
         for same in (Parameter("stick.masses", value=[90.0, 120.0, 70.0]), Parameter("stick.exit_times", value=[0.0, 0.5, 1.0])):
             future = client.set_parameters([same])
@@ -173,3 +181,51 @@ def test_runtime_change_is_refused_with_a_reason_and_the_drop_goes_on(ros_contex
         code = sim.stop()
         node.destroy_node()
     assert code == 0, sim.stderr()
+
+
+def test_a_sounding_file_is_read_once_at_start_and_never_for_a_caller(ros_context, tmp_path):
+    # Issue 22 items 3, 4: the simulator reads wind.table_file from its own parameter file at
+    # start-up and keeps the rows: ~/reset after the file vanished goes on, the latched scenario
+    # carries rows and no path, and a caller cannot make it read a file.
+    from rclpy.parameter_client import AsyncParameterClient
+    from std_srvs.srv import Trigger
+
+    sounding = tmp_path / "sounding.csv"
+    sounding.write_text("height_m,speed_m_s,from_deg\n0,4,270\n1000,6,280\n")
+    secret = tmp_path / "secret.env"
+    secret.write_text("export TOKEN=hunter2\n")
+    cfg = write_params(tmp_path / "wind.yaml", **{**STICK, "real_time_factor": 1.0, "exit_when_landed": False,
+                                                   "aircraft.altitude": 300.0, "wind.profile": "table",
+                                                   "wind.table_file": str(sounding)})
+    node = rclpy.create_node("sounding_client")
+    stamps, scenario = [], []
+    node.create_subscription(PoseStamped, "/airdrop/j01/pose", lambda m: stamps.append(_stamp(m)), RELIABLE)
+    node.create_subscription(PoseArray, "/airdrop/poses", lambda m: None, RELIABLE)
+    node.create_subscription(DiagnosticArray, "/airdrop/events", lambda m: None, EVENTS)
+    node.create_subscription(String, "/airdrop/scenario", scenario.append,
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
+    try:
+        assert _wait_for_poses(node, stamps, 10), sim.stderr()
+        assert spin_until(node, lambda: scenario, 10.0)
+        text = scenario[-1].data
+        assert str(sounding) not in text and "1000.0" in text and "280.0" in text  # the rows, not the path
+        sounding.unlink()
+        client = AsyncParameterClient(node, "simulator")
+        assert client.wait_for_services(timeout_sec=10.0)
+        future = client.set_parameters([Parameter("wind.table_file", value=str(secret))])
+        assert spin_until(node, future.done, 10.0)
+        result = future.result().results[0]
+        assert not result.successful and "never for a caller" in result.reason and "hunter2" not in result.reason
+        reset = node.create_client(Trigger, "/simulator/reset")
+        assert reset.wait_for_service(timeout_sec=10.0)
+        before = stamps[-1]
+        future = reset.call_async(Trigger.Request())
+        assert spin_until(node, future.done, 10.0) and future.result().success, sim.stderr()
+        assert _wait_for_poses(node, stamps, 5), sim.stderr()
+        assert min(stamps[-5:]) < before  # a new drop, flown with the rows it kept
+    finally:
+        code = sim.stop()
+        node.destroy_node()
+    assert code == 0 and "Traceback" not in sim.stderr() and "hunter2" not in sim.stderr(), sim.stderr()

@@ -89,3 +89,26 @@ def test_the_cli_refuses_a_bad_table_with_exit_2_and_reads_a_csv_sounding(tmp_pa
     bad.write_text("0,4,270\n10,four,270\n")
     r = run_cli("jump", "--set", "wind.profile=table", "--set", f"wind.table_file={bad}")
     assert r.returncode == 2 and "wind.table_file" in r.stderr and "line 2" in r.stderr, r.stderr
+
+
+def test_a_file_that_is_not_a_sounding_is_never_quoted_and_is_read_once(tmp_path):
+    # Issue 22 items 3, 4: the refusal says the line and what was expected, never what it holds;
+    # the values keep the sounding's rows, not its path (nothing re-reads it after it changed).
+    from para_sim_ros.physics.parameters import scenario_from_text, scenario_text
+
+    secret = tmp_path / "secret.env"
+    secret.write_text("0,4,270\nexport TOKEN=hunter2-s3cr3t\n")
+    with pytest.raises(ConfigError) as exc:
+        Scenario.from_values({"wind.profile": "table", "wind.table_file": str(secret)})
+    assert "line 2" in str(exc.value) and "hunter2" not in str(exc.value) and "TOKEN" not in str(exc.value)
+    sounding = tmp_path / "sounding.csv"
+    sounding.write_text("height_m,speed_m_s,from_deg\n0,4,270\n1000,6,280\n")
+    sc = Scenario.from_values({"wind.profile": "table", "wind.table_file": str(sounding)})
+    assert sc.values["wind.table_file"] == "" and sc.values["wind.table"] == [0.0, 4.0, 270.0, 1000.0, 6.0, 280.0]
+    sounding.unlink()  # gone: the scenario, its document and a re-validation do not need it
+    again = scenario_from_text(scenario_text(sc.values), field="airdrop/scenario")
+    assert np.array_equal(again.wind[1], sc.wind[1]) and np.array_equal(again.wind[2], sc.wind[2])
+    forged = scenario_text({**sc.values, "wind.table": [], "wind.table_file": str(secret)})
+    with pytest.raises(ConfigError, match="never a file path") as exc:  # a reader opens no path it hears
+        scenario_from_text(forged, field="airdrop/scenario")
+    assert "hunter2" not in str(exc.value)

@@ -50,6 +50,11 @@ class Spec:
         return f"{text} {self.unit}".rstrip()
 
 
+#: Slowest diagnostics rate a node accepts, Hz (one summary per 100 s). A health signal rarer than
+#: that is none, and rcl keeps a timer's period in int64 nanoseconds: 1e-10 Hz overflowed it and
+#: killed the node (issue 22, item 2), so every declared rate is one its timer can run.
+MIN_DIAGNOSTICS_RATE_HZ = 0.01
+
 #: Every public parameter (DESIGN §5 names). Values for the canopy constants the paper
 #: leaves out are starting points; the configs override them with cited/calibrated values.
 SPECS: dict[str, Spec] = {
@@ -100,9 +105,9 @@ SPECS: dict[str, Spec] = {
     "exit_when_landed": Spec(False, "", "simulator: exit with status 0 once every system has landed"),
     "monitor.clearance_threshold": Spec(0.0, "m", "monitor: WARN when the nearest parts of two systems (jumper, lines, canopy disc; drawn at their largest, so never nearer than they are) come this close (0: contact)", 0.0, 1000.0),
     "monitor.stale_after_s": Spec(5.0, "s", "monitor: a tick evaluated this long (wall) after its pose array arrived counts as late; a backlog of this much sim time is a WARN", 0.0, 3600.0, low_open=True),
-    "monitor.diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the diagnostics health summary", 0.0, 100.0, low_open=True),
+    "monitor.diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the diagnostics health summary", MIN_DIAGNOSTICS_RATE_HZ, 100.0),
     "per_jumper_topics": Spec(-1, "", "simulator: also publish airdrop/<id>/pose, twist, phase (1 on, 0 off, -1 on up to PER_JUMPER_LIMIT systems)", -1, 1),
-    "simulator.diagnostics_rate_hz": Spec(1.0, "Hz", "simulator: rate of its diagnostics (achieved tick rate, lag behind the wall clock)", 0.0, 100.0, low_open=True),
+    "simulator.diagnostics_rate_hz": Spec(1.0, "Hz", "simulator: rate of its diagnostics (achieved tick rate, lag behind the wall clock)", MIN_DIAGNOSTICS_RATE_HZ, 100.0),
     "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate (below 0.1 Hz a live view stops being one)", 0.1, 1000.0),
     "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),
 }
@@ -318,6 +323,7 @@ class Scenario:
         v = {name: spec.default for name, spec in SPECS.items()}
         for name, value in values.items():
             v[name] = check_value(name, value)
+        v = read_files(v)
         _check_consistency(v)
         from para_sim_ros.physics.wind import wind_table
 
@@ -421,4 +427,60 @@ def scenario_from_text(text: object, *, field: str) -> Scenario:
     if not isinstance(doc, dict) or not isinstance(doc.get("/**"), dict) \
             or not isinstance(doc["/**"].get("ros__parameters"), dict):
         raise ConfigError(field, "not a /**: ros__parameters: document")
-    return Scenario.from_values(flatten(doc["/**"]["ros__parameters"]))
+    values = flatten(doc["/**"]["ros__parameters"])
+    if values.get("wind.table_file"):  # a reader of what it hears opens no path it is handed
+        raise ConfigError(f"{field}: wind.table_file", "a scenario carries its sounding's rows (wind.table), "
+                          "never a file path")
+    return Scenario.from_values(values)
+
+
+def read_files(values: Mapping[str, Any]) -> dict[str, Any]:
+    """The values with wind.table_file's sounding read into wind.table and the path cleared.
+
+    A file named by a parameter is read once, when the values are first validated; what is
+    kept, latched, re-flown and re-read after a reset is its data, never its path (a changed
+    or vanished file after the fact killed ~/reset, and a reader of the scenario re-opened it).
+    """
+    v = dict(values)
+    path = v.get("wind.table_file") or ""
+    if path:
+        if v.get("wind.profile") == "table" and not v.get("wind.table"):
+            from para_sim_ros.physics.wind import read_csv
+
+            v["wind.table"] = read_csv(path).ravel().tolist()
+        v["wind.table_file"] = ""
+    return v
+
+
+def scenario_text(values: Mapping[str, Any]) -> str:
+    """The scenario document a simulator latches on airdrop/scenario: its validated values as ROS parameter YAML."""
+    import yaml
+
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml's emitter: a 1 MiB sounding in 1 s, not 30
+    return yaml.dump({"/**": {"ros__parameters": dict(values)}}, Dumper=dumper, sort_keys=True)
+
+
+#: Fewest bytes a number of a list takes in the scenario document ("- 0" and a newline, indented).
+_MIN_NUMBER_BYTES = 6
+
+
+def checked_scenario(values: Mapping[str, Any], *, field: str = "airdrop/scenario") -> tuple[Scenario, str]:
+    """The scenario of `values` and its document, which every reader of it accepts (or ConfigError).
+
+    A simulator takes only values whose document ``scenario_from_text`` reads back: the monitor
+    and `analyze` read the latched document with it, so a scenario the simulator accepts is one
+    they can (one validator, one size limit; a 100,000-row wind table went past the limit).
+    """
+    numbers = sum(len(v) * (len(v[0]) if v and isinstance(v[0], (list, tuple)) else 1)
+                  for v in values.values() if isinstance(v, (list, tuple)))
+    if numbers * _MIN_NUMBER_BYTES > MAX_CONFIG_BYTES:  # too big whatever its digits: no need to write it out
+        raise ConfigError(field, f"the scenario document would be over {numbers * _MIN_NUMBER_BYTES:,} bytes, above "
+                          f"the {MAX_CONFIG_BYTES:,} bytes its readers (the monitor, analyze) accept: a smaller wind "
+                          "table or stick")
+    scenario = Scenario.from_values(values)
+    text = scenario_text(values)
+    if len(text) > MAX_CONFIG_BYTES:
+        raise ConfigError(field, f"the scenario document would be {len(text):,} bytes, above the {MAX_CONFIG_BYTES:,} "
+                          "bytes its readers (the monitor, analyze) accept: a smaller wind table or stick")
+    scenario_from_text(text, field=field)
+    return scenario, text

@@ -115,7 +115,8 @@ def read_csv(path: str | Path, *, field: str = "wind.table_file") -> np.ndarray:
         except ValueError:
             if not rows and n == 1:
                 continue  # a header
-            raise ConfigError(field, f"{path} line {n}: {','.join(line)!r} is not three numbers") from None
+            # never quote the line: the file may not be a sounding at all (a secret, for a caller)
+            raise ConfigError(field, f"{path} line {n}: expected three numbers height_m, speed_m_s, from_deg") from None
         if len(values) != 3 or not all(math.isfinite(v) for v in values):
             raise ConfigError(field, f"{path} line {n}: expected height_m, speed_m_s, from_deg")
         rows += values

@@ -149,8 +149,12 @@ class Monitor(Node):
         try:
             scenario = scenario_from_text(msg.data, field=self.resolve_topic_name(SCENARIO))
         except ConfigError as exc:
-            self.scenario_error = str(exc)
-            self.get_logger().error(f"the scenario does not validate: {exc}")
+            # Never check against the previous stick: from now on nothing is evaluated (ERROR on
+            # diagnostics, every tick counted as missed) until a scenario that validates arrives.
+            self.scenario_text, self.scenario_error = msg.data, str(exc)
+            self.ids, self.tracks, self.breaching = [], {}, {}
+            self.pending.clear()
+            self.get_logger().error(f"the scenario does not validate, nothing is evaluated until one does: {exc}")
             return
         stick = build_stick(scenario)
         changed = self.scenario_text is not None
@@ -221,6 +225,8 @@ class Monitor(Node):
             self.pose_drop += 1
             self.pending = deque(tk for tk in self.pending if tk.drop == self.pose_drop)
         self.last_pose = t
+        if self.scenario_error:  # no valid stick to check it against: the tick is counted missed
+            return
         sent = info.get("source_timestamp")
         self.pending.append(Tick(t, position, messages.directions_of(orientation),
                                  sent * 1e-9 if sent else time.time(), self.pose_drop))

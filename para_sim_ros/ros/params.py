@@ -18,11 +18,17 @@ from para_sim_ros.physics.parameters import (
     Scenario,
     Spec,
     check_value,
+    checked_scenario,
     node_parameters,
+    read_files,
 )
 
 #: Parameters a running node cannot honour a change of: refused at runtime, not accepted and ignored.
-FIXED_AT_START = frozenset({"per_jumper_topics"})
+FIXED_AT_START = {
+    "per_jumper_topics": "fixed at start-up (the topics are created then); restart the node to change it",
+    "wind.table_file": "a node reads a file only from its own parameter file at start-up, never for a caller "
+                       "(any DDS peer can set a parameter): set wind.table rows instead",
+}
 _TYPES = {float: Parameter.Type.DOUBLE, int: Parameter.Type.INTEGER, bool: Parameter.Type.BOOL,
           str: Parameter.Type.STRING, list: Parameter.Type.DOUBLE_ARRAY}
 
@@ -80,9 +86,9 @@ def load_own(node: Node, role: str) -> dict[str, Any]:
 
 
 def load_scenario(node: Node) -> tuple[Scenario, dict[str, Any]]:
-    """The simulator's parameters, validated, and the scenario they make."""
-    values = load_own(node, "simulator")
-    return Scenario.from_values(values), values
+    """The simulator's parameters, validated, and the scenario they make (its document readable by the monitor)."""
+    values = read_files(load_own(node, "simulator"))  # a sounding file is read here, once
+    return checked_scenario(values)[0], values
 
 
 def plain(value: Any) -> Any:
@@ -102,10 +108,9 @@ def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], 
                 if p.name not in values:
                     return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of this node")
                 if p.name in FIXED_AT_START and p.value != values[p.name]:
-                    return SetParametersResult(successful=False, reason=f"{p.name}: fixed at start-up "
-                                               "(the topics are created then); restart the node to change it")
+                    return SetParametersResult(successful=False, reason=f"{p.name}: {FIXED_AT_START[p.name]}")
                 merged[p.name] = check_value(p.name, plain(p.value))
-            Scenario.from_values(merged)
+            checked_scenario(merged)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         values.update(merged)

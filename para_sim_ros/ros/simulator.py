@@ -6,7 +6,6 @@ import time
 from collections import Counter, deque
 from typing import Any
 
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
@@ -21,7 +20,7 @@ from visualization_msgs.msg import MarkerArray
 
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine, Event
-from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario
+from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario, scenario_text
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.topics import (
@@ -235,8 +234,7 @@ class Simulator(Node):
 
     def _publish_scenario(self) -> None:
         """The validated parameters as a ROS parameter YAML, latched (recordings carry their scenario)."""
-        text = yaml.safe_dump({"/**": {"ros__parameters": self.values}}, sort_keys=True)
-        self._send(self.scenario_pub, String(data=text))
+        self._send(self.scenario_pub, String(data=scenario_text(self.values)))
 
     def _publish_phases(self, *, tick: bool = True) -> None:
         """Publish the changed phases (stick and per jumper) and, on a tick, the tick's phase events (always)."""

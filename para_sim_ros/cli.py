@@ -171,7 +171,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask)."""
     from para_sim_ros.cluster import dispersion as disp
-    from para_sim_ros.cluster.mc_output import format_summary, write
+    from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, format_summary, write
     from para_sim_ros.cluster.montecarlo import run_study
     from para_sim_ros.cluster.pairs import safety_distance_eq6
     from para_sim_ros.cluster.schedule import build_stick
@@ -203,7 +203,14 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     else:
         print(format_summary(result))
         print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
-    return 130 if study.interrupted else 0
+    if study.interrupted:
+        return 130
+    if not result["valid"]:
+        print(f"para-sim: {result['failed_runs']} of {result['requested_runs']} runs failed (more than "
+              f"{100 * MAX_FAILED_FRACTION:g} %): the probabilities leave them out and are not valid (exit "
+              f"{DISAGREE})", file=sys.stderr)
+        return DISAGREE
+    return 0
 
 
 def cmd_live(args: argparse.Namespace) -> int:

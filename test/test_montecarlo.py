@@ -286,3 +286,39 @@ def test_a_wind_ensemble_gives_each_run_one_member():
                                  {"profile": "constant", "speed": 8.0, "direction": 0.0}]})
     winds = {tuple(np.round(at(draw(sc, d, seed=5, index=i).wind, 100.0), 9)) for i in range(40)}
     assert winds == {(4.0, 0.0), (0.0, -8.0)}  # from the west: east-going; from the north: south-going
+
+
+def test_a_study_with_more_than_a_few_failed_runs_is_not_valid():
+    # Issue 22 item 9: failed runs are left out of every probability, so beyond MAX_FAILED_FRACTION
+    # the study says it is not valid (the command exits 3) instead of printing them as results.
+    from dataclasses import replace
+
+    from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, summarize
+
+    sc = Scenario.from_values(WINDY)
+    study = run_study(sc, parse(SPREAD), runs=200, seed=5, batch=200, workers=0)
+    ids = [s.id for s in build_stick(sc)]
+    safety = [13.85] * (len(ids) - 1)
+    assert summarize(study, ids=ids, safety=safety)["valid"]
+    for k, valid in ((int(MAX_FAILED_FRACTION * 200), True), (int(MAX_FAILED_FRACTION * 200) + 1, False)):
+        failed = np.zeros(200, dtype=bool)
+        failed[:k] = True
+        result = summarize(replace(study, runs=replace(study.runs, failed=failed)), ids=ids, safety=safety)
+        assert result["failed_runs"] == k and result["valid"] is valid
+
+
+def test_a_wind_law_beyond_any_wind_is_refused_before_a_run():
+    # Issue 22 item 9: a power law from 1e-9 m gave 10^5 m/s and a landing 2e11 m away.
+    import warnings
+
+    from para_sim_ros.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^wind.profile: the power law gives .* m/s at .* above the 100 m/s"):
+        Scenario.from_values({"wind.profile": "power", "wind.speed": 5.0, "wind.exponent": 1.0,
+                              "wind.reference_height": 1e-9})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy warning on the way to the refusal
+        with pytest.raises(ConfigError, match=r"^wind.reference_height: must be at least"):
+            Scenario.from_values({"wind.profile": "log", "wind.speed": 5.0, "wind.roughness": 1.0,
+                                  "wind.reference_height": 1.000001})
+    Scenario.from_values({"wind.profile": "power", "wind.speed": 9.0, "wind.exponent": 0.3})  # a strong shear: fine

@@ -17,6 +17,10 @@ from para_sim_ros.physics.parameters import Scenario
 #: Per-run table formats.
 TABLE_FORMATS = ("parquet", "csv")
 
+#: Largest fraction of a study's runs that may fail (a state that stopped being finite) for its
+#: probabilities to stand: the failed runs are left out, so beyond a few they are a biased sample.
+MAX_FAILED_FRACTION = 0.01
+
 
 def _write_table(cols: dict[str, np.ndarray], path: Path, fmt: str) -> None:
     """The per-run table as Parquet (pyarrow) or CSV."""
@@ -73,6 +77,8 @@ def format_summary(result: dict[str, object]) -> str:
     lines = [f"{result['runs']} runs (seed {result['seed']}; {result['failed_runs']} failed)"
              + (", stopped early at the requested half-width" if result["stopped_early"] else "")
              + (", INTERRUPTED: the runs completed so far" if result["interrupted"] else "")
+             + ("" if result.get("valid", True) else
+                f", NOT VALID: more than {100 * MAX_FAILED_FRACTION:g} % of the runs failed")
              + f" in {result['seconds']:.1f} s"]
     lines.append(f"{'pair':<9} {'Eq.6 m':>7} {'P(breach)':>10} {'95 % interval':>17} {'P(crit<S)':>10} "
                  f"{'crit 5/50/95 % m':>20}")
@@ -149,7 +155,9 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float],
         elif xy.shape[0]:
             entry.update(mean=xy.mean(axis=0).tolist())
         landing.append(entry)
-    return {"runs": n, "requested_runs": study.requested, "failed_runs": int(b.failed.sum()), "seed": study.seed,
+    failed = int(b.failed.sum())
+    return {"runs": n, "requested_runs": study.requested, "failed_runs": failed, "seed": study.seed,
+            "valid": failed <= MAX_FAILED_FRACTION * max(b.size, 1),
             "stopped_early": study.stopped_early, "interrupted": study.interrupted,
             "seconds": study.seconds, "workers": study.workers,
             "pairs": pairs, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),

@@ -21,6 +21,14 @@ import numpy as np
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.turbulence import gust_heights, gust_profile
 
+#: Fastest wind any profile may give at a height the stick reaches, m/s: a jet-stream core
+#: (about 100 m/s at 9-12 km, WMO) and no wind a stick is dropped in. A sounding row above it
+#: is refused, and so is a law that extrapolates past it (a power law from 1e-9 m gave 10^5 m/s).
+MAX_WIND_SPEED = 100.0
+#: The log law's reference height must exceed the roughness length by this factor (ln(z_ref/z0)
+#: divides the speed: at z_ref = z0 it is 0).
+LOG_LAW_MIN_RATIO = 1.01
+
 #: Largest CSV sounding read, bytes (a sounding is a few hundred rows).
 MAX_TABLE_BYTES = 1 << 20
 #: Height below which the power and log laws are held constant, m. Their z → 0 limit has an
@@ -86,8 +94,8 @@ def check_rows(rows: Sequence[float], *, field: str) -> np.ndarray:
         if i and h <= t[i - 1, 0]:
             raise ConfigError(f"{field}[{i}]", f"height {h:g} m is not above the previous row's {t[i - 1, 0]:g} m "
                               "(rows must be sorted by increasing height)")
-        if not 0.0 <= v <= 100.0:
-            raise ConfigError(f"{field}[{i}]", f"speed {v:g} m/s is outside [0, 100] m/s")
+        if not 0.0 <= v <= MAX_WIND_SPEED:
+            raise ConfigError(f"{field}[{i}]", f"speed {v:g} m/s is outside [0, {MAX_WIND_SPEED:g}] m/s")
         if not 0.0 <= d < 360.0:
             raise ConfigError(f"{field}[{i}]", f"direction {d:g} deg is outside [0, 360) deg true")
     return t
@@ -188,8 +196,14 @@ def mean_table(values: Mapping[str, Any], *, top: float) -> WindTable | None:
         u = speed * (z / zr) ** values["wind.exponent"]
     else:  # log law
         z0 = values["wind.roughness"]
+        if not zr >= z0 * LOG_LAW_MIN_RATIO:
+            raise ConfigError("wind.reference_height", f"must be at least {LOG_LAW_MIN_RATIO:g} x wind.roughness "
+                              f"({z0:g} m) for the log law (ln(z_ref/z0) divides the speed)")
         u = speed * np.log(np.maximum(z, max(z0, WIND_FLOOR)) / z0) / math.log(zr / z0)
-        if zr <= z0:
-            raise ConfigError("wind.reference_height", f"must be above wind.roughness ({z0:g} m) for the log law")
+    worst = int(np.argmax(u))
+    if not np.all(np.isfinite(u)) or u[worst] > MAX_WIND_SPEED:  # a wind no drop is flown in
+        raise ConfigError("wind.profile", f"the {profile} law gives {u[worst]:.4g} m/s at {z[worst]:g} m, above the "
+                          f"{MAX_WIND_SPEED:g} m/s any wind may have below the stick's {top:g} m (wind.speed, "
+                          "wind.reference_height, wind.exponent or wind.roughness)")
     e, n = components(u, direction)
     return z, e, n

@@ -188,6 +188,9 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     for name, v in (("--dz-length", args.dz_length), ("--dz-width", args.dz_width)):
         if v is not None and not 0.0 < v <= 1e5:
             raise ConfigError(name, f"expected a length in (0, 100000] m, got {v}")
+    if (args.dz_length is None) != (args.dz_width is None):  # one alone was silently ignored
+        raise UsageError("--dz-width" if args.dz_width is None else "--dz-length",
+                         "give --dz-length and --dz-width together (the drop zone drawn on the footprint)")
     workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
     out = check_writable_dir(args.out, field="--out")
     study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,

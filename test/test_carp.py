@@ -68,3 +68,8 @@ def test_no_track_no_release_point():
     with pytest.raises(ConfigError, match="^wind.speed: the aircraft's ground speed"):
         compute_carp(Scenario.from_values({**STICK, "aircraft.speed": 20.0, "wind.speed": 20.0,
                                            "wind.direction": 90.0}))
+    # Issue 22 item 12: a headwind above the airspeed flew the aircraft backwards at 10 m/s, and
+    # carp reported 56 jumpers per pass.
+    with pytest.raises(ConfigError, match=r"^wind.speed: the aircraft's ground speed along its heading is -10 m/s"):
+        compute_carp(Scenario.from_values({**STICK, "aircraft.speed": 20.0, "wind.speed": 30.0,
+                                           "wind.direction": 90.0}), dz_length=750.0, dz_width=300.0)

@@ -322,3 +322,11 @@ def test_a_wind_law_beyond_any_wind_is_refused_before_a_run():
             Scenario.from_values({"wind.profile": "log", "wind.speed": 5.0, "wind.roughness": 1.0,
                                   "wind.reference_height": 1.000001})
     Scenario.from_values({"wind.profile": "power", "wind.speed": 9.0, "wind.exponent": 0.3})  # a strong shear: fine
+
+
+@pytest.mark.parametrize("given", ["--dz-length", "--dz-width"])
+def test_one_drop_zone_side_alone_is_refused_not_ignored(tmp_path, given):
+    # Issue 22 item 12: --dz-length without --dz-width was silently ignored.
+    r = run_cli("montecarlo", "--config", str(_mc_config(tmp_path)), "--runs", "5", "--workers", "0",
+                "--out", str(tmp_path / "o"), given, "500")
+    assert r.returncode == 2 and "together" in r.stderr and r.stderr.count("\n") == 1, r.stderr

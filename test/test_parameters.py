@@ -131,3 +131,15 @@ def test_a_scenario_the_simulator_accepts_is_one_its_readers_accept():
     rows = [[10.0 + 0.01 * k, 5.0, 270.0] for k in range(40_000)]  # under the quick bound, over once written out
     with pytest.raises(ConfigError, match=r"the scenario document would be [\d,]+ bytes, above"):
         checked_scenario({**values, "wind.table": rows})
+
+
+def test_a_whole_number_parameter_takes_its_documented_maximum():
+    # Issue 22 item 12: 2**63 - 1 compared as a float is 2**63, and wind.seed's maximum was refused.
+    from para_sim_ros.physics.parameters import check_value
+
+    assert check_value("wind.seed", 2**63 - 1) == 2**63 - 1
+    sc = Scenario.from_values({"wind.seed": 2**63 - 1, "wind.speed": 5.0, "wind.turbulence": "light"})
+    assert sc.wind is not None
+    for bad in (2**63, -1):
+        with pytest.raises(ConfigError, match=r"^wind.seed: .* outside the allowed whole numbers \[0, 9223372036854775807\]"):
+            check_value("wind.seed", bad)

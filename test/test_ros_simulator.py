@@ -146,7 +146,9 @@ def test_runtime_change_is_refused_with_a_reason_and_the_drop_goes_on(ros_contex
                           (Parameter("publish_rate_hz", value=0.0), "publish_rate_hz"),
                           (Parameter("aircraft.speed", value=float("nan")), "aircraft.speed"),
                           (Parameter("simulator.diagnostics_rate_hz", value=1e-12), "0.01"),
-                          (Parameter("wind.table", value=sounding), "bytes its readers")):
+                          (Parameter("wind.table", value=sounding), "bytes its readers"),
+                          # item 12: accepted, then refused by every ~/reset; now refused when set
+                          (Parameter("stick.masses", value=[90.0, 90.0]), "fixed at start-up")):
             future = client.set_parameters([bad])
             assert spin_until(node, future.done, 30.0)
             result = future.result().results[0]

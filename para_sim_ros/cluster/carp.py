@@ -95,11 +95,12 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
     windy, aloft, stick = _landings(origin)
     calm, _, _ = _landings(replace(origin, wind=None))
     ground, heading, left = aircraft_axes(origin)
-    if np.linalg.norm(ground[:2]) < MIN_GROUND_SPEED:
-        raise ConfigError("wind.speed", f"the aircraft's ground speed is {np.linalg.norm(ground[:2]):.2g} m/s "
-                          f"(airspeed into an equal headwind): below {MIN_GROUND_SPEED:g} m/s there is no track")
-    along = ground[:2] / np.linalg.norm(ground[:2])
     track = heading[:2]
+    forward = float(np.dot(ground[:2], track))  # a headwind above the airspeed flies it backwards
+    if forward < MIN_GROUND_SPEED:
+        raise ConfigError("wind.speed", f"the aircraft's ground speed along its heading is {forward:.2g} m/s "
+                          f"(airspeed into the headwind): below {MIN_GROUND_SPEED:g} m/s there is no run-in track")
+    along = ground[:2] / np.linalg.norm(ground[:2])
     throw = float(np.dot(calm[0] - np.array([stick[0].lateral_offset * left[0], stick[0].lateral_offset * left[1]]),
                          track))
     # The wind's share of each landing: the aircraft's own wind drift up to each exit is not

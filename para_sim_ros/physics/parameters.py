@@ -182,7 +182,9 @@ def check_value(name: str, value: Any) -> Any:
     if spec.kind is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(name, f"expected a whole number in {spec.range_text()}, got {value!r}")
-        _number(name, value, spec)
+        # compared as integers: 2**63 - 1 as a float is 2**63, and the documented maximum was refused
+        if (spec.low is not None and value < spec.low) or (spec.high is not None and value > spec.high):
+            raise ConfigError(name, f"{str(value)[:24]} is outside the allowed whole numbers [{spec.low}, {spec.high}]")
         return int(value)
     return _number(name, value, spec)
 

@@ -96,9 +96,14 @@ def plain(value: Any) -> Any:
     return list(value) if isinstance(value, array) else value
 
 
-def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], None]
+def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], None],
+                  check: Callable[[Scenario], None] | None = None
                   ) -> Callable[[list[Parameter]], SetParametersResult]:
-    """An on-set-parameters callback: refuse, with the reason, any change that fails validation."""
+    """An on-set-parameters callback: refuse, with the reason, any change that fails validation.
+
+    check: the node's own condition on the scenario the change makes (ConfigError to refuse):
+    what a later ~/reset could not apply is refused now, never accepted and then refused there.
+    """
     def callback(params: list[Parameter]) -> SetParametersResult:
         merged = dict(values)
         try:
@@ -110,7 +115,9 @@ def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], 
                 if p.name in FIXED_AT_START and p.value != values[p.name]:
                     return SetParametersResult(successful=False, reason=f"{p.name}: {FIXED_AT_START[p.name]}")
                 merged[p.name] = check_value(p.name, plain(p.value))
-            checked_scenario(merged)
+            scenario = checked_scenario(merged)[0]
+            if check is not None:
+                check(scenario)
         except ConfigError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         values.update(merged)

@@ -19,6 +19,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import MarkerArray
 
 from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario, scenario_text
 from para_sim_ros.ros import messages, params
@@ -69,7 +70,7 @@ class Simulator(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         self.scenario, self.values = params.load_scenario(self)
-        self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
+        self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted, self._same_stick))
         self.published: Counter[str] = Counter()
         self.ids = [s.id for s in build_stick(self.scenario)]
         qos = stick_qos(len(self.ids))
@@ -133,6 +134,12 @@ class Simulator(Node):
             self.tick_walls.clear()
         self._start_timer()
         self.get_logger().info("parameters accepted; physics changes apply at the next ~/reset")
+
+    def _same_stick(self, scenario: Scenario) -> None:
+        """A runtime change may not change the number of systems (the ids and topics are made at start-up)."""
+        if len(scenario.masses) != len(self.ids):
+            raise ConfigError("stick.masses", f"the stick's {len(self.ids)} systems are fixed at start-up (their ids "
+                              f"and topics are made then), got {len(scenario.masses)}: restart the node for another")
 
     def _begin_drop(self, scenario: Scenario) -> None:
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""

@@ -171,7 +171,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask)."""
     from para_sim_ros.cluster import dispersion as disp
-    from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, format_summary, write
+    from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, check_outputs, format_summary, write
     from para_sim_ros.cluster.montecarlo import run_study
     from para_sim_ros.cluster.pairs import safety_distance_eq6
     from para_sim_ros.cluster.schedule import build_stick
@@ -193,6 +193,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
                          "give --dz-length and --dz-width together (the drop zone drawn on the footprint)")
     workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
     out = check_writable_dir(args.out, field="--out")
+    check_outputs(out)
     study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
                       scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
                       progress=None if args.json else Progress("montecarlo"))
@@ -226,6 +227,7 @@ def cmd_live(args: argparse.Namespace) -> int:
     out = check_writable_dir(args.out, field="--out")
     from para_sim_ros.ros.live import print_summary, run_live
 
+    out.mkdir(parents=True, exist_ok=True)  # the input was accepted: the nodes write into it
     result = run_live(config.resolve(), out.resolve(), name=config.stem)
     print_summary(result)
     bad = {k: v for k, v in result.codes.items() if v != 0}

@@ -11,14 +11,26 @@ from para_sim_ros.errors import ConfigError
 
 
 def check_writable_dir(path: str | Path, *, field: str) -> Path:
-    """Create the directory if needed and make sure files can be written in it."""
+    """Make sure files can be written in the directory, without creating it.
+
+    A missing directory is created by the first file written into it (``atomic_write``), so a
+    command that refuses its input afterwards leaves no empty output directory behind.
+    """
     out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
-            pass
-    except OSError as exc:
-        raise ConfigError(field, f"output directory {out} is not writable ({exc.strerror})") from None
+    if out.exists() and not out.is_dir():
+        raise ConfigError(field, f"output directory {out} is a file")
+    if out.is_dir():
+        try:
+            with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
+                pass
+        except OSError as exc:
+            raise ConfigError(field, f"output directory {out} is not writable ({exc.strerror})") from None
+        return out
+    base = out.absolute().parent
+    while not base.exists():
+        base = base.parent
+    if not base.is_dir() or not os.access(base, os.W_OK | os.X_OK):
+        raise ConfigError(field, f"output directory {out} cannot be made: {base} is not a writable directory")
     return out
 
 
@@ -43,6 +55,7 @@ def _umask() -> int:
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     """Call write(tmp) on a temporary file beside path, then rename it into place."""
     out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)  # the output directory appears with its first file
     fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", prefix=f".{out.name}.", suffix=out.suffix)
     os.close(fd)
     try:

@@ -330,3 +330,22 @@ def test_one_drop_zone_side_alone_is_refused_not_ignored(tmp_path, given):
     r = run_cli("montecarlo", "--config", str(_mc_config(tmp_path)), "--runs", "5", "--workers", "0",
                 "--out", str(tmp_path / "o"), given, "500")
     assert r.returncode == 2 and "together" in r.stderr and r.stderr.count("\n") == 1, r.stderr
+
+
+def test_the_output_directory_is_made_only_for_a_study_and_keeps_only_its_files(tmp_path):
+    # Issue 22 item 12: refused input left an empty --out; a second study in csv left the first's
+    # runs.parquet; a montecarlo.json that is a directory lost the files moved before it.
+    cfg = str(_mc_config(tmp_path))
+    r = run_cli("montecarlo", "--config", cfg, "--runs", "0", "--workers", "0", "--out", str(tmp_path / "refused"))
+    assert r.returncode == 2 and not (tmp_path / "refused").exists(), r.stderr
+    out = tmp_path / "o"
+    r = run_cli("montecarlo", "--config", cfg, "--runs", "5", "--workers", "0", "--out", str(out))
+    assert r.returncode == 0 and (out / "runs.parquet").is_file(), r.stderr
+    r = run_cli("montecarlo", "--config", cfg, "--runs", "5", "--workers", "0", "--out", str(out), "--table", "csv")
+    assert r.returncode == 0 and (out / "runs.csv").is_file() and not (out / "runs.parquet").exists(), r.stderr
+    (out / "montecarlo.json").unlink()
+    (out / "montecarlo.json").mkdir()
+    before = sorted(p.name for p in out.iterdir())
+    r = run_cli("montecarlo", "--config", cfg, "--runs", "5", "--workers", "0", "--out", str(out))
+    assert r.returncode == 2 and "montecarlo.json exists and is not a file" in r.stderr, r.stderr
+    assert sorted(p.name for p in out.iterdir()) == before  # nothing moved, nothing lost

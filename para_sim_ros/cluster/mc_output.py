@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from para_sim_ros.cluster.montecarlo import Study, widest_halfwidth, wilson
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
 
 #: Per-run table formats.
@@ -44,6 +45,7 @@ def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety
     from para_sim_ros import plots
 
     result = summarize(study, ids=ids, safety=safety)
+    out.mkdir(parents=True, exist_ok=True)  # made only now: a refused study leaves no empty directory
     result["scenario"] = {k: v for k, v in scenario.values.items() if not isinstance(v, np.ndarray)}
     b = study.runs
     ok = ~b.failed
@@ -67,9 +69,25 @@ def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety
                                tmp / "footprint.png", title="landing points, 50 % and 95 % ellipses", drop_zone=dz)
         result["files"] = sorted([name, "montecarlo.json", "critical_distance.png", "p_breach.png", "footprint.png"])
         (tmp / "montecarlo.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+        check_outputs(out)
         for f in tmp.iterdir():
             f.replace(out / f.name)
+        for fmt in TABLE_FORMATS:  # an earlier study's table in the other format is not this study's
+            if f"runs.{fmt}" != name:
+                (out / f"runs.{fmt}").unlink(missing_ok=True)
     return result
+
+
+#: Every file a study writes into its --out.
+OUTPUTS = ("montecarlo.json", "runs.parquet", "runs.csv", "critical_distance.png", "p_breach.png", "footprint.png")
+
+
+def check_outputs(out: Path) -> None:
+    """Refuse an --out where an output's name is taken by something other than a file (it would be half-replaced)."""
+    for name in OUTPUTS:
+        target = out / name
+        if target.exists() and not target.is_file():
+            raise ConfigError("--out", f"{target} exists and is not a file: the study's {name} cannot replace it")
 
 
 def format_summary(result: dict[str, object]) -> str:

@@ -30,7 +30,8 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 # compiled (or loaded) once, in one process, before the parallel suite: a changed kernel source
 # empties numba's cache (physics/kernel_cache.py), and four workers compiling the same kernels
 # at once would each pay for it and overwrite each other's cache index.
-PKG_FILES := $(shell find para_sim_ros -type f -not -path '*/__pycache__/*') setup.py setup.cfg package.xml
+PKG_FILES := $(shell find para_sim_ros config resource -type f -not -path '*/__pycache__/*') setup.py setup.cfg \
+	package.xml
 PKG_STAMP := $(VENV)/.package
 WARM_STAMP := $(VENV)/.kernels
 

@@ -180,17 +180,30 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 @pytest.fixture(autouse=True)
 def _unmarked_tests_start_nothing(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> None:
-    """A test not marked `process` that starts a subprocess, a worker process or DDS fails (`make check` holds)."""
+    """A test not marked `process` that starts Python, a node, a worker process or DDS fails (`make check` holds).
+
+    Other programs a library runs on its own (matplotlib's fc-list for a cold font cache) pass.
+    """
     if request.node.get_closest_marker("process") is not None:
         return
     import multiprocessing.process
     import subprocess
 
+    import rclpy
+
     def refuse(*args: object, **kwargs: object) -> None:
         raise AssertionError(f"{request.node.nodeid} starts a process or DDS but is not marked `process`: "
                              "name what starts it in conftest._PROCESS_NAMES")
 
-    monkeypatch.setattr(subprocess.Popen, "__init__", refuse)
+    popen = subprocess.Popen.__init__
+
+    def guarded(self: subprocess.Popen, argv: object, *args: object, **kwargs: object) -> None:
+        first = argv[0] if isinstance(argv, (list, tuple)) and argv else argv
+        program = Path(str(first))
+        if program == Path(sys.executable) or program.parent == BIN or program.name.startswith("python"):
+            refuse()
+        popen(self, argv, *args, **kwargs)
+
+    monkeypatch.setattr(subprocess.Popen, "__init__", guarded)
     monkeypatch.setattr(multiprocessing.process.BaseProcess, "start", refuse)
-    if "rclpy" in sys.modules:
-        monkeypatch.setattr(sys.modules["rclpy"], "init", refuse)
+    monkeypatch.setattr(rclpy, "init", refuse)

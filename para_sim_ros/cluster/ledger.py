@@ -110,7 +110,7 @@ class Ledger:
         events since their previous sample; parts: Engine.parts() (None: no clearances).
         """
         self.stamp += 1.0
-        due = np.ones(self.runs, dtype=np.bool_) if due is None else np.asarray(due, dtype=np.bool_)
+        due = np.ones(self.runs, dtype=np.bool_) if due is None else np.ascontiguousarray(due, dtype=np.bool_)
         k = len(events)
         ev_j = np.fromiter((e.jumper for e in events), np.int64, k)
         ev_ph = np.fromiter((int(e.phase) for e in events), np.int64, k)

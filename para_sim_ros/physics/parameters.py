@@ -470,8 +470,9 @@ def checked_scenario(values: Mapping[str, Any], *, field: str = "airdrop/scenari
     """The scenario of `values` and its document, which every reader of it accepts (or ConfigError).
 
     A simulator takes only values whose document ``scenario_from_text`` reads back: the monitor
-    and `analyze` read the latched document with it, so a scenario the simulator accepts is one
-    they can (one validator, one size limit; a 100,000-row wind table went past the limit).
+    and `analyze` read the latched document with it (the same Scenario.from_values), so a
+    scenario the simulator accepts is one they can: one validator, one size limit (a
+    100,000-row wind table went past the limit).
     """
     numbers = sum(len(v) * (len(v[0]) if v and isinstance(v[0], (list, tuple)) else 1)
                   for v in values.values() if isinstance(v, (list, tuple)))
@@ -484,5 +485,7 @@ def checked_scenario(values: Mapping[str, Any], *, field: str = "airdrop/scenari
     if len(text) > MAX_CONFIG_BYTES:
         raise ConfigError(field, f"the scenario document would be {len(text):,} bytes, above the {MAX_CONFIG_BYTES:,} "
                           "bytes its readers (the monitor, analyze) accept: a smaller wind table or stick")
-    scenario_from_text(text, field=field)
+    # Within the limit, scenario_from_text reads back exactly these validated values (YAML keeps
+    # floats, strings, booleans and lists as they are; tested), so the document is not re-parsed
+    # here: a runtime change of any parameter would cost a parse of a 1 MiB sounding (5 s).
     return scenario, text

@@ -87,7 +87,11 @@ def load_own(node: Node, role: str) -> dict[str, Any]:
 
 def load_scenario(node: Node) -> tuple[Scenario, dict[str, Any]]:
     """The simulator's parameters, validated, and the scenario they make (its document readable by the monitor)."""
-    values = read_files(load_own(node, "simulator"))  # a sounding file is read here, once
+    declared = load_own(node, "simulator")
+    values = read_files(declared)  # a sounding file is read here, once
+    changed = [Parameter(k, value=v) for k, v in values.items() if v != declared[k]]
+    if changed:  # the node's parameters say what it flies: the rows, and no path
+        node.set_parameters(changed)
     return checked_scenario(values)[0], values
 
 

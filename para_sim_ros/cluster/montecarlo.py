@@ -16,6 +16,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from itertools import islice
+from typing import Any
 
 import numpy as np
 
@@ -177,6 +178,42 @@ def _check(scenario: Scenario, *, runs: int, batch: int, workers: int, until_hal
         raise ConfigError("stick.masses", "a Monte Carlo of interactions needs at least two systems")
 
 
+#: Wall time a scheduler has to answer, s (distributed's own 5 s connect timeout does not cover
+#: a listener that accepts and then says nothing, or speaks another protocol).
+CONNECT_DEADLINE = 10.0
+
+
+def _connect(client_type: Any, scheduler: str) -> Any:
+    """A client of the Dask scheduler at tcp://HOST:PORT, or ConfigError within CONNECT_DEADLINE s.
+
+    Only plain TCP is taken (inproc:// lives inside one process; tls:// needs certificates this
+    command does not take). The handshake runs in a daemon thread, so a silent or foreign
+    listener cannot hold the command past the deadline.
+    """
+    import re
+    import threading
+
+    m = re.fullmatch(r"tcp://([A-Za-z0-9.\-]{1,253}|\[[0-9A-Fa-f:]{2,45}\]):(\d{1,5})", scheduler)
+    if m is None or not 0 < int(m.group(2)) < 65536:
+        raise ConfigError("--scheduler", f"expected tcp://HOST:PORT (port 1-65535), got {scheduler!r:.80}")
+    box: dict[str, Any] = {}
+
+    def attempt() -> None:
+        try:
+            box["client"] = client_type(scheduler, timeout="5s")
+        except BaseException as exc:  # noqa: BLE001 - any failure to talk to it is "cannot reach"
+            box["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_DEADLINE)
+    if "client" in box:
+        return box["client"]
+    reason = (f"{type(box['error']).__name__}" if "error" in box
+              else f"no Dask scheduler answered within {CONNECT_DEADLINE:g} s")
+    raise ConfigError("--scheduler", f"cannot reach {scheduler}: {reason}")
+
+
 def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distributed.Client, imported lazily
     """A Dask client: an existing scheduler by address, or a LocalCluster on 127.0.0.1."""
     import logging
@@ -184,12 +221,7 @@ def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distribut
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        if not scheduler.startswith(("tcp://", "tls://", "inproc://")) or ":" not in scheduler.split("://", 1)[1]:
-            raise ConfigError("--scheduler", f"expected tcp://HOST:PORT, got {scheduler!r:.80}")
-        try:
-            return Client(scheduler, timeout="5s")
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError("--scheduler", f"cannot reach {scheduler}: {exc}") from None
+        return _connect(Client, scheduler)
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                            dashboard_address=None, silence_logs=logging.ERROR)
     return Client(cluster)

@@ -88,7 +88,15 @@ def at(table: WindTable | None, z: float | np.ndarray) -> np.ndarray:
 def check_rows(rows: Sequence[float], *, field: str) -> np.ndarray:
     """A sounding as an (n, 3) array [height m, speed m/s, from deg], checked; raises ConfigError."""
     t = np.asarray(rows, dtype=float).reshape(-1, 3)
-    for i, (h, v, d) in enumerate(t):
+    h_, v_, d_ = t[:, 0], t[:, 1], t[:, 2]
+    with np.errstate(invalid="ignore"):  # the same tests as below, every row at once (a Monte Carlo re-checks
+        bad = (h_ < 0.0) | ~((v_ >= 0.0) & (v_ <= MAX_WIND_SPEED)) | ~((d_ >= 0.0) & (d_ < 360.0))  # each drop's)
+        bad[1:] |= h_[1:] <= h_[:-1]
+    if not bad.any():
+        return t
+    first = int(np.argmax(bad))
+    for i in range(first, first + 1):  # the first bad row, reported as the row-by-row check words it
+        h, v, d = t[i]
         if h < 0.0:
             raise ConfigError(f"{field}[{i}]", f"height {h:g} m is below the drop zone; heights are >= 0 m")
         if i and h <= t[i - 1, 0]:

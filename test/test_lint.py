@@ -1,4 +1,4 @@
-"""The code stays ruff clean (ruff.toml)."""
+"""The code stays ruff clean (ruff.toml) and inside the type gate (mypy.ini)."""
 
 import subprocess
 import sys
@@ -10,3 +10,13 @@ def test_ruff_is_clean():
     r = subprocess.run([sys.executable, "-m", "ruff", "check", "para_sim_ros", "test", "bench"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+#: What the type gate holds strictly so far (mypy.ini); the rest of the package is next.
+TYPED = ["para_sim_ros/recording", "para_sim_ros/errors.py", "para_sim_ros/fileio.py"]
+
+
+def test_the_type_gate_holds():
+    r = subprocess.run([sys.executable, "-m", "mypy", "--config-file", "mypy.ini", *TYPED],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-1000:]

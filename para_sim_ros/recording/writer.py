@@ -12,7 +12,7 @@ import os
 import struct
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any
+from typing import IO, Any, cast
 
 import yaml
 from mcap.writer import CompressionType, Writer
@@ -52,7 +52,7 @@ def header_stamp_ns(data: bytes) -> int:
     """The stamp (ns) at the start of a CDR payload whose first field is a Header or a Time."""
     little = data[1] in (0x01, 0x03)  # CDR_LE / PL_CDR_LE encapsulation
     sec, nanosec = struct.unpack_from("<iI" if little else ">iI", data, 4)
-    return sec * 1_000_000_000 + nanosec
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 class _DirectFile:
@@ -85,9 +85,9 @@ class McapWriter:
 
     def __init__(self, output: str | Path | IO[bytes], *, chunk_size: int = CHUNK_SIZE) -> None:
         # Unbuffered: every finished chunk reaches the file at once, so a SIGKILL loses only the open one.
-        self._own = not hasattr(output, "write")
-        self._stream = _DirectFile(output) if self._own else output
-        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._own = isinstance(output, (str, Path))
+        self._stream: _DirectFile | IO[bytes] = _DirectFile(output) if isinstance(output, (str, Path)) else output
+        self._writer = Writer(cast(IO[Any], self._stream), chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library="para_sim_ros")
         self._schemas: dict[str, int] = {}
         self._stamped: dict[int, bool] = {}
@@ -137,7 +137,7 @@ class McapWriter:
         if self._finished:
             return
         self._finished = True
-        self._writer.finish()
+        self._writer.finish()  # type: ignore[no-untyped-call]  # mcap's Writer.finish carries no annotations
         if self._own:
             self._stream.close()
 

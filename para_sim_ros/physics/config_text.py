@@ -29,15 +29,18 @@ class _Loader(yaml.SafeLoader):
 
     depth = 0
 
-    def compose_node(self, parent, index) -> yaml.Node:  # noqa: ANN001 - PyYAML's signature
+    def compose_node(self, parent: yaml.Node | None, index: object) -> yaml.Node:
         if self.check_event(yaml.AliasEvent):
-            mark = self.peek_event().start_mark
+            mark = self.peek_event().start_mark  # type: ignore[no-untyped-call]  # PyYAML's stubs leave it bare
             raise yaml.YAMLError(f"YAML aliases (*name) are not accepted (line {mark.line + 1})")
         self.depth += 1
         if self.depth > MAX_YAML_DEPTH:
             raise yaml.YAMLError(f"nested deeper than {MAX_YAML_DEPTH} levels")
         try:
-            return super().compose_node(parent, index)
+            node = super().compose_node(parent, index)  # type: ignore[arg-type]  # PyYAML's stubs: parent is a Node
+            if node is None:  # a document PyYAML composes to nothing (the stubs allow it)
+                raise yaml.YAMLError("an empty YAML node")
+            return node
         finally:
             self.depth -= 1
 

@@ -93,8 +93,8 @@ _opening_force_eq4 = _jit(inflation.opening_force_eq4)
 #: range: linear interpolation is within 2e-9 (relative) of the closed form (test_atmosphere)
 #: and saves its power function (0.52 → 0.30 ms per jump, measured).
 DENSITY_STEP = 1.0
-_DENSITY_TABLE = atmosphere.density(atmosphere.MIN_ALTITUDE + DENSITY_STEP * np.arange(
-    int((atmosphere.MAX_ALTITUDE - atmosphere.MIN_ALTITUDE) / DENSITY_STEP) + 2))
+_DENSITY_TABLE: np.ndarray = np.asarray(atmosphere.density(atmosphere.MIN_ALTITUDE + DENSITY_STEP * np.arange(
+    int((atmosphere.MAX_ALTITUDE - atmosphere.MIN_ALTITUDE) / DENSITY_STEP) + 2)), dtype=float)
 
 
 @_jit
@@ -131,8 +131,8 @@ def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[f
     return we[i] + f * (we[i + 1] - we[i]), wn[i] + f * (wn[i + 1] - wn[i]), de, dn
 
 
-#: A jumper's state as the kernel carries it: a tuple of N_STATE floats (in registers, not memory).
-State = tuple
+#: A jumper's state as the kernel carries it: N_STATE = 9 floats in a tuple (in registers, not memory).
+State = tuple[float, float, float, float, float, float, float, float, float]
 
 
 @_jit

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -199,7 +200,7 @@ class Engine:
         self._view()
         return self._collect()
 
-    def kernel_arrays(self) -> tuple:
+    def kernel_arrays(self) -> tuple[Any, ...]:
         """The engine's state for a compiled loop that steps and views it (cluster.flight), in its order.
 
         State, kernel phases, own ticks, parameters, line lengths, the wind tables, dt, the medium

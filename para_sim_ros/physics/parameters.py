@@ -140,7 +140,7 @@ def _number(name: str, value: Any, spec: Spec) -> float:
     return x
 
 
-def _rows(name: str, value: list | tuple, spec: Spec) -> list[float]:
+def _rows(name: str, value: list[Any] | tuple[Any, ...], spec: Spec) -> list[float]:
     """A table given as rows of spec.row numbers, nested or flat; returned flat (ROS-friendly)."""
     if all(isinstance(r, (list, tuple)) for r in value):
         for i, r in enumerate(value):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -85,7 +85,7 @@ class SystemArrays:
     @classmethod
     def from_systems(cls, systems: Sequence[System]) -> SystemArrays:
         """Pack a list of System into arrays (one element per jumper)."""
-        def col(f):  # noqa: ANN001, ANN202 - local helper over a list comprehension
+        def col(f: Callable[[System], float]) -> np.ndarray:
             return np.array([f(s) for s in systems], dtype=float)
 
         chute = [s.parachute for s in systems]

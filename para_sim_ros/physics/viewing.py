@@ -188,7 +188,7 @@ def needs_step(j: int, target: int, dt: float, ticks: np.ndarray, kphase: np.nda
     """
     if kphase[j] == ABOARD:
         return int(math.floor((exit_time[j] + EXIT_TOL) / dt)) <= target
-    return ticks[j] < target and kphase[j] != LANDED
+    return bool(ticks[j] < target and kphase[j] != LANDED)
 
 
 @_jit

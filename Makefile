@@ -52,7 +52,9 @@ test: $(WARM_STAMP)
 check: $(WARM_STAMP)
 	PYTHONSAFEPATH=1 $(PY) -m pytest -q -n 2 --dist loadfile -m "not process" --durations=5 test
 
-demo: $(PKG_STAMP)
+# The live demo flies on kernels compiled beforehand: compiled inside the nodes during the drop,
+# they put the simulator 20 s behind and the monitor 800 ticks short (seen on a cold cache).
+demo: $(WARM_STAMP)
 	$(VENV)/bin/para-sim live --config config/two_queue_stick.yaml --out $(OUT)
 	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick --out $(OUT)/analysis
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import os
 import sys
@@ -11,7 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from para_sim_ros.errors import ConfigError, UsageError
+from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
 
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time",
@@ -19,9 +18,6 @@ JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_i
                  "landing_speed", "landing_x", "landing_y")
 
 
-#: Exit status when a safety check failed: the monitor's warnings disagree with the offline
-#: recomputation, or it left ticks unevaluated (0 ok, 1 internal failure, 2 bad input).
-DISAGREE = 3
 
 
 class _Parser(argparse.ArgumentParser):
@@ -168,53 +164,11 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_montecarlo(args: argparse.Namespace) -> int:
-    """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask)."""
-    from para_sim_ros.cluster import dispersion as disp
-    from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, check_outputs, format_summary, write
-    from para_sim_ros.cluster.montecarlo import run_study
-    from para_sim_ros.cluster.pairs import safety_distance_eq6
-    from para_sim_ros.cluster.schedule import build_stick
-    from para_sim_ros.fileio import check_writable_dir
-    from para_sim_ros.progress import Progress
+def _cmd_montecarlo(args: argparse.Namespace) -> int:
+    """`para-sim montecarlo` (cli_plan)."""
+    from para_sim_ros.cli_plan import cmd_montecarlo
 
-    scenario = scenario_from_args(args)
-    source = args.dispersion or args.config
-    if source is None:
-        raise UsageError("--dispersion", "give --config with a dispersion: block, or --dispersion F")
-    dispersion = disp.load(source, field_="--dispersion" if args.dispersion else "--config")
-    if not 0 <= args.seed < 2**63:
-        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
-    for name, v in (("--dz-length", args.dz_length), ("--dz-width", args.dz_width)):
-        if v is not None and not 0.0 < v <= 1e5:
-            raise ConfigError(name, f"expected a length in (0, 100000] m, got {v}")
-    if (args.dz_length is None) != (args.dz_width is None):  # one alone was silently ignored
-        raise UsageError("--dz-width" if args.dz_width is None else "--dz-length",
-                         "give --dz-length and --dz-width together (the drop zone drawn on the footprint)")
-    workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
-    out = check_writable_dir(args.out, field="--out")
-    check_outputs(out)
-    study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
-                      scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
-                      progress=None if args.json else Progress("montecarlo"))
-    stick = build_stick(scenario)
-    safety = [safety_distance_eq6(leader=a.parachute, follower=b.parachute) for a, b in itertools.pairwise(stick)]
-    dz = (args.dz_length, args.dz_width) if args.dz_length and args.dz_width else None
-    result = write(study, scenario, out, ids=[s.id for s in stick], safety=safety, table_format=args.table,
-                   drop_zone=dz)
-    if args.json:
-        print(json.dumps(result, indent=2))
-    else:
-        print(format_summary(result))
-        print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
-    if study.interrupted:
-        return 130
-    if not result["valid"]:
-        print(f"para-sim: {result['failed_runs']} of {result['requested_runs']} runs failed (more than "
-              f"{100 * MAX_FAILED_FRACTION:g} %): the probabilities leave them out and are not valid (exit "
-              f"{DISAGREE})", file=sys.stderr)
-        return DISAGREE
-    return 0
+    return cmd_montecarlo(args, scenario_from_args(args))
 
 
 def cmd_live(args: argparse.Namespace) -> int:
@@ -352,7 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
     mc.add_argument("--out", default="montecarlo_out", help="output directory (default: montecarlo_out)")
     mc.add_argument("--json", action="store_true", help="print montecarlo.json")
-    mc.set_defaults(func=cmd_montecarlo)
+    mc.set_defaults(func=_cmd_montecarlo)
 
     lv = sub.add_parser("live", help="simulator + monitor + recorder on a real ROS 2 graph")
     lv.add_argument("--config", help="ROS 2 parameter YAML (default: config/two_queue_stick.yaml)")

@@ -1,13 +1,19 @@
-"""`para-sim plan`: exit order and gaps, to a margin over Eq. 6, a clearance or a probability."""
+"""The studies of a stick's spread: `para-sim plan` and `para-sim montecarlo`.
+
+`plan`: exit order and gaps, to a margin over Eq. 6, a clearance or a probability;
+`montecarlo`: the probabilities and footprints of a dispersed stick.
+"""
 
 from __future__ import annotations
 
 import argparse
 import itertools
 import json
+import os
+import sys
 from typing import Any
 
-from para_sim_ros.errors import ConfigError, UsageError
+from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value
 
 
@@ -129,4 +135,55 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
         flag = "" if item["meets_target"] else f"  ABOVE THE TARGET {args.probability:g} in its own check"
         print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
               f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}{flag}")
+    return 0
+
+
+def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
+    """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask).
+
+    scenario: --config with its --set overrides (cli.scenario_from_args).
+    """
+    from para_sim_ros.cluster import dispersion as disp
+    from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, check_outputs, format_summary, write
+    from para_sim_ros.cluster.montecarlo import run_study
+    from para_sim_ros.cluster.pairs import safety_distance_eq6
+    from para_sim_ros.cluster.schedule import build_stick
+    from para_sim_ros.fileio import check_writable_dir
+    from para_sim_ros.progress import Progress
+
+    source = args.dispersion or args.config
+    if source is None:
+        raise UsageError("--dispersion", "give --config with a dispersion: block, or --dispersion F")
+    dispersion = disp.load(source, field_="--dispersion" if args.dispersion else "--config")
+    if not 0 <= args.seed < 2**63:
+        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
+    for name, v in (("--dz-length", args.dz_length), ("--dz-width", args.dz_width)):
+        if v is not None and not 0.0 < v <= 1e5:
+            raise ConfigError(name, f"expected a length in (0, 100000] m, got {v}")
+    if (args.dz_length is None) != (args.dz_width is None):  # one alone was silently ignored
+        raise UsageError("--dz-width" if args.dz_width is None else "--dz-length",
+                         "give --dz-length and --dz-width together (the drop zone drawn on the footprint)")
+    workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
+    out = check_writable_dir(args.out, field="--out")
+    check_outputs(out)
+    study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
+                      scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
+                      progress=None if args.json else Progress("montecarlo"))
+    stick = build_stick(scenario)
+    safety = [safety_distance_eq6(leader=a.parachute, follower=b.parachute) for a, b in itertools.pairwise(stick)]
+    dz = (args.dz_length, args.dz_width) if args.dz_length and args.dz_width else None
+    result = write(study, scenario, out, ids=[s.id for s in stick], safety=safety, table_format=args.table,
+                   drop_zone=dz)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(format_summary(result))
+        print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
+    if study.interrupted:
+        return 130
+    if not result["valid"]:
+        print(f"para-sim: {result['failed_runs']} of {result['requested_runs']} runs failed (more than "
+              f"{100 * MAX_FAILED_FRACTION:g} %): the probabilities leave them out and are not valid (exit "
+              f"{DISAGREE})", file=sys.stderr)
+        return DISAGREE
     return 0

@@ -1,4 +1,4 @@
-"""The exceptions every layer shares: bad input (ConfigError) and bad command-line usage (UsageError).
+"""The exceptions every layer shares: bad input (ConfigError), bad command-line usage (UsageError).
 
 A leaf module (it imports nothing of the package), so the physics, the studies, the nodes and
 the command line all raise and catch the same types without importing each other for them.
@@ -7,6 +7,10 @@ Every ConfigError is reported as one line naming the field, exit status 2.
 
 from __future__ import annotations
 
+#: Exit status when a safety check failed or its result is not valid: the monitor's warnings
+#: disagree with the offline recomputation, it left ticks unevaluated, or too many Monte Carlo
+#: runs failed (0 ok, 1 internal failure, 2 bad input).
+DISAGREE = 3
 #: Longest error message, characters (a value's repr can be megabytes: the line stays one line).
 MAX_MESSAGE = 400
 

@@ -19,7 +19,8 @@ import numpy as np
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
-from para_sim_ros.physics.parameters import SPECS, Scenario, check_value, parse_yaml, read_config_text
+from para_sim_ros.physics.config_text import parse_yaml, read_config_text
+from para_sim_ros.physics.parameters import SPECS, Scenario, check_value
 from para_sim_ros.physics.systems import System, track_axes
 from para_sim_ros.physics.turbulence import LEVELS
 

@@ -88,25 +88,26 @@ def at(table: WindTable | None, z: float | np.ndarray) -> np.ndarray:
 def check_rows(rows: Sequence[float], *, field: str) -> np.ndarray:
     """A sounding as an (n, 3) array [height m, speed m/s, from deg], checked; raises ConfigError."""
     t = np.asarray(rows, dtype=float).reshape(-1, 3)
-    h_, v_, d_ = t[:, 0], t[:, 1], t[:, 2]
-    with np.errstate(invalid="ignore"):  # the same tests as below, every row at once (a Monte Carlo re-checks
-        bad = (h_ < 0.0) | ~((v_ >= 0.0) & (v_ <= MAX_WIND_SPEED)) | ~((d_ >= 0.0) & (d_ < 360.0))  # each drop's)
-        bad[1:] |= h_[1:] <= h_[:-1]
+    h, v, d = t[:, 0], t[:, 1], t[:, 2]
+    with np.errstate(invalid="ignore"):  # every row at once: a Monte Carlo re-checks each drop's table
+        below = h < 0.0
+        unsorted = np.zeros(h.size, dtype=bool)
+        unsorted[1:] = h[1:] <= h[:-1]
+        too_fast = ~((v >= 0.0) & (v <= MAX_WIND_SPEED))
+        off_compass = ~((d >= 0.0) & (d < 360.0))
+    bad = below | unsorted | too_fast | off_compass
     if not bad.any():
         return t
-    first = int(np.argmax(bad))
-    for i in range(first, first + 1):  # the first bad row, reported as the row-by-row check words it
-        h, v, d = t[i]
-        if h < 0.0:
-            raise ConfigError(f"{field}[{i}]", f"height {h:g} m is below the drop zone; heights are >= 0 m")
-        if i and h <= t[i - 1, 0]:
-            raise ConfigError(f"{field}[{i}]", f"height {h:g} m is not above the previous row's {t[i - 1, 0]:g} m "
-                              "(rows must be sorted by increasing height)")
-        if not 0.0 <= v <= MAX_WIND_SPEED:
-            raise ConfigError(f"{field}[{i}]", f"speed {v:g} m/s is outside [0, {MAX_WIND_SPEED:g}] m/s")
-        if not 0.0 <= d < 360.0:
-            raise ConfigError(f"{field}[{i}]", f"direction {d:g} deg is outside [0, 360) deg true")
-    return t
+    i = int(np.argmax(bad))  # the first bad row, by the first of its faults
+    where = f"{field}[{i}]"
+    if below[i]:
+        raise ConfigError(where, f"height {h[i]:g} m is below the drop zone; heights are >= 0 m")
+    if unsorted[i]:
+        raise ConfigError(where, f"height {h[i]:g} m is not above the previous row's {h[i - 1]:g} m "
+                          "(rows must be sorted by increasing height)")
+    if too_fast[i]:
+        raise ConfigError(where, f"speed {v[i]:g} m/s is outside [0, {MAX_WIND_SPEED:g}] m/s")
+    raise ConfigError(where, f"direction {d[i]:g} deg is outside [0, 360) deg true")
 
 
 def read_csv(path: str | Path, *, field: str = "wind.table_file") -> np.ndarray:

@@ -9,10 +9,8 @@ with the phases *at that tick*.
 
 from __future__ import annotations
 
-import bisect
 import time
 from collections import Counter, deque
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -26,8 +24,7 @@ from std_msgs.msg import String
 from para_sim_ros.cluster.neighbours import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
-from para_sim_ros.physics.dynamics import Phase
-from para_sim_ros.physics.parameters import Parachute, scenario_from_text
+from para_sim_ros.physics.parameters import scenario_from_text
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.topics import (
@@ -41,9 +38,8 @@ from para_sim_ros.ros.topics import (
     SCENARIO,
     WARNINGS,
 )
+from para_sim_ros.ros.tracks import AIRBORNE, PHASE_CODES, Tick, Track
 
-AIRBORNE = ("deploying", "inflating", "descending")
-PHASE_CODES = {p.label: int(p) for p in Phase}
 #: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
 #: simulator's own history is the other half of what a stalled monitor can still get).
 POSE_DEPTH = 1000
@@ -51,49 +47,6 @@ POSE_DEPTH = 1000
 ACK_TIMEOUT = 5.0
 #: Evaluation latencies kept for the p50/p95 on diagnostics (the latest ones), ticks.
 LATENCY_WINDOW = 10_000
-
-
-@dataclass
-class Track:
-    """One jumper: parachute and phase events (time s, phase), line stretch (time s, speed m/s)."""
-
-    parachute: Parachute
-    times: list[float] = field(default_factory=list)
-    phases: list[str] = field(default_factory=list)
-    stretch: tuple[float, float] | None = None
-    joined: tuple[float, str] | None = None  # (stamp s, phase) of the stick's phases when the monitor joined
-
-    def phase_at(self, t: float) -> str:
-        """The phase at sim time t from the simulator's exact phase events; before any, aboard.
-
-        Never a later phase message: a lagging monitor evaluating an old tick would otherwise
-        see a jumper that exits after it as already deploying (false warnings at 100 jumpers).
-        The one exception is a monitor that joined after the events' history: from the stamp of
-        the phases it found latched on joining, a jumper without events has that phase.
-        """
-        k = bisect.bisect_right(self.times, t + 1e-9)
-        if k:
-            return self.phases[k - 1]
-        return self.joined[1] if self.joined is not None and t >= self.joined[0] - 1e-9 else "aboard"
-
-    def add(self, t: float, phase: str, speed: float | None) -> None:
-        """One phase event, kept in time order."""
-        k = bisect.bisect_right(self.times, t)
-        self.times.insert(k, t)
-        self.phases.insert(k, phase)
-        if phase == "inflating" and speed is not None:
-            self.stretch = (t, speed)
-
-
-@dataclass
-class Tick:
-    """One received pose array: sim time s, positions and path directions (n × 3), send time (wall s), drop."""
-
-    t: float
-    position: np.ndarray
-    direction: np.ndarray
-    sent: float
-    drop: int  # how many times the pose stream had gone back in time when it came (its drop's index)
 
 
 class Monitor(Node):

@@ -156,11 +156,7 @@ class Simulator(Node):
 
     def _reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Restart the drop from t = 0 with the current parameters (validated when they were set)."""
-        scenario = Scenario.from_values(self.values)
-        if len(scenario.masses) != len(self.ids):
-            response.success, response.message = False, "the number of systems cannot change at runtime"
-            return response
-        self._begin_drop(scenario)
+        self._begin_drop(Scenario.from_values(self.values))  # its size cannot have changed (_same_stick)
         response.success, response.message = True, "drop restarted at t = 0"
         return response
 

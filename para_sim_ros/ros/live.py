@@ -13,6 +13,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -196,7 +197,7 @@ def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path)
     wanted = ("recording /airdrop/interaction_warnings", "recording /diagnostics")
     deadline = time.monotonic() + STARTUP_TIMEOUT
     while time.monotonic() < deadline:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        _spin(node)
         for name, proc in procs.items():
             if proc.poll() is not None:
                 raise RuntimeError(f"{name} exited at start-up; see {logs / (name + '.log')}")
@@ -204,7 +205,7 @@ def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path)
         if all(w in text for w in wanted) and node.count_publishers("/airdrop/interaction_warnings") > 0:
             end = time.monotonic() + 0.5  # let the subscriptions' side of discovery settle
             while time.monotonic() < end:
-                rclpy.spin_once(node, timeout_sec=0.05)
+                _spin(node)
             return
     raise RuntimeError(f"recorder and monitor not ready after {STARTUP_TIMEOUT:g} s; see {logs}")
 
@@ -222,6 +223,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
     print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
           f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
     # Ctrl-C and SIGTERM take the same way out: stop the nodes in order, finish the recording.
+    _STOP.clear()
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     procs: dict[str, subprocess.Popen] = {}
     node = None
@@ -236,7 +238,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
                                                   "-p", "wait_for_every_topic:=true",
                                                   "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
         while procs["simulator"].poll() is None and time.monotonic() - start < timeout:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            _spin(node)
             for other in ("recorder", "monitor"):
                 if procs[other].poll() is not None:
                     raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
@@ -245,10 +247,10 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
         announced = _counts(logs / "simulator.log", "published").get(node.resolve_topic_name(EVENTS_TOPIC), 0)
         end = time.monotonic() + CATCH_UP
         while time.monotonic() < end and node.monitor_accounted < announced:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            _spin(node)
         settle = time.monotonic() + 0.5  # the last warnings' delivery
         while time.monotonic() < settle:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            _spin(node)
     except KeyboardInterrupt:
         result.interrupted = True
         print("interrupted: stopping the nodes and finishing the recording (further Ctrl-C is ignored)",
@@ -294,9 +296,25 @@ def _replace_bag(bag: Path) -> None:
     shutil.rmtree(bag)
 
 
+#: Set by SIGINT or SIGTERM; the console's loops unwind on it between spins.
+_STOP = threading.Event()
+
+
 def _interrupt(signum: int, _frame: object) -> None:
-    """SIGINT or SIGTERM to `live`: unwind to the orderly shutdown."""
-    raise KeyboardInterrupt
+    """SIGINT or SIGTERM to `live`: ask for the orderly shutdown (the loops raise KeyboardInterrupt).
+
+    Raised from the handler itself, KeyboardInterrupt could land inside rclpy's C++ while it
+    converts a callback's argument, and come out as pybind11's RuntimeError (exit 1, seen on a
+    second Ctrl-C); a flag looked at between spins cannot.
+    """
+    _STOP.set()
+
+
+def _spin(node: Node) -> None:
+    """One pass of the console's executor, then unwind if a stop was asked for."""
+    rclpy.spin_once(node, timeout_sec=0.05)
+    if _STOP.is_set():
+        raise KeyboardInterrupt
 
 
 def _recompute(recording: Path) -> dict[str, object]:

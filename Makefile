@@ -75,7 +75,8 @@ bench-mc: $(PKG_STAMP)
 
 lint: $(PKG_STAMP)
 	$(PY) -m ruff check para_sim_ros test bench
-	$(PY) -m mypy --config-file mypy.ini para_sim_ros/recording para_sim_ros/errors.py para_sim_ros/fileio.py
+	$(PY) -m mypy --config-file mypy.ini para_sim_ros/recording para_sim_ros/errors.py para_sim_ros/fileio.py \
+		para_sim_ros/physics/profiles.py para_sim_ros/studies/calibration.py
 
 clean:
 	rm -rf $(VENV) build install log $(OUT)

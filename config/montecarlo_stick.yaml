@@ -4,6 +4,7 @@
 # the nodes ignore it (rcl parses it; no node declares it), so this is still a params file.
 /**:
   ros__parameters:
+    model: paper            # the inflation constants: paper (Eq. 5 in S, n fitted on V2 alone) or fill_time (Knacke's n·D0/v_s); physics/profiles.py
     aircraft:
       speed: 100.0          # m/s (paper Table 3)
       altitude: 1000.0      # m above the drop zone (paper Table 3)
@@ -24,7 +25,7 @@
       # the issue's ±0.1 s is two σ).
       exit_time: {dist: normal, sigma: 0.05}
       mass: {dist: normal, sigma: 3.0}            # kg: equipment and weighing scatter (estimate)
-      fill_constant: {dist: normal, sigma: 0.6}   # about 4 % of n (opening-to-opening scatter, estimate)
+      fill_constant: {dist: normal, sigma: 0.3}   # about 4 % of the paper profile's n = 7.1 (opening-to-opening scatter, estimate)
       wind:
         speed: {dist: normal, sigma: 1.0}         # m/s: forecast error (REFERENCES.md: soundings 30 min apart differ by ~4 m/s over 1 km)
         direction: {dist: uniform, half_width: 15.0}   # deg

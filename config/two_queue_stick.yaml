@@ -2,6 +2,7 @@
 # masses (Table 3's 70-145 kg). Several pairs fall below the 13.85 m Eq. 6 safety distance.
 /**:
   ros__parameters:
+    model: paper            # the inflation constants: paper (Eq. 5 in S, n fitted on V2 alone) or fill_time (Knacke's n·D0/v_s); physics/profiles.py
     aircraft:
       speed: 100.0          # m/s (paper Table 3)
       altitude: 1000.0      # m above the drop zone (paper Table 3)
@@ -22,12 +23,6 @@
       canopy_mass: 5.7
       pilot_mass: 1.0
       deployment_force: 50.0
-      fill_constant: 14.85  # calibrated (V2, S4, S5, Knacke's n), see config/paper_section3.yaml for every source
-      inflation_law: time
-      initial_fill_fraction: 0.461
-      initial_drag_fraction: 0.005
-      added_mass_coefficient: 1.0
-      projected_diameter_ratio: 0.7
     jumper:
       drag_area: 0.5
     physics:

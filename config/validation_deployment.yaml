@@ -1,6 +1,7 @@
 # Paper Table 1, deployment stage: line-stretch (deployed) velocity vs deplaning velocity (Fig. 3, V1).
 /**:
   ros__parameters:
+    model: paper            # the inflation constants: paper (Eq. 5 in S, n fitted on V2 alone) or fill_time (Knacke's n·D0/v_s); physics/profiles.py
     aircraft:
       speed: 80.0           # m/s, deplaning velocity (V1 sweeps 40-120 m/s)
       altitude: 600.0       # m (paper Table 1)
@@ -21,12 +22,6 @@
       canopy_mass: 5.5         # kg, m_s: estimate, 37 g/m² over 88.2 m² (3.3 kg) + 30 lines × 10 m × 7 g/m (2.1 kg)
       pilot_mass: 1.0          # kg, pilot chute + deployment bag: estimate (no source found)
       deployment_force: 50.0   # N, F_LD bag-strip force of Eq. 2: estimate (the paper gives none; < 1 % of F_L)
-      fill_constant: 14.85     # -, n of S_m = n·D0 with the time law: full inflation n·D0/v_s after line stretch (Knacke's fill time; n ≈ 8 for solid flat circular at infinite mass, REFERENCES); calibrated on V2, S4, S5 and that anchor (studies/calibration.py, docs/model.md)
-      inflation_law: time      # Eq. 5 in v_s·(t - t2): the paper's distance law (inflation_law: distance) fills the 95 kg Section 3 system in 4.4 s, slower than its steady descent (issue 9)
-      initial_fill_fraction: 0.461  # -, S1/S_m of Eq. 5: calibrated with n (studies/calibration.py)
-      initial_drag_fraction: 0.005  # -, (CA)s(S1)/(CA)0 of Eq. 5: calibrated with n, at the search's lower bound (the linear stage carries almost no drag)
-      added_mass_coefficient: 1.0   # -, k_a of m_f = k_a·rho·(2/3)·pi·R_p³: RocketPy's porosity fit gives ≈ 1 at p ≈ 0.04
-      projected_diameter_ratio: 0.7 # -, Dp/D0 inflated flat circular (Knacke, unverified)
     jumper:
       drag_area: 0.5        # m², (CA)w: derived from the ≈ 54 m/s belly-to-earth terminal speed of an 80 kg skydiver (0.44 m²) plus equipment
     physics:

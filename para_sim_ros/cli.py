@@ -149,18 +149,29 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from para_sim_ros.studies.reproduce import reproduce
 
     out = check_writable_dir(args.out, field="--out")
+    try:
+        out.mkdir(parents=True, exist_ok=True)  # nothing to refuse after this: reproduce takes no other input
+    except OSError as exc:
+        raise ConfigError("--out", f"output directory {out} cannot be made ({exc.strerror})") from None
     # Everything is written into a scratch folder and moved in at the end: nothing half-written.
     with tempfile.TemporaryDirectory(dir=out, prefix=".reproduce-") as scratch:
-        claims = reproduce(Path(scratch), progress=Progress("reproduce"))
+        by_profile = reproduce(Path(scratch), model=args.model, progress=Progress("reproduce"))
         for f in Path(scratch).iterdir():
-            f.replace(out / f.name)
-    width = max(len(c.id) for c in claims)
-    for c in claims:
-        print(f"{c.id:<{width}}  {c.verdict:<15} paper {c.paper}  model {c.model} {c.unit}")
-    fit = json.loads((out / "calibration.json").read_text())
-    print("Eq. 5 calibration residuals (model - target)/scale: "
-          + ", ".join(f"{k} {v:+.2f}" for k, v in fit["residuals"].items()) + f"; objective {fit['objective']:.2f}")
-    print(f"wrote {out / 'report.md'}, {out / 'claims.json'} and the figures")
+            if f.is_dir() and (out / f.name).is_dir():
+                for g in f.iterdir():
+                    g.replace(out / f.name / g.name)
+            else:
+                f.replace(out / f.name)
+    for name, claims in by_profile.items():
+        print(f"{name} profile:")
+        width = max(len(c.id) for c in claims)
+        for c in claims:
+            print(f"  {c.id:<{width}}  {c.verdict:<15} paper {c.paper}  model {c.model} {c.unit}")
+        where = out / name if len(by_profile) > 1 else out
+        fit = json.loads((where / "calibration.json").read_text())
+        print(f"  calibration: {', '.join(fit['consumed_claims']) or 'nothing'} consumed; "
+              + (", ".join(f"{k} = {v:g}" for k, v in fit["fitted"].items()) or "no constant fitted"))
+    print(f"wrote {out / 'report.md'}, the claims, checks and calibration JSON and the figures")
     return 0
 
 
@@ -270,6 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(func=cmd_carp)
     rep = sub.add_parser("reproduce", help="the paper's validation and studies: figures, claims.json, report.md")
     rep.add_argument("--out", default="reproduce_out", help="output directory (default: reproduce_out)")
+    rep.add_argument("--model", default="paper", choices=("paper", "fill_time", "both"),
+                     help="model profile (physics/profiles.py): paper (default), fill_time, or both side by side")
     rep.set_defaults(func=cmd_reproduce)
     pl = sub.add_parser("plan", help="exit order and intervals that keep every adjacent pair safe")
     pl.add_argument("--masses", required=True, help="airborne masses, kg, comma-separated (e.g. 90,120,70,145)")

@@ -24,8 +24,12 @@ def test_rk4_converges_at_order_four_on_a_smooth_case(law):
     # Smooth case: no added mass (m_f ∝ (CA)^1.5 with CA = k1·S has a √S kink at line
     # stretch, see docs/model.md); every step size halves together. Steps from 16 ms: at
     # 1 ms the line-stretch speed is converged to 1e-11 and the ratios are rounding noise.
+    # Eq. 5's shape pinned to version 2's (a nearly drag-free linear stage): with the profiles'
+    # (CA)s(S1)/(CA)0 = 0.05 the ratios at these steps are 15-36, pre-asymptotic, not order 4.
     sc = Scenario.from_values({"aircraft.altitude": 150.0, "stick.masses": [95.0],
-                               "parachute.added_mass_coefficient": 0.0, "parachute.inflation_law": law})
+                               "parachute.added_mass_coefficient": 0.0, "parachute.inflation_law": law,
+                               "parachute.fill_constant": 14.85, "parachute.initial_fill_fraction": 0.461,
+                               "parachute.initial_drag_fraction": 0.005})
     a, b, c = (_landing(sc, dt) for dt in (0.016, 0.008, 0.004))
     ratio = (a - b) / (b - c)
     # landing x, landing time, line-stretch speed, full-inflation speed
@@ -76,7 +80,9 @@ def test_event_times_do_not_jitter_with_the_step():
         e = Engine(build_stick(sc), dt=dt, dt_descent=0.1)
         e.advance_to(8.0)
         times.append((e.summary.line_stretch_time[0], e.summary.full_inflation_time[0]))
-    assert times[0] == pytest.approx(times[1], abs=1e-6)
+    # Located events, not snapped to the step grid (that would be 1e-3 s): the paper profile's fill
+    # ends slowly (at descent speed, S_m crossed at a few m/s), so its time is the softer, 2e-6 s.
+    assert times[0] == pytest.approx(times[1], abs=1e-5)
 
 
 def test_landing_is_located_inside_the_step():

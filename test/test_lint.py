@@ -13,7 +13,8 @@ def test_ruff_is_clean():
 
 
 #: What the type gate holds strictly so far (mypy.ini); the rest of the package is next.
-TYPED = ["para_sim_ros/recording", "para_sim_ros/errors.py", "para_sim_ros/fileio.py"]
+TYPED = ["para_sim_ros/recording", "para_sim_ros/errors.py", "para_sim_ros/fileio.py", "para_sim_ros/physics/profiles.py",
+         "para_sim_ros/studies/calibration.py"]
 
 
 def test_the_type_gate_holds():

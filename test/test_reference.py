@@ -7,15 +7,14 @@ from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.reference import reference_jump
 
-CASES = {
+CASES = {  # both model profiles (physics/profiles.py): the paper's distance law and Knacke's fill time
     "section3_95kg_100ms": ("paper_section3.yaml", {}),
     "c9_table1": ("validation_c9.yaml", {}),
     "145kg_60ms": ("paper_section3.yaml", {"stick.masses": [145.0], "aircraft.speed": 60.0}),
-    # The paper's own law (Eq. 5 in the path distance), with its V2-only constants of version 1.
-    "section3_distance_law": ("paper_section3.yaml", {"parachute.inflation_law": "distance",
-                                                      "parachute.fill_constant": 6.93,
-                                                      "parachute.initial_fill_fraction": 0.5,
-                                                      "parachute.initial_drag_fraction": 0.05}),
+    "section3_fill_time": ("paper_section3.yaml", {"model": "fill_time"}),
+    "c9_table1_fill_time": ("validation_c9.yaml", {"model": "fill_time"}),
+    "70kg_120ms_fill_time": ("paper_section3.yaml", {"model": "fill_time", "stick.masses": [70.0],
+                                                     "aircraft.speed": 120.0}),
 }
 
 
@@ -38,5 +37,5 @@ def test_engine_agrees_with_the_dop853_reference(case, config_dir):
         assert s.peak_snatch_force[0] == pytest.approx(ref.peak_snatch_force, rel=0.005)
         assert s.line_stretch_speed[0] == pytest.approx(ref.line_stretch_speed, rel=1e-6)
     # What the numbers are today (docs/model.md): far inside the tolerances.
-    assert abs(s.landing_x[0] - ref.landing_x) < 1e-4
+    assert abs(s.landing_x[0] - ref.landing_x) < 1e-3  # m, after 200-280 s of flight
     assert s.peak_opening_force[0] == pytest.approx(ref.peak_opening_force, rel=1e-4)

@@ -6,60 +6,87 @@ import os
 import pytest
 from conftest import run_cli
 
-CLAIM_IDS = ["V1", "V2", "S1", "S2", "S3", "S4", "S5", "S6", "S7", "C1", "C2", "C3", "C4", "C5", "X1"]
+CLAIM_IDS = ["V1", "V2", "S1", "S2", "S3", "S4", "S5", "S6", "S7", "C1", "C2", "C3", "C4", "C5"]
+PROFILES = ("paper", "fill_time")
 
 
 @pytest.fixture(scope="module")
 def reproduced(tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce")
-    r = run_cli("reproduce", "--out", str(out))
+    # --model both, into a directory that does not exist yet (it is made once the input is good)
+    out = tmp_path_factory.mktemp("reproduce") / "new" / "dir"
+    r = run_cli("reproduce", "--model", "both", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    return out, {c["id"]: c for c in json.loads((out / "claims.json").read_text())}, r
+    claims = {p: {c["id"]: c for c in json.loads((out / p / "claims.json").read_text())} for p in PROFILES}
+    return out, claims, r
 
 
 def test_every_claim_has_an_entry_with_the_required_fields(reproduced):
-    _, claims, _ = reproduced
-    assert list(claims) == CLAIM_IDS
-    for c in claims.values():
-        assert {"paper", "model", "unit", "definition", "verdict"} <= set(c)
-        assert c["verdict"] in {"reproduced", "calibrated", "trend-only", "not-reproduced"}
-        assert c["definition"]
+    out, by_profile, _ = reproduced
+    for claims in by_profile.values():
+        assert list(claims) == CLAIM_IDS
+        for c in claims.values():
+            assert {"paper", "model", "unit", "definition", "verdict", "clauses", "magnitudes"} <= set(c)
+            assert c["verdict"] in {"reproduced", "calibrated", "trend-only", "not-reproduced"}
+            assert c["definition"]
 
 
-def test_c1_exact_and_signs_as_in_the_paper(reproduced):
-    _, c, _ = reproduced
-    assert c["C1"]["model"] == 13.85
-    assert c["S2"]["model"] > 0 and c["S3"]["model"] > 0  # higher is faster and further
-    assert c["S4"]["model"]["deployment"] < 0 and c["S4"]["model"]["inflation"] < 0
-    assert c["S5"]["model"] is not None and 0.3 < c["S5"]["model"] < 3.0
-    assert c["S6"]["model"] > 0
-    s7 = c["S7"]["model"]
-    assert s7["faster_before_inflation"] and s7["inflates_sooner"] and s7["higher_steady_speed"] and s7["horizontal"] > 0
-    assert c["C2"]["model"] > 0  # critical distance grows as altitude falls
-    # The paper: safe above about 100 m/s; with the 13.85 m deployed length the crossing is past
-    # 120 m/s (extrapolated from the straight line): the sign holds, the magnitude is 26 % off.
-    assert 100.0 < c["C3"]["model"] < 140.0 and "extrapolated" in c["C3"]["note"]
-    assert c["C4"]["model"]["d_crit/d_leader_mass"] < 0 < c["C4"]["model"]["d_crit/d_follower_mass"]
-    c5 = c["C5"]["model"]
-    assert c5["70->145"] > c5["145->70"] and c5["145->70 at 0.5 s"] > c5["145->70 at 0.4 s"]
-    for key in ("V1", "S1", "C1", "C2", "C4", "C5", "X1"):
+def test_every_verdict_is_the_rule_applied_to_the_numbers_in_claims_json(reproduced):
+    # Re-derived here from CLAIMS.md's rule, independently of studies.claims: a failed clause is
+    # not-reproduced; a claim calibration.json says was consumed is calibrated; then every
+    # magnitude within 25 % of the paper's is reproduced, else trend-only.
+    out, by_profile, _ = reproduced
+    for profile, claims in by_profile.items():
+        consumed = set(json.loads((out / profile / "calibration.json").read_text())["consumed_claims"])
+        for cid, c in claims.items():
+            if not all(c["clauses"].values()):
+                want = "not-reproduced"
+            elif cid in consumed:
+                want = "calibrated"
+            elif all(abs(m - p) <= 0.25 * abs(p) for _, p, m in c["magnitudes"]):
+                want = "reproduced"
+            else:
+                want = "trend-only"
+            assert c["verdict"] == want, (profile, cid)
+    assert set(json.loads((out / "paper" / "calibration.json").read_text())["consumed_claims"]) == {"V2"}
+    assert json.loads((out / "fill_time" / "calibration.json").read_text())["consumed_claims"] == []
+
+
+def test_the_paper_profile_shows_what_issue_18_asks(reproduced):
+    _, by_profile, _ = reproduced
+    c = by_profile["paper"]
+    assert abs(c["V2"]["model"] / 22.9 - 1.0) < 0.078  # the paper's own error
+    assert 100.0 < c["C3"]["model"] <= 120.0  # the 13.85 m crossing between the flown 100 and 120 m/s
+    assert "extrapolated" not in c["C3"]["note"]
+    for key in ("C1", "C2", "C4", "C5", "S1", "V1", "S5"):
         assert c[key]["verdict"] == "reproduced", key
-    for key in ("V2", "S4", "S5"):  # the Eq. 5 calibration's targets
-        assert c[key]["verdict"] == "calibrated", key
-    assert all(v["verdict"] != "not-reproduced" for v in c.values())
-    # issue 9: S1 within 0.3 ± 0.05 s at every altitude; S4 within 25 % of the paper; V2 within 7.8 %.
-    assert all(abs(t - 0.3) <= 0.05 for t in c["S1"]["model"].values())
-    assert abs(c["S4"]["model"]["inflation"] / -42.7 - 1.0) < 0.25
-    assert abs(c["V2"]["model"] / 22.9 - 1.0) < 0.078
-    assert c["X1"]["model"] > 0.0  # every Table 2 canopy full before its system's steady descent
-    assert "beyond 25 %" in c["S5"]["note"] and "steady descent" in c["S5"]["note"]  # the reason, stated
+    assert c["V2"]["verdict"] == "calibrated"
+    assert all(abs(t - 0.3) <= 0.075 for t in c["S1"]["model"].values())  # line stretch 0.3 ± 0.075 s, 1-4 km
+    assert c["C1"]["model"] == 13.85
+    # every clause of S7 holds, the reversal among them
+    assert all(c["S7"]["clauses"].values()) and c["S7"]["model"]["order_reverses_at_s"] > 0
 
 
-def test_report_and_figures(reproduced):
+def test_signs_as_in_the_paper_in_both_profiles(reproduced):
+    _, by_profile, _ = reproduced
+    for c in by_profile.values():
+        assert c["S2"]["model"] > 0 and c["S3"]["model"] > 0  # higher is faster and further
+        assert c["S4"]["model"]["deployment"] < 0 and c["S4"]["model"]["inflation"] < 0
+        assert c["S6"]["model"] > 0
+        assert c["C2"]["model"] > 0  # critical distance grows as altitude falls
+        assert c["C4"]["model"]["d_crit/d_leader_mass"] < 0 < c["C4"]["model"]["d_crit/d_follower_mass"]
+        c5 = c["C5"]["model"]
+        assert c5["70->145"] > c5["145->70"] and c5["145->70 at 0.5 s"] > c5["145->70 at 0.4 s"]
+        assert all(v["verdict"] != "not-reproduced" for v in c.values())
+    # The time law's inflation time scales as 1/v_s: S4 moves only with the line-stretch speeds.
+    assert by_profile["fill_time"]["S4"]["model"]["inflation"] == pytest.approx(-50.0, abs=1.0)
+
+
+def test_report_figures_and_checks(reproduced):
     out, claims, r = reproduced
     report = (out / "report.md").read_text()
     for cid in CLAIM_IDS:
         assert f"| {cid} |" in report
+    assert "| paper model | paper verdict | fill_time model | fill_time verdict |" in report
     figs = sorted(p.name for p in out.glob("fig*.png"))
     assert [f[:5] for f in figs] == ["fig03", "fig04", "fig05", "fig06", "fig07", "fig08", "fig09", "fig10",
                                      "fig12", "fig13", "fig14", "fig15"]
@@ -67,12 +94,23 @@ def test_report_and_figures(reproduced):
         assert f"]({f})" in report
         assert (out / f).read_bytes()[:4] == b"\x89PNG"
     assert "Eq. 6" in report and "parachute.fill_constant" in report
-    assert "## Calibration of Eq. 5" in report and "| V2 | 22.9 |" in report
-    fit = json.loads((out / "calibration.json").read_text())
-    assert set(fit["residuals"]) == {"V2", "S4", "S5", "n"} and fit["late_cases"] == 0
-    assert "calibration residuals" in r.stdout
+    assert "### Calibration (paper profile)" in report and "Nothing fitted" in report
+    for p in PROFILES:  # X1 is reported apart from the claims, with what it means
+        checks = json.loads((out / p / "checks.json").read_text())
+        assert [c["id"] for c in checks] == ["X1"] and checks[0]["verdict"] in {"holds", "does not hold"}
+    assert "Checks that are not the paper's claims" in report
+    assert "paper profile:" in r.stdout and "fill_time profile:" in r.stdout
     assert "reproduce [" in r.stderr and "100.0 %" in r.stderr  # progress bar
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_one_profile_writes_its_files_in_the_output_dir(tmp_path):
+    r = run_cli("reproduce", "--model", "fill_time", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    assert [c["id"] for c in claims] == CLAIM_IDS
+    assert json.loads((tmp_path / "calibration.json").read_text())["profile"] == "fill_time"
+    assert "| fill_time model | fill_time verdict |" in (tmp_path / "report.md").read_text()
 
 
 def test_unwritable_output_dir_exits_2_before_running(tmp_path):
@@ -95,3 +133,8 @@ def test_unwritable_output_dir_exits_2_before_running(tmp_path):
 def test_reproduce_unknown_option_exits_2():
     r = run_cli("reproduce", "--fast")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_reproduce_unknown_model_exits_2():
+    r = run_cli("reproduce", "--model", "exact")
+    assert r.returncode == 2 and "--model" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -113,7 +113,7 @@ def test_unsafe_stick_warns_for_exactly_the_offline_pairs_and_spans(ros_context,
                 parts[key] = min(parts.get(key, np.inf), float(kv["clearance_m"]))
             elif st.level == DiagnosticStatus.WARN:
                 live.setdefault((kv["leader"], kv["follower"]), set()).add(_stamp(arr))
-                assert float(kv["separation_m"]) < float(kv["threshold_m"])
+                assert float(kv["separation_m"]) <= float(kv["threshold_m"])  # both to the mm: 13.8497 is "13.850"
                 assert 0.0 <= float(kv["clearance_m"]) <= float(kv["separation_m"])
                 assert kv["leader_phase"] and kv["follower_phase"]
     result, _ = jump_result(Scenario.load(cfg))

@@ -6,6 +6,7 @@ import time
 import numpy as np
 import pytest
 import rclpy
+import yaml
 from conftest import NodeProcess, spin_until, write_params
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped
@@ -198,7 +199,7 @@ def test_a_sounding_file_is_read_once_at_start_and_never_for_a_caller(ros_contex
     secret.write_text("export TOKEN=hunter2\n")
     cfg = write_params(tmp_path / "wind.yaml", **{**STICK, "real_time_factor": 1.0, "exit_when_landed": False,
                                                    "aircraft.altitude": 300.0, "wind.profile": "table",
-                                                   "wind.table_file": str(sounding)})
+                                                   "wind.table_file": str(sounding), "model": "fill_time"})
     node = rclpy.create_node("sounding_client")
     stamps, scenario = [], []
     node.create_subscription(PoseStamped, "/airdrop/j01/pose", lambda m: stamps.append(_stamp(m)), RELIABLE)
@@ -213,6 +214,9 @@ def test_a_sounding_file_is_read_once_at_start_and_never_for_a_caller(ros_contex
         assert spin_until(node, lambda: scenario, 10.0)
         text = scenario[-1].data
         assert str(sounding) not in text and "1000.0" in text and "280.0" in text  # the rows, not the path
+        # issue 18: the node takes the profile like any parameter; the document carries its constants
+        doc = yaml.safe_load(text)["/**"]["ros__parameters"]
+        assert (doc["model"], doc["parachute.inflation_law"], doc["parachute.fill_constant"]) == ("fill_time", "time", 8.0)
         sounding.unlink()
         client = AsyncParameterClient(node, "simulator")
         assert client.wait_for_services(timeout_sec=10.0)
@@ -220,6 +224,8 @@ def test_a_sounding_file_is_read_once_at_start_and_never_for_a_caller(ros_contex
         assert spin_until(node, future.done, 10.0)
         result = future.result().results[0]
         assert not result.successful and "never for a caller" in result.reason and "hunter2" not in result.reason
+        future = client.set_parameters([Parameter("model", value="paper")])  # every constant follows it
+        assert spin_until(node, future.done, 10.0) and future.result().results[0].successful
         reset = node.create_client(Trigger, "/simulator/reset")
         assert reset.wait_for_service(timeout_sec=10.0)
         before = stamps[-1]
@@ -227,6 +233,10 @@ def test_a_sounding_file_is_read_once_at_start_and_never_for_a_caller(ros_contex
         assert spin_until(node, future.done, 10.0) and future.result().success, sim.stderr()
         assert _wait_for_poses(node, stamps, 5), sim.stderr()
         assert min(stamps[-5:]) < before  # a new drop, flown with the rows it kept
+        assert spin_until(node, lambda: "distance" in scenario[-1].data, 10.0)
+        doc = yaml.safe_load(scenario[-1].data)["/**"]["ros__parameters"]
+        assert (doc["model"], doc["parachute.inflation_law"], doc["parachute.fill_constant"]) == ("paper", "distance", 7.112)
+        assert "280.0" in scenario[-1].data
     finally:
         code = sim.stop()
         node.destroy_node()

@@ -10,7 +10,6 @@ from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.studies.calibration import (
     C9_EXPERIMENT_SPEED,
     C9_PAPER_MODEL_SPEED,
-    evaluate,
     full_inflation_speed,
 )
 
@@ -51,23 +50,34 @@ def test_table1_masses_are_read_as_the_jumper_and_the_configs_hold_the_system(co
         assert sc.masses[0] == pytest.approx(m_w + c.canopy_mass + c.pilot_mass), name
 
 
-def test_the_configured_eq5_parameters_are_the_calibration_optimum(config_dir):
-    # The objective (studies/calibration.py) at the configured (n, S1/S_m, f_CA) is no worse than
-    # at any neighbour 2 % away, and its residuals are the documented ones.
-    base = Scenario.load(config_dir / "paper_section3.yaml")
+def test_the_paper_profiles_n_is_the_v2_root_and_the_fit_moves_v2(config_dir):
+    # The paper profile fits n on V2 alone: the configured n is the root of v_full(n) = 22.9 m/s,
+    # and V2 moves with n (about -3 m/s per unit n), so the target is not inert.
+    from para_sim_ros.physics.profiles import PAPER_FILL_CONSTANT
+    from para_sim_ros.studies.calibration import calibration_record, fit_v2
+
     c9 = Scenario.load(config_dir / "validation_c9.yaml")
-    c = base.parachute
-    x0 = np.array([c.fill_constant, c.initial_fill_fraction, c.initial_drag_fraction])
-    best = evaluate(base, c9, x0)
-    assert best.late_cases == 0
-    assert abs(best.model["V2"] - C9_EXPERIMENT_SPEED) / C9_EXPERIMENT_SPEED < 0.078
-    assert best.model["S4"] == pytest.approx(-50.0, abs=1.0)  # the time law: t_f ∝ 1/v_s
-    assert 0.9 < best.model["S5"] < 1.8
-    for k in range(2):  # f_CA sits at the search's lower bound
-        for sign in (-1.0, 1.0):
-            x = x0.copy()
-            x[k] *= 1.0 + 0.02 * sign
-            assert evaluate(base, c9, x).objective >= best.objective - 1e-6, (k, sign)
+    assert c9.parachute.inflation_law == "distance" and c9.parachute.fill_constant == PAPER_FILL_CONSTANT
+    assert fit_v2(c9) == pytest.approx(PAPER_FILL_CONSTANT, abs=1e-3)
+    cal = calibration_record(c9)
+    assert cal.consumed_claims == ("V2",) and cal.fitted == {"parachute.fill_constant": PAPER_FILL_CONSTANT}
+    assert abs(cal.residual["V2"]) < 0.01
+    assert -4.0 < cal.sensitivity["dV2/dn (m/s per unit n)"] < -2.0
+    # Knacke's n = 8 under the same law is within the paper's own 7.8 % error too: the fit is not far out.
+    v8, _ = full_inflation_speed(c9, fill_constant=8.0)
+    assert 20.0 < v8 < C9_EXPERIMENT_SPEED
+
+
+def test_the_fill_time_profile_fits_nothing(config_dir):
+    from para_sim_ros.studies.calibration import calibration_record
+
+    c9 = Scenario.load(config_dir / "validation_c9.yaml", {"model": "fill_time"})
+    assert c9.parachute.inflation_law == "time" and c9.parachute.fill_constant == 8.0
+    cal = calibration_record(c9)
+    assert cal.consumed_claims == () and cal.fitted == {}
+    # Knacke's infinite-mass n fills the C-9 0.88 s after line stretch: faster than the experiment.
+    v, t = full_inflation_speed(c9)
+    assert t == pytest.approx(8.0 * 8.5 / 77.0, rel=1e-3) and v > C9_EXPERIMENT_SPEED
 
 
 def test_the_deployed_length_sets_line_stretch_and_eq6_keeps_the_lines(config_dir):

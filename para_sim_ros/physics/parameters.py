@@ -15,6 +15,7 @@ from typing import Any
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.atmosphere import MAX_ALTITUDE, MIN_ALTITUDE
 from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, parse_yaml
+from para_sim_ros.physics.profiles import PROFILE_KEYS, PROFILES
 from para_sim_ros.physics.registry import (  # the registry's names, as every importer has them
     DISPERSION_KEY as DISPERSION_KEY,
 )
@@ -116,9 +117,17 @@ class Scenario:
 
     @classmethod
     def from_values(cls, values: Mapping[str, Any]) -> Scenario:
-        """Validate a flat dict of parameter values (defaults fill the rest)."""
+        """Validate a flat dict of parameter values (the model profile's and the defaults fill the rest).
+
+        The profile named by ``model`` sets every constant of PROFILE_KEYS; a value given for one
+        of them (not None: a node's parameter left unset arrives as None) is the caller's and wins.
+        """
         v = {name: spec.default for name, spec in SPECS.items()}
+        v["model"] = check_value("model", values.get("model", v["model"]))
+        v.update(PROFILES[v["model"]])
         for name, value in values.items():
+            if value is None and name in PROFILE_KEYS:
+                continue
             v[name] = check_value(name, value)
         v = read_files(v)
         _check_consistency(v)
@@ -276,7 +285,8 @@ def checked_scenario(values: Mapping[str, Any], *, field: str = "airdrop/scenari
                           f"the {MAX_CONFIG_BYTES:,} bytes its readers (the monitor, analyze) accept: a smaller wind "
                           "table or stick")
     scenario = Scenario.from_values(values)
-    text = scenario_text(values)
+    # The given names with the values flown (a profile's constants written out: no reader needs the table).
+    text = scenario_text({name: scenario.values[name] for name in values})
     if len(text) > MAX_CONFIG_BYTES:
         raise ConfigError(field, f"the scenario document would be {len(text):,} bytes, above the {MAX_CONFIG_BYTES:,} "
                           "bytes its readers (the monitor, analyze) accept: a smaller wind table or stick")

@@ -18,6 +18,7 @@ from typing import Any
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, parse_yaml, read_config_text
+from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILES
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,9 @@ MIN_DIAGNOSTICS_RATE_HZ = 0.01
 
 #: Every public parameter (DESIGN §5 names). Values for the canopy constants the paper
 #: leaves out are starting points; the configs override them with cited/calibrated values.
+_PAPER = PROFILES[DEFAULT_PROFILE]
 SPECS: dict[str, Spec] = {
+    "model": Spec(DEFAULT_PROFILE, "", "model profile, which sets every parachute.* inflation constant (physics/profiles.py): paper (Eq. 5 in the path since line stretch, French's constant inflation distance, n fitted on V2 alone) or fill_time (Knacke's t_f = n·D0/v_s, his n for flat circular canopies)", choices=tuple(PROFILES)),
     "aircraft.speed": Spec(100.0, "m/s", "deplaning velocity V (paper Table 2)", 0.0, 250.0, low_open=True),
     "aircraft.altitude": Spec(1000.0, "m", "exit height above the drop zone h (paper Table 2)", 0.0, 11000.0, low_open=True),
     "aircraft.heading": Spec(90.0, "deg", "track over the ground, degrees true (90 = east: the map frame's +x)", 0.0, 360.0, high_open=True),
@@ -86,16 +89,16 @@ SPECS: dict[str, Spec] = {
     "parachute.drag_area": Spec(90.0, "m²", "main canopy nominal drag area (CA)0 (paper §3.1, typo fixed)", 0.0, 2000.0, low_open=True),
     "parachute.system_length": Spec(8.0, "m", "line length L0 of Eq. 6 (paper §3.1: 8.0 m lines)", 0.0, 100.0, low_open=True),
     "parachute.canopy_length": Spec(5.85, "m", "stretched canopy, skirt to vent, paid out after the lines (flat circular: D0/2); deployed length = L0 + this", 0.0, 60.0),
-    "parachute.inflation_law": Spec("time", "", "Eq. 5 in the path distance since line stretch (distance: French's constant inflation distance, the paper's) or in v_s·(t - t_2) (time: Knacke's fill time n·D0/v_s)", choices=("distance", "time")),
+    "parachute.inflation_law": Spec(_PAPER["parachute.inflation_law"], "", "Eq. 5 in the path distance since line stretch (distance: French's constant inflation distance, the paper's) or in v_s·(t - t_2) (time: Knacke's fill time n·D0/v_s); set by model", choices=("distance", "time")),
     "parachute.pilot_drag_area": Spec(0.95, "m²", "pilot chute drag area (CA)ys (paper §3.1, typo fixed)", 0.0, 50.0, low_open=True),
     "parachute.canopy_mass": Spec(5.7, "kg", "main canopy and lines m_s (estimate, see config)", 0.0, 200.0, low_open=True),
     "parachute.pilot_mass": Spec(1.0, "kg", "pilot chute and deployment bag m_ys (estimate, see config)", 0.0, 50.0, low_open=True),
     "parachute.deployment_force": Spec(50.0, "N", "bag-strip force F_LD while lines pay out (Eq. 2; estimate)", 0.0, 20000.0),
-    "parachute.fill_constant": Spec(14.85, "", "n in S_m = n·D0 (time law: full inflation n·D0/v_s after line stretch); calibrated on V2, S4, S5 and Knacke's n ≈ 8", 0.0, 100.0, low_open=True),
-    "parachute.initial_fill_fraction": Spec(0.461, "", "S1/S_m of Eq. 5 (calibrated with n)", 0.0, 1.0, low_open=True, high_open=True),
-    "parachute.initial_drag_fraction": Spec(0.005, "", "(CA)s(S1)/(CA)0 = k1·S1/(CA)0 of Eq. 5 (calibrated with n)", 0.0, 1.0, low_open=True, high_open=True),
-    "parachute.added_mass_coefficient": Spec(1.0, "", "k_a in m_f = k_a·rho·(2/3)·pi·R_p³ (RocketPy form)", 0.0, 10.0),
-    "parachute.projected_diameter_ratio": Spec(0.7, "", "inflated projected / nominal diameter Dp/D0 (Knacke, unverified)", 0.0, 1.0, low_open=True),
+    "parachute.fill_constant": Spec(_PAPER["parachute.fill_constant"], "", "n in S_m = n·D0 (time law: full inflation n·D0/v_s after line stretch); set by model (paper: fitted on V2 alone; fill_time: Knacke's 8)", 0.0, 100.0, low_open=True),
+    "parachute.initial_fill_fraction": Spec(_PAPER["parachute.initial_fill_fraction"], "", "S1/S_m of Eq. 5 (estimate; set by model)", 0.0, 1.0, low_open=True, high_open=True),
+    "parachute.initial_drag_fraction": Spec(_PAPER["parachute.initial_drag_fraction"], "", "(CA)s(S1)/(CA)0 = k1·S1/(CA)0 of Eq. 5 (estimate; set by model)", 0.0, 1.0, low_open=True, high_open=True),
+    "parachute.added_mass_coefficient": Spec(_PAPER["parachute.added_mass_coefficient"], "", "k_a in m_f = k_a·rho·(2/3)·pi·R_p³ (RocketPy form; set by model)", 0.0, 10.0),
+    "parachute.projected_diameter_ratio": Spec(_PAPER["parachute.projected_diameter_ratio"], "", "inflated projected / nominal diameter Dp/D0 (Knacke, unverified; set by model)", 0.0, 1.0, low_open=True),
     "jumper.drag_area": Spec(0.5, "m²", "jumper and equipment drag area (CA)w (see config)", 0.0, 10.0, low_open=True),
     "physics.dt": Spec(0.001, "s", "RK4 step while deploying (20 × while inflating and settling); below 1e-5 s a jump costs minutes", 1e-5, 0.1),
     "physics.dt_descent": Spec(0.5, "s", "RK4 step in steady descent (a whole multiple of physics.dt; shortened per jumper where its relaxation time needs it)", 0.0, 1.0, low_open=True),

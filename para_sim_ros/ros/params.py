@@ -22,6 +22,7 @@ from para_sim_ros.physics.parameters import (
     node_parameters,
     read_files,
 )
+from para_sim_ros.physics.profiles import PROFILE_KEYS
 
 #: Parameters a running node cannot honour a change of: refused at runtime, not accepted and ignored.
 FIXED_AT_START = {
@@ -53,12 +54,13 @@ def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
     values = {}
     for name in names if names is not None else SPECS:
         spec = SPECS[name]
-        default = None if spec.kind is list and not spec.default else spec.default
+        # A profile's constant is unset unless given: `model` then sets it (physics/profiles.py).
+        default = None if (spec.kind is list and not spec.default) or name in PROFILE_KEYS else spec.default
         try:
             value = node.declare_parameter(name, default, descriptor(name, spec)).value
         except (InvalidParameterTypeException, InvalidParameterValueException):
             raise ConfigError(name, f"value outside the allowed range {spec.range_text()}") from None
-        values[name] = check_value(name, plain(value))
+        values[name] = None if value is None and name in PROFILE_KEYS else check_value(name, plain(value))
     return values
 
 
@@ -118,7 +120,8 @@ def runtime_guard(values: dict[str, Any], on_accept: Callable[[dict[str, Any]], 
                     return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of this node")
                 if p.name in FIXED_AT_START and p.value != values[p.name]:
                     return SetParametersResult(successful=False, reason=f"{p.name}: {FIXED_AT_START[p.name]}")
-                merged[p.name] = check_value(p.name, plain(p.value))
+                unset = p.value is None and p.name in PROFILE_KEYS  # back to the profile's value
+                merged[p.name] = None if unset else check_value(p.name, plain(p.value))
             scenario = checked_scenario(merged)[0]
             if check is not None:
                 check(scenario)

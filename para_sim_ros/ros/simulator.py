@@ -237,7 +237,9 @@ class Simulator(Node):
 
     def _publish_scenario(self) -> None:
         """The validated parameters as a ROS parameter YAML, latched (recordings carry their scenario)."""
-        self._send(self.scenario_pub, String(data=scenario_text(self.values)))
+        # the flown scenario's values of this node's parameters: a profile's constants written out
+        flown = {name: self.scenario.values[name] for name in self.values}
+        self._send(self.scenario_pub, String(data=scenario_text(flown)))
 
     def _publish_phases(self, *, tick: bool = True) -> None:
         """Publish the changed phases (stick and per jumper) and, on a tick, the tick's phase events (always)."""

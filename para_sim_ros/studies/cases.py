@@ -51,9 +51,9 @@ class Plan:
     pair_long: dict[tuple[float, float], tuple[int, int]] = field(default_factory=dict)
 
 
-def build_batch(base: Scenario, v1: Scenario, v2: Scenario) -> tuple[Batch, Plan]:
-    """Every case of Table 1, Table 2 and Table 3 as one list of systems."""
-    b, p = Batch(), Plan()
+def build_batch(base: Scenario, v1: Scenario, v2: Scenario, *, batch: Batch | None = None) -> tuple[Batch, Plan]:
+    """Every case of Table 1, Table 2 and Table 3 as one list of systems (appended to batch if given)."""
+    b, p = batch if batch is not None else Batch(), Plan()
     v1_chute = v1.parachute
     for v in V1_SPEEDS:
         s = _system(v1, mass=v1.masses[0], speed=v, altitude=v1.altitude)

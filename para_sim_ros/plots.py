@@ -33,14 +33,24 @@ def airborne_window(run: Run, j: int, *, t_end: float | None = None) -> tuple[np
 
 
 Curve = tuple[str, Run, int]
+#: Line styles of the blocks of a grouped figure (one block of curves per model profile).
+BLOCK_STYLES = ("-", "--", ":", "-.")
 
 
-def _draw_velocity(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float) -> None:
+def _block_style(k: int, n: int, blocks: int) -> dict[str, str]:
+    """Curve k of n in `blocks` equal blocks: the same colour per case across blocks, a line style per block."""
+    if blocks <= 1:
+        return {}
+    per = max(n // blocks, 1)
+    return {"color": f"C{(k % per) % 10}", "ls": BLOCK_STYLES[min(k // per, len(BLOCK_STYLES) - 1)]}
+
+
+def _draw_velocity(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float, blocks: int = 1) -> None:
     """Speed vs time since exit, dots at line stretch and full inflation."""
-    for label, run, j in curves:
+    for c, (label, run, j) in enumerate(curves):
         k, t = airborne_window(run, j, t_end=t_end)
         tr = run.trajectory
-        (line,) = ax.plot(t, tr.speed[k, j], label=label)
+        (line,) = ax.plot(t, tr.speed[k, j], label=label, **_block_style(c, len(curves), blocks))
         for when in (run.summary.line_stretch_time[j], run.summary.full_inflation_time[j]):
             since = when - run.summary.exit_time[j]
             if np.isfinite(when) and since <= t_end:
@@ -50,13 +60,14 @@ def _draw_velocity(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float) -> No
                 ha="right", va="top", fontsize=7)
 
 
-def _draw_trajectory(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float) -> None:
+def _draw_trajectory(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float, blocks: int = 1) -> None:
     """Side view: height change vs horizontal distance from the exit point."""
-    for label, run, j in curves:
+    for c, (label, run, j) in enumerate(curves):
         k, _ = airborne_window(run, j, t_end=t_end)
         tr = run.trajectory
         x0, y0, _ = tr.position_at(j, float(run.summary.exit_time[j]))  # the exit event: an exact knot
-        ax.plot(np.hypot(tr.x[k, j] - x0, tr.y[k, j] - y0), tr.z[k, j] - run.systems[j].altitude, label=label)
+        ax.plot(np.hypot(tr.x[k, j] - x0, tr.y[k, j] - y0), tr.z[k, j] - run.systems[j].altitude, label=label,
+                **_block_style(c, len(curves), blocks))
     ax.set(xlabel="horizontal distance from the exit point (m)", ylabel="height change z (m)")
 
 
@@ -67,18 +78,20 @@ def _finish(ax: plt.Axes, title: str) -> None:
     ax.set_title(title)
 
 
-def velocity_figure(curves: Sequence[Curve], path: str | Path, *, title: str, t_end: float = 5.0) -> Path:
-    """Velocity-time curves, one per case (paper Figs. 4, 5, 7, 9)."""
+def velocity_figure(curves: Sequence[Curve], path: str | Path, *, title: str, t_end: float = 5.0,
+                    blocks: int = 1) -> Path:
+    """Velocity-time curves, one per case (paper Figs. 4, 5, 7, 9); blocks: see _block_style."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    _draw_velocity(ax, curves, t_end=t_end)
+    _draw_velocity(ax, curves, t_end=t_end, blocks=blocks)
     _finish(ax, title)
     return save(fig, path)
 
 
-def trajectory_figure(curves: Sequence[Curve], path: str | Path, *, title: str, t_end: float = 20.0) -> Path:
-    """Side-view trajectories, one per case (paper Figs. 6, 8, 10)."""
+def trajectory_figure(curves: Sequence[Curve], path: str | Path, *, title: str, t_end: float = 20.0,
+                      blocks: int = 1) -> Path:
+    """Side-view trajectories, one per case (paper Figs. 6, 8, 10); blocks: see _block_style."""
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    _draw_trajectory(ax, curves, t_end=t_end)
+    _draw_trajectory(ax, curves, t_end=t_end, blocks=blocks)
     _finish(ax, title)
     return save(fig, path)
 
@@ -95,17 +108,22 @@ def velocity_and_trajectory(curves: Sequence[Curve], path: str | Path, *, title:
 
 def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], path: str | Path, *, title: str,
               xlabel: str, ylabel: str, hline: tuple[float, str] | None = None,
-              marks: Sequence[tuple[float, float, str]] = (), scatter: bool = False) -> Path:
-    """Lines with markers (or points, scatter), a horizontal reference line, labelled points (Figs. 3, 12-15)."""
+              marks: Sequence[tuple[float, float, str]] = (), scatter: bool = False, blocks: int = 1) -> Path:
+    """Lines with markers (or points, scatter), a horizontal reference line, labelled points (Figs. 3, 12-15).
+
+    blocks: the line series come in this many equal blocks (one per model profile), see _block_style.
+    """
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    lines = len(series) - 1 if scatter else len(series)
     for k, (label, xs, ys) in enumerate(series):
         if scatter and k < len(series) - 1:
-            ax.plot(xs, ys, "o", label=label, ms=4)
+            ax.plot(xs, ys, "o", label=label, ms=4, **({"mfc": "none"} if blocks > 1 and k >= lines // blocks else {}))
         elif scatter:  # the last series of a scatter figure is its reference line
             order = np.argsort(xs)
             ax.plot(np.asarray(xs)[order], np.asarray(ys)[order], "k:", label=label, lw=1)
         else:
-            ax.plot(xs, ys, "o-" if len(xs) <= 50 else "-", label=label, ms=4)
+            style = _block_style(k, lines, blocks)
+            ax.plot(xs, ys, ("o" if len(xs) <= 50 else "") + style.pop("ls", "-"), label=label, ms=4, **style)
     if hline is not None:
         ax.axhline(hline[0], color="red", ls="--", lw=1.2, label=hline[1])
     for (x, y, label), marker, size in zip(marks, ("s", "^", "x", "D"), (9, 8, 9, 6), strict=False):

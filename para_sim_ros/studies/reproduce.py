@@ -65,7 +65,8 @@ def _figures(run: Run, results: Sequence[ProfileResult], out: Path, safety: floa
         series += [(label(r, "model (line stretch)"), v1x, v1y), (label(r, "straight-line fit"), v1x, np.polyval(fit, v1x))]
     plots.xy_figure(series, add("fig03_deployed_velocity.png", "Fig. 3: deployed (line-stretch) velocity vs deplaning "
                                 "velocity, Table 1 deployment case"),
-                    title="Fig. 3 - deployed velocity", xlabel="deplaning velocity (m/s)", ylabel="deployed velocity (m/s)")
+                    title="Fig. 3 - deployed velocity", xlabel="deplaning velocity (m/s)", ylabel="deployed velocity (m/s)",
+                    blocks=len(results))
     s, tr = run.summary, run.trajectory
     early = tr.t <= 3.0
     marks = [(float(s.full_inflation_time[results[0].plan.v2]), C9_EXPERIMENT_SPEED, "experiment at full inflation (22.9 m/s)"),
@@ -81,27 +82,27 @@ def _figures(run: Run, results: Sequence[ProfileResult], out: Path, safety: floa
         curves = [(label(r, fmt.format(k)), run, j) for r in results for k, j in getattr(r.plan, key).items()]
         what = {"alt": "altitudes", "speed": "deplaning velocities", "mass": "masses"}[key]
         plots.velocity_figure(curves, add(f"fig{num:02d}_velocity_{key}.png", f"Fig. {num}: velocity at different {what}"),
-                              title=f"Fig. {num} - velocity, {what}", t_end=5.0)
+                              title=f"Fig. {num} - velocity, {what}", t_end=5.0, blocks=len(results))
         plots.trajectory_figure(curves, add(f"fig{num + 1:02d}_trajectory_{key}.png",
                                             f"Fig. {num + 1}: trajectories at different {what} (first 20 s)"),
-                                title=f"Fig. {num + 1} - trajectory, {what}", t_end=20.0)
+                                title=f"Fig. {num + 1} - trajectory, {what}", t_end=20.0, blocks=len(results))
     line = (safety, f"safety distance {safety:.2f} m (Eq. 6)")
     plots.xy_figure([(label(r, "90-90 kg, 100 m/s, 0.4 s"), list(r.data["crit_alt"]), list(r.data["crit_alt"].values()))
                      for r in results],
                     add("fig12_critical_altitude.png", "Fig. 12: critical distance vs altitude"),
                     title="Fig. 12 - critical distance, altitude", xlabel="airborne altitude (m)",
-                    ylabel="critical distance (m)", hline=line)
+                    ylabel="critical distance (m)", hline=line, blocks=len(results))
     plots.xy_figure([(label(r, "90-90 kg, 1000 m, 0.4 s"), list(r.data["crit_speed"]),
                       list(r.data["crit_speed"].values())) for r in results],
                     add("fig13_critical_speed.png", "Fig. 13: critical distance vs deplaning velocity"),
                     title="Fig. 13 - critical distance, velocity", xlabel="deplaning velocity (m/s)",
-                    ylabel="critical distance (m)", hline=line)
+                    ylabel="critical distance (m)", hline=line, blocks=len(results))
     grid_series = [(label(r, f"follower {m2:g} kg"), list(MASSES_T3), [r.data["crit_mass"][(m1, m2)] for m1 in MASSES_T3])
                    for r in results for m2 in MASSES_T3]
     plots.xy_figure(grid_series, add("fig14_critical_mass.png", "Fig. 14: critical distance vs leader mass, one line "
                                      "per follower mass"),
                     title="Fig. 14 - critical distance, masses", xlabel="leader (first system) mass (kg)",
-                    ylabel="critical distance (m)", hline=line)
+                    ylabel="critical distance (m)", hline=line, blocks=len(results))
     clear = []
     for r in results:
         crit, at_t2, least = (np.array(c) for c in zip(*r.data["clearance"], strict=True))
@@ -112,7 +113,7 @@ def _figures(run: Run, results: Sequence[ProfileResult], out: Path, safety: floa
     plots.xy_figure(clear, add("fig15_clearance.png", "Clearance (nearest parts: jumper, lines, canopy disc) against the "
                                "paper's critical distance, every Table 3 pair"),
                     title="Clearance vs critical distance, Table 3 pairs", xlabel="critical distance (m)",
-                    ylabel="clearance (m)", hline=(0.0, "contact"), scatter=True)
+                    ylabel="clearance (m)", hline=(0.0, "contact"), scatter=True, blocks=len(results))
     return figs
 
 

@@ -28,6 +28,7 @@ setup(
             "simulator = para_sim_ros.ros.simulator:entry",
             "monitor = para_sim_ros.ros.monitor:entry",
             "recorder = para_sim_ros.ros.recorder:entry",
+            "viewer = para_sim_ros.ros.viewer:entry",
         ],
     },
 )

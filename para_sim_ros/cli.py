@@ -189,11 +189,14 @@ def cmd_live(args: argparse.Namespace) -> int:
 
     config = Path(args.config) if args.config else config_dir() / "two_queue_stick.yaml"
     Scenario.load(config)  # bad input stops here, before any process starts
+    port = args.foxglove
+    if port is not None and not 0 <= port <= 65535:
+        raise ConfigError("--foxglove", f"{port} is not a TCP port in [0, 65535] (0: any free port)")
     out = check_writable_dir(args.out, field="--out")
     from para_sim_ros.ros.live import print_summary, run_live
 
     out.mkdir(parents=True, exist_ok=True)  # the input was accepted: the nodes write into it
-    result = run_live(config.resolve(), out.resolve(), name=config.stem)
+    result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port)
     print_summary(result)
     bad = {k: v for k, v in result.codes.items() if v != 0}
     if bad:
@@ -324,6 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     lv = sub.add_parser("live", help="simulator + monitor + recorder on a real ROS 2 graph")
     lv.add_argument("--config", help="ROS 2 parameter YAML (default: config/two_queue_stick.yaml)")
     lv.add_argument("--out", default="live_out", help="output directory (default: live_out)")
+    lv.add_argument("--foxglove", nargs="?", const=8765, type=int, metavar="PORT",
+                    help="also serve the drop live to Foxglove on ws://127.0.0.1:PORT (default 8765; 0: any free port)")
     lv.set_defaults(func=cmd_live)
     an = sub.add_parser("analyze", help="playback analysis of a recording")
     an.add_argument("recording", metavar="RUN.mcap", help="a recording made by `para-sim live` or the recorder: "

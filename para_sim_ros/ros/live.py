@@ -210,8 +210,22 @@ def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path)
     raise RuntimeError(f"recorder and monitor not ready after {STARTUP_TIMEOUT:g} s; see {logs}")
 
 
-def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> LiveResult:
-    """Run the live airdrop; the scenario was validated by the caller."""
+def _await_viewer(node: Node, proc: subprocess.Popen, logs: Path) -> str:
+    """The viewer's address once it serves (its log says so), before the drop starts."""
+    deadline = time.monotonic() + STARTUP_TIMEOUT
+    while time.monotonic() < deadline:
+        _spin(node)
+        if proc.poll() is not None:
+            raise RuntimeError(f"viewer exited at start-up (port taken?); see {logs / 'viewer.log'}")
+        for line in (logs / "viewer.log").read_text(errors="replace").splitlines():
+            if "to Foxglove at ws://" in line:
+                return line.rsplit(" ", 1)[-1]
+    raise RuntimeError(f"viewer not serving after {STARTUP_TIMEOUT:g} s; see {logs / 'viewer.log'}")
+
+
+def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
+             foxglove_port: int | None = None) -> LiveResult:
+    """Run the live airdrop; the scenario was validated by the caller. foxglove_port: also serve it live."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
     recording = out / name  # a rosbag2 bag directory; summary.md and logs/ beside it
@@ -234,6 +248,11 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         node = WarningPrinter(result.pairs)
         _await_listeners(node, procs, logs)
+        if foxglove_port is not None:
+            procs["viewer"] = _start("viewer", ["-p", f"port:={foxglove_port}"], logs)
+            address = _await_viewer(node, procs["viewer"], logs)
+            print(f"Foxglove: open a WebSocket connection to {address} (layout: config/foxglove_layout.json)",
+                  flush=True)
         procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
                                                   "-p", "wait_for_every_topic:=true",
                                                   "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
@@ -260,7 +279,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0) -> 
         # or SIGTERM must not cut that short.
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, signal.SIG_IGN)
-        for name_ in ("simulator", "monitor", "recorder"):
+        for name_ in ("simulator", "monitor", "viewer", "recorder"):
             if name_ in procs:
                 result.codes[name_] = _stop(procs[name_])
         if node is not None:

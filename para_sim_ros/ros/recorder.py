@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
-import re
 import time
 from pathlib import Path
 from typing import Any
@@ -12,10 +10,11 @@ from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.writer import INFINITE, BagWriter
+from para_sim_ros.ros.discovery import message_class, new_topics, reader_qos, topic_patterns
 from para_sim_ros.ros.spin import counts_line, spin
 
 #: The default topics, relative to the recorder's namespace (`-r __ns:=/team2` records that drop).
@@ -24,12 +23,6 @@ DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics"]
 DRAIN_TIMEOUT = 10.0
 #: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.
 DEPTH = 1000
-
-
-def message_class(type_name: str) -> type:
-    """The Python message class of 'pkg/msg/Type'."""
-    pkg, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
 def _duration(d: Duration) -> dict[str, int]:
@@ -61,7 +54,7 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.patterns = _patterns(self._parameter("topics", DEFAULT_TOPICS), self.get_namespace())
+        self.patterns = topic_patterns(self._parameter("topics", DEFAULT_TOPICS), self.get_namespace())
         out = Path(self._parameter("output", "recording"))
         if out.suffix == ".mcap" or not out.name:
             raise ConfigError("output", f"{out}: give the bag directory (rosbag2 writes <dir>/<dir>_0.mcap and "
@@ -87,23 +80,13 @@ class Recorder(Node):
 
     def _discover(self) -> None:
         """Subscribe to matching topics not yet recorded, with QoS compatible with their publishers."""
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self.channels or not any(p.fullmatch(topic) for p in self.patterns):
-                continue
-            infos = self.get_publishers_info_by_topic(topic)
-            if not infos:
-                continue
-            type_name = types[0]
-            profiles = [offered(i.qos_profile) for i in infos]
-            reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-            latched = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-            qos = QoSProfile(depth=DEPTH,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            cid = self.writer.add_channel(topic, type_name, qos=profiles, type_hash=type_hash(infos))
+        for topic, type_name, infos in new_topics(self, self.patterns, self.channels):
+            cid = self.writer.add_channel(topic, type_name, qos=[offered(i.qos_profile) for i in infos],
+                                          type_hash=type_hash(infos))
             self.channels[topic] = cid
             self.create_subscription(message_class(type_name), topic,
-                                     lambda data, info, c=cid: self._write(c, data, info), qos, raw=True)
+                                     lambda data, info, c=cid: self._write(c, data, info),
+                                     reader_qos(infos, depth=DEPTH), raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _write(self, channel: int, data: bytes, info: dict[str, Any]) -> None:
@@ -124,18 +107,6 @@ class Recorder(Node):
         """Finish the file (summary, indexes) and report what was written."""
         self.writer.finish()
         self.get_logger().info(counts_line("recorded", self.writer.counts))
-
-
-def _patterns(values: object, namespace: str) -> list[re.Pattern[str]]:
-    """The `topics` regexes, each checked (a bad one is a ConfigError naming it); a relative one is in namespace."""
-    out = []
-    prefix = namespace.rstrip("/") + "/"
-    for k, text in enumerate(values):  # type: ignore[arg-type] - a list of str, as declared
-        try:
-            out.append(re.compile(text if text.startswith("/") else re.escape(prefix) + text))
-        except re.error as exc:
-            raise ConfigError(f"topics[{k}]", f"{text!r:.60} is not a regular expression ({exc})") from None
-    return out
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,64 @@
+"""Topic discovery shared by the nodes that take every matching topic raw (recorder, viewer).
+
+Which topics match the `topics` regexes, which of them are new, their message class, and a
+reader QoS every one of their publishers can serve (reliable only if all are, latched only if
+all are: a reader asking for more than a writer offers would match nothing).
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from collections.abc import Container, Iterator, Sequence
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from para_sim_ros.errors import ConfigError
+
+
+def message_class(type_name: str) -> type:
+    """The Python message class of 'pkg/msg/Type'."""
+    pkg, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)  # type: ignore[no-any-return]
+
+
+def topic_patterns(values: object, namespace: str) -> list[re.Pattern[str]]:
+    """The `topics` regexes, each checked (a bad one is a ConfigError naming it); a relative one is in namespace."""
+    out = []
+    prefix = namespace.rstrip("/") + "/"
+    for k, text in enumerate(values):  # type: ignore[call-overload]  # a list of str, as declared
+        try:
+            out.append(re.compile(text if text.startswith("/") else re.escape(prefix) + text))
+        except re.error as exc:
+            raise ConfigError(f"topics[{k}]", f"{text!r:.60} is not a regular expression ({exc})") from None
+    return out
+
+
+def new_topics(node: Node, patterns: Sequence[re.Pattern[str]], known: Container[str]
+               ) -> Iterator[tuple[str, str, list[Any]]]:
+    """(topic, type name, publisher infos) of every matching topic not in `known` that has a publisher."""
+    for topic, types in node.get_topic_names_and_types():
+        if topic in known or not any(p.fullmatch(topic) for p in patterns):
+            continue
+        infos = node.get_publishers_info_by_topic(topic)
+        if infos:
+            yield topic, types[0], infos
+
+
+def latched(infos: Sequence[Any]) -> bool:
+    """Every publisher offers transient-local durability (a latched topic: scenario, phases, tf_static)."""
+    return all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+
+
+def reader_qos(infos: Sequence[Any], *, depth: int, best_effort: bool = False) -> QoSProfile:
+    """A reader QoS every publisher serves; best_effort: never reliable (a reader that must not push back).
+
+    A latched topic stays reliable either way: its one message must arrive for a late joiner.
+    """
+    keep = latched(infos)
+    reliable = all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos) and (keep or not best_effort)
+    return QoSProfile(depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if keep else DurabilityPolicy.VOLATILE)

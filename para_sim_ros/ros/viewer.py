@@ -1,0 +1,132 @@
+"""Viewer node: the drop's topics served live to Foxglove over its WebSocket protocol (foxglove-sdk).
+
+What foxglove_bridge does, without a ROS install: every matching topic (the drop's, /tf,
+/tf_static, diagnostics, clock) taken raw and served on a Foxglove channel with its ros2msg
+schema (the .msg text with its dependencies, as a bag holds it) and the CDR bytes as received,
+advertised as the topic appears. The server listens on 127.0.0.1 only. It never slows the
+graph: the stream topics are read best-effort with a short queue (a reader that falls behind
+loses samples, the simulator never waits for it), and the server drops the oldest messages
+for a client that cannot keep up (its per-client backlog). A latched topic's last message is
+sent again to each client that subscribes to it later (the scenario, the phases, /tf_static).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import foxglove
+from foxglove.websocket import ChannelView, Client
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.node import Node
+
+from para_sim_ros.errors import ConfigError
+from para_sim_ros.recording.schemas import SchemaError, definition
+from para_sim_ros.ros.discovery import latched, message_class, new_topics, reader_qos, topic_patterns
+from para_sim_ros.ros.spin import counts_line, spin
+
+#: The default topics, relative to the viewer's namespace, and the TF trees.
+DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics", "/tf", "/tf_static"]
+#: Foxglove's usual port (foxglove_bridge's default).
+DEFAULT_PORT = 8765
+#: The host the server binds: this machine only (the product never serves beyond loopback).
+HOST = "127.0.0.1"
+#: Reader depth of a stream topic: a few ticks; older samples are dropped, never waited for.
+STREAM_DEPTH = 5
+#: Messages queued per client before the server drops the oldest (foxglove-sdk's backlog).
+CLIENT_BACKLOG = 256
+
+
+class _Resend:
+    """Server listener: a client subscribing to a latched topic gets its last message again."""
+
+    def __init__(self) -> None:
+        self.last: dict[int, tuple[Any, bytes, int]] = {}  # channel id -> (channel, data, log time)
+        self.lock = threading.Lock()
+
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        """Called from the server's thread when a client subscribes."""
+        with self.lock:
+            held = self.last.get(channel.id)
+        if held is not None:
+            ch, data, stamp = held
+            ch.log(data, log_time=stamp)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        """Nothing to do: the server stops sending to that client."""
+
+
+class Viewer(Node):
+    """Serves every topic matching `topics` (regexes) to Foxglove clients on 127.0.0.1:`port`."""
+
+    def __init__(self) -> None:
+        super().__init__("viewer")
+        self.patterns = topic_patterns(self._parameter("topics", DEFAULT_TOPICS), self.get_namespace())
+        port = self._parameter("port", DEFAULT_PORT)
+        if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+            raise ConfigError("port", f"{port!r} is not a TCP port in [0, 65535] (0: any free port)")
+        self.resend = _Resend()
+        try:
+            self.server = foxglove.start_server(name="para_sim_ros", host=HOST, port=port,
+                                                server_listener=self.resend, message_backlog_size=CLIENT_BACKLOG)
+        except RuntimeError as exc:  # the port is taken
+            raise ConfigError("port", f"cannot serve on {HOST}:{port} ({exc})") from None
+        self.channels: dict[str, foxglove.Channel | None] = {}  # None: a type it cannot serve
+        self.counts: dict[str, int] = {}
+        self.create_timer(0.2, self._discover)
+        self._discover()
+        self.get_logger().info(f"serving {[p.pattern for p in self.patterns]} to Foxglove at "
+                               f"ws://{HOST}:{self.server.port}")
+
+    def _parameter(self, name: str, default: object) -> object:
+        """A declared parameter's value; a value of the wrong type is a ConfigError naming it."""
+        try:
+            return self.declare_parameter(name, default).value
+        except (InvalidParameterTypeException, InvalidParameterValueException):
+            raise ConfigError(name, f"expected {type(default).__name__} like {default!r}") from None
+
+    def _discover(self) -> None:
+        """Advertise a channel for each new matching topic and subscribe to it raw."""
+        for topic, type_name, infos in new_topics(self, self.patterns, self.channels):
+            try:
+                schema = foxglove.Schema(name=type_name, encoding="ros2msg", data=definition(type_name).encode())
+            except SchemaError as exc:  # a type whose .msg is not installed: say so once, skip it
+                self.get_logger().warning(f"not serving {topic}: {exc}")
+                self.channels[topic] = None
+                continue
+            channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
+            self.channels[topic] = channel
+            keep = latched(infos)
+            self.create_subscription(message_class(type_name), topic,
+                                     lambda data, info, t=topic, c=channel, k=keep: self._forward(t, c, data, info, k),
+                                     reader_qos(infos, depth=STREAM_DEPTH, best_effort=True), raw=True)
+            self.get_logger().info(f"serving {topic} [{type_name}]")
+
+    def _forward(self, topic: str, channel: foxglove.Channel, data: bytes, info: dict[str, Any], keep: bool) -> None:
+        """One message to every subscribed client, stamped with its receive time (ns since the epoch)."""
+        stamp = info.get("received_timestamp") or time.time_ns()
+        channel.log(data, log_time=stamp)
+        if keep:
+            with self.resend.lock:
+                self.resend.last[channel.id()] = (channel, data, stamp)
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def close(self) -> None:
+        """Stop the server and report what was served."""
+        self.server.stop()
+        self.get_logger().info(counts_line("served", self.counts))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Serve until SIGINT or SIGTERM; exit 0 (2 on a bad parameter, or a port that is taken)."""
+    return spin(Viewer, "viewer", args)
+
+
+def entry() -> None:
+    """Console script `viewer`."""
+    raise SystemExit(main())
+
+
+if __name__ == "__main__":
+    entry()

@@ -1,0 +1,118 @@
+"""The live viewer (ros/viewer.py) over real DDS and a real Foxglove WebSocket on 127.0.0.1.
+
+An independent client (test/foxglove_client.py: the protocol's frames by hand, mcap_ros2's
+decoder) connects during a real `para-sim live --foxglove PORT` run and must hear the same
+messages the recorder stored.
+"""
+
+import re
+import socket
+import subprocess
+
+import pytest
+from conftest import NodeProcess, run_cli
+from foxglove_client import FoxgloveClient
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from para_sim_ros.recording.schemas import definition
+
+STICK = """/**:
+  ros__parameters:
+    aircraft: {speed: 60.0, altitude: 120.0}
+    stick: {masses: [90.0, 120.0, 70.0], queues: 2, interval: 0.4}
+    publish_rate_hz: 20.0
+    real_time_factor: 2.0
+"""
+def read_ros2_messages(path, topics):
+    """Decoded messages of a bag's MCAP file (mcap's reader with mcap_ros2's decoder)."""
+    with open(path, "rb") as f:
+        for _, _, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=topics):
+            yield msg
+
+
+TOPICS = ["/airdrop/poses", "/airdrop/interaction_warnings", "/airdrop/scenario"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("viewer")
+    (tmp / "stick.yaml").write_text(STICK)
+    port = _free_port()
+    client = FoxgloveClient(port, TOPICS)
+    client.start()
+    r = run_cli("live", "--config", str(tmp / "stick.yaml"), "--out", str(tmp / "out"), "--foxglove", str(port))
+    got = client.finish()
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    return tmp / "out", got, r, port
+
+
+def test_the_viewer_serves_every_drop_topic_with_its_ros2msg_schema(served):
+    _, got, r, port = served
+    assert not got.error, got.error
+    assert f"ws://127.0.0.1:{port}" in r.stdout
+    for topic in ("/airdrop/poses", "/airdrop/events", "/airdrop/markers", "/airdrop/j01/pose", "/diagnostics",
+                  "/clock", "/airdrop/scenario", "/airdrop/interaction_warnings"):
+        ch = got.channels[topic]
+        assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg", topic
+    poses = got.channels["/airdrop/poses"]
+    assert poses["schemaName"] == "geometry_msgs/msg/PoseArray"
+    assert poses["schema"] == definition("geometry_msgs/msg/PoseArray")  # the text a bag holds
+
+
+def test_what_the_client_decodes_is_what_the_recorder_stored(served):
+    out, got, _, _ = served
+    bag = next((out / "stick").glob("*.mcap"))
+    stored = {}
+    for m in read_ros2_messages(str(bag), topics=["/airdrop/poses"]):
+        st = m.header.stamp
+        stored[(st.sec, st.nanosec)] = [(p.position.x, p.position.y, p.position.z) for p in m.poses]
+    heard = got.messages["/airdrop/poses"]
+    assert len(heard) >= 0.9 * len(stored) > 50  # the viewer joins as the drop starts; it may miss a first tick
+    for _, msg in heard:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        assert [(p.position.x, p.position.y, p.position.z) for p in msg.poses] == stored[key]
+    assert len({(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in heard}) == len(heard)  # no duplicates
+    # the warnings: the same statuses, field by field, as the recorder's
+    rec = {}
+    for m in read_ros2_messages(str(bag), topics=["/airdrop/interaction_warnings"]):
+        st = m.header.stamp
+        rec[(st.sec, st.nanosec)] = [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status]
+    warned = got.messages["/airdrop/interaction_warnings"]
+    assert warned and any(s.level == 1 for _, m in warned for s in m.status)  # WARN is 1
+    for _, m in warned:
+        key = (m.header.stamp.sec, m.header.stamp.nanosec)
+        assert [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status] == rec[key]
+    # the latched scenario reached a client that connected before the drop
+    assert "ros__parameters" in got.messages["/airdrop/scenario"][0][1].data
+
+
+def test_the_viewer_process_exits_cleanly_and_counts_what_it_served(served):
+    out, _, _, _ = served
+    log = (out / "logs" / "viewer.log").read_text()
+    assert re.search(r"served .*/airdrop/poses=\d+", log) and "Traceback" not in log
+
+
+def test_a_bad_or_taken_port_exits_2_naming_it(tmp_path):
+    r = run_cli("live", "--foxglove", "70000", "--out", str(tmp_path / "never"))
+    assert r.returncode == 2 and "--foxglove" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "never").exists()
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        viewer = NodeProcess("viewer", "--ros-args", "-p", f"port:={port}", log_dir=tmp_path)
+        try:
+            code = viewer.proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            code = None
+        finally:
+            viewer.stop()
+    assert code == 2 and "port" in viewer.stderr() and "Traceback" not in viewer.stderr(), viewer.stderr()
+

@@ -34,10 +34,26 @@ PKG_FILES := $(shell find para_sim_ros config resource -type f -not -path '*/__p
 	package.xml
 PKG_STAMP := $(VENV)/.package
 WARM_STAMP := $(VENV)/.kernels
+TF_STAMP := $(VENV)/.tf2_msgs
 
-$(PKG_STAMP): $(STAMP) $(PKG_FILES)
+$(PKG_STAMP): $(STAMP) $(TF_STAMP) $(PKG_FILES)
 	$(INSTALL)
 	touch $(PKG_STAMP)
+
+# The vendored tf2_msgs (TFMessage for /tf and /tf_static) built into the venv from the ROS
+# wheels, once (~15 s): the wheels' CMake exports pointed at this venv's headers, then a plain
+# CMake + Ninja build installed into the venv, where rclpy finds it with no environment.
+TF_BUILD := build/tf2_msgs
+$(TF_STAMP): $(STAMP) $(wildcard interfaces/tf2_msgs/* interfaces/tf2_msgs/msg/*) interfaces/fix_cmake_paths.py
+	$(PY) interfaces/fix_cmake_paths.py
+	rm -rf $(TF_BUILD)
+	$(VENV)/bin/cmake -G Ninja -S interfaces/tf2_msgs -B $(TF_BUILD) -DCMAKE_MAKE_PROGRAM=$(abspath $(VENV))/bin/ninja \
+		-DCMAKE_INSTALL_PREFIX=$(abspath $(VENV)) -DCMAKE_PREFIX_PATH=$(abspath $(VENV)) \
+		-DPython3_EXECUTABLE=$(abspath $(PY)) -DBUILD_TESTING=OFF > $(VENV)/tf2_msgs-build.log 2>&1 \
+		|| { tail -30 $(VENV)/tf2_msgs-build.log; exit 1; }
+	$(VENV)/bin/cmake --build $(TF_BUILD) --target install >> $(VENV)/tf2_msgs-build.log 2>&1 \
+		|| { tail -30 $(VENV)/tf2_msgs-build.log; exit 1; }
+	touch $(TF_STAMP)
 
 $(WARM_STAMP): $(PKG_STAMP) test/warm_kernels.py
 	$(PY) test/warm_kernels.py

@@ -75,6 +75,10 @@ def test_file_decodes_completely_with_two_independent_readers(live):
     assert n == summary.statistics.message_count
 
 
+#: The type hash of Jazzy's tf2_msgs/msg/TFMessage (REFERENCES.md; what a ROS install's tf2 reports).
+JAZZY_TF_MESSAGE_HASH = "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+
+
 def test_the_recording_is_a_rosbag2_bag_that_rosbags_reads(live):
     _, out, mcap, _ = live
     bag = out / "unsafe_stick"
@@ -94,6 +98,14 @@ def test_the_recording_is_a_rosbag2_bag_that_rosbags_reads(live):
                 assert len(store.deserialize_cdr(raw, conn.msgtype).poses) == 4
         assert seen == counts
         assert {c.topic: c.digest for c in reader.connections}["/airdrop/poses"].startswith("RIHS01_")
+        # TF (issue 21): the vendored tf2_msgs is Jazzy's own type, hash and all; rosbags' Jazzy store reads it
+        tf_conns = {c.topic: c for c in reader.connections if c.topic in ("/tf", "/tf_static")}
+        assert sorted(tf_conns) == ["/tf", "/tf_static"]
+        for c in tf_conns.values():
+            assert c.msgtype == "tf2_msgs/msg/TFMessage" and c.digest == JAZZY_TF_MESSAGE_HASH
+        frames = [[t.child_frame_id for t in store.deserialize_cdr(raw, c.msgtype).transforms]
+                  for c, _, raw in reader.messages(connections=list(tf_conns.values()))]
+        assert ["drop_zone", "release_point"] in frames and ["aircraft", "j01", "j02", "j03", "j04"] in frames
     with mcap.open("rb") as f:
         records = list(make_reader(f).iter_metadata())
     assert [r.name for r in records] == ["rosbag2"] and "topics_with_message_count" in records[0].metadata[

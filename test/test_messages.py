@@ -99,3 +99,26 @@ def test_splice_finds_the_count_by_layout_not_by_a_padding_word_that_reads_one()
     rows = np.arange(35.0).reshape(5, 7)
     msg = deserialize_message(messages.splice(bytes(one), two, [rows]), PoseArray)
     assert len(msg.poses) == 5 and msg.poses[4].orientation.w == 34.0
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 3, 9, 10, 99, 100, 1000])
+def test_tf_message_decodes_as_rclpy_reads_it(n):
+    # Child ids of every length the stick's naming makes (j01 ... j1000) shift the doubles' CDR
+    # alignment from one transform to the next: each must land where rclpy reads it.
+    from tf2_msgs.msg import TFMessage
+
+    ids = ["aircraft"] + [f"j{k + 1:02d}" for k in range(n)]
+    builder = messages.TransformsCdr("map", ids)
+    rng = np.random.default_rng(n)
+    pos, rot = rng.normal(size=(3, len(ids))), rng.normal(size=(len(ids), 4))
+    for t in (0.0, 12.345, 3601.999999999):
+        msg = deserialize_message(builder.message(t, pos, rot), TFMessage)
+        st = messages.stamp(t)
+        assert [tf.child_frame_id for tf in msg.transforms] == ids
+        for k, tf in enumerate(msg.transforms):
+            assert tf.header.frame_id == "map" and (tf.header.stamp.sec, tf.header.stamp.nanosec) == (st.sec, st.nanosec)
+            tr, q = tf.transform.translation, tf.transform.rotation
+            assert (tr.x, tr.y, tr.z) == tuple(pos[:, k]) and (q.x, q.y, q.z, q.w) == tuple(rot[k])
+    # and the same bytes rclpy would write, but for padding (rclpy leaves it uninitialised)
+    again = serialize_message(deserialize_message(builder.message(1.5, pos, rot), TFMessage))
+    assert len(again) == len(builder.message(1.5, pos, rot))

@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseArray, PoseStamped
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from para_sim_ros.cli import jump_result
 from para_sim_ros.physics.parameters import Scenario
@@ -44,6 +45,9 @@ def live_drop(ros_context, tmp_path_factory):
         node.create_subscription(String, f"/airdrop/{j}/phase", lambda m, j=j: phases[j].append(m.data), LATCHED)
     node.create_subscription(PoseArray, "/airdrop/poses", lambda m: arrays.append((time.monotonic(), m)), RELIABLE)
     node.create_subscription(DiagnosticArray, "/airdrop/events", lambda m: None, EVENTS)  # what the drop waits for
+    tf, tf_static = [], []
+    node.create_subscription(TFMessage, "/tf", tf.append, QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    node.create_subscription(TFMessage, "/tf_static", tf_static.append, LATCHED)
     sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp)
     try:
         finished = spin_until(node, lambda: sim.proc.poll() is not None, timeout=120.0)
@@ -52,7 +56,8 @@ def live_drop(ros_context, tmp_path_factory):
         code = sim.stop()
     node.destroy_node()
     assert finished, sim.stderr()
-    return {"code": code, "poses": poses, "phases": phases, "arrays": arrays, "cfg": cfg, "log": sim.stderr()}
+    return {"code": code, "poses": poses, "phases": phases, "arrays": arrays, "cfg": cfg, "log": sim.stderr(),
+            "tf": tf, "tf_static": tf_static}
 
 
 def test_exits_0_when_all_have_landed(live_drop):
@@ -91,6 +96,30 @@ def test_positions_equal_the_offline_jump_trajectory(live_drop):
             offline = run.trajectory.position_at(k, t)
             worst = max(worst, float(np.max(np.abs(np.array([p.x, p.y, p.z]) - offline))))
     assert worst < 1e-6
+
+
+def test_tf_has_the_aircraft_and_every_jumper_where_the_poses_are(live_drop):
+    # /tf at tf_rate_hz (10 Hz of the 50 Hz ticks: every 5th), one transform per jumper and the
+    # aircraft, the jumpers' where the same tick's PoseArray puts them; /tf_static latched.
+    arrays = {_stamp(m): m for _, m in live_drop["arrays"]}
+    tf = live_drop["tf"]
+    assert len(tf) >= 0.9 * len(arrays) / 5
+    for msg in tf:
+        assert [t.child_frame_id for t in msg.transforms] == ["aircraft", *IDS]
+        assert {t.header.frame_id for t in msg.transforms} == {"map"}
+        when = _stamp(msg.transforms[0])
+        poses = arrays[when].poses
+        for t, p in zip(msg.transforms[1:], poses, strict=True):
+            assert (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z) == \
+                (p.position.x, p.position.y, p.position.z)
+            q = t.transform.rotation
+            assert (q.x, q.y, q.z, q.w) == (p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)
+        plane = msg.transforms[0].transform.translation
+        assert plane.x == pytest.approx(STICK["aircraft.speed"] * when) and plane.z == STICK["aircraft.altitude"]
+    ticks = sorted(arrays)
+    assert _stamp(tf[-1].transforms[0]) == ticks[-1]  # the landed state is in the last one
+    static = live_drop["tf_static"][-1]
+    assert [t.child_frame_id for t in static.transforms] == ["drop_zone", "release_point"]
 
 
 def test_orientation_points_along_the_flight_path(live_drop):

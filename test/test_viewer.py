@@ -31,7 +31,7 @@ def read_ros2_messages(path, topics):
             yield msg
 
 
-TOPICS = ["/airdrop/poses", "/airdrop/interaction_warnings", "/airdrop/scenario"]
+TOPICS = ["/airdrop/poses", "/airdrop/interaction_warnings", "/airdrop/scenario", "/tf", "/tf_static"]
 
 
 def _free_port() -> int:
@@ -89,6 +89,19 @@ def test_what_the_client_decodes_is_what_the_recorder_stored(served):
     for _, m in warned:
         key = (m.header.stamp.sec, m.header.stamp.nanosec)
         assert [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status] == rec[key]
+    # /tf: the aircraft and every jumper, as stored
+    rec_tf = {}
+    for m in read_ros2_messages(str(bag), topics=["/tf"]):
+        st = m.transforms[0].header.stamp
+        rec_tf[(st.sec, st.nanosec)] = [(t.child_frame_id, t.transform.translation.x, t.transform.translation.z,
+                                         t.transform.rotation.w) for t in m.transforms]
+    heard_tf = got.messages["/tf"]
+    assert len(heard_tf) >= 0.9 * len(rec_tf) > 5
+    for _, m in heard_tf:
+        st = m.transforms[0].header.stamp
+        assert [(t.child_frame_id, t.transform.translation.x, t.transform.translation.z, t.transform.rotation.w)
+                for t in m.transforms] == rec_tf[(st.sec, st.nanosec)]
+    assert [t.child_frame_id for t in got.messages["/tf_static"][-1][1].transforms] == ["drop_zone", "release_point"]
     # the latched scenario reached a client that connected before the drop
     assert "ros__parameters" in got.messages["/airdrop/scenario"][0][1].data
 

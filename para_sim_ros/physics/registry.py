@@ -112,6 +112,7 @@ SPECS: dict[str, Spec] = {
     "monitor.diagnostics_rate_hz": Spec(1.0, "Hz", "monitor: rate of the diagnostics health summary", MIN_DIAGNOSTICS_RATE_HZ, 100.0),
     "per_jumper_topics": Spec(-1, "", "simulator: also publish airdrop/<id>/pose, twist, phase (1 on, 0 off, -1 on up to PER_JUMPER_LIMIT systems)", -1, 1),
     "simulator.diagnostics_rate_hz": Spec(1.0, "Hz", "simulator: rate of its diagnostics (achieved tick rate, lag behind the wall clock)", MIN_DIAGNOSTICS_RATE_HZ, 100.0),
+    "tf_rate_hz": Spec(10.0, "Hz", "simulator: rate of tf (map → aircraft, map → each jumper, along its path), at most the tick rate", 0.1, 1000.0),
     "publish_rate_hz": Spec(50.0, "Hz", "simulator timer rate (below 0.1 Hz a live view stops being one)", 0.1, 1000.0),
     "real_time_factor": Spec(1.0, "", "sim seconds per wall second; 0 = as fast as possible", 0.0, 1000.0),
 }

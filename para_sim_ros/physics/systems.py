@@ -18,6 +18,17 @@ def track_axes(heading_deg: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return along, np.array([-along[1], along[0]])
 
 
+def aircraft_position(*, t: float, speed: float, heading_deg: float, release: tuple[float, float],
+                      altitude: float) -> np.ndarray:
+    """(3,) map-frame position of the aircraft t s after the first exit, m.
+
+    Over the release point at t = 0, flying its track at `speed` at `altitude` (the doors'
+    lateral offsets are the jumpers', not the aircraft's).
+    """
+    along, _ = track_axes(heading_deg)
+    return np.array([release[0] + speed * t * along[0], release[1] + speed * t * along[1], altitude])
+
+
 def x_axis(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
     """The unit x axis of the rotation quaternion (x, y, z, w): a pose's flight-path direction."""
     return 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y + w * z), 2.0 * (x * z - w * y)

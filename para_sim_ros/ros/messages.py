@@ -230,3 +230,52 @@ def pose_array_from_cdr(data: bytes) -> tuple[float, np.ndarray, np.ndarray]:
 def directions_of(q: np.ndarray) -> np.ndarray:
     """The unit x axis of each orientation row (x, y, z, w), n × 3: the flight-path directions poses carry."""
     return np.stack(x_axis(*q.T), axis=1)
+
+
+class TransformsCdr:
+    """tf2_msgs/TFMessage of `parent` → each of `children` (frames fixed), serialised by numpy each tick.
+
+    A TransformStamped holds strings (frame ids), so its doubles do not sit at one stride and
+    the splice above does not apply; the frames never change during a drop, though, so the whole
+    message is laid out once (CDR: every field aligned to its size from after the encapsulation
+    header) and each tick writes only the stamp words and the seven doubles (translation,
+    rotation) of every transform into a copy. test_messages checks it against rclpy's own.
+    """
+
+    def __init__(self, parent: str, children: Sequence[str]) -> None:
+        buf = bytearray(b"\x00\x01\x00\x00")  # little-endian CDR
+        body: list[int] = [0]  # offset from after the encapsulation
+
+        def put(data: bytes, align: int) -> int:
+            pad = _align(body[0], align) - body[0]
+            buf.extend(b"\x00" * pad)
+            at = 4 + body[0] + pad
+            buf.extend(data)
+            body[0] += pad + len(data)
+            return at
+
+        def string(text: str) -> None:
+            raw = text.encode() + b"\x00"
+            put(len(raw).to_bytes(4, "little"), 4)
+            put(raw, 1)
+
+        put(len(children).to_bytes(4, "little"), 4)
+        stamps, doubles = [], []
+        for child in children:
+            stamps.append(put(b"\x00" * 8, 4))  # int32 sec, uint32 nanosec
+            string(parent)
+            string(child)
+            doubles.append(put(b"\x00" * 56, 8))  # translation x, y, z; rotation x, y, z, w
+        self.template = np.frombuffer(bytes(buf), dtype=np.uint8)
+        self.stamp_at = np.asarray(stamps, dtype=np.int64)[:, None] + np.arange(8)
+        self.double_at = np.asarray(doubles, dtype=np.int64)[:, None] + np.arange(56)
+
+    def message(self, t: float, position: np.ndarray, rotation: np.ndarray) -> bytes:
+        """The TFMessage at sim time t: position 3 × n m, rotation n × 4 (x, y, z, w), in children's order."""
+        out = self.template.copy()
+        st = stamp(t)
+        words = np.array([st.sec], "<i4").tobytes() + np.array([st.nanosec], "<u4").tobytes()
+        out[self.stamp_at] = np.frombuffer(words, dtype=np.uint8)
+        rows = np.hstack([np.asarray(position, float).T, np.asarray(rotation, float)]).astype("<f8")
+        out[self.double_at] = rows.view(np.uint8).reshape(len(rows), 56)
+        return out.tobytes()

@@ -18,7 +18,7 @@ from para_sim_ros.ros.discovery import message_class, new_topics, reader_qos, to
 from para_sim_ros.ros.spin import counts_line, spin
 
 #: The default topics, relative to the recorder's namespace (`-r __ns:=/team2` records that drop).
-DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics"]
+DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics", "tf", "tf_static"]
 #: Wall time the recorder spends at most taking already-delivered messages after a stop signal, s.
 DRAIN_TIMEOUT = 10.0
 #: Subscription depth: deep enough that a burst from a fast simulator is not dropped on our side.

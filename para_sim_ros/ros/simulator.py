@@ -6,6 +6,7 @@ import time
 from collections import Counter, deque
 from typing import Any
 
+import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
@@ -22,24 +23,38 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario, scenario_text
+from para_sim_ros.physics.systems import aircraft_position, track_axes
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.topics import (
+    AIRCRAFT_FRAME,
     BEST_EFFORT,
     CLOCK,
     DIAGNOSTICS,
+    DROP_ZONE_FRAME,
     EVENTS,
     EVENTS_TOPIC,
     LATCHED,
     MARKERS,
     PHASES,
     POSES,
+    RELEASE_FRAME,
     RELIABLE,
     SCENARIO,
     STICK,
+    TF,
+    TF_QOS,
+    TF_STATIC,
+    TF_STATIC_QOS,
     TWISTS,
     stick_qos,
 )
+
+try:  # the vendored interface package (interfaces/tf2_msgs), built into the venv by `make`
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # installed without it: everything but TF still runs
+    TFMessage = None
 
 #: Wall time the simulator waits, once every system has landed, for its reliable subscribers to
 #: acknowledge everything, s (stopped by a signal: ACK_TIMEOUT_STOPPED; a killed subscriber is
@@ -90,9 +105,18 @@ class Simulator(Node):
         # says "none up to this tick").
         self.scenario_pub = self.create_publisher(String, SCENARIO, LATCHED)
         self.events_pub = self.create_publisher(DiagnosticArray, EVENTS_TOPIC, EVENTS)
+        # TF: map → drop zone and release point (static), map → aircraft and each jumper (tf_rate_hz).
+        self.tf_pubs: list[Publisher] = []
+        if TFMessage is not None:
+            self.tf_pub = self.create_publisher(TFMessage, TF, TF_QOS)
+            self.tf_static_pub = self.create_publisher(TFMessage, TF_STATIC, TF_STATIC_QOS)
+            self.tf_pubs = [self.tf_pub, self.tf_static_pub]
+            self.tf_cdr = messages.TransformsCdr(messages.FRAME, [AIRCRAFT_FRAME, *self.ids])
+        else:
+            self.get_logger().warning("tf2_msgs is not installed (`make` builds it into the venv): no tf, tf_static")
         self.all_pubs = [self.poses_pub, self.twists_pub, self.phases_pub, self.markers_pub, self.events_pub,
-                         self.scenario_pub, self.diag_pub, self.clock_pub, *self.pose_pubs, *self.twist_pubs,
-                         *self.phase_pubs]
+                         self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs, *self.pose_pubs,
+                         *self.twist_pubs, *self.phase_pubs]
         self.create_service(Trigger, "~/reset", self._reset)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.diag_timer = None
@@ -152,6 +176,7 @@ class Simulator(Node):
         self.started_wall = None
         self.tick_walls.clear()
         self._publish_scenario()
+        self._publish_static_frames()
         self._publish_phases(tick=False)
 
     def _reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -241,6 +266,24 @@ class Simulator(Node):
         flown = {name: self.scenario.values[name] for name in self.values}
         self._send(self.scenario_pub, String(data=scenario_text(flown)))
 
+    def _publish_static_frames(self) -> None:
+        """tf_static (latched): the drop-zone target (the map's origin) and the release point on the ground."""
+        if not self.tf_pubs:
+            return
+        sc = self.scenario
+        frames = []
+        for child, (x, y) in ((DROP_ZONE_FRAME, (0.0, 0.0)), (RELEASE_FRAME, sc.release)):
+            tf = TransformStamped(header=messages.header(0.0), child_frame_id=child)
+            tf.transform.translation.x, tf.transform.translation.y = float(x), float(y)
+            tf.transform.rotation.w = 1.0
+            frames.append(tf)
+        self._send(self.tf_static_pub, TFMessage(transforms=frames))
+
+    def _tf_due(self) -> bool:
+        """Whether this tick publishes tf: every publish_rate_hz / tf_rate_hz ticks, and the last one."""
+        every = max(1, round(self.values["publish_rate_hz"] / self.values["tf_rate_hz"]))
+        return self.k % every == 0 or self.engine.done
+
     def _publish_phases(self, *, tick: bool = True) -> None:
         """Publish the changed phases (stick and per jumper) and, on a tick, the tick's phase events (always)."""
         new = self.engine.events[self.event_cursor:]
@@ -289,6 +332,14 @@ class Simulator(Node):
         self._send(self.poses_pub, messages.pose_array_cdr(t, pos, direction, yaw))
         self._send(self.twists_pub, messages.twists_cdr(t, self.ids, vel))
         self._send(self.markers_pub, messages.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
+        if self.tf_pubs and self._tf_due():
+            sc = self.scenario
+            plane = aircraft_position(t=t, speed=sc.speed, heading_deg=sc.heading, release=sc.release,
+                                      altitude=sc.altitude)
+            along = track_axes(sc.heading)[0]  # the aircraft points along its track, level
+            rotation = messages.path_quaternions(np.column_stack([[along[0], along[1], 0.0], direction]),
+                                                 np.concatenate([yaw[:1], yaw]))
+            self._send(self.tf_pub, self.tf_cdr.message(t, np.column_stack([plane, pos]), rotation))
         for k in range(len(self.pose_pubs)):
             self._send(self.pose_pubs[k], messages.pose_stamped(t, pos[:, k], direction[:, k], yaw[k]))
             self._send(self.twist_pubs[k], messages.twist_stamped(t, vel[:, k]))

@@ -38,3 +38,11 @@ POSES, TWISTS, PHASES, MARKERS = "airdrop/poses", "airdrop/twists", "airdrop/pha
 EVENTS_TOPIC, SCENARIO, CLOCK, DIAGNOSTICS = "airdrop/events", "airdrop/scenario", "clock", "diagnostics"
 #: The monitor's per-pair warnings (DiagnosticArray: WARN per breaching pair, OK when it clears).
 WARNINGS = "airdrop/interaction_warnings"
+#: TF (tf2's conventions: /tf reliable keep last 100, /tf_static reliable transient local keep last 1).
+#: Relative like every drop topic: at the root namespace they are /tf and /tf_static; `-r
+#: __ns:=/team2` keeps two drops' frames (both have a j01) apart.
+TF, TF_STATIC = "tf", "tf_static"
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+TF_STATIC_QOS = LATCHED
+#: The frames: the world (FRAME of messages, "map"), the drop-zone target, the release point, the aircraft.
+DROP_ZONE_FRAME, RELEASE_FRAME, AIRCRAFT_FRAME = "drop_zone", "release_point", "aircraft"

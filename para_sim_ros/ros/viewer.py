@@ -27,7 +27,7 @@ from para_sim_ros.ros.discovery import latched, message_class, new_topics, reade
 from para_sim_ros.ros.spin import counts_line, spin
 
 #: The default topics, relative to the viewer's namespace, and the TF trees.
-DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics", "/tf", "/tf_static"]
+DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics", "tf", "tf_static"]
 #: Foxglove's usual port (foxglove_bridge's default).
 DEFAULT_PORT = 8765
 #: The host the server binds: this machine only (the product never serves beyond loopback).

@@ -1,6 +1,7 @@
 """`para-sim live` end to end on a real DDS graph, then `para-sim analyze` of its recording."""
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -225,3 +226,29 @@ def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(t
     assert f"500 pairs came within their Eq. 6 distance; the {PAGE_PAIRS} closest" in page and PAIRS_TABLE in page
     table = pairs_csv(result).splitlines()
     assert len(table) == 501 and table[1].startswith("j0499,j0500,") and table[-1].startswith("j0000,j0001,")
+
+
+def test_the_closest_breach_is_the_deepest_warning_of_each_tick(live):
+    # airdrop/closest_breach (for plots): every evaluated tick, the breach with the smallest
+    # separation / Eq. 6 distance, or NaN with a count of 0; the same pair the warnings name.
+    _, _, mcap, _ = live
+    from mcap_ros2.decoder import DecoderFactory
+
+    deepest, closest = [], []
+    with mcap.open("rb") as f:
+        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/airdrop/interaction_warnings", "/airdrop/closest_breach"]):
+            if channel.topic == "/airdrop/closest_breach":
+                assert msg.layout.dim[0].label == "separation_m,threshold_m,clearance_m,pairs_breaching"
+                closest.append(list(msg.data))
+                continue
+            pairs = [{v.key: v.value for v in s.values} for s in msg.status
+                     if s.name.startswith("airdrop/pair/") and s.level == 1]
+            if pairs:
+                worst = min(pairs, key=lambda kv: float(kv["separation_m"]) / float(kv["threshold_m"]))
+                deepest.append((float(worst["separation_m"]), float(worst["threshold_m"]), len(pairs)))
+    breaching = [c for c in closest if c[3] > 0]
+    assert deepest and len(breaching) == len(deepest)
+    for c, (sep, thr, n) in zip(breaching, deepest, strict=True):
+        assert c[0] == pytest.approx(sep, abs=5e-4) and c[1] == pytest.approx(thr, abs=5e-4) and c[3] == n
+    assert any(c[3] == 0 and math.isnan(c[0]) for c in closest)  # the ticks nobody was inside Eq. 6

@@ -9,7 +9,7 @@ import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, Twist, TwistStamped, Vector3
-from std_msgs.msg import ColorRGBA, Header
+from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -82,6 +82,16 @@ def status(level: bytes, name: str, message: str, **items: object) -> Diagnostic
     """A DiagnosticStatus with key-values."""
     return DiagnosticStatus(level=level, name=name, message=message, hardware_id="para_sim_ros",
                             values=key_values(**items))
+
+
+#: The fields of the monitor's airdrop/closest_breach, in order (its layout's dimension label).
+CLOSEST_BREACH_FIELDS = ("separation_m", "threshold_m", "clearance_m", "pairs_breaching")
+
+
+def closest_breach(data: Sequence[float]) -> Float64MultiArray:
+    """The monitor's deepest breach of a tick: CLOSEST_BREACH_FIELDS as a labelled 1-D array."""
+    dim = MultiArrayDimension(label=",".join(CLOSEST_BREACH_FIELDS), size=len(data), stride=len(data))
+    return Float64MultiArray(layout=MultiArrayLayout(dim=[dim], data_offset=0), data=[float(x) for x in data])
 
 
 # -- whole-stick messages, serialised by numpy -------------------------------------------------

@@ -19,7 +19,7 @@ from geometry_msgs.msg import PoseArray
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from std_msgs.msg import String
+from std_msgs.msg import Float64MultiArray, String
 
 from para_sim_ros.cluster.neighbours import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
@@ -28,6 +28,7 @@ from para_sim_ros.physics.parameters import scenario_from_text
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.topics import (
+    CLOSEST_BREACH,
     DIAGNOSTICS,
     EVENTS,
     EVENTS_TOPIC,
@@ -78,6 +79,7 @@ class Monitor(Node):
         self.create_subscription(PoseArray, POSES, self._poses,
                                  QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self.warn_pub = self.create_publisher(DiagnosticArray, WARNINGS, RELIABLE)
+        self.closest_pub = self.create_publisher(Float64MultiArray, CLOSEST_BREACH, RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)
         self.breaching: dict[tuple[str, str], float] = {}
         self.last_positions: dict[str, np.ndarray] = {}
@@ -274,10 +276,26 @@ class Monitor(Node):
         if statuses:
             self.warn_pub.publish(DiagnosticArray(header=messages.header(t), status=statuses))
             self.published[self.warn_pub.topic_name] += 1
+        self._publish_closest(verdict if now else None)
         latency = max(0.0, time.time() - tick.sent)
         self.latencies.append(latency)
         if now:
             self.warn_latencies.append(latency)
+
+    def _publish_closest(self, verdict: Any) -> None:
+        """The tick's deepest breach (smallest separation / Eq. 6 distance): a number a plot can draw.
+
+        [separation m, its Eq. 6 distance m, its parts' clearance m, pairs breaching]; NaN and 0
+        on a tick without a breach (a plot's gap: nobody inside Eq. 6).
+        """
+        if verdict is None:
+            data = [float("nan"), float("nan"), float("nan"), 0.0]
+        else:
+            k = int(np.argmin(verdict.distance / verdict.threshold))
+            data = [float(verdict.distance[k]), float(verdict.threshold[k]), float(verdict.clearance[k]),
+                    float(len(verdict.distance))]
+        self.closest_pub.publish(messages.closest_breach(data))
+        self.published[self.closest_pub.topic_name] += 1
 
     # -- reporting ------------------------------------------------------------------------
     def latency_ms(self, which: deque[float] | None = None) -> tuple[float, float]:
@@ -332,7 +350,7 @@ class Monitor(Node):
         self._flush()
         self.pending.clear()
         self._account(None)
-        for pub in (self.warn_pub, self.diag_pub):  # the last warnings reach the recorder before it stops
+        for pub in (self.warn_pub, self.closest_pub, self.diag_pub):  # the last ones reach the recorder before it stops
             pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)

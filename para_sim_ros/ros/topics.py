@@ -38,6 +38,8 @@ POSES, TWISTS, PHASES, MARKERS = "airdrop/poses", "airdrop/twists", "airdrop/pha
 EVENTS_TOPIC, SCENARIO, CLOCK, DIAGNOSTICS = "airdrop/events", "airdrop/scenario", "clock", "diagnostics"
 #: The monitor's per-pair warnings (DiagnosticArray: WARN per breaching pair, OK when it clears).
 WARNINGS = "airdrop/interaction_warnings"
+#: The monitor's deepest breach each tick as numbers (std_msgs/Float64MultiArray), for plots.
+CLOSEST_BREACH = "airdrop/closest_breach"
 #: TF (tf2's conventions: /tf reliable keep last 100, /tf_static reliable transient local keep last 1).
 #: Relative like every drop topic: at the root namespace they are /tf and /tf_static; `-r
 #: __ns:=/team2` keeps two drops' frames (both have a j01) apart.

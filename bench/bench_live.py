@@ -40,7 +40,15 @@ CASES = {
                                         "stick.interval": 0.1, "aircraft.altitude": 300.0,
                                         "targets": {"rate_fraction_min": 0.95, "warning_latency_p95_ms_max": 100.0,
                                                     "offline_over_drop_max": 1.0}},
+    # issue 21: the same 1,000-jumper case with the Foxglove viewer and one connected client
+    # (test/foxglove_client.py) taking the poses, tf, markers and warnings: within 10 % of it.
+    "1,000 jumpers, 10 Hz, real time, Foxglove viewer + 1 client": {
+        "n": 1000, "publish_rate_hz": 10.0, "real_time_factor": 1.0, "stick.interval": 0.1,
+        "aircraft.altitude": 300.0, "foxglove": True, "compare_with": "1,000 jumpers, 10 Hz, real time",
+        "targets": {"startup_s_max": 10.0, "warning_latency_p95_ms_max": 200.0}},
 }
+#: The viewer's client takes these (the heavy ones: a 1,000-jumper tick's poses, tf and markers).
+CLIENT_TOPICS = ["/airdrop/poses", "/tf", "/airdrop/markers", "/airdrop/interaction_warnings"]
 STAMP = re.compile(r"^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$")
 TICKS = re.compile(r"ticks (\d+) in ([\d.]+) s: ([\d.]+) Hz of ([\d.]+) requested, lag ([\d.]+) s")
 LATENCY = re.compile(r"latency p50=(\S+) p95=(\S+) warning_p50=(\S+) warning_p95=(\S+) ms")
@@ -70,9 +78,23 @@ def run_case(name: str, case: dict, work: Path) -> dict:
     cfg = work / f"stick{n}.yaml"
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": values}}))
     out = work / f"out{n}"
+    client = None
+    port = None
+    if case.get("foxglove"):
+        import socket
+
+        sys.path.insert(0, str(HERE.parent / "test"))
+        from foxglove_client import FoxgloveClient
+
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            port = probe.getsockname()[1]
+        client = FoxgloveClient(port, CLIENT_TOPICS, connect_within=600.0)
+        client.start()
     t0 = time.monotonic()
-    result = run_live(cfg, out, name=f"stick{n}")
+    result = run_live(cfg, out, name=f"stick{n}", foxglove_port=port)
     wall = time.monotonic() - t0
+    heard = client.finish() if client is not None else None
     logs = out / "logs"
     rec, sim, mon = (_lines(logs / f"{x}.log") for x in ("recorder", "simulator", "monitor"))
     started, _ = _first(sim, "drop started")
@@ -93,6 +115,9 @@ def run_case(name: str, case: dict, work: Path) -> dict:
            "drop_s": int(ticks.group(1)) * case["real_time_factor"] / case["publish_rate_hz"],
            "exit_codes": result.codes}
     row["offline_over_drop"] = row["offline_s"] / row["drop_s"]  # live's offline check against the drop's sim time
+    if heard is not None:
+        row["client_messages"] = {t: len(v) for t, v in heard.raw.items()}
+        row["client_error"] = heard.error
     row["targets"] = case["targets"]
     row["met"] = row["lossless"] and all(row[k[:-4]] >= v if k.endswith("_min") else row[k[:-4]] <= v
                                          for k, v in case["targets"].items())
@@ -124,6 +149,8 @@ def main() -> None:
         for name, case in CASES.items():
             if os.environ.get("LIVE_CASES") and str(case["n"]) not in os.environ["LIVE_CASES"].split(","):
                 continue
+            if os.environ.get("LIVE_NAMES") and not any(part in name for part in os.environ["LIVE_NAMES"].split(";")):
+                continue
             print(f"{name} ...", flush=True)
             rows.append(run_case(name, case, Path(tmp)))
             r = rows[-1]
@@ -134,8 +161,24 @@ def main() -> None:
                   f"missed ticks {r['missed_ticks']}, agree {r['monitor_agrees_offline']} "
                   f"(offline check {r['offline_s']:.1f} s for a {r['drop_s']:.0f} s drop), "
                   f"targets {'met' if r['met'] else 'NOT met'}", flush=True)
+    by_name = {r["case"]: r for r in rows}
+    for r in rows:  # a case measured against another one of the same run (the viewer's cost)
+        base = by_name.get(CASES[r["case"]].get("compare_with", ""))
+        if base is not None:
+            r["rate_vs_base"] = r["achieved_hz"] / base["achieved_hz"]
+            r["latency_p95_vs_base"] = r["latency_p95_ms"] / base["latency_p95_ms"]
+            r["warning_latency_p95_vs_base"] = r["warning_latency_p95_ms"] / base["warning_latency_p95_ms"]
+            r["within_10_percent"] = r["rate_vs_base"] >= 0.9 and r["latency_p95_vs_base"] <= 1.1
+            r["met"] = r["met"] and r["within_10_percent"]
+            print(f"  {r['case']}: rate {r['rate_vs_base']:.3f} x, latency p95 {r['latency_p95_vs_base']:.2f} x, "
+                  f"warning latency p95 {r['warning_latency_p95_vs_base']:.2f} x of '{base['case']}'; the client "
+                  f"heard {r.get('client_messages')}", flush=True)
+    # A run of some cases (LIVE_CASES, LIVE_NAMES) keeps the other cases' rows of the last full run.
+    kept = []
+    if (HERE / "live.json").exists():
+        kept = [r for r in json.loads((HERE / "live.json").read_text()).get("cases", []) if r["case"] not in by_name]
     doc = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0], "platform": platform.platform()},
-           "versions": {"numpy": np.__version__, "numba": numba.__version__}, "cases": rows}
+           "versions": {"numpy": np.__version__, "numba": numba.__version__}, "cases": kept + rows}
     (HERE / "live.json").write_text(json.dumps(doc, indent=2) + "\n")
     print(f"wrote {HERE / 'live.json'}")
 

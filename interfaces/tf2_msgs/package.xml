@@ -2,7 +2,7 @@
 <?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
 <package format="3">
   <name>tf2_msgs</name>
-  <version>0.36.8</version>
+  <version>0.1.0</version>
   <description>TFMessage only, vendored from ros2/geometry2 (Jazzy) for a pip-installed ROS 2: /tf and /tf_static.</description>
   <maintainer email="para_sim_ros@example.invalid">para_sim_ros</maintainer>
   <license>BSD-3-Clause</license>

@@ -129,3 +129,39 @@ def test_bad_files_are_refused_with_one_clear_reason(tmp_path):
     recovered = list(read(cut, recover=True))
     assert 0 < len(recovered) < 2001
     assert all(m.message.header.frame_id == "map" for m in recovered)
+
+
+def test_a_bag_directory_is_read_by_its_metadata_and_never_out_of_itself(tmp_path):
+    # issue 22 item 12: analyze read whatever single .mcap was in the directory and followed a
+    # symlink out of it. Now metadata.yaml names the file; a path or a symlink leaving the bag is refused.
+    from para_sim_ros.recording.reader import RecordingError, check_file
+    from para_sim_ros.recording.writer import BagWriter
+
+    bag = tmp_path / "run"
+    with BagWriter(bag) as w:
+        cid = w.add_channel("/airdrop/j01/phase", "std_msgs/msg/String", qos=QOS)
+        w.write(cid, serialize_message(String(data="landed")), log_time_ns=1, publish_time_ns=1)
+    named = check_file(bag)
+    assert named.parent == bag and named.name.endswith(".mcap")
+    (bag / "stray.mcap").write_bytes(named.read_bytes())  # a second file: the metadata still says which
+    assert check_file(bag) == named
+    meta = bag / "metadata.yaml"
+    text = meta.read_text()
+    outside = tmp_path / "outside.mcap"
+    outside.write_bytes(named.read_bytes())
+    for bad, says in ((text.replace(named.name, "../outside.mcap"), "not a plain name"),
+                      ("\x00\x01 not yaml: [", "not readable rosbag2 metadata"),
+                      ("rosbag2_bagfile_information: {relative_file_paths: []}", "naming one file")):
+        meta.write_text(bad)
+        with pytest.raises(RecordingError) as e:
+            check_file(bag)
+        assert says in str(e.value) and "outside" not in str(e.value).replace(str(tmp_path), "")
+    meta.write_text(text)
+    named.unlink()
+    named.symlink_to(outside)  # the named file, but a symlink out of the bag
+    with pytest.raises(RecordingError, match="symlink out of the bag"):
+        check_file(bag)
+    meta.unlink()  # no metadata (a SIGKILLed recorder): the one .mcap, and still not out of the directory
+    (bag / "stray.mcap").unlink()
+    with pytest.raises(RecordingError, match="symlink out of the bag"):
+        check_file(bag)

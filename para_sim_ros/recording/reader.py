@@ -33,14 +33,50 @@ class Decoded:
     message: Any
 
 
-def check_file(path: str | Path) -> Path:
-    """The path of an existing, non-empty file that starts with the MCAP magic."""
-    p = Path(path)
-    if p.is_dir():  # a rosbag2 bag directory: its one .mcap (metadata.yaml is missing after a SIGKILL)
-        files = sorted(p.glob("*.mcap"))
+#: Largest metadata.yaml read, bytes (rosbag2's is a few kB; more is not a bag's).
+MAX_METADATA_BYTES = 1 << 20
+
+
+def bag_file(bag: Path) -> Path:
+    """The .mcap a rosbag2 bag directory names in its metadata.yaml, inside the directory.
+
+    Without metadata.yaml (a recorder killed by SIGKILL never writes it) the directory's one
+    .mcap. Either way the file must be in the directory itself: a name with a path in it, or a
+    symlink that leads out of the directory, is refused (never read for a caller).
+    """
+    meta = bag / "metadata.yaml"
+    if meta.exists():
+        import yaml
+
+        try:
+            if not meta.is_file() or meta.stat().st_size > MAX_METADATA_BYTES:
+                raise RecordingError(f"{meta}: not a regular file of at most {MAX_METADATA_BYTES} bytes")
+            doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            raise RecordingError(f"{meta}: not readable rosbag2 metadata (YAML)") from None
+        info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+        names = info.get("relative_file_paths") if isinstance(info, dict) else None
+        if not isinstance(names, list) or len(names) != 1 or not isinstance(names[0], str):
+            raise RecordingError(f"{meta}: expected rosbag2_bagfile_information.relative_file_paths naming one file")
+        name = names[0]
+        if Path(name).name != name or name in ("", ".", ".."):
+            raise RecordingError(f"{meta}: its file is not a plain name in the bag directory")
+        p = bag / name
+    else:
+        files = sorted(bag.glob("*.mcap"))
         if len(files) != 1:
-            raise RecordingError(f"{p}: a bag directory with {len(files)} .mcap files (expected one)")
+            raise RecordingError(f"{bag}: a bag directory with {len(files)} .mcap files (expected one)")
         p = files[0]
+    if p.is_symlink() and p.resolve().parent != bag.resolve():
+        raise RecordingError(f"{p}: a symlink out of the bag directory (not read)")
+    return p
+
+
+def check_file(path: str | Path) -> Path:
+    """The path of an existing, non-empty file that starts with the MCAP magic (a bag directory: its file)."""
+    p = Path(path)
+    if p.is_dir():
+        p = bag_file(p)
     if not p.is_file():
         raise RecordingError(f"{p}: no such file" if not p.exists() else f"{p}: not a regular file")
     try:

@@ -89,7 +89,7 @@ def run_case(name: str, case: dict, work: Path) -> dict:
         with socket.socket() as probe:
             probe.bind(("127.0.0.1", 0))
             port = probe.getsockname()[1]
-        client = FoxgloveClient(port, CLIENT_TOPICS, connect_within=600.0)
+        client = FoxgloveClient(port, CLIENT_TOPICS, connect_within=600.0, decode=False)
         client.start()
     t0 = time.monotonic()
     result = run_live(cfg, out, name=f"stick{n}", foxglove_port=port)

@@ -10,6 +10,7 @@ import argparse
 import itertools
 import json
 import os
+import signal
 import sys
 from typing import Any
 
@@ -138,6 +139,11 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     return 0
 
 
+def _terminate(_signum: int, _frame: object) -> None:
+    """SIGTERM during a study: stop it as Ctrl-C would (the finished runs are kept and written)."""
+    raise KeyboardInterrupt("SIGTERM")
+
+
 def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask).
 
@@ -145,7 +151,7 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     """
     from para_sim_ros.cluster import dispersion as disp
     from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, check_outputs, format_summary, write
-    from para_sim_ros.cluster.montecarlo import run_study
+    from para_sim_ros.cluster.montecarlo import MAX_BATCH_SYSTEMS, StudyLost, run_study
     from para_sim_ros.cluster.pairs import safety_distance_eq6
     from para_sim_ros.cluster.schedule import build_stick
     from para_sim_ros.fileio import check_writable_dir
@@ -166,9 +172,17 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
     out = check_writable_dir(args.out, field="--out")
     check_outputs(out)
-    study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
-                      scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
-                      progress=None if args.json else Progress("montecarlo"))
+    # SIGTERM stops a study as Ctrl-C does: the runs finished so far are written (issue 22 item 11).
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
+                          scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
+                          progress=None if args.json else Progress("montecarlo"))
+    except StudyLost as exc:
+        print(f"para-sim: {exc}: nothing to write (exit {DISAGREE})", file=sys.stderr)
+        return DISAGREE
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     stick = build_stick(scenario)
     safety = [safety_distance_eq6(leader=a.parachute, follower=b.parachute) for a, b in itertools.pairwise(stick)]
     dz = (args.dz_length, args.dz_width) if args.dz_length and args.dz_width else None
@@ -178,9 +192,16 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
         print(json.dumps(result, indent=2))
     else:
         print(format_summary(result))
+        if study.batch < args.batch:
+            print(f"batches of {study.batch} runs: --batch {args.batch} × {len(scenario.masses)} jumpers is more "
+                  f"than one batch can fly in memory ({MAX_BATCH_SYSTEMS:,} systems); no number changes")
         print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
     if study.interrupted:
         return 130
+    if study.lost:
+        print(f"para-sim: {study.lost} after {study.runs.size} of {study.requested} runs; those are written, "
+              f"the study is incomplete (exit {DISAGREE})", file=sys.stderr)
+        return DISAGREE
     if not result["valid"]:
         print(f"para-sim: {result['failed_runs']} of {result['requested_runs']} runs failed (more than "
               f"{100 * MAX_FAILED_FRACTION:g} %): the probabilities leave them out and are not valid (exit "

@@ -37,9 +37,9 @@ class Received:
 class FoxgloveClient(threading.Thread):
     """Connects (retrying until `deadline`), subscribes to `topics` as they are advertised, decodes until stopped."""
 
-    def __init__(self, port: int, topics: list[str], *, connect_within: float = 120.0) -> None:
+    def __init__(self, port: int, topics: list[str], *, connect_within: float = 120.0, decode: bool = True) -> None:
         super().__init__(daemon=True)
-        self.port, self.topics, self.connect_within = port, topics, connect_within
+        self.port, self.topics, self.connect_within, self.decode = port, topics, connect_within, decode
         self.got = Received()
         self.stop_event = threading.Event()
         self.connected = threading.Event()
@@ -91,7 +91,8 @@ class FoxgloveClient(threading.Thread):
             topic, decode = decoders[sub]
             payload = bytes(frame[13:])
             self.got.raw.setdefault(topic, []).append(payload)
-            self.got.messages.setdefault(topic, []).append((stamp, decode(payload)))
+            if self.decode:  # a benchmark's client only takes the bytes (a viewer app decodes in its own process)
+                self.got.messages.setdefault(topic, []).append((stamp, decode(payload)))
 
     def finish(self, timeout: float = 10.0) -> Received:
         """Stop listening and return what was heard."""

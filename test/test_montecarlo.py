@@ -391,3 +391,119 @@ def test_a_listener_that_is_not_a_scheduler_is_refused_within_the_deadline(tmp_p
     finally:
         silent.close()
         chatty.close()
+
+
+SCHEDULER_SCRIPT = """
+import logging, sys, time
+from distributed import LocalCluster
+cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                       dashboard_address=None, silence_logs=logging.ERROR)
+print(cluster.scheduler_address, flush=True)
+time.sleep(600)
+"""
+
+
+def _popen_study(tmp_path, *extra):
+    import os
+    import subprocess
+
+    err = (tmp_path / "study.err").open("w+")
+    proc = subprocess.Popen([sys.executable, "-m", "para_sim_ros", "montecarlo", "--config", str(_mc_config(tmp_path)),
+                             "--runs", "4000", "--batch", "8", "--seed", "3", "--out", str(tmp_path / "o"), *extra],
+                            stdout=subprocess.PIPE, stderr=err, text=True, env=os.environ.copy(),
+                            start_new_session=True)
+    return proc, err
+
+
+def _wait_for_runs(err, proc, at_least: int, timeout: float = 180.0) -> None:
+    """Until the progress bar says at least `at_least` runs are done (a state, not a wall time)."""
+    import re
+    import time
+
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        err.seek(0)
+        done = [int(m) for m in re.findall(r"(\d+)/4000 runs", err.read())]
+        if done and max(done) >= at_least:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"the study never reached {at_least} runs")
+
+
+def test_a_killed_scheduler_keeps_the_finished_drops_and_says_so(tmp_path):
+    # Issue 22 item 11: the scheduler killed mid-study gave exit 1 and an empty --out after 320 of
+    # 1,000 drops. Now the finished drops are written, the summary says why it stopped, exit 3.
+    import os
+    import signal
+    import subprocess
+
+    sched = subprocess.Popen([sys.executable, "-c", SCHEDULER_SCRIPT], stdout=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    try:
+        address = sched.stdout.readline().strip()
+        assert address.startswith("tcp://127.0.0.1:"), address
+        proc, err = _popen_study(tmp_path, "--scheduler", address)
+        _wait_for_runs(err, proc, 16)
+        os.killpg(sched.pid, signal.SIGKILL)  # the scheduler and its worker, at once
+        out, _ = proc.communicate(timeout=120)
+    finally:
+        if sched.poll() is None:
+            os.killpg(sched.pid, signal.SIGKILL)
+        sched.wait()
+    err.seek(0)
+    stderr = err.read()
+    assert proc.returncode == 3, stderr[-2000:]
+    result = json.loads((tmp_path / "o" / "montecarlo.json").read_text())
+    assert 16 <= result["runs"] < 4000 and result["runs"] % 8 == 0  # whole batches, a prefix of the study
+    assert result["lost"].startswith("stopped: a batch could not be had from Dask")
+    assert "STOPPED" in out and "incomplete (exit 3)" in stderr and "Traceback" not in stderr
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_sigterm_or_a_terminals_ctrl_c_keeps_the_finished_drops_without_worker_tracebacks(tmp_path, sig):
+    # SIGTERM discarded a LocalCluster study; a Ctrl-C (SIGINT to the whole process group, as a
+    # terminal sends it) printed every worker's traceback. Both now end as Ctrl-C did: exit 130,
+    # the runs so far written, and nothing but the study's own lines on stderr.
+    import os
+    import signal
+
+    proc, err = _popen_study(tmp_path, "--workers", "2")
+    _wait_for_runs(err, proc, 16)
+    if sig == "SIGTERM":
+        proc.send_signal(signal.SIGTERM)
+    else:
+        os.killpg(proc.pid, signal.SIGINT)
+    out, _ = proc.communicate(timeout=120)
+    err.seek(0)
+    stderr = err.read()
+    assert proc.returncode == 130, stderr[-2000:]
+    result = json.loads((tmp_path / "o" / "montecarlo.json").read_text())
+    assert result["interrupted"] and 16 <= result["runs"] < 4000
+    assert "INTERRUPTED" in out and "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr[-3000:]
+
+
+def test_the_largest_stick_with_the_largest_batch_is_cut_to_fit_and_changes_nothing(tmp_path):
+    # Issue 22 item 10: 200 jumpers × --batch 4096 raised MemoryError (exit 1). The batch is now
+    # cut to what one engine holds; runs are seeded by index, so the numbers are those of any batch.
+    import yaml
+
+    from para_sim_ros.cluster.montecarlo import MAX_BATCH_SYSTEMS, MAX_JUMPERS, batch_that_fits
+
+    assert batch_that_fits(4096, MAX_JUMPERS) == MAX_BATCH_SYSTEMS // MAX_JUMPERS == 250
+    assert batch_that_fits(256, 10) == 256 and batch_that_fits(7, 10**6) == 1
+    cfg = _mc_config(tmp_path)
+    doc = yaml.safe_load(cfg.read_text())
+    doc["/**"]["ros__parameters"]["stick.masses"] = [90.0, 120.0] * (MAX_JUMPERS // 2)
+    cfg.write_text(yaml.safe_dump(doc))
+    big = run_cli("montecarlo", "--config", str(cfg), "--runs", "2", "--batch", "4096", "--workers", "0",
+                  "--out", str(tmp_path / "a"))
+    small = run_cli("montecarlo", "--config", str(cfg), "--runs", "2", "--batch", "1", "--workers", "0",
+                    "--out", str(tmp_path / "b"), "--json")
+    assert big.returncode == 0 and small.returncode == 0, big.stderr + small.stderr
+    assert "batches of 250 runs: --batch 4096" in big.stdout
+    a = json.loads((tmp_path / "a" / "montecarlo.json").read_text())
+    b = json.loads(small.stdout)
+    assert a["batch"] == 250 and b["batch"] == 1
+    for k in ("seconds", "batch"):
+        a.pop(k), b.pop(k)
+    assert a == b

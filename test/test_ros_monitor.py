@@ -276,3 +276,47 @@ def test_a_scenario_that_does_not_validate_stops_every_all_clear(ros_context):
         assert mon.stats["evaluations"] == 2 and mon.stats["missed_ticks"] == 3  # the three, never an all-clear
     finally:
         mon.destroy_node()
+
+
+def test_a_tick_zero_after_any_tick_is_a_new_drop():
+    from para_sim_ros.ros.monitor import restarted
+
+    assert not restarted(0.0, -np.inf)  # the first drop's first tick
+    assert restarted(0.0, 0.0) and restarted(0.0, 0.02)  # a reset before, or after, the drop's second tick
+    assert restarted(0.5, 1.0) and not restarted(0.04, 0.02) and not restarted(0.02, 0.02)
+
+
+def test_a_burst_of_resets_loses_no_tick_and_every_request_is_answered(ros_context, tmp_path):
+    # Issue 22 item 7: 50 resets in 1.2 s left 39 ticks neither evaluated nor counted missed, and 39
+    # of 50 concurrent requests were never answered. Every tick the simulator announces must end
+    # evaluated or counted missed.
+    import re
+
+    from std_srvs.srv import Trigger
+
+    cfg = write_params(tmp_path / "burst.yaml", **{**BASE, "real_time_factor": 1.0})
+    node = rclpy.create_node("reset_burst")
+    node.create_subscription(PoseArray, "/airdrop/poses", lambda m: None, RELIABLE)
+    node.create_subscription(DiagnosticArray, "/airdrop/events", lambda m: None, RELIABLE)
+    mon = NodeProcess("monitor", log_dir=tmp_path)
+    sim = None
+    try:
+        assert spin_until(node, lambda: node.count_publishers("/airdrop/interaction_warnings") > 0, 60.0)
+        sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
+        reset = node.create_client(Trigger, "/simulator/reset")
+        assert reset.wait_for_service(timeout_sec=60.0)
+        assert spin_until(node, lambda: "drop started" in sim.stderr(), 60.0), sim.stderr()
+        for _ in range(2):  # a burst of 25 at once, twice, as a hostile client would
+            futures = [reset.call_async(Trigger.Request()) for _ in range(25)]
+            assert spin_until(node, lambda fs=futures: all(f.done() for f in fs), 60.0)
+            assert all(f.result().success for f in futures)
+        assert spin_until(node, lambda: sim.proc.poll() is not None, 180.0), sim.stderr()
+    finally:
+        codes = [p.stop() for p in (sim, mon) if p is not None]
+        node.destroy_node()
+    assert codes == [0, 0], (sim.stderr()[-2000:], mon.stderr()[-2000:])
+    announced = int(re.search(r"published .*/airdrop/events=(\d+)", sim.stderr()).group(1))
+    m = re.search(r"coverage evaluated=(\d+) missed=(\d+)", mon.stderr())
+    evaluated, missed = int(m.group(1)), int(m.group(2))
+    assert evaluated + missed == announced, (evaluated, missed, announced)
+    assert mon.stderr().count("a new drop") >= 2  # the bursts began new drops (a reset with no tick between makes none)

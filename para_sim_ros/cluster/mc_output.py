@@ -95,6 +95,7 @@ def format_summary(result: dict[str, object]) -> str:
     lines = [f"{result['runs']} runs (seed {result['seed']}; {result['failed_runs']} failed)"
              + (", stopped early at the requested half-width" if result["stopped_early"] else "")
              + (", INTERRUPTED: the runs completed so far" if result["interrupted"] else "")
+             + (f", {str(result['lost']).upper()}: the runs completed so far" if result.get("lost") else "")
              + ("" if result.get("valid", True) else
                 f", NOT VALID: more than {100 * MAX_FAILED_FRACTION:g} % of the runs failed")
              + f" in {result['seconds']:.1f} s"]
@@ -176,8 +177,8 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float],
     failed = int(b.failed.sum())
     return {"runs": n, "requested_runs": study.requested, "failed_runs": failed, "seed": study.seed,
             "valid": failed <= MAX_FAILED_FRACTION * max(b.size, 1),
-            "stopped_early": study.stopped_early, "interrupted": study.interrupted,
-            "seconds": study.seconds, "workers": study.workers,
+            "stopped_early": study.stopped_early, "interrupted": study.interrupted, "lost": study.lost,
+            "seconds": study.seconds, "workers": study.workers, "batch": study.batch,
             "pairs": pairs, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
             "widest_halfwidth": widest_halfwidth(b) if n else None, "landing": landing}
 

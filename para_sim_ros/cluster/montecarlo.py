@@ -12,6 +12,8 @@ LocalCluster by default, or an existing scheduler); workers import no ROS.
 from __future__ import annotations
 
 import math
+import signal
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
@@ -34,6 +36,16 @@ Z95 = 1.959963984540054
 MAX_RUNS = 10_000_000
 #: Largest stick a Monte Carlo flies (every pair of a run is checked at every sample).
 MAX_JUMPERS = 200
+#: Most systems one batch flies in one engine: about 23 kB each (bench/results.json: 10,000 in
+#: 226 MB), so a batch stays near 1 GB. The largest stick with the largest --batch (200 × 4,096
+#: = 819,200 systems, 18 GB) raised MemoryError (issue 22 item 10): the batch is cut to fit,
+#: which changes no number (every run is seeded by its own index).
+MAX_BATCH_SYSTEMS = 50_000
+
+
+def batch_that_fits(batch: int, jumpers: int) -> int:
+    """The largest batch of at most `batch` runs whose systems fit in MAX_BATCH_SYSTEMS (at least 1)."""
+    return max(1, min(batch, MAX_BATCH_SYSTEMS // max(1, jumpers)))
 #: The early stop is checked after every this many runs (a fixed grid of run counts, so where
 #: a study stops does not depend on batch size or workers).
 CHECK_EVERY = 500
@@ -160,6 +172,8 @@ class Study:
     interrupted: bool
     seconds: float
     workers: int
+    lost: str = ""  # why the study stopped short other than Ctrl-C/SIGTERM (a lost scheduler): "" if it did not
+    batch: int = 0  # runs per batch flown (the requested --batch, or less: batch_that_fits)
 
 
 def _check(scenario: Scenario, *, runs: int, batch: int, workers: int, until_halfwidth: float | None) -> None:
@@ -221,9 +235,23 @@ def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distribut
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
+        # A scheduler that dies mid-study is reported in one line (run_study's `lost`); distributed
+        # would also log each reconnect attempt's traceback on stderr.
+        for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"]:
+            logging.getLogger(name).setLevel(logging.CRITICAL)  # distributed sets its loggers' levels itself
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
         return _connect(Client, scheduler)
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    # The workers are started with SIGINT ignored (an ignored signal stays ignored across exec,
+    # and Python then installs no KeyboardInterrupt handler): a Ctrl-C at the terminal reaches
+    # the whole process group, and every worker printed its traceback. This process stops them.
+    main = threading.current_thread() is threading.main_thread()  # only there can a handler be set
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None, silence_logs=logging.ERROR)
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
     return Client(cluster)
 
 
@@ -236,6 +264,7 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
     widest Wilson half-width is at or below it. Ctrl-C stops it with the runs done so far.
     """
     _check(scenario, runs=runs, batch=batch, workers=workers, until_halfwidth=until_halfwidth)
+    batch = batch_that_fits(batch, len(scenario.masses))
     t0 = time.monotonic()
     starts = list(range(0, runs, batch))
     done: dict[int, Batch] = {}
@@ -260,6 +289,7 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
         return state["prefix"] >= runs
 
     interrupted = False
+    lost = ""
     n_workers = workers
     try:
         if workers == 0 and scheduler is None:
@@ -267,22 +297,38 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
                 if absorb(fly_batch(scenario, dispersion, seed=seed, start=s, stop=min(s + batch, runs))):
                     break
         else:
-            interrupted = _on_dask(scenario, dispersion, seed=seed, runs=runs, batch=batch, starts=starts,
-                                   workers=workers, scheduler=scheduler, absorb=absorb)
+            interrupted, lost = _on_dask(scenario, dispersion, seed=seed, runs=runs, batch=batch, starts=starts,
+                                         workers=workers, scheduler=scheduler, absorb=absorb)
             n_workers = workers if scheduler is None else -1
     except KeyboardInterrupt:
         interrupted = True
     if not state["parts"]:
+        if lost:
+            raise StudyLost(f"{lost}, before the first batch finished")
         raise KeyboardInterrupt("interrupted before the first batch finished")
     joined = Batch.concat(state["parts"])
     final = state["final"] if state["final"] is not None else joined.size
     return Study(joined.head(final), runs, seed, state["final"] is not None, interrupted,
-                 time.monotonic() - t0, n_workers)
+                 time.monotonic() - t0, n_workers, lost, batch)
+
+
+class StudyLost(RuntimeError):
+    """The study's workers or scheduler went away before any batch finished: nothing to keep."""
+
+
+#: Wall time given to closing a client whose scheduler may be gone, s.
+CLOSE_TIMEOUT = 5.0
 
 
 def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int, batch: int,
-             starts: list[int], workers: int, scheduler: str | None, absorb: Callable[[Batch], bool]) -> bool:
-    """Batches on Dask, a bounded number in flight; returns True if interrupted."""
+             starts: list[int], workers: int, scheduler: str | None, absorb: Callable[[Batch], bool]
+             ) -> tuple[bool, str]:
+    """Batches on Dask, a bounded number in flight; returns (interrupted, why it stopped short or "").
+
+    A batch that cannot be had (the scheduler killed, its workers gone: any error fetching a
+    result) ends the study there with the batches finished so far, and says so: issue 22
+    item 11, where a killed scheduler threw away 320 finished drops.
+    """
     from distributed import as_completed
 
     client = _client(workers=workers, scheduler=scheduler)
@@ -296,19 +342,31 @@ def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int
                                     threads=threads, pure=False))
         try:
             for fut in queue:
-                if absorb(fut.result()):
+                try:
+                    part = fut.result()
+                except KeyboardInterrupt:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - whatever the scheduler's loss raises: keep what is done
+                    return False, f"stopped: a batch could not be had from Dask ({type(exc).__name__})"
+                if absorb(part):
                     break
                 for s in islice(todo, 1):
                     queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s,
                                             stop=min(s + batch, runs), threads=threads, pure=False))
         except KeyboardInterrupt:
-            return True
+            return True, ""
         finally:
             for fut in list(queue.futures):
-                fut.cancel()
-        return False
+                try:
+                    fut.cancel()
+                except Exception:  # noqa: BLE001, S110 - a lost scheduler cannot cancel; nothing to undo
+                    pass
+        return False, ""
     finally:
         cluster = getattr(client, "cluster", None)
-        client.close()
+        try:
+            client.close(timeout=CLOSE_TIMEOUT)
+        except Exception:  # noqa: BLE001, S110 - closing a client whose scheduler died: nothing left to close
+            pass
         if cluster is not None:
             cluster.close()

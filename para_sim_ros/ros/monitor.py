@@ -50,6 +50,17 @@ ACK_TIMEOUT = 5.0
 LATENCY_WINDOW = 10_000
 
 
+def restarted(stamp: float, newest: float) -> bool:
+    """Whether a stream's message at `stamp` begins a new drop after one whose newest stamp was `newest`.
+
+    Time going back is one; a t = 0 message after any tick is another: every drop begins with a
+    t = 0 tick, and after resets in a burst (a drop reset before its second tick) the stamps
+    read 0, 0, 0 without going back, so the drops ran together and their ticks were neither
+    evaluated nor counted missed (issue 22 item 7).
+    """
+    return stamp < newest - 1e-9 or (abs(stamp) <= 1e-9 and newest >= -1e-9)
+
+
 class Monitor(Node):
     """Evaluates all pairs of airborne jumpers at every tick the simulator announced."""
 
@@ -129,7 +140,7 @@ class Monitor(Node):
     def _events(self, msg: DiagnosticArray) -> None:
         """Phase events at their exact sim time; the stamp says all events up to it are in, and is a tick."""
         stamp = messages.seconds(msg.header.stamp)
-        if stamp < self.events_through - 1e-9:  # time went backwards: the simulator began a new drop
+        if restarted(stamp, self.events_through):  # the simulator began a new drop
             self._new_drop()
         if stamp > self.events_through + 1e-9:
             self.announced.append(stamp)
@@ -176,7 +187,7 @@ class Monitor(Node):
         except ValueError as exc:
             self.get_logger().error(f"{self.resolve_topic_name(POSES)}: {exc}", throttle_duration_sec=5.0)
             return
-        if t < self.last_pose - 1e-9:  # the pose stream went back in time: what is queued is the old drop's
+        if restarted(t, self.last_pose):  # the pose stream began a new drop: what is queued is the old drop's
             self.pose_drop += 1
             self.pending = deque(tk for tk in self.pending if tk.drop == self.pose_drop)
         self.last_pose = t

@@ -13,6 +13,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -61,6 +62,8 @@ except ImportError:  # installed without it: everything but TF still runs
 #: only dropped by DDS after its lease, and must not hold a Ctrl-C that long).
 ACK_TIMEOUT = 30.0
 ACK_TIMEOUT_STOPPED = 2.0
+#: Reset requests the service holds before answering them (a burst of concurrent ~/reset calls).
+RESET_QUEUE = 1000
 #: Below this fraction of the requested tick rate the simulator reports itself behind (WARN).
 BEHIND = 0.95
 #: Timer period standing in for "as fast as possible" (real_time_factor 0), s.
@@ -117,7 +120,8 @@ class Simulator(Node):
         self.all_pubs = [self.poses_pub, self.twists_pub, self.phases_pub, self.markers_pub, self.events_pub,
                          self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs, *self.pose_pubs,
                          *self.twist_pubs, *self.phase_pubs]
-        self.create_service(Trigger, "~/reset", self._reset)
+        # Deep enough that a burst of reset requests is answered, every one (depth 10 dropped 39 of 50).
+        self.create_service(Trigger, "~/reset", self._reset, qos_profile=QoSProfile(depth=RESET_QUEUE))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.timer = self.diag_timer = None
         self.finished = False  # every system landed and exit_when_landed: the run's natural end

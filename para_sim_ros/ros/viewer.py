@@ -4,10 +4,11 @@ What foxglove_bridge does, without a ROS install: every matching topic (the drop
 /tf_static, diagnostics, clock) taken raw and served on a Foxglove channel with its ros2msg
 schema (the .msg text with its dependencies, as a bag holds it) and the CDR bytes as received,
 advertised as the topic appears. The server listens on 127.0.0.1 only. It never slows the
-graph: the stream topics are read best-effort with a short queue (a reader that falls behind
-loses samples, the simulator never waits for it), and the server drops the oldest messages
-for a client that cannot keep up (its per-client backlog). A latched topic's last message is
-sent again to each client that subscribes to it later (the scenario, the phases, /tf_static).
+graph: a topic is read only while a client watches it, best-effort with a short queue (a
+reader that falls behind loses samples, the simulator never waits for it), and the server
+drops the oldest messages for a client that cannot keep up (its per-client backlog). A
+latched topic's last message is sent again to each client that subscribes to it later (the
+scenario, the phases, /tf_static).
 """
 
 from __future__ import annotations
@@ -73,6 +74,8 @@ class Viewer(Node):
         except RuntimeError as exc:  # the port is taken
             raise ConfigError("port", f"cannot serve on {HOST}:{port} ({exc})") from None
         self.channels: dict[str, foxglove.Channel | None] = {}  # None: a type it cannot serve
+        self.types: dict[str, str] = {}
+        self.readers: dict[str, Any] = {}  # topic -> its subscription, while a client watches it
         self.counts: dict[str, int] = {}
         self.create_timer(0.2, self._discover)
         self._discover()
@@ -87,21 +90,35 @@ class Viewer(Node):
             raise ConfigError(name, f"expected {type(default).__name__} like {default!r}") from None
 
     def _discover(self) -> None:
-        """Advertise a channel for each new matching topic and subscribe to it raw."""
-        for topic, type_name, infos in new_topics(self, self.patterns, self.channels):
+        """Advertise a channel for each new matching topic; read a topic only while a client subscribes to it.
+
+        As foxglove_bridge does: a topic nobody watches costs the graph nothing (no reader, no
+        DDS delivery); a latched topic's reader, made when a client subscribes, gets its last
+        message from DDS (transient local).
+        """
+        for topic, type_name, _infos in new_topics(self, self.patterns, self.channels):
             try:
                 schema = foxglove.Schema(name=type_name, encoding="ros2msg", data=definition(type_name).encode())
             except SchemaError as exc:  # a type whose .msg is not installed: say so once, skip it
                 self.get_logger().warning(f"not serving {topic}: {exc}")
                 self.channels[topic] = None
                 continue
-            channel = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
-            self.channels[topic] = channel
-            keep = latched(infos)
-            self.create_subscription(message_class(type_name), topic,
-                                     lambda data, info, t=topic, c=channel, k=keep: self._forward(t, c, data, info, k),
-                                     reader_qos(infos, depth=STREAM_DEPTH, best_effort=True), raw=True)
+            self.channels[topic] = foxglove.Channel(topic, schema=schema, message_encoding="cdr")
+            self.types[topic] = type_name
             self.get_logger().info(f"serving {topic} [{type_name}]")
+        for topic, channel in self.channels.items():
+            if channel is None:
+                continue
+            watched, reading = channel.has_sinks(), topic in self.readers
+            if watched and not reading:
+                infos = self.get_publishers_info_by_topic(topic)
+                keep = latched(infos)
+                self.readers[topic] = self.create_subscription(
+                    message_class(self.types[topic]), topic,
+                    lambda data, info, t=topic, c=channel, k=keep: self._forward(t, c, data, info, k),
+                    reader_qos(infos, depth=STREAM_DEPTH, best_effort=True), raw=True)
+            elif reading and not watched:
+                self.destroy_subscription(self.readers.pop(topic))
 
     def _forward(self, topic: str, channel: foxglove.Channel, data: bytes, info: dict[str, Any], keep: bool) -> None:
         """One message to every subscribed client, stamped with its receive time (ns since the epoch)."""

@@ -156,6 +156,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     # Everything is written into a scratch folder and moved in at the end: nothing half-written.
     with tempfile.TemporaryDirectory(dir=out, prefix=".reproduce-") as scratch:
         by_profile = reproduce(Path(scratch), model=args.model, progress=Progress("reproduce"))
+        _remove_other_layout(out, both=args.model == "both")
         for f in Path(scratch).iterdir():
             if f.is_dir() and (out / f.name).is_dir():
                 for g in f.iterdir():
@@ -173,6 +174,23 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
               + (", ".join(f"{k} = {v:g}" for k, v in fit["fitted"].items()) or "no constant fitted"))
     print(f"wrote {out / 'report.md'}, the claims, checks and calibration JSON and the figures")
     return 0
+
+
+#: The files `reproduce` writes per profile (in --out for one profile, in --out/<profile>/ for both).
+REPRODUCE_FILES = ("claims.json", "checks.json", "calibration.json")
+
+
+def _remove_other_layout(out: Path, *, both: bool) -> None:
+    """An earlier run's files of the other layout, which would sit beside this run's as if they were its."""
+    from para_sim_ros.physics.profiles import PROFILES
+
+    dirs = [out] if both else [out / p for p in PROFILES]
+    for d in dirs:
+        for name in REPRODUCE_FILES:
+            if (d / name).is_file():
+                (d / name).unlink()
+        if d != out and d.is_dir() and not any(d.iterdir()):
+            d.rmdir()
 
 
 def _cmd_montecarlo(args: argparse.Namespace) -> int:

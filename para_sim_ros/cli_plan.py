@@ -89,7 +89,7 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     """`plan --dispersion F --probability P`: gaps from per-run pricing, checked by a Monte Carlo."""
     from para_sim_ros.cluster import dispersion as disp
     from para_sim_ros.cluster.mc_output import summarize
-    from para_sim_ros.cluster.montecarlo import run_study
+    from para_sim_ros.cluster.montecarlo import StudyLost, run_study
     from para_sim_ros.cluster.pairs import safety_distance_eq6
     from para_sim_ros.cluster.planner import plan
     from para_sim_ros.cluster.risk_plan import risk_plan
@@ -108,6 +108,8 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
         sc = Scenario.from_values({**scenario.values, "stick.masses": list(s.order),
                                    "stick.exit_times": list(s.exit_times)})
         study = run_study(sc, d, runs=args.runs, seed=args.seed + 1, batch=64, workers=args.workers)
+        if study.interrupted or study.lost:  # a check on fewer runs than asked is no check of the target
+            raise KeyboardInterrupt if study.interrupted else StudyLost(f"the plan's check {study.lost}")
         ids = [f"j{k + 1:02d}" for k in range(len(s.order))]
         mc = summarize(study, ids=ids, safety=[need] * (len(ids) - 1), margin=args.margin)
         worst = max((p["p_breach"] or 0.0 for p in mc["pairs"]), default=0.0)
@@ -121,7 +123,12 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     result = {"probability": args.probability, "margin": args.margin, "runs": args.runs, "seed": args.seed,
               "gap_needed": {f"{a:g}->{b:g}": float(cost[i, j]) for i, a in enumerate(distinct)
                              for j, b in enumerate(distinct)},
-              "planned": check(schedule), "deterministic": check(deterministic)}
+              "planned": None, "deterministic": None}
+    try:
+        result["planned"], result["deterministic"] = check(schedule), check(deterministic)
+    except StudyLost as exc:
+        print(f"para-sim: {exc}: the plan is not checked (exit {DISAGREE})", file=sys.stderr)
+        return DISAGREE
     if args.json:
         print(json.dumps(result, indent=2))
         return 0

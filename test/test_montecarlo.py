@@ -493,17 +493,19 @@ def test_the_largest_stick_with_the_largest_batch_is_cut_to_fit_and_changes_noth
     assert batch_that_fits(256, 10) == 256 and batch_that_fits(7, 10**6) == 1
     cfg = _mc_config(tmp_path)
     doc = yaml.safe_load(cfg.read_text())
-    doc["/**"]["ros__parameters"]["stick.masses"] = [90.0, 120.0] * (MAX_JUMPERS // 2)
+    # 13 jumpers × 4,096 runs is over the budget too (53,248 systems): cut to 3,846, and quick to fly
+    doc["/**"]["ros__parameters"]["stick.masses"] = [90.0, 120.0, 70.0, 145.0] * 3 + [90.0]
     cfg.write_text(yaml.safe_dump(doc))
+    assert batch_that_fits(4096, 13) == 3846
     big = run_cli("montecarlo", "--config", str(cfg), "--runs", "2", "--batch", "4096", "--workers", "0",
                   "--out", str(tmp_path / "a"))
     small = run_cli("montecarlo", "--config", str(cfg), "--runs", "2", "--batch", "1", "--workers", "0",
                     "--out", str(tmp_path / "b"), "--json")
     assert big.returncode == 0 and small.returncode == 0, big.stderr + small.stderr
-    assert "batches of 250 runs: --batch 4096" in big.stdout
+    assert "batches of 3846 runs: --batch 4096" in big.stdout
     a = json.loads((tmp_path / "a" / "montecarlo.json").read_text())
     b = json.loads(small.stdout)
-    assert a["batch"] == 250 and b["batch"] == 1
+    assert a["batch"] == 3846 and b["batch"] == 1
     for k in ("seconds", "batch"):
         a.pop(k), b.pop(k)
     assert a == b

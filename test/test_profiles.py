@@ -43,10 +43,11 @@ def test_no_config_pins_a_profile_constant(config_dir, config):
 
 
 def test_a_value_given_explicitly_wins_and_an_unset_one_is_the_profiles():
-    sc = Scenario.from_values({"model": "fill_time", "parachute.fill_constant": 10.0,
-                               "parachute.added_mass_coefficient": None})  # a node's unset parameter
-    assert sc.parachute.fill_constant == 10.0
-    assert sc.parachute.inflation_law == "time" and sc.parachute.added_mass_coefficient == 1.0
+    sc = Scenario.from_values({"model": "fill_time", "parachute.initial_fill_fraction": 0.3,
+                               "parachute.fill_constant": None})  # a node's unset parameter
+    assert sc.parachute.initial_fill_fraction == 0.3  # given: the caller's
+    assert sc.parachute.fill_constant == 8.0 != SPECS["parachute.fill_constant"].default  # unset: the profile's
+    assert sc.parachute.inflation_law == "time"
 
 
 def test_an_unknown_profile_names_the_field_and_the_choices():

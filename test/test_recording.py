@@ -151,11 +151,18 @@ def test_a_bag_directory_is_read_by_its_metadata_and_never_out_of_itself(tmp_pat
     outside.write_bytes(named.read_bytes())
     for bad, says in ((text.replace(named.name, "../outside.mcap"), "not a plain name"),
                       ("\x00\x01 not yaml: [", "not readable rosbag2 metadata"),
-                      ("rosbag2_bagfile_information: {relative_file_paths: []}", "naming one file")):
+                      ("rosbag2_bagfile_information: {relative_file_paths: []}", "naming one file"),
+                      ("[" * 100_000, "not readable rosbag2 metadata")):  # RecursionError in the parser
         meta.write_text(bad)
         with pytest.raises(RecordingError) as e:
             check_file(bag)
         assert says in str(e.value) and "outside" not in str(e.value).replace(str(tmp_path), "")
+    meta.unlink()
+    (tmp_path / "meta.yaml").write_text(text)
+    meta.symlink_to(tmp_path / "meta.yaml")  # the metadata itself a symlink out of the bag
+    with pytest.raises(RecordingError, match="symlink out of the bag"):
+        check_file(bag)
+    meta.unlink()
     meta.write_text(text)
     named.unlink()
     named.symlink_to(outside)  # the named file, but a symlink out of the bag

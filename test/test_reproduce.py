@@ -105,7 +105,11 @@ def test_report_figures_and_checks(reproduced):
 
 
 def test_one_profile_writes_its_files_in_the_output_dir(tmp_path):
+    for p in PROFILES:  # an earlier --model both's files: not left beside this run's as if they were its
+        (tmp_path / p).mkdir()
+        (tmp_path / p / "claims.json").write_text("[]")
     r = run_cli("reproduce", "--model", "fill_time", "--out", str(tmp_path))
+    assert not any((tmp_path / p).exists() for p in PROFILES)
     assert r.returncode == 0, r.stderr
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert [c["id"] for c in claims] == CLAIM_IDS

@@ -63,9 +63,16 @@ def test_the_paper_profiles_n_is_the_v2_root_and_the_fit_moves_v2(config_dir):
     assert cal.consumed_claims == ("V2",) and cal.fitted == {"parachute.fill_constant": PAPER_FILL_CONSTANT}
     assert abs(cal.residual["V2"]) < 0.01
     assert -4.0 < cal.sensitivity["dV2/dn (m/s per unit n)"] < -2.0
-    # Knacke's n = 8 under the same law is within the paper's own 7.8 % error too: the fit is not far out.
+    # Knacke's n = 8 under the same law: 20.4 m/s, 10.9 % below the experiment (the fit is 11 % below 8).
     v8, _ = full_inflation_speed(c9, fill_constant=8.0)
-    assert 20.0 < v8 < C9_EXPERIMENT_SPEED
+    assert v8 == pytest.approx(20.43, abs=0.05) and abs(v8 / C9_EXPERIMENT_SPEED - 1) == pytest.approx(0.108, abs=0.003)
+
+
+def test_an_overridden_fit_is_not_called_calibrated(config_dir):
+    from para_sim_ros.studies.calibration import calibration_record
+
+    cal = calibration_record(Scenario.load(config_dir / "validation_c9.yaml", {"parachute.fill_constant": 9.0}))
+    assert cal.consumed_claims == () and cal.fitted == {} and "overridden" in cal.objective
 
 
 def test_the_fill_time_profile_fits_nothing(config_dir):

@@ -129,3 +129,43 @@ def test_a_bad_or_taken_port_exits_2_naming_it(tmp_path):
             viewer.stop()
     assert code == 2 and "port" in viewer.stderr() and "Traceback" not in viewer.stderr(), viewer.stderr()
 
+
+
+def test_a_topic_is_read_only_while_watched_and_a_late_subscriber_gets_the_latched_state(ros_context, tmp_path):
+    # The viewer alone beside a simulator: nothing read until a client watches a topic (the graph
+    # pays nothing for an idle viewer); a client that subscribes after the scenario was latched gets it.
+    import time
+
+    import rclpy
+    from conftest import spin_until, write_params
+
+    port = _free_port()
+    cfg = write_params(tmp_path / "stick.yaml", **{"aircraft.speed": 60.0, "aircraft.altitude": 300.0,
+                                                   "stick.masses": [90.0, 120.0], "real_time_factor": 1.0})
+    node = rclpy.create_node("viewer_watch")
+    viewer = NodeProcess("viewer", "--ros-args", "-p", f"port:={port}", log_dir=tmp_path)
+    sim = NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp_path)
+    clients = []
+    try:
+        assert spin_until(node, lambda: "serving /airdrop/twists" in viewer.stderr(), 60.0), viewer.stderr()
+        spin_until(node, lambda: False, 1.0)
+        assert node.count_subscribers("/airdrop/twists") == 0  # advertised, not read
+        watcher = FoxgloveClient(port, ["/airdrop/twists"])
+        clients.append(watcher)
+        watcher.start()
+        assert spin_until(node, lambda: node.count_subscribers("/airdrop/twists") == 1, 30.0)
+        assert spin_until(node, lambda: len(watcher.got.raw.get("/airdrop/twists", [])) > 5, 30.0)
+        late = FoxgloveClient(port, ["/airdrop/scenario"])  # long after the scenario was latched
+        clients.append(late)
+        late.start()
+        assert spin_until(node, lambda: late.got.messages.get("/airdrop/scenario"), 30.0), viewer.stderr()
+        assert "ros__parameters" in late.got.messages["/airdrop/scenario"][0][1].data
+        watcher.finish()
+        assert spin_until(node, lambda: node.count_subscribers("/airdrop/twists") == 0, 30.0)  # reading stops
+        time.sleep(0.1)
+    finally:
+        for c in clients:
+            c.finish()
+        codes = [p.stop() for p in (sim, viewer)]
+        node.destroy_node()
+    assert codes == [0, 0] and "Traceback" not in viewer.stderr(), viewer.stderr()

@@ -101,14 +101,17 @@ def format_summary(result: dict[str, object]) -> str:
              + f" in {result['seconds']:.1f} s"]
     lines.append(f"{'pair':<9} {'Eq.6 m':>7} {'P(breach)':>10} {'95 % interval':>17} {'P(crit<S)':>10} "
                  f"{'crit 5/50/95 % m':>20}")
+    def num(v: object, fmt: str) -> str:  # a probability of no run (every run failed) is shown as "-"
+        return "-" if v is None else format(v, fmt)
+
     for p in result["pairs"]:
         q = p["critical_distance"]
         qs = "/".join("-" if q[k] is None else f"{q[k]:.1f}" for k in ("5", "50", "95"))
         lo, hi = p["p_breach_ci95"]
-        lines.append(f"{p['leader']}-{p['follower']:<5} {p['safety_distance']:7.2f} {p['p_breach']:10.4f} "
-                     f"[{lo:.4f}, {hi:.4f}] {p['p_critical_below_eq6']:10.4f} {qs:>20}")
+        lines.append(f"{p['leader']}-{p['follower']:<5} {p['safety_distance']:7.2f} {num(p['p_breach'], '10.4f'):>10} "
+                     f"[{lo:.4f}, {hi:.4f}] {num(p['p_critical_below_eq6'], '10.4f'):>10} {qs:>20}")
     lo, hi = result["p_any_breach_ci95"]
-    lines.append(f"P(any pair closer than Eq. 6) = {result['p_any_breach']:.4f} [{lo:.4f}, {hi:.4f}]")
+    lines.append(f"P(any pair closer than Eq. 6) = {num(result['p_any_breach'], '.4f')} [{lo:.4f}, {hi:.4f}]")
     for j in result["landing"]:
         if "ellipse_95" in j:
             e = j["ellipse_95"]

@@ -329,8 +329,14 @@ def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int
     result) ends the study there with the batches finished so far, and says so: issue 22
     item 11, where a killed scheduler threw away 320 finished drops.
     """
-    from distributed import as_completed
+    from concurrent.futures import CancelledError
 
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    # What a lost scheduler or worker raises (CommClosedError is an OSError): the finished batches
+    # are kept. Anything else a batch raises is a fault of the batch, and is not hidden as "lost".
+    lost_errors = (OSError, TimeoutError, CancelledError, KilledWorker)
     client = _client(workers=workers, scheduler=scheduler)
     try:
         n = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})) or workers or 1)
@@ -344,9 +350,7 @@ def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int
             for fut in queue:
                 try:
                     part = fut.result()
-                except KeyboardInterrupt:
-                    raise
-                except Exception as exc:  # noqa: BLE001 - whatever the scheduler's loss raises: keep what is done
+                except lost_errors as exc:  # the scheduler or a worker went away; a bug in a batch still raises
                     return False, f"stopped: a batch could not be had from Dask ({type(exc).__name__})"
                 if absorb(part):
                     break

@@ -10,8 +10,8 @@ paper (the default)
     The paper's model (§2.2): Eq. 5 in the path distance S since line stretch, French's constant
     inflation distance S_m = n·D0 [25, 26]. n is the only constant fitted, and on V2 alone
     (the C-9 of Table 1 reaching full inflation at the experiment's 22.9 m/s, §2.3 / Fig. 4):
-    ``studies.calibration.fit_v2`` finds n = 7.112 (Knacke's n ≈ 8 for solid flat circular
-    canopies, REFERENCES.md, is 12 % away).
+    ``studies.calibration.fit_v2`` finds n = 7.112, 11 % below Knacke's n ≈ 8 for solid flat
+    circular canopies (REFERENCES.md).
 fill_time
     Knacke's fill time t_f = n·D0/v_s, Eq. 5 in v_s·(t − t2): n = 8, his table's value for a
     solid flat circular canopy at infinite mass (NWC TP 6575 Table 5-6 as quoted,

@@ -48,11 +48,13 @@ def bag_file(bag: Path) -> Path:
     if meta.exists():
         import yaml
 
+        if meta.is_symlink() and meta.resolve().parent != bag.resolve():
+            raise RecordingError(f"{meta}: a symlink out of the bag directory (not read)")
         try:
             if not meta.is_file() or meta.stat().st_size > MAX_METADATA_BYTES:
                 raise RecordingError(f"{meta}: not a regular file of at most {MAX_METADATA_BYTES} bytes")
             doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, RecursionError, ValueError):
             raise RecordingError(f"{meta}: not readable rosbag2 metadata (YAML)") from None
         info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
         names = info.get("relative_file_paths") if isinstance(info, dict) else None

@@ -7,8 +7,9 @@ advertised as the topic appears. The server listens on 127.0.0.1 only. It never 
 graph: a topic is read only while a client watches it, best-effort with a short queue (a
 reader that falls behind loses samples, the simulator never waits for it), and the server
 drops the oldest messages for a client that cannot keep up (its per-client backlog). A
-latched topic's last message is sent again to each client that subscribes to it later (the
-scenario, the phases, /tf_static).
+latched state topic's last message is sent again when a client subscribes to it later (the
+scenario, the phases, /tf_static). Between drops (no publishers) a topic has no reader; the
+next drop's publishers give it a new one, with their QoS.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.schemas import SchemaError, definition
 from para_sim_ros.ros.discovery import latched, message_class, new_topics, reader_qos, topic_patterns
 from para_sim_ros.ros.spin import counts_line, spin
+from para_sim_ros.ros.topics import EVENTS_TOPIC
 
 #: The default topics, relative to the viewer's namespace, and the TF trees.
 DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics", "tf", "tf_static"]
@@ -40,7 +42,12 @@ CLIENT_BACKLOG = 256
 
 
 class _Resend:
-    """Server listener: a client subscribing to a latched topic gets its last message again."""
+    """Server listener: a client subscribing to a latched state topic gets its last message again.
+
+    Only the latched states (the scenario, the phases, tf_static; not the events' history): the SDK
+    logs to every subscribed client, so the clients already watching get that one message twice,
+    which for a state is harmless (a stream with history, such as the events, is not re-sent).
+    """
 
     def __init__(self) -> None:
         self.last: dict[int, tuple[Any, bytes, int]] = {}  # channel id -> (channel, data, log time)
@@ -110,15 +117,20 @@ class Viewer(Node):
             if channel is None:
                 continue
             watched, reading = channel.has_sinks(), topic in self.readers
-            if watched and not reading:
-                infos = self.get_publishers_info_by_topic(topic)
-                keep = latched(infos)
+            infos = self.get_publishers_info_by_topic(topic) if watched else []
+            if watched and not reading and infos:  # a reader's QoS is made from publishers that exist
+                # a latched state, not the events (a latched stream with history; DDS discovery
+                # does not carry a writer's depth, so the stream is known by its name)
+                state = latched(infos) and not topic.endswith("/" + EVENTS_TOPIC)
                 self.readers[topic] = self.create_subscription(
                     message_class(self.types[topic]), topic,
-                    lambda data, info, t=topic, c=channel, k=keep: self._forward(t, c, data, info, k),
+                    lambda data, info, t=topic, c=channel, k=state: self._forward(t, c, data, info, k),
                     reader_qos(infos, depth=STREAM_DEPTH, best_effort=True), raw=True)
-            elif reading and not watched:
+            elif reading and (not watched or not infos):
+                # nobody watches, or the publishers went (between drops: the next one's QoS may differ)
                 self.destroy_subscription(self.readers.pop(topic))
+                with self.resend.lock:
+                    self.resend.last.pop(channel.id(), None)  # a later subscriber gets no stale message
 
     def _forward(self, topic: str, channel: foxglove.Channel, data: bytes, info: dict[str, Any], keep: bool) -> None:
         """One message to every subscribed client, stamped with its receive time (ns since the epoch)."""

@@ -20,7 +20,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
-from para_sim_ros.physics.profiles import CALIBRATED_CLAIMS
+from para_sim_ros.physics.profiles import CALIBRATED_CLAIMS, PROFILE_KEYS, PROFILES
 
 #: Experiment's speed at full inflation of the C-9 case, m/s (paper §2.3, from Heinrich & Saari [23]).
 C9_EXPERIMENT_SPEED = 22.9
@@ -75,9 +75,14 @@ def calibration_record(c9: Scenario) -> Calibration:
     profile = str(c9.values["model"])
     n = c9.parachute.fill_constant
     v2 = full_inflation_speed(c9)[0]
-    consumed = CALIBRATED_CLAIMS[profile]
+    # The profile's fit is consumed only if its fitted constant is what flies (a value given
+    # explicitly wins over the profile, and was fitted to nothing here).
+    fitted = all(c9.values[k] == PROFILES[profile][k] for k in PROFILE_KEYS)
+    consumed = CALIBRATED_CLAIMS[profile] if fitted else ()
     if not consumed:
-        return Calibration(profile, (), "none: every constant is a table or literature value (physics/profiles.py)",
+        why = ("none: every constant is a table or literature value (physics/profiles.py)" if fitted else
+               "none: the profile's constants were overridden, so nothing flown was fitted to a claim")
+        return Calibration(profile, (), why,
                            {}, {"V2": C9_EXPERIMENT_SPEED}, {"V2": v2}, {"V2": v2 - C9_EXPERIMENT_SPEED})
     slope = (full_inflation_speed(c9, fill_constant=n + SENSITIVITY_STEP)[0] - v2) / SENSITIVITY_STEP
     return Calibration(profile, consumed,

@@ -249,7 +249,7 @@ def evaluate_claims(run: Run, p: Plan, base: Scenario, *, calibrated: Sequence[s
     add("C3", "Table 3, 90-90 kg, 1000 m, 60-120 m/s", 100.0, round(crossing, 1) if np.isfinite(crossing) else None,
         "m/s", "deplaning speed at which the critical distance reaches 13.85 m (the pair is safe above it)",
         clauses={"grows with deplaning velocity": rising, f"almost linearly (R² ≥ {LINEAR_R2:g})": r2v >= LINEAR_R2,
-                 "safe above 100 m/s (at 120 m/s)": ys[-1] > safety},
+                 "the 13.85 m crossing between 100 and 120 m/s (CLAIMS.md)": c_v[100.0] < safety < c_v[120.0]},
         magnitudes=[("crossing speed", 100.0, crossing)],
         note=("" if inside else "crossing extrapolated from the straight-line fit (beyond the flown speeds); ")
         + f"linear fit R² {r2v:.4f}; " + ", ".join(f"{v:g} m/s: {c:.2f} m" for v, c in c_v.items()))

@@ -19,7 +19,7 @@ import time
 from typing import Any
 
 import foxglove
-from foxglove.websocket import ChannelView, Client
+from foxglove.websocket import ChannelView, Client, ServerListener
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
@@ -41,7 +41,7 @@ STREAM_DEPTH = 5
 CLIENT_BACKLOG = 256
 
 
-class _Resend:
+class _Resend(ServerListener):
     """Server listener: a client subscribing to a latched state topic gets its last message again.
 
     Only the latched states (the scenario, the phases, tf_static; not the events' history): the SDK
@@ -61,8 +61,6 @@ class _Resend:
             ch, data, stamp = held
             ch.log(data, log_time=stamp)
 
-    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
-        """Nothing to do: the server stops sending to that client."""
 
 
 class Viewer(Node):

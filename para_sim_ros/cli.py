@@ -12,6 +12,7 @@ from typing import Any, NoReturn
 
 from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
+from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILES
 
 JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time",
                  "full_inflation_speed", "peak_snatch_force", "peak_opening_force", "landing_time",
@@ -211,7 +212,8 @@ def cmd_live(args: argparse.Namespace) -> int:
     if port is not None and not 0 <= port <= 65535:
         raise ConfigError("--foxglove", f"{port} is not a TCP port in [0, 65535] (0: any free port)")
     out = check_writable_dir(args.out, field="--out")
-    from para_sim_ros.ros.live import print_summary, run_live
+    from para_sim_ros.ros.live import run_live
+    from para_sim_ros.ros.live_summary import print_summary
 
     out.mkdir(parents=True, exist_ok=True)  # the input was accepted: the nodes write into it
     result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port)
@@ -302,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp.set_defaults(func=cmd_carp)
     rep = sub.add_parser("reproduce", help="the paper's validation and studies: figures, claims.json, report.md")
     rep.add_argument("--out", default="reproduce_out", help="output directory (default: reproduce_out)")
-    rep.add_argument("--model", default="paper", choices=("paper", "fill_time", "both"),
+    rep.add_argument("--model", default=DEFAULT_PROFILE, choices=(*PROFILES, "both"),
                      help="model profile (physics/profiles.py): paper (default), fill_time, or both side by side")
     rep.set_defaults(func=cmd_reproduce)
     pl = sub.add_parser("plan", help="exit order and intervals that keep every adjacent pair safe")

@@ -213,7 +213,7 @@ def test_recover_says_how_much_it_dropped(live, tmp_path):
 
 
 def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(tmp_path):
-    from para_sim_ros.ros.live import PAGE_PAIRS, PAIRS_TABLE, LiveResult, PairLog, pairs_csv, summary_markdown
+    from para_sim_ros.ros.live_summary import PAGE_PAIRS, PAIRS_TABLE, LiveResult, PairLog, pairs_csv, summary_markdown
 
     pairs = {(f"j{k:04d}", f"j{k + 1:04d}"): PairLog(first=0.1 * k, last=0.1 * k + 1.0, closest=20.0 - 0.01 * k,
                                                      threshold=13.85, warnings=3) for k in range(500)}

@@ -103,7 +103,11 @@ def test_tf_has_the_aircraft_and_every_jumper_where_the_poses_are(live_drop):
     # aircraft, the jumpers' where the same tick's PoseArray puts them; /tf_static latched.
     arrays = {_stamp(m): m for _, m in live_drop["arrays"]}
     tf = live_drop["tf"]
-    assert len(tf) >= 0.9 * len(arrays) / 5
+    assert len(tf) >= 5
+    stamps = [_stamp(m.transforms[0]) for m in tf]
+    step = STICK["real_time_factor"] / STICK["publish_rate_hz"]  # sim s per tick
+    # every 5th tick once this listener is matched (reliable: none lost), then the last one
+    assert np.allclose(np.diff(stamps[:-1]), 5 * step, atol=1e-6), np.diff(stamps)
     for msg in tf:
         assert [t.child_frame_id for t in msg.transforms] == ["aircraft", *IDS]
         assert {t.header.frame_id for t in msg.transforms} == {"map"}

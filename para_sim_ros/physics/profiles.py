@@ -84,7 +84,3 @@ DEFAULT_PROFILE = "paper"
 #: is "calibrated"): the paper profile's n on V2; the fill_time profile is fitted to nothing.
 CALIBRATED_CLAIMS: Mapping[str, tuple[str, ...]] = MappingProxyType({"paper": ("V2",), "fill_time": ()})
 
-
-def profile_values(name: str) -> dict[str, Any]:
-    """Every constant of one profile, by registry name (a copy)."""
-    return dict(PROFILES[name])

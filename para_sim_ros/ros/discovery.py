@@ -1,4 +1,4 @@
-"""Topic discovery shared by the nodes that take every matching topic raw (recorder, viewer).
+"""What the nodes that take every matching topic raw (recorder, viewer) share: topics and their own parameters.
 
 Which topics match the `topics` regexes, which of them are new, their message class, and a
 reader QoS every one of their publishers can serve (reliable only if all are, latched only if
@@ -12,10 +12,19 @@ import re
 from collections.abc import Container, Iterator, Sequence
 from typing import Any
 
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from para_sim_ros.errors import ConfigError
+
+
+def own_parameter(node: Node, name: str, default: object) -> object:
+    """A node's own declared parameter (not the registry's); a value of the wrong type is a ConfigError naming it."""
+    try:
+        return node.declare_parameter(name, default).value
+    except (InvalidParameterTypeException, InvalidParameterValueException):
+        raise ConfigError(name, f"expected {type(default).__name__} like {default!r}") from None
 
 
 def message_class(type_name: str) -> type:

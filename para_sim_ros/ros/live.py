@@ -15,7 +15,6 @@ import subprocess
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
@@ -25,50 +24,22 @@ from rclpy.signals import SignalHandlerOptions
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.fileio import atomic_write_text
+from para_sim_ros.ros.live_summary import (
+    CONSOLE_LINES,
+    PAGE_PAIRS,
+    PAIRS_TABLE,
+    LiveResult,
+    PairLog,
+    pairs_csv,
+    summary_markdown,
+)
 from para_sim_ros.ros.messages import seconds
 from para_sim_ros.ros.topics import EVENTS_TOPIC, RELIABLE
 
 COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
 COVERAGE = re.compile(r"\]: coverage evaluated=(\d+) missed=(\d+) late=(\d+) spans=(\S+)")
-#: Warning lines `live` prints per wall second at most (a 1,000-jumper stick makes hundreds).
-CONSOLE_LINES = 40
-#: Pairs summary.md lists (the closest); with more, all go to PAIRS_TABLE beside it.
-PAGE_PAIRS = 40
-PAIRS_TABLE = "warned_pairs.csv"
 #: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
-
-
-@dataclass
-class PairLog:
-    """What the monitor said about one pair: first and last WARN stamp, closest separation."""
-
-    first: float
-    last: float
-    closest: float
-    threshold: float
-    warnings: int = 0
-    open: bool = True
-
-
-@dataclass
-class LiveResult:
-    """Where the run went and what each process reported."""
-
-    recording: Path
-    summary: Path
-    pairs: dict[tuple[str, str], PairLog] = field(default_factory=dict)
-    published: dict[str, int] = field(default_factory=dict)
-    recorded: dict[str, int] = field(default_factory=dict)
-    codes: dict[str, int] = field(default_factory=dict)
-    coverage: dict[str, object] = field(default_factory=dict)  # the monitor's: evaluated, missed, late, spans
-    offline: dict[str, object] = field(default_factory=dict)  # the recording recomputed: agree, pairs
-    interrupted: bool = False
-
-    @property
-    def safe_to_report(self) -> bool:
-        """Whether the run may be reported as checked: every tick evaluated, the monitor agreeing offline."""
-        return not self.interrupted and self.coverage.get("missed") == 0 and bool(self.offline.get("agree"))
 
 
 class WarningPrinter(Node):
@@ -349,82 +320,3 @@ def _recompute(recording: Path) -> dict[str, object]:
     return {"agree": all(w["agree"] for w in result["warnings"]), "seconds": time.monotonic() - t0,
             "pairs_offline": result["breaching_pairs_offline"], "pairs_monitor": result["breaching_pairs_monitor"],
             "disagreeing": [f"{w['leader']}-{w['follower']}" for w in result["warnings"] if not w["agree"]]}
-
-
-def summary_markdown(result: LiveResult, config: Path) -> str:
-    """summary.md: per-pair warnings and the published-vs-recorded message counts."""
-    lines = [f"# Live airdrop: {config.name}", "", f"Recording: `{result.recording.name}`", "",
-             "## Interaction warnings (monitor, Eq. 6)", ""]
-    if result.pairs:
-        worst = sorted(result.pairs.items(), key=lambda kv: (kv[1].closest, kv[0]))[:PAGE_PAIRS]
-        if len(result.pairs) > len(worst):
-            lines += [f"{len(result.pairs):,} pairs came within their Eq. 6 distance; the {len(worst)} closest "
-                      f"are below, every one in [`{PAIRS_TABLE}`]({PAIRS_TABLE}).", ""]
-        lines += ["| pair | first s | last s | closest m | threshold m | warnings |", "|---|---|---|---|---|---|"]
-        for (a, b), p in worst:
-            lines.append(f"| {a}-{b} | {p.first:.3f} | {p.last:.3f} | {p.closest:.2f} | {p.threshold:.2f} "
-                         f"| {p.warnings} |")
-    elif result.safe_to_report:
-        lines.append("No pair came within its Eq. 6 safety distance.")
-    else:
-        lines.append("The monitor warned of no pair, but this is **not an all-clear**: see below.")
-    lines += ["", "## Coverage and cross-check", ""]
-    cov, off = result.coverage, result.offline
-    if result.interrupted:
-        lines.append("- **Interrupted** before every system had landed: the rest of the drop was not evaluated.")
-    if not cov:
-        lines.append("- The monitor reported no coverage (it did not exit cleanly): its warnings cannot be trusted.")
-    else:
-        lines.append(f"- Ticks evaluated by the monitor: {cov['evaluated']}; **not evaluated: {cov['missed']}**"
-                     + (f" (sim s {', '.join(cov['spans'])})" if cov["spans"] else "")
-                     + f"; evaluated late: {cov['late']}.")
-    if "error" in off:
-        lines.append(f"- Offline recomputation failed: {off['error']}")
-    elif off:
-        names = off.get("disagreeing", [])
-        more = f" and {len(names) - PAGE_PAIRS} more" if len(names) > PAGE_PAIRS else ""
-        shown = ", ".join(names[:PAGE_PAIRS]) + more
-        verdict = "agree tick by tick" if off["agree"] else f"**DISAGREE** ({shown})"
-        lines.append(f"- Offline recomputation of the recording: the monitor's warnings {verdict} "
-                     f"({len(off['pairs_monitor'])} vs {len(off['pairs_offline'])} breaching pairs).")
-    lines += ["", "## Messages", "", "| topic | published | recorded |", "|---|---|---|"]
-    for topic in sorted(set(result.published) | set(result.recorded)):
-        lines.append(f"| `{topic}` | {result.published.get(topic, '-')} | {result.recorded.get(topic, '-')} |")
-    lines += ["", "Exit codes: " + ", ".join(f"{k} {v}" for k, v in result.codes.items())]
-    return "\n".join(lines) + "\n"
-
-
-def pairs_csv(result: LiveResult) -> str:
-    """Every pair the monitor warned of, one CSV row each (closest first): what summary.md leaves out."""
-    rows = ["leader,follower,first_s,last_s,closest_m,threshold_m,warnings"]
-    for (a, b), p in sorted(result.pairs.items(), key=lambda kv: (kv[1].closest, kv[0])):
-        rows.append(f"{a},{b},{p.first:.6f},{p.last:.6f},{p.closest:.4f},{p.threshold:.4f},{p.warnings}")
-    return "\n".join(rows) + "\n"
-
-
-def print_summary(result: LiveResult) -> None:
-    """The per-pair summary at the end of a live run (an all-clear only for a fully checked run)."""
-    if not result.pairs and result.safe_to_report:
-        print("no pair came within its Eq. 6 safety distance")
-    cov, off = result.coverage, result.offline
-    if cov.get("missed"):
-        print(f"NOT CHECKED: the monitor did not evaluate {cov['missed']} tick(s) "
-              f"({', '.join(cov['spans']) or '-'} s): no all-clear for them")
-    elif not cov:
-        print("NOT CHECKED: the monitor reported no coverage")
-    if off and not off.get("agree"):
-        print("NOT CHECKED: the monitor's warnings disagree with the offline recomputation of the recording "
-              f"({off.get('error') or ', '.join(off.get('disagreeing', []))})")
-    if cov.get("late"):
-        print(f"note: the monitor evaluated {cov['late']} tick(s) late "
-              "(more than monitor.stale_after_s of wall time after they were sent)")
-    if result.interrupted:
-        print("interrupted: the drop was not flown to the end")
-    closest = sorted(result.pairs.items(), key=lambda kv: kv[1].closest)[:CONSOLE_LINES]
-    for (a, b), p in sorted(closest):
-        print(f"{a}-{b}: below {p.threshold:.2f} m from {p.first:.2f} to {p.last:.2f} s, closest {p.closest:.2f} m")
-    if len(result.pairs) > len(closest):
-        print(f"... the {len(closest)} closest of {len(result.pairs)} breaching pairs; all of them in {result.summary}")
-    lost = {t: n - result.recorded.get(t, 0) for t, n in result.published.items() if result.recorded.get(t, 0) != n}
-    print(f"wrote {result.recording} and {result.summary}"
-          + (f"; recorded counts differ from published: {lost}" if lost else "; every published message recorded"))

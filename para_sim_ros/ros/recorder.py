@@ -7,14 +7,13 @@ from pathlib import Path
 from typing import Any
 
 from rclpy.duration import Duration
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.writer import INFINITE, BagWriter
-from para_sim_ros.ros.discovery import message_class, new_topics, reader_qos, topic_patterns
+from para_sim_ros.ros.discovery import message_class, new_topics, own_parameter, reader_qos, topic_patterns
 from para_sim_ros.ros.spin import counts_line, spin
 
 #: The default topics, relative to the recorder's namespace (`-r __ns:=/team2` records that drop).
@@ -54,8 +53,8 @@ class Recorder(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        self.patterns = topic_patterns(self._parameter("topics", DEFAULT_TOPICS), self.get_namespace())
-        out = Path(self._parameter("output", "recording"))
+        self.patterns = topic_patterns(own_parameter(self, "topics", DEFAULT_TOPICS), self.get_namespace())
+        out = Path(own_parameter(self, "output", "recording"))
         if out.suffix == ".mcap" or not out.name:
             raise ConfigError("output", f"{out}: give the bag directory (rosbag2 writes <dir>/<dir>_0.mcap and "
                                         "metadata.yaml), not a file name")
@@ -70,13 +69,6 @@ class Recorder(Node):
         self.create_timer(0.2, self._discover)
         self._discover()
         self.get_logger().info(f"recording {[p.pattern for p in self.patterns]} to the bag {out}")
-
-    def _parameter(self, name: str, default: object) -> object:
-        """A declared parameter's value; a value of the wrong type is a ConfigError naming it."""
-        try:
-            return self.declare_parameter(name, default).value
-        except (InvalidParameterTypeException, InvalidParameterValueException):
-            raise ConfigError(name, f"expected {type(default).__name__} like {default!r}") from None
 
     def _discover(self) -> None:
         """Subscribe to matching topics not yet recorded, with QoS compatible with their publishers."""

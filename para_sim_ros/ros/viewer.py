@@ -20,12 +20,11 @@ from typing import Any
 
 import foxglove
 from foxglove.websocket import ChannelView, Client, ServerListener
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.schemas import SchemaError, definition
-from para_sim_ros.ros.discovery import latched, message_class, new_topics, reader_qos, topic_patterns
+from para_sim_ros.ros.discovery import latched, message_class, new_topics, own_parameter, reader_qos, topic_patterns
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.topics import EVENTS_TOPIC
 
@@ -68,8 +67,8 @@ class Viewer(Node):
 
     def __init__(self) -> None:
         super().__init__("viewer")
-        self.patterns = topic_patterns(self._parameter("topics", DEFAULT_TOPICS), self.get_namespace())
-        port = self._parameter("port", DEFAULT_PORT)
+        self.patterns = topic_patterns(own_parameter(self, "topics", DEFAULT_TOPICS), self.get_namespace())
+        port = own_parameter(self, "port", DEFAULT_PORT)
         if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
             raise ConfigError("port", f"{port!r} is not a TCP port in [0, 65535] (0: any free port)")
         self.resend = _Resend()
@@ -86,13 +85,6 @@ class Viewer(Node):
         self._discover()
         self.get_logger().info(f"serving {[p.pattern for p in self.patterns]} to Foxglove at "
                                f"ws://{HOST}:{self.server.port}")
-
-    def _parameter(self, name: str, default: object) -> object:
-        """A declared parameter's value; a value of the wrong type is a ConfigError naming it."""
-        try:
-            return self.declare_parameter(name, default).value
-        except (InvalidParameterTypeException, InvalidParameterValueException):
-            raise ConfigError(name, f"expected {type(default).__name__} like {default!r}") from None
 
     def _discover(self) -> None:
         """Advertise a channel for each new matching topic; read a topic only while a client subscribes to it.
@@ -115,8 +107,10 @@ class Viewer(Node):
             if channel is None:
                 continue
             watched, reading = channel.has_sinks(), topic in self.readers
-            infos = self.get_publishers_info_by_topic(topic) if watched else []
-            if watched and not reading and infos:  # a reader's QoS is made from publishers that exist
+            if watched and not reading:  # a reader's QoS is made from publishers that exist
+                infos = self.get_publishers_info_by_topic(topic)
+                if not infos:
+                    continue
                 # a latched state, not the events (a latched stream with history; DDS discovery
                 # does not carry a writer's depth, so the stream is known by its name)
                 state = latched(infos) and not topic.endswith("/" + EVENTS_TOPIC)
@@ -124,7 +118,7 @@ class Viewer(Node):
                     message_class(self.types[topic]), topic,
                     lambda data, info, t=topic, c=channel, k=state: self._forward(t, c, data, info, k),
                     reader_qos(infos, depth=STREAM_DEPTH, best_effort=True), raw=True)
-            elif reading and (not watched or not infos):
+            elif reading and (not watched or self.count_publishers(topic) == 0):
                 # nobody watches, or the publishers went (between drops: the next one's QoS may differ)
                 self.destroy_subscription(self.readers.pop(topic))
                 with self.resend.lock:

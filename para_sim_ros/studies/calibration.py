@@ -70,11 +70,14 @@ def fit_v2(c9: Scenario) -> float:
     return float(brentq(miss, *FIT_BRACKET, xtol=1e-5))
 
 
-def calibration_record(c9: Scenario) -> Calibration:
-    """The calibration of the profile c9 flies: V2 at its n, the claims its constants consumed."""
+def calibration_record(c9: Scenario, *, v2: float | None = None) -> Calibration:
+    """The calibration of the profile c9 flies: V2 at its n, the claims its constants consumed.
+
+    v2: the C-9's speed at full inflation if already flown (reproduce's one run), m/s.
+    """
     profile = str(c9.values["model"])
     n = c9.parachute.fill_constant
-    v2 = full_inflation_speed(c9)[0]
+    v2 = full_inflation_speed(c9)[0] if v2 is None else v2
     # The profile's fit is consumed only if its fitted constant is what flies (a value given
     # explicitly wins over the profile, and was fitted to nothing here).
     fitted = all(c9.values[k] == PROFILES[profile][k] for k in PROFILE_KEYS)

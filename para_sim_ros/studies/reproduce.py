@@ -20,15 +20,12 @@ from para_sim_ros.cluster.pairs import PairTracker, safety_distance_eq6
 from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.physics.atmosphere import G0, density
 from para_sim_ros.physics.parameters import Scenario
-from para_sim_ros.physics.profiles import PROFILE_KEYS, PROFILES
+from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILE_KEYS, PROFILES
 from para_sim_ros.physics.run import Run, simulate
 from para_sim_ros.resources import config_dir
 from para_sim_ros.studies.calibration import C9_EXPERIMENT_SPEED, C9_PAPER_MODEL_SPEED, Calibration, calibration_record
 from para_sim_ros.studies.cases import MASSES_T3, Batch, Plan, build_batch
-from para_sim_ros.studies.claims import Claim, evaluate_claims, inflation_check
-
-#: `reproduce --model` choices: one profile, or both side by side.
-MODEL_CHOICES = (*PROFILES, "both")
+from para_sim_ros.studies.claims import VERDICTS, Claim, evaluate_claims, inflation_check
 
 
 @dataclass
@@ -188,7 +185,7 @@ def report_markdown(results: Sequence[ProfileResult], figs: list[tuple[str, str]
         cells = " | ".join(f"{_value_text(r.claims[k].model)} | **{r.claims[k].verdict}**" for r in results)
         lines.append(f"| {c.id} | {c.case} | {_value_text(c.paper)} | {cells} | {c.unit} |")
     counts = "; ".join(f"{r.name}: " + ", ".join(f"{v} {sum(c.verdict == v for c in r.claims)}"
-                                                 for v in ("reproduced", "calibrated", "trend-only", "not-reproduced"))
+                                                 for v in VERDICTS)
                        for r in results)
     lines += ["", f"Verdict counts: {counts}.", "", VERDICT_RULE, ""]
     for r in results:
@@ -230,7 +227,7 @@ FLAG_REASONS = {
 }
 
 
-def reproduce(out: Path, *, model: str = "paper", progress: Callable[[float, str], None] | None = None
+def reproduce(out: Path, *, model: str = DEFAULT_PROFILE, progress: Callable[[float, str], None] | None = None
               ) -> dict[str, list[Claim]]:
     """Run every case of the profile (or both), write figures, claims, calibration and report.md into out.
 
@@ -265,7 +262,7 @@ def reproduce(out: Path, *, model: str = "paper", progress: Callable[[float, str
     reports = {(r.leader, r.follower): r for r in tracker.reports()}
     results = []
     for name, base, v2, plan in loaded:
-        cal = calibration_record(v2)
+        cal = calibration_record(v2, v2=float(run.summary.full_inflation_speed[plan.v2]))  # as claims.json's V2
         claims, data = evaluate_claims(run, plan, base, calibrated=cal.consumed_claims)
         pairs = (*plan.pair_alt.values(), *plan.pair_speed.values(), *plan.pair_mass.values(), *plan.pair_long.values())
         mine = [reports[(batch.systems[a].id, batch.systems[b].id)] for a, b in pairs]

@@ -228,18 +228,45 @@ def _connect(client_type: Any, scheduler: str) -> Any:
     raise ConfigError("--scheduler", f"cannot reach {scheduler}: {reason}")
 
 
-def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distributed.Client, imported lazily
-    """A Dask client: an existing scheduler by address, or a LocalCluster on 127.0.0.1."""
+def quiet_distributed() -> None:
+    """Sets every `distributed` logger of this process to CRITICAL.
+
+    A study reports a lost scheduler or worker in one line (run_study's `lost`) and a batch's own
+    fault by raising it here; distributed would also log each reconnect attempt's and each
+    heartbeat's traceback on stderr while a cluster shuts down. distributed sets its loggers'
+    levels itself, so each is set.
+    """
     import logging
 
+    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"]:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
+def _quiet_workers(client: Any) -> None:
+    """Runs quiet_distributed in each of a LocalCluster's worker processes, restarted ones too.
+
+    A worker still flying a batch when the study stops outlives the scheduler for a moment, and
+    its heartbeat then logged "Failed to communicate with scheduler" with a traceback (CI, issue
+    22 item 11's SIGTERM test on a loaded machine).
+    """
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class Quiet(WorkerPlugin):
+        idempotent = True
+
+        def setup(self, worker: Any) -> None:  # noqa: ARG002 - the plugin's protocol
+            quiet_distributed()
+
+    client.register_plugin(Quiet(), name="para_sim_ros-quiet")
+
+
+def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distributed.Client, imported lazily
+    """A Dask client: an existing scheduler by address, or a LocalCluster on 127.0.0.1."""
     from distributed import Client, LocalCluster
 
-    if scheduler is not None:
-        # A scheduler that dies mid-study is reported in one line (run_study's `lost`); distributed
-        # would also log each reconnect attempt's traceback on stderr.
-        for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"]:
-            logging.getLogger(name).setLevel(logging.CRITICAL)  # distributed sets its loggers' levels itself
-        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    quiet_distributed()
+    if scheduler is not None:  # its workers are the user's: their logs are left as they are
         return _connect(Client, scheduler)
     # The workers are started with SIGINT ignored (an ignored signal stays ignored across exec,
     # and Python then installs no KeyboardInterrupt handler): a Ctrl-C at the terminal reaches
@@ -248,11 +275,13 @@ def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distribut
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=None, silence_logs=False)
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
-    return Client(cluster)
+    client = Client(cluster)
+    _quiet_workers(client)
+    return client
 
 
 def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 256,

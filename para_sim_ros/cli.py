@@ -45,12 +45,19 @@ def jump_result(scenario: Scenario, *, trajectory: bool = False) -> tuple[dict[s
 
     run, tracker = fly_stick(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent,
                              trajectory=trajectory, wind=scenario.wind)
+    from para_sim_ros.cluster.crossings import aircraft_pairs, formation_block, split_reports
+
     s = run.summary
     jumpers = [{"id": sys_.id, "mass": sys_.mass, **s.row(k, JUMPER_FIELDS)} for k, sys_ in enumerate(run.systems)]
-    pairs = [p.as_dict() for p in tracker.reports()]
+    within, cross = split_reports(run.systems, tracker.reports())
     # Every pair, not only adjacent ones: each span spent closer than its Eq. 6 distance.
-    breaches = [b.as_dict() for b in tracker.breaches()]
-    return {"jumpers": jumpers, "pairs": pairs, "breaches": breaches}, run
+    spans = tracker.breaches()
+    result: dict[str, Any] = {"jumpers": jumpers, "pairs": [p.as_dict() for p in within],
+                              "breaches": [b.as_dict() for b in spans]}
+    if scenario.formation:
+        result["formation"] = {**formation_block(scenario, run.systems),
+                               "aircraft_pairs": aircraft_pairs(run.systems, cross, spans, s)}
+    return result, run
 
 
 def _fmt(v: Any, width: int, prec: int = 2) -> str:
@@ -66,7 +73,7 @@ def _fmt(v: Any, width: int, prec: int = 2) -> str:
 
 def format_jump(result: dict[str, Any]) -> str:
     """The readable table of `para-sim jump`."""
-    cols = [("id", "id", 4, 0), ("mass", "kg", 6, 1), ("exit_time", "exit s", 7, 2),
+    cols = [("id", "id", 6, 0), ("mass", "kg", 6, 1), ("exit_time", "exit s", 7, 2),
             ("line_stretch_time", "t2 s", 6, 3), ("line_stretch_speed", "v2 m/s", 7, 1),
             ("full_inflation_time", "tfi s", 6, 2), ("full_inflation_speed", "vfi m/s", 8, 1),
             ("peak_snatch_force", "F_L kN", 7, 2), ("peak_opening_force", "F_k kN", 7, 2),
@@ -91,12 +98,33 @@ def format_jump(result: dict[str, Any]) -> str:
         lines.append("  ".join(h.rjust(w) for _, h, w, _ in pc))
         for p in result["pairs"]:
             lines.append("  ".join(_fmt(p[k], w, prec) for k, _, w, prec in pc))
+    if result.get("formation"):
+        lines += ["", "formation (offset along, across, up m; green light s):"]
+        for a in result["formation"]["aircraft"]:
+            o = a["offset"]
+            lines.append(f"  {a['id']:>4}  {o[0]:8.1f} {o[1]:7.1f} {o[2]:6.1f}  {a['green_light']:6.2f} s  "
+                         f"{a['systems']} systems")
+        lines += ["", "across sticks, per pair of aircraft (closest pair, phases then, Eq. 6 breaches):"]
+        for r in result["formation"]["aircraft_pairs"]:
+            c = r["closest"]
+            near = ("never both in the air" if c is None else
+                    f"{c['leader']}-{c['follower']} {c['distance']:.2f} m at {c['time']:.2f} s "
+                    f"({c['leader_phase']}/{c['follower_phase']}), Eq. 6 {c['safety_distance']:.2f} m")
+            lines.append(f"  {r['aircraft'][0]}-{r['aircraft'][1]}: {near}; {r['breaching_pairs']} pair(s) breach")
     if result.get("breaches"):
         lines += ["", "closer than Eq. 6 (all pairs):"]
         for b in result["breaches"]:
             lines.append(f"  {b['leader']}-{b['follower']}: {b['start']:.3f}-{b['end']:.3f} s, "
                          f"closest {b['min_distance']:.2f} m < {b['threshold']:.2f} m")
     return "\n".join(lines)
+
+
+def worst_cross_pairs(result: dict[str, Any], *, count: int = 5) -> tuple[list[tuple[str, str]], float]:
+    """The closest cross pairs of a formation's jump (one per pair of aircraft, nearest first) and the worst time."""
+    rows = sorted((r["closest"] for r in result["formation"]["aircraft_pairs"] if r["closest"]),
+                  key=lambda c: c["distance"])
+    at = rows[0]["time"] if rows else 0.0
+    return [(c["leader"], c["follower"]) for c in rows[:count]], at
 
 
 def cmd_jump(args: argparse.Namespace) -> int:
@@ -109,7 +137,13 @@ def cmd_jump(args: argparse.Namespace) -> int:
     if args.plot:
         check_writable_file(args.plot, field="--plot")
     result, run = jump_result(scenario, trajectory=bool(args.plot))
-    if args.plot:
+    if args.plot and scenario.formation:
+        from para_sim_ros.plots import formation_figure
+
+        worst, at = worst_cross_pairs(result)
+        formation_figure(run, worst, args.plot, at=at, title=f"para-sim jump: {len(scenario.formation)} aircraft, "
+                         f"{len(run.systems)} jumpers")
+    elif args.plot:
         from para_sim_ros.plots import velocity_and_trajectory
 
         curves = [(f"{s.id} {s.mass:g} kg", run, k) for k, s in enumerate(run.systems)]
@@ -134,6 +168,11 @@ def cmd_carp(args: argparse.Namespace) -> int:
         print(f"  {jid}: E {e:8.1f} m  N {n:8.1f} m")
     if c.green_light is not None:
         print(f"green light: {c.green_light[0]:+.2f} s to {c.green_light[1]:+.2f} s around the release time")
+    for a in c.aircraft:
+        f = a["footprint"]
+        print(f"  aircraft {a['id']}: first exit at E {a['release'][0]:.1f} m, N {a['release'][1]:.1f} m, "
+              f"{a['green_light']:+.2f} s after the lead's; its stick lands {f['length']:.0f} m × {f['width']:.0f} m "
+              f"around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
     if c.jumpers_per_pass is not None:
         print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")
     if c.note:

@@ -193,3 +193,42 @@ def footprint_figure(points: Sequence[tuple[str, np.ndarray, np.ndarray]],
     ax.autoscale_view()
     _finish(ax, title)
     return save(fig, path)
+
+
+def formation_figure(run: Run, worst: Sequence[tuple[str, str]], path: str | Path, *, at: float,
+                     title: str) -> Path:
+    """A formation at its worst moment, and the separations of its worst cross-stick pairs.
+
+    Side and plan views of every jumper in the air, coloured by aircraft, the worst pairs (ids
+    leader, follower) joined by a line; their separation over time on the right.
+    """
+    tr = run.trajectory
+    ids = [s.id for s in run.systems]
+    planes = list(dict.fromkeys(s.aircraft for s in run.systems))
+    i = int(np.argmin(np.abs(tr.t - at)))
+    up = (tr.phase[i] > Phase.ABOARD) & (tr.phase[i] < Phase.LANDED)
+    fig, (side, plan, sep) = plt.subplots(1, 3, figsize=(15, 4.6))
+    for c, a in enumerate(planes):
+        k = np.flatnonzero(np.array([s.aircraft == a for s in run.systems]) & up)
+        colour = f"C{c % 10}"
+        side.plot(tr.x[i, k], tr.z[i, k], ".", color=colour, label=a, ms=5)
+        plan.plot(tr.x[i, k], tr.y[i, k], ".", color=colour, ms=5)
+    for a, b in worst:
+        for ax, col in ((side, tr.z), (plan, tr.y)):
+            ja, jb = ids.index(a), ids.index(b)
+            ax.plot([tr.x[i, ja], tr.x[i, jb]], [col[i, ja], col[i, jb]], "k-", lw=0.8)
+    side.set(xlabel="east x (m)", ylabel="height z (m)", title=f"side view at t = {tr.t[i]:.2f} s")
+    plan.set(xlabel="east x (m)", ylabel="north y (m)", title="plan view (lines: the worst cross pairs)")
+    plan.set_aspect("equal", adjustable="datalim")
+    side.legend(fontsize=7, ncol=max(1, len(planes) // 5), loc="best")
+    for a, b in worst:
+        ja, jb = ids.index(a), ids.index(b)
+        both = ((tr.phase[:, [ja, jb]] > Phase.ABOARD) & (tr.phase[:, [ja, jb]] < Phase.LANDED)).all(axis=1)
+        d = np.sqrt((tr.x[:, ja] - tr.x[:, jb]) ** 2 + (tr.y[:, ja] - tr.y[:, jb]) ** 2
+                    + (tr.z[:, ja] - tr.z[:, jb]) ** 2)
+        sep.plot(tr.t[both], d[both], label=f"{a}-{b}")
+    sep.axvline(tr.t[i], color="0.6", lw=0.8)
+    sep.set(xlabel="time t (s)", ylabel="separation (m)", title="worst cross-stick pairs", yscale="log")
+    sep.legend(fontsize=7)
+    fig.suptitle(title)
+    return save(fig, path)

@@ -22,8 +22,10 @@ import numpy as np
 from para_sim_ros.cluster.planner import aircraft_axes
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import simulate
+from para_sim_ros.physics.systems import track_axes
 
 #: Knot, m/s (international nautical mile per hour).
 KNOT = 1852.0 / 3600.0
@@ -65,6 +67,7 @@ class Carp:
     green_light: tuple[float, float] | None
     jumpers_per_pass: int | None
     note: str
+    aircraft: tuple[dict[str, object], ...] = ()  # a formation's: each one's release point, green light, footprint
 
     def as_dict(self) -> dict[str, object]:
         """DESIGN §8's JSON object of `para-sim carp`."""
@@ -73,7 +76,8 @@ class Carp:
                               "landings": [{"id": i, "east": e, "north": n} for i, e, n in self.landings]},
                 "time_aloft": self.time_aloft, "ground_speed": self.ground_speed,
                 "green_light": list(self.green_light) if self.green_light else None,
-                "jumpers_per_pass": self.jumpers_per_pass, "note": self.note}
+                "jumpers_per_pass": self.jumpers_per_pass, "note": self.note,
+                **({"aircraft": list(self.aircraft)} if self.aircraft else {})}
 
 
 def _landings(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, list]:
@@ -126,9 +130,39 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
             note = f"the footprint ({length:.0f} m) is longer than the drop zone ({dz_length:g} m): no green light"
     if dz_width is not None and width > dz_width:
         note = (note + "; " if note else "") + f"the footprint ({width:.0f} m) is wider than the drop zone"
+    planes = _per_aircraft(origin, stick, landed, release=release, along=along, green=green) \
+        if scenario.formation else ()
     return Carp(release=(float(release[0]), float(release[1])), forward_throw=throw,
                 drift=tuple(float(x) for x in drift.mean(axis=0)), center=(0.0, 0.0), length=length,
                 width=width, landings=tuple((s.id, float(p[0]), float(p[1])) for s, p in zip(stick, landed,
                                                                                             strict=True)),
                 time_aloft=float(np.mean(aloft)), ground_speed=gs, green_light=green, jumpers_per_pass=per_pass,
-                note=note)
+                note=note, aircraft=planes)
+
+
+def _footprint(points: np.ndarray, along: np.ndarray) -> dict[str, object]:
+    """Centre (east, north), length along the run-in and width across it of landing points, m."""
+    rel = points - points.mean(axis=0)
+    return {"center": [float(x) for x in points.mean(axis=0)], "length": float(np.ptp(rel @ along)),
+            "width": float(np.ptp(rel @ np.array([-along[1], along[0]])))}
+
+
+def _per_aircraft(scenario: Scenario, stick: list, landed: np.ndarray, *, release: np.ndarray, along: np.ndarray,
+                  green: tuple[float, float] | None) -> tuple[dict[str, object], ...]:
+    """A formation's aircraft: each one's release point (its first exit's ground point), green light and footprint.
+
+    The release and green light follow from the lead's (the formation's `release`): an
+    aircraft's first exit comes `start` s after the lead's, from where it then is (its ground
+    velocity: the airspeed along the heading plus the wind at its own height, as the engine flies it).
+    """
+    heading = track_axes(scenario.heading)[0]
+    rows = []
+    for a in dict.fromkeys(s.aircraft for s in stick):
+        k = np.flatnonzero(np.array([s.aircraft == a for s in stick]))
+        first = stick[k[0]]
+        ground = scenario.speed * heading + air.at(scenario.wind, first.altitude)
+        point = np.array(first.release) + release + ground * first.exit_time
+        rows.append({"id": a, "release": [float(x) for x in point], "green_light": first.exit_time,
+                     "green_light_window": None if green is None else [first.exit_time + g for g in green],
+                     "footprint": _footprint(landed[k], along)})
+    return tuple(rows)

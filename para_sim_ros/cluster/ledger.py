@@ -54,11 +54,13 @@ class Ledger:
     systems: the R·N systems (their parachutes give Eq. 6 and the parts); report: (P, 2) pairs
     of global indices (leader slot, follower slot) whose critical distance, minimum and
     clearance are kept; search: "all" (every pair's Eq. 6 spans), "none", or a sequence of
-    (a, b) pairs to search only.
+    (a, b) pairs to search only; clearance_range: (P,) m, each pair's clearance over the descent
+    is followed only while it may be below this (default inf: always; NaN is left where the
+    parts never came that near).
     """
 
     def __init__(self, systems: Sequence[System], *, runs: int = 1, report: np.ndarray,
-                 search: str | Sequence[tuple[int, int]] = "all") -> None:
+                 search: str | Sequence[tuple[int, int]] = "all", clearance_range: np.ndarray | None = None) -> None:
         big_j = len(systems)
         if runs < 1 or big_j % runs:
             raise ValueError(f"{big_j} systems do not split into {runs} runs")
@@ -91,6 +93,7 @@ class Ledger:
         self.swapped = np.zeros(p, dtype=np.bool_)
         self.dmin, self.tmin = np.full(p, np.inf), np.full(p, np.nan)
         self.cl, self.cl_t = np.full(p, np.inf), np.full(p, np.nan)
+        self.cl_range = np.full(p, np.inf) if clearance_range is None else np.asarray(clearance_range, dtype=float)
         self.exit_t = np.full(big_j, np.nan)
         self.lo, self.hi = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
         self.prev_t = np.full(runs, np.nan)

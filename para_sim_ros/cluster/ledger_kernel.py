@@ -41,7 +41,9 @@ class LedgerState(NamedTuple):
     prev_vel, prev_phase (its run's previous sample). Per run: reach (its largest Eq. 6 distance,
     m), lo, hi (the window of slots that may be in the air), prev_t (s), inside (any span),
     closest (m). Per report pair: rep_a, rep_b (global indices), rep_ptr, rep_idx (the pairs of
-    each jumper), t2, crit, crit_thr, crit_cl, swapped, dmin, tmin, cl, cl_t. search: 0 none, 1
+    each jumper), t2, crit, crit_thr, crit_cl, swapped, dmin, tmin, cl, cl_t, cl_range (the
+    clearance over the descent is followed only while it may be below this, m; inf: always,
+    a formation's cross-stick pairs: their Eq. 6 distance). search: 0 none, 1
     every pair, 2 the pairs in allowed; open, closed: the spans.
     """
 
@@ -71,6 +73,7 @@ class LedgerState(NamedTuple):
     tmin: np.ndarray
     cl: np.ndarray
     cl_t: np.ndarray
+    cl_range: np.ndarray
     open: Dict
     closed: List
     inside: np.ndarray
@@ -146,6 +149,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
     t2, crit, crit_thr, crit_cl, swapped = st.t2, st.crit, st.crit_thr, st.crit_cl, st.swapped
     dmin, tmin, cl, cl_t, open_, closed, inside, closest = (st.dmin, st.tmin, st.cl, st.cl_t, st.open, st.closed,
                                                             st.inside, st.closest)
+    cl_range = st.cl_range
     big_j = pos.shape[0]
     here = np.empty(3)
     ga, gb = np.empty((4, 3)), np.empty((4, 3))
@@ -248,7 +252,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 if d < dmin[p]:
                     dmin[p], tmin[p] = d, t
                 if has_parts:
-                    if d - _reach(segment[a], radius[a]) - _reach(segment[b], radius[b]) < cl[p]:
+                    if d - _reach(segment[a], radius[a]) - _reach(segment[b], radius[b]) < min(cl[p], cl_range[p]):
                         c = _clear(pos[a], direction[a], segment[a], disc_at[a], radius[a], pos[b], direction[b],
                                    segment[b], disc_at[b], radius[b], cl[p], ga, gb)
                         if c < cl[p]:

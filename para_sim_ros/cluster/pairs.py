@@ -91,6 +91,35 @@ def all_pairs(n: int) -> list[tuple[int, int]]:
     return [(a, b) for a in range(n) for b in range(a + 1, n)]
 
 
+#: Most cross-stick pairs a formation's report follows one by one (a nine-ship of 18 each has
+#: 11,664); beyond it only the all-pair breach search looks across sticks (still exact).
+MAX_CROSS_PAIRS = 50_000
+
+
+def stick_pairs(systems: Sequence[System]) -> list[tuple[int, int]]:
+    """Adjacent pairs in exit order within each aircraft's stick (the paper's leader and follower)."""
+    return [(k, k + 1) for k in range(len(systems) - 1) if systems[k].aircraft == systems[k + 1].aircraft]
+
+
+def cross_pairs(systems: Sequence[System]) -> list[tuple[int, int]]:
+    """Every pair of systems from different aircraft of a formation, the earlier exit first."""
+    out = []
+    for a in range(len(systems)):
+        for b in range(a + 1, len(systems)):
+            if systems[a].aircraft != systems[b].aircraft:
+                out.append((a, b) if systems[a].exit_time <= systems[b].exit_time else (b, a))
+    return out
+
+
+def default_report_pairs(systems: Sequence[System]) -> list[tuple[int, int]]:
+    """The pairs a report follows: adjacent ones per stick, then (to MAX_CROSS_PAIRS) cross-stick ones."""
+    counts: dict[str, int] = {}
+    for s in systems:
+        counts[s.aircraft] = counts.get(s.aircraft, 0) + 1
+    n_cross = (len(systems) ** 2 - sum(c * c for c in counts.values())) // 2
+    return stick_pairs(systems) + (cross_pairs(systems) if 0 < n_cross <= MAX_CROSS_PAIRS else [])
+
+
 def pair_thresholds(run: Run, pairs: list[tuple[int, int]]) -> np.ndarray:
     """Eq. 6 safety distance of each pair, m (leader = the earlier exit)."""
     s = run.systems
@@ -106,13 +135,21 @@ class PairTracker:
 
     def __init__(self, systems: Sequence[System], *, report_pairs: Sequence[tuple[int, int]] | None = None,
                  breach_pairs: Sequence[tuple[int, int]] | None = None) -> None:
-        """report_pairs default: adjacent pairs in exit order; breach_pairs default: every pair ([] none)."""
+        """report_pairs default: ``default_report_pairs(systems)``; breach_pairs default: every pair ([] none)."""
         self.systems = list(systems)
-        n = len(self.systems)
-        pairs = [(k, k + 1) for k in range(n - 1)] if report_pairs is None else list(report_pairs)
+        pairs = default_report_pairs(self.systems) if report_pairs is None else list(report_pairs)
         search: str | Sequence[tuple[int, int]] = "all" if breach_pairs is None else (
             list(breach_pairs) if len(breach_pairs) else "none")
-        self.ledger = Ledger(self.systems, report=np.array(pairs, dtype=np.int64).reshape(-1, 2), search=search)
+        rep = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        plane = np.array([s.aircraft for s in self.systems])
+        d0 = np.array([s.parachute.nominal_diameter for s in self.systems])
+        l0 = np.array([s.parachute.system_length for s in self.systems])
+        cross = plane[rep[:, 0]] != plane[rep[:, 1]] if len(rep) else np.zeros(0, dtype=bool)
+        # across sticks the clearance matters only inside Eq. 6 (following every far pair's parts
+        # cost a nine-ship's jump 18 s): NaN there means the parts never came that near
+        reach = np.where(cross, safety_distance(np.maximum(d0[rep[:, 0]], d0[rep[:, 1]]),
+                                                np.maximum(l0[rep[:, 0]], l0[rep[:, 1]])), np.inf)
+        self.ledger = Ledger(self.systems, report=rep, search=search, clearance_range=reach)
 
     def update(self, s: Sample) -> None:
         """Take the next sample (time order)."""

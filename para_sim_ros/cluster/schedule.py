@@ -5,8 +5,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics.formation import Aircraft, green_lights
 from para_sim_ros.physics.parameters import Parachute, Scenario
-from para_sim_ros.physics.systems import System
+from para_sim_ros.physics.systems import System, track_axes
 
 
 def jumper_id(k: int) -> str:
@@ -38,21 +39,61 @@ def exit_schedule(n: int, *, queues: int, interval: float, exit_width: float,
 def build_stick(scenario: Scenario, *, masses: Sequence[float] | None = None,
                 exit_times: Sequence[float] | None = None,
                 parachutes: Sequence[Parachute] | None = None) -> list[System]:
-    """The stick of a scenario as Systems, optionally with other masses, times or canopies."""
+    """The stick of a scenario as Systems, optionally with other masses, times or canopies.
+
+    With a formation, every aircraft's stick, the lead's first (``build_formation``); masses,
+    times and canopies then list every system of it in that order.
+    """
     masses = list(scenario.masses if masses is None else masses)
-    times, offsets = exit_schedule(
-        len(masses), queues=scenario.queues, interval=scenario.interval,
-        exit_width=scenario.exit_width, exit_times=scenario.exit_times if exit_times is None else exit_times)
     if parachutes is not None:
         chutes = list(parachutes)
     elif len(scenario.parachutes) == len(masses):
         chutes = list(scenario.parachutes)
     else:
         chutes = [scenario.parachute] * len(masses)
+    times = scenario.exit_times if exit_times is None else exit_times
+    if scenario.formation:
+        return build_formation(scenario, masses=masses, exit_times=times, parachutes=chutes)
+    return _stick(scenario, masses=masses, exit_times=times, parachutes=chutes)
+
+
+def _stick(scenario: Scenario, *, masses: Sequence[float], exit_times: Sequence[float],
+           parachutes: Sequence[Parachute], aircraft: str = "", start: float = 0.0,
+           release: tuple[float, float] | None = None, altitude: float | None = None) -> list[System]:
+    """One aircraft's stick: its doors and exit schedule from `start` s, over `release` at t = 0."""
+    times, offsets = exit_schedule(len(masses), queues=scenario.queues, interval=scenario.interval,
+                                   exit_width=scenario.exit_width, exit_times=exit_times)
     return [
-        System(id=jumper_id(k), mass=m, parachute=chutes[k], jumper_drag_area=scenario.jumper_drag_area,
-               exit_time=times[k], lateral_offset=offsets[k], speed=scenario.speed,
-               altitude=scenario.altitude, elevation=scenario.elevation, start_phase=scenario.start_phase,
-               heading=scenario.heading, release=scenario.release)
+        System(id=f"{aircraft}{jumper_id(k)}", mass=m, parachute=parachutes[k],
+               jumper_drag_area=scenario.jumper_drag_area, exit_time=start + times[k], lateral_offset=offsets[k],
+               speed=scenario.speed, altitude=scenario.altitude if altitude is None else altitude,
+               elevation=scenario.elevation, start_phase=scenario.start_phase, heading=scenario.heading,
+               release=scenario.release if release is None else release, aircraft=aircraft)
         for k, m in enumerate(masses)
     ]
+
+
+def aircraft_release(scenario: Scenario, aircraft: Aircraft, *, start: float) -> tuple[float, float]:
+    """(east, north) m: where `aircraft` is over the ground at the formation's t = 0.
+
+    It reaches the lead's release point's along-track position `start - delay` s later
+    (physics.formation's timing rule), so at t = 0 it is that far behind it, across-offset.
+    """
+    along, left = track_axes(scenario.heading)
+    back = scenario.speed * (start - aircraft.delay)
+    e = scenario.release[0] - back * along[0] + aircraft.across * left[0]
+    n = scenario.release[1] - back * along[1] + aircraft.across * left[1]
+    return float(e), float(n)
+
+
+def build_formation(scenario: Scenario, *, masses: Sequence[float], exit_times: Sequence[float],
+                    parachutes: Sequence[Parachute]) -> list[System]:
+    """Every aircraft's stick (ids a1j01, ...), each aircraft at its offset and green light."""
+    starts = green_lights(scenario.formation, speed=scenario.speed)
+    out: list[System] = []
+    for a, start in zip(scenario.formation, starts, strict=True):
+        part = slice(a.first, a.first + a.count)
+        out += _stick(scenario, masses=masses[part], exit_times=list(exit_times[part]) if exit_times else [],
+                      parachutes=parachutes[part], aircraft=a.id, start=start,
+                      release=aircraft_release(scenario, a, start=start), altitude=scenario.altitude + a.up)
+    return out

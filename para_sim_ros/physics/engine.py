@@ -62,6 +62,12 @@ class Summary:
         """Jumper j's results for the given fields, JSON-ready."""
         return {f: finite_or_none(getattr(self, f)[j]) for f in fields}
 
+    def phase_at(self, j: int, t: float) -> str:
+        """Jumper j's phase label at t s, from its event times (NaN: not reached)."""
+        times = (self.exit_time[j], self.line_stretch_time[j], self.full_inflation_time[j], self.landing_time[j])
+        reached = sum(1 for x in times if np.isfinite(x) and x <= t)
+        return PHASE_LABELS[reached]
+
     @classmethod
     def of_matrix(cls, m: np.ndarray) -> Summary:
         """Live column views of the kernel's (N, N_SUMMARY) summary matrix."""

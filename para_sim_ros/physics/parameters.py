@@ -15,6 +15,7 @@ from typing import Any
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.atmosphere import MAX_ALTITUDE, MIN_ALTITUDE
 from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, parse_yaml
+from para_sim_ros.physics.formation import Aircraft, formation_from_values, total_systems
 from para_sim_ros.physics.profiles import PROFILE_KEYS, PROFILES
 from para_sim_ros.physics.registry import (  # the registry's names, as every importer has them
     DISPERSION_KEY as DISPERSION_KEY,
@@ -112,6 +113,7 @@ class Scenario:
     start_phase: str
     heading: float = 90.0
     release: tuple[float, float] = (0.0, 0.0)
+    formation: tuple[Aircraft, ...] = ()  # empty: one aircraft (physics.formation)
     wind: Any = field(default=None, repr=False, compare=False)  # physics.wind.WindTable or None (calm)
     values: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
@@ -131,6 +133,7 @@ class Scenario:
             v[name] = check_value(name, value)
         v = read_files(v)
         _check_consistency(v)
+        formation = _checked_formation(v)
         from para_sim_ros.physics.wind import wind_table
 
         chute = Parachute(**{k.split(".", 1)[1]: v[k] for k in SPECS if k.startswith("parachute.")})
@@ -151,9 +154,20 @@ class Scenario:
             start_phase=v["physics.start_phase"],
             heading=v["aircraft.heading"],
             release=(v["aircraft.release"][0], v["aircraft.release"][1]),
-            wind=wind_table(v, top=v["aircraft.altitude"]),
+            formation=formation,
+            wind=wind_table(v, top=_top(v["aircraft.altitude"], formation)),
             values=v,
         )
+
+    @property
+    def top(self) -> float:
+        """The highest exit, m above the drop zone (the wind is tabulated up to it)."""
+        return _top(self.altitude, self.formation)
+
+    @property
+    def systems(self) -> int:
+        """How many systems fly: the stick, or every aircraft's stick of the formation."""
+        return total_systems(self.formation, len(self.masses))
 
     @classmethod
     def load(cls, path: str | Path | None = None, overrides: Mapping[str, Any] | None = None) -> Scenario:
@@ -180,6 +194,25 @@ def _per_system_parachutes(chute: Parachute, v: Mapping[str, Any]) -> tuple[Para
 #: Largest stick, systems: the engine flies 10,000 in 226 MB and ~1 s (bench/results.json); a
 #: live graph or a pair analysis of more is not something this product has been measured at.
 MAX_SYSTEMS = 10_000
+
+
+def _top(altitude: float, formation: tuple[Aircraft, ...]) -> float:
+    """The highest exit of a stick or formation, m above the drop zone."""
+    return altitude + max((a.up for a in formation), default=0.0)
+
+
+def _checked_formation(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
+    """The formation of `v` (empty: one aircraft), every aircraft's exit height inside the atmosphere."""
+    formation = formation_from_values(v)
+    n = total_systems(formation, len(v["stick.masses"]))
+    if n > MAX_SYSTEMS:
+        raise ConfigError("formation", f"{n} systems in all: at most {MAX_SYSTEMS} (every aircraft's stick together)")
+    for k, a in enumerate(formation):
+        h = v["aircraft.altitude"] + a.up
+        if h <= 0.0 or h + v["drop_zone.elevation"] > MAX_ALTITUDE:
+            raise ConfigError(f"formation: aircraft a{k + 1}", f"exits {h:g} m above the drop zone: it must be above "
+                              f"the ground and below {MAX_ALTITUDE:.0f} m above MSL (the ISA troposphere model)")
+    return formation
 
 
 def _check_consistency(v: Mapping[str, Any]) -> None:

@@ -44,7 +44,8 @@ class System:
     altitude h, m above the drop zone; elevation of the drop zone, m above MSL;
     start_phase ``deploying`` (exit at the aircraft) or ``inflating`` (at line stretch);
     heading: the aircraft's track, degrees true (90 = east = +x of the REP 103 ENU frame);
-    release: (east, north) m, the ground point of the first exit from the drop-zone target.
+    release: (east, north) m, the aircraft's ground point at t = 0 (the first exit) from the
+    drop-zone target; aircraft: the formation aircraft's id ("" when there is one aircraft).
     """
 
     id: str
@@ -59,6 +60,7 @@ class System:
     start_phase: str = "deploying"
     heading: float = 90.0
     release: tuple[float, float] = (0.0, 0.0)
+    aircraft: str = ""  # the aircraft of a formation it jumps from (a1, ...); "" for one aircraft
 
 
 @dataclass(frozen=True)

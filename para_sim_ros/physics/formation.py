@@ -1,0 +1,146 @@
+"""A formation of aircraft: where each flies relative to the lead, when its stick goes, and how many it carries.
+
+Parameters (flat, as ROS parameters must be; DESIGN §9 "Formation"):
+
+- ``formation.offsets``: rows [along, across, up] m of each aircraft from the lead (the first
+  row, [0, 0, 0]); along is + ahead on the track, across + left of it (REP 103), up + above.
+- or ``formation.pattern.*``: elements of ``ships`` aircraft in trail, ``in_trail`` m between
+  element leads, ``lateral`` m between neighbours across, ``stagger`` m each wingman rank
+  behind its element lead (a V; 0: line abreast), ``step_up`` m each element above the one ahead.
+- ``formation.delays``: s per aircraft added to its green light (a timing error, or a release
+  on the lead's signal: delay = along / speed).
+- ``formation.sticks``: how many of ``stick.masses`` each aircraft carries, in order (empty:
+  every aircraft carries the whole of ``stick.masses``).
+
+The timing rule: every aircraft flies the lead's track, speed and heading (the formation is
+rigid in the air mass) and gives its green light when it reaches the lead's release point's
+along-track position, after ``-along / speed`` s, plus its delay; its doors and exit schedule
+are the stick's. The formation's clock starts at its first exit.
+
+Numbers a pattern is given (REFERENCES.md "Formations", a unit history quoted by a public
+article, *unverified*, so estimates): 25–100 ft (7.6–30.5 m) between aircraft of a V, about
+1,000 ft (305 m) from one nine-ship V to the next; the standard building block is the two-ship
+element (AFI 11-2C-130V3 ch. 18).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from para_sim_ros.errors import ConfigError
+
+#: Two aircraft given closer than this, m, are one aircraft given twice (refused). Real
+#: formations keep 7.6 m or more (REFERENCES.md); the floor only catches a duplicated row.
+MIN_AIRCRAFT_SPACING = 1.0
+#: Largest formation, aircraft (a 45-plane serial is the largest REFERENCES.md cites).
+MAX_AIRCRAFT = 100
+
+
+@dataclass(frozen=True, kw_only=True)
+class Aircraft:
+    """One aircraft of a formation.
+
+    id ``a1``...; offset (along, across, up) m from the lead; delay s added to its green light;
+    first, count: its slice of stick.masses (exit order).
+    """
+
+    id: str
+    along: float
+    across: float
+    up: float
+    delay: float
+    first: int
+    count: int
+
+
+def pattern_offsets(*, elements: int, ships: int, in_trail: float, lateral: float, stagger: float,
+                    step_up: float) -> list[tuple[float, float, float]]:
+    """[along, across, up] of each aircraft of `elements` elements of `ships` in trail, lead first.
+
+    In an element, ship 0 leads; ships 1, 2, ... alternate right and left of it, rank r = (s + 1) // 2
+    out at r·lateral and r·stagger behind; element e flies e·in_trail behind the first and e·step_up above.
+    """
+    out = []
+    for e in range(elements):
+        for s in range(ships):
+            rank = (s + 1) // 2
+            side = -1.0 if s % 2 else 1.0  # odd ships right (-y), even ones left
+            out.append((-e * in_trail - rank * stagger, side * rank * lateral if s else 0.0, e * step_up))
+    return out
+
+
+def formation_from_values(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
+    """The validated formation of a flat value dict (empty: one aircraft, no formation)."""
+    offsets = v["formation.offsets"]
+    elements = v["formation.pattern.elements"]
+    if offsets and elements:
+        raise ConfigError("formation.pattern.elements", "give the aircraft as formation.offsets or as a pattern, "
+                          "not both")
+    if elements:
+        rows = pattern_offsets(elements=elements, ships=v["formation.pattern.ships"],
+                               in_trail=v["formation.pattern.in_trail"], lateral=v["formation.pattern.lateral"],
+                               stagger=v["formation.pattern.stagger"], step_up=v["formation.pattern.step_up"])
+        field = "formation.pattern"
+    else:
+        rows = [tuple(offsets[i:i + 3]) for i in range(0, len(offsets), 3)]
+        field = "formation.offsets"
+    n_stick = len(v["stick.masses"])
+    for name in ("formation.delays", "formation.sticks"):
+        if v[name] and not rows:
+            raise ConfigError(name, "is per aircraft: give formation.offsets or formation.pattern.elements")
+    if not rows:
+        return ()
+    if len(rows) > MAX_AIRCRAFT:
+        raise ConfigError(field, f"{len(rows)} aircraft: at most {MAX_AIRCRAFT}")
+    if any(x != 0.0 for x in rows[0]):
+        raise ConfigError("formation.offsets[0]", "the first aircraft is the lead: its offset is [0, 0, 0]")
+    for i, a in enumerate(rows):
+        for j in range(i):
+            if math.dist(a, rows[j]) < MIN_AIRCRAFT_SPACING:
+                raise ConfigError(f"{field}[{i}]", f"aircraft {i + 1} overlaps aircraft {j + 1} (closer than "
+                                  f"{MIN_AIRCRAFT_SPACING:g} m): every aircraft needs its own place")
+    delays = v["formation.delays"] or [0.0] * len(rows)
+    if len(delays) != len(rows):
+        raise ConfigError("formation.delays", f"has {len(delays)} entries for {len(rows)} aircraft (or leave it empty)")
+    sticks = _sticks(v["formation.sticks"], aircraft=len(rows), stick=n_stick)
+    speed = v["aircraft.speed"]
+    out, first = [], 0
+    for k, (row, delay, count) in enumerate(zip(rows, delays, sticks, strict=True)):
+        out.append(Aircraft(id=f"a{k + 1}", along=float(row[0]), across=float(row[1]), up=float(row[2]),
+                            delay=float(delay), first=first if v["formation.sticks"] else 0, count=count))
+        first += count
+        if -row[0] / speed + delay < -600.0:
+            raise ConfigError(f"formation.delays[{k}]", "green light more than 600 s before the lead's")
+    return tuple(out)
+
+
+def _sticks(sticks: Sequence[float], *, aircraft: int, stick: int) -> list[int]:
+    """Each aircraft's number of systems: formation.sticks partitions stick.masses; empty, each carries all."""
+    if not sticks:
+        return [stick] * aircraft
+    if len(sticks) != aircraft:
+        raise ConfigError("formation.sticks", f"has {len(sticks)} entries for {aircraft} aircraft (or leave it empty)")
+    counts = []
+    for i, c in enumerate(sticks):
+        if c != int(c) or c < 1:
+            raise ConfigError(f"formation.sticks[{i}]", f"expected a whole number of systems >= 1, got {c:g}")
+        counts.append(int(c))
+    if sum(counts) != stick:
+        raise ConfigError("formation.sticks", f"adds up to {sum(counts)} systems, stick.masses lists {stick} "
+                          "(every aircraft's stick in order, the lead's first)")
+    return counts
+
+
+def total_systems(formation: Sequence[Aircraft], stick: int) -> int:
+    """Systems the formation flies (one aircraft: the stick)."""
+    return sum(a.count for a in formation) if formation else stick
+
+
+def green_lights(formation: Sequence[Aircraft], *, speed: float) -> list[float]:
+    """Each aircraft's first exit, s from the formation's first (the timing rule of this module)."""
+    raw = [-a.along / speed + a.delay for a in formation]
+    t0 = min(raw)
+    return [t - t0 for t in raw]

@@ -1,0 +1,148 @@
+"""A formation of aircraft (issue 19): known answers, invariance, the nine-ship case, and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from para_sim_ros.cli import jump_result
+from para_sim_ros.cluster.carp import compute_carp
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics.formation import pattern_offsets
+from para_sim_ros.physics.parameters import Scenario
+
+STICK = {"stick.masses": [90.0, 120.0, 70.0, 145.0], "aircraft.altitude": 400.0}
+FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time", "peak_snatch_force",
+          "landing_time", "landing_x", "landing_y")
+
+
+def test_without_a_formation_the_stick_is_what_it_was():
+    sc = Scenario.from_values(STICK)
+    assert sc.formation == () and sc.systems == 4
+    assert [s.id for s in build_stick(sc)] == ["j01", "j02", "j03", "j04"]
+    assert all(s.aircraft == "" for s in build_stick(sc))
+
+
+def test_two_one_door_aircraft_side_by_side_are_the_two_queue_stick_to_the_last_bit():
+    # A two-queue stick alternates the doors at ±w/2, one interval apart. Two one-queue aircraft
+    # at +w/2 and -w/2 (no time in trail), each exiting every other interval, the second one
+    # interval late, fly the same four systems: every number agrees, every breach span too.
+    one, _ = jump_result(Scenario.from_values({**STICK, "stick.queues": 2, "stick.interval": 0.4}))
+    two, _ = jump_result(Scenario.from_values({
+        **STICK, "stick.masses": [90.0, 70.0, 120.0, 145.0], "stick.queues": 1, "stick.interval": 0.8,
+        "aircraft.release": [0.0, 1.25], "formation.offsets": [0.0, 0.0, 0.0, 0.0, -2.5, 0.0],
+        "formation.sticks": [2, 2], "formation.delays": [0.0, 0.4]}))
+    ids = {"j01": "a1j01", "j02": "a2j01", "j03": "a1j02", "j04": "a2j02"}
+    got = {j["id"]: j for j in two["jumpers"]}
+    for j in one["jumpers"]:
+        for f in FIELDS:
+            assert got[ids[j["id"]]][f] == pytest.approx(j[f], abs=1e-9), (j["id"], f)
+    spans = lambda r, m: sorted((m(b["leader"]), m(b["follower"]), round(b["start"], 9), round(b["min_distance"], 9))  # noqa: E731
+                                for b in r["breaches"])
+    assert spans(one, ids.get) == spans(two, str) and one["breaches"]
+    assert [a["green_light"] for a in two["formation"]["aircraft"]] == [0.0, 0.4]
+
+
+def test_aircraft_far_apart_across_the_track_never_come_closer_than_their_offset():
+    offset = 2000.0
+    r, _ = jump_result(Scenario.from_values({**STICK, "formation.offsets": [0, 0, 0, 0, offset, 0]}))
+    (row,) = r["formation"]["aircraft_pairs"]
+    assert row["aircraft"] == ["a1", "a2"] and row["pairs"] == 16 and row["breaching_pairs"] == 0
+    c = row["closest"]
+    # calm air: each aircraft's stick flies the same paths, 2,000 m apart, the doors 2.5 m apart
+    assert offset - 2.5 <= c["distance"] <= offset + 2.5
+    # nearest parts (canopy discs, lines): nearer than the jumpers, by no more than two systems' reach
+    assert offset - 2 * (13.85 + 11.7) < c["clearance"] <= c["distance"]
+    assert {c["leader_phase"], c["follower_phase"]} <= {"deploying", "inflating", "descending"}
+    assert len(r["pairs"]) == 6  # three adjacent pairs per stick, none across
+
+
+@pytest.mark.parametrize("move", [
+    {"aircraft.release": [350.0, -1200.0]},               # the whole formation moved
+    {"aircraft.heading": 200.0, "wind.direction": 20.0},  # turned by 110°, the tailwind with it
+])
+def test_moving_the_formation_or_turning_it_with_the_wind_changes_no_separation(move):
+    base = {**STICK, "wind.speed": 6.0, "wind.direction": 270.0, "aircraft.heading": 90.0,
+            "formation.pattern.elements": 2, "formation.pattern.ships": 2, "formation.pattern.in_trail": 60.0,
+            "formation.pattern.lateral": 20.0, "formation.pattern.stagger": 10.0, "formation.pattern.step_up": 15.0}
+    a, _ = jump_result(Scenario.from_values(base))
+    b, _ = jump_result(Scenario.from_values({**base, **move}))
+
+    def key(r):
+        return [(p["aircraft"], p["closest"]["leader"], p["closest"]["follower"], p["breaching_pairs"])
+                for p in r["formation"]["aircraft_pairs"]]
+
+    assert key(a) == key(b)
+    for pa, pb in zip(a["formation"]["aircraft_pairs"], b["formation"]["aircraft_pairs"], strict=True):
+        assert pb["closest"]["distance"] == pytest.approx(pa["closest"]["distance"], abs=1e-6)
+    for pa, pb in zip(a["pairs"], b["pairs"], strict=True):
+        assert pb["critical_distance"] == pytest.approx(pa["critical_distance"], abs=1e-6)
+        assert pb["min_distance"] == pytest.approx(pa["min_distance"], abs=1e-6)
+    assert [x["min_distance"] for x in b["breaches"]] == pytest.approx([x["min_distance"] for x in a["breaches"]],
+                                                                          abs=1e-6)
+
+
+def test_a_pattern_is_vs_in_trail_stepped_up():
+    rows = pattern_offsets(elements=2, ships=3, in_trail=305.0, lateral=30.0, stagger=30.0, step_up=30.0)
+    assert rows == [(0.0, 0.0, 0.0), (-30.0, -30.0, 0.0), (-30.0, 30.0, 0.0),
+                    (-305.0, 0.0, 30.0), (-335.0, -30.0, 30.0), (-335.0, 30.0, 30.0)]
+    sc = Scenario.from_values({**STICK, "formation.pattern.elements": 2, "formation.pattern.step_up": 30.0})
+    stick = build_stick(sc)
+    assert len(stick) == 24 and stick[4].id == "a2j01" and stick[-1].id == "a6j04"
+    # the green light comes as each aircraft reaches the lead's release point: -along / speed
+    assert [s.exit_time for s in stick if s.id.endswith("j01")] == pytest.approx(
+        [0.0, 0.3, 0.3, 3.05, 3.35, 3.35])
+    assert {s.altitude for s in stick if s.aircraft == "a5"} == {430.0}
+
+
+def test_the_nine_ship_formation_through_jump_and_carp(config_dir, tmp_path):
+    sc = Scenario.load(config_dir / "formation_nine_ship.yaml")
+    assert len(sc.formation) == 9 and sc.systems == 162
+    png = tmp_path / "nine.png"
+    r = run_cli("jump", "--config", str(config_dir / "formation_nine_ship.yaml"), "--json", "--plot", str(png))
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out["jumpers"]) == 162 and len(out["pairs"]) == 9 * 17
+    rows = out["formation"]["aircraft_pairs"]
+    assert len(rows) == 36 and sum(p["pairs"] for p in rows) == 162 * 161 // 2 - 9 * 18 * 17 // 2
+    # the closest pair of two aircraft is within the formation's spacing, never inside Eq. 6 here
+    assert all(p["closest"]["distance"] > p["closest"]["safety_distance"] for p in rows)
+    assert min(p["closest"]["distance"] for p in rows) < 30.0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    c = compute_carp(Scenario.load(config_dir / "formation_nine_ship.yaml", {"wind.speed": 5.0}), dz_length=2000.0)
+    land = np.array([[e, n] for _, e, n in c.landings])
+    assert np.abs(land.mean(axis=0)).max() < 1e-6  # the whole formation's footprint on the target
+    assert [a["id"] for a in c.aircraft] == [f"a{k}" for k in range(1, 10)]
+    lead = c.aircraft[0]
+    assert lead["release"] == pytest.approx(list(c.release), abs=1e-9) and lead["green_light"] == 0.0
+    assert c.aircraft[3]["green_light"] == pytest.approx(305.0 / 67.0)
+
+
+@pytest.mark.parametrize(("values", "field"), [
+    ({"formation.offsets": [0, 0, 0, 0, 0.5, 0]}, "formation.offsets[1]"),                 # overlapping aircraft
+    ({"formation.pattern.elements": 2, "formation.pattern.in_trail": -10.0}, "formation.pattern.in_trail"),
+    ({"formation.offsets": [5, 0, 0, 0, 30, 0]}, "formation.offsets[0]"),                  # the lead is the origin
+    ({"formation.pattern.elements": 100, "formation.pattern.ships": 9, "stick.masses": [90.0] * 12},
+     "formation.pattern"),                                                                   # 900 aircraft
+    ({"formation.pattern.elements": 20, "stick.masses": [90.0] * 170}, "formation"),        # 10,500 systems
+    ({"formation.offsets": [0, 0, 0, 0, 30, 0], "formation.sticks": [3, 2]}, "formation.sticks"),
+    ({"formation.offsets": [0, 0, 0, 0, 30, 0], "formation.delays": [0.0]}, "formation.delays"),
+    ({"formation.delays": [0.0, 1.0]}, "formation.delays"),                                 # no aircraft listed
+    ({"formation.offsets": [0, 0, 0, 0, 30]}, "formation.offsets"),                         # rows of three
+    ({"formation.offsets": [0, 0, 0, 0, 30, 0], "formation.pattern.elements": 1}, "formation.pattern.elements"),
+    ({"formation.pattern.elements": 2, "formation.pattern.step_up": -400.0}, "formation: aircraft a4"),
+    ({"formation.bogus": 1}, "formation.bogus"),
+])
+def test_bad_formation_input_names_the_field(values, field):
+    with pytest.raises(ConfigError) as err:
+        Scenario.from_values({**STICK, **values})
+    assert err.value.name == field, str(err.value)
+
+
+def test_bad_formation_input_on_the_command_line_exits_2_without_a_traceback():
+    r = run_cli("jump", "--set", "formation.offsets=[0, 0, 0, 0, 0, 0]")
+    assert r.returncode == 2 and "formation.offsets[1]" in r.stderr and "Traceback" not in r.stderr
+    r = run_cli("jump", "--set", "formation.pattern.in_trial=30")
+    assert r.returncode == 2 and "did you mean formation.pattern.in_trail" in r.stderr

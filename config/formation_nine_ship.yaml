@@ -27,6 +27,13 @@
         lateral: 30.0       # m across between neighbours of a V (about 100 ft; estimate)
         stagger: 30.0       # m each wingman behind its lead (estimate)
         step_up: 30.0       # m each V above the one ahead (estimate: elements are stepped up)
+    dispersion:              # read by montecarlo and plan --dispersion only (the nodes ignore it)
+      exit_time: {dist: normal, sigma: 0.05}      # s per jumper (as config/montecarlo_stick.yaml: estimate)
+      mass: {dist: normal, sigma: 3.0}            # kg (estimate)
+      release:                                    # per aircraft: station-keeping and green-light errors (estimates)
+        along: {dist: normal, sigma: 15.0}        # m along the track (half a ship spacing at 2 sigma)
+        across: {dist: normal, sigma: 5.0}        # m across it
+        time: {dist: normal, sigma: 0.2}          # s added to its green light
     physics:
       dt: 0.001
       dt_descent: 0.5

@@ -158,8 +158,8 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     """
     from para_sim_ros.cluster import dispersion as disp
     from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, check_outputs, format_summary, write
-    from para_sim_ros.cluster.montecarlo import MAX_BATCH_SYSTEMS, StudyLost, run_study
-    from para_sim_ros.cluster.pairs import safety_distance_eq6
+    from para_sim_ros.cluster.montecarlo import MAX_BATCH_SYSTEMS, StudyLost, aircraft_pairs, run_study
+    from para_sim_ros.cluster.pairs import safety_distance_eq6, stick_pairs
     from para_sim_ros.cluster.schedule import build_stick
     from para_sim_ros.fileio import check_writable_dir
     from para_sim_ros.progress import Progress
@@ -191,16 +191,17 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     stick = build_stick(scenario)
-    safety = [safety_distance_eq6(leader=a.parachute, follower=b.parachute) for a, b in itertools.pairwise(stick)]
+    within = stick_pairs(stick)
+    safety = [safety_distance_eq6(leader=stick[a].parachute, follower=stick[b].parachute) for a, b in within]
     dz = (args.dz_length, args.dz_width) if args.dz_length and args.dz_width else None
     result = write(study, scenario, out, ids=[s.id for s in stick], safety=safety, table_format=args.table,
-                   drop_zone=dz)
+                   drop_zone=dz, pairs=within, aircraft=aircraft_pairs(stick))
     if args.json:
         print(json.dumps(result, indent=2))
     else:
         print(format_summary(result))
         if study.batch < args.batch:
-            print(f"batches of {study.batch} runs: --batch {args.batch} × {len(scenario.masses)} jumpers is more "
+            print(f"batches of {study.batch} runs: --batch {args.batch} × {scenario.systems} jumpers is more "
                   f"than one batch can fly in memory ({MAX_BATCH_SYSTEMS:,} systems); no number changes")
         print(f"wrote {', '.join(str(out / f) for f in result['files'])}")
     if study.interrupted:

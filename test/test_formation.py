@@ -146,3 +146,58 @@ def test_bad_formation_input_on_the_command_line_exits_2_without_a_traceback():
     assert r.returncode == 2 and "formation.offsets[1]" in r.stderr and "Traceback" not in r.stderr
     r = run_cli("jump", "--set", "formation.pattern.in_trial=30")
     assert r.returncode == 2 and "did you mean formation.pattern.in_trail" in r.stderr
+
+
+def test_a_formation_flies_live_and_the_monitor_agrees_with_its_recording(tmp_path):
+    # Two aircraft in a stepped echelon, three jumpers each, over real DDS: the simulator flies
+    # all six (ids a1j01 ... a2j03, a tf frame per aircraft), the monitor checks every pair, the
+    # recorder keeps every message, and analyze finds the monitor's breaching pairs offline.
+    from conftest import write_params
+    from rosbags.highlevel import AnyReader
+
+    values = {"aircraft.speed": 60.0, "aircraft.altitude": 80.0, "stick.masses": [90.0, 120.0, 70.0],
+              "stick.queues": 2, "stick.interval": 0.4, "publish_rate_hz": 50.0, "real_time_factor": 4.0,
+              "formation.offsets": [0.0, 0.0, 0.0, -20.0, 12.0, 6.0]}
+    cfg = write_params(tmp_path / "echelon.yaml", **values)
+    r = run_cli("live", "--config", str(cfg), "--out", str(tmp_path / "out"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    bag = tmp_path / "out" / "echelon"
+    with AnyReader([bag]) as reader:
+        tf = [c for c in reader.connections if c.topic == "/tf"]
+        frames = [[t.child_frame_id for t in reader.deserialize(raw, c.msgtype).transforms]
+                  for c, _, raw in reader.messages(connections=tf)]
+    assert frames and all(f == ["aircraft_a1", "aircraft_a2", "a1j01", "a1j02", "a1j03", "a2j01", "a2j02", "a2j03"]
+                          for f in frames)
+    r = run_cli("analyze", str(bag), "--out", str(tmp_path / "an"), "--json")
+    assert r.returncode == 0, r.stderr
+    result = json.loads(r.stdout)
+    assert result["breaching_pairs_offline"] == result["breaching_pairs_monitor"] != []
+    assert all(w["agree"] for w in result["warnings"])
+
+
+def test_a_formations_monte_carlo_scatters_each_aircraft_and_counts_breaches_per_pair_of_aircraft():
+    from para_sim_ros.cluster import dispersion as disp
+    from para_sim_ros.cluster.mc_output import summarize
+    from para_sim_ros.cluster.montecarlo import aircraft_pairs, run_study
+    from para_sim_ros.cluster.pairs import stick_pairs
+
+    sc = Scenario.from_values({**STICK, "stick.masses": [90.0, 120.0, 70.0], "aircraft.altitude": 150.0,
+                               "formation.offsets": [0.0, 0.0, 0.0, -15.0, 14.0, 0.0]})
+    d = disp.parse({"release": {"along": {"dist": "normal", "sigma": 10.0},
+                                "across": {"dist": "normal", "sigma": 6.0}, "time": {"dist": "uniform", "half_width": 0.3}}})
+    a = run_study(sc, d, runs=24, seed=7, batch=24, workers=0)
+    b = run_study(sc, d, runs=24, seed=7, batch=5, workers=0)
+    assert np.array_equal(a.runs.cross_breach, b.runs.cross_breach) and np.array_equal(a.runs.landing_x,
+                                                                                         b.runs.landing_x)
+    stick = build_stick(sc)
+    assert aircraft_pairs(stick) == [("a1", "a2")] and a.runs.cross_breach.shape == (24, 1)
+    assert 0 < a.runs.cross_breach.sum() < 24  # 14 m across, scattered: some drops put two canopies inside Eq. 6
+    assert not np.any(a.runs.cross_breach[:, 0] & ~a.runs.any_breach)
+    # each aircraft's draw moves its whole stick: within a stick the doors keep their spacing
+    x = a.runs.landing_x
+    assert np.ptp(x[:, 1] - x[:, 0]) < np.ptp(x[:, 3] - x[:, 0])
+    within = stick_pairs(stick)
+    r = summarize(a, ids=[s.id for s in stick], safety=[13.85] * len(within), pairs=within,
+                  aircraft=aircraft_pairs(stick))
+    assert [p["leader"] for p in r["pairs"]] == ["a1j01", "a1j02", "a2j01", "a2j02"]
+    assert r["aircraft_pairs"][0]["p_breach"] == a.runs.cross_breach.mean()

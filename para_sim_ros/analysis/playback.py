@@ -205,8 +205,8 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
         scenario = scenario_from_text(text, field="/airdrop/scenario")
     except ConfigError as exc:
         raise RecordingError(f"{path}: the recorded scenario does not validate ({exc})") from None
-    if len(scenario.masses) != n:
-        raise RecordingError(f"{path}: {n} jumpers recorded but the scenario has {len(scenario.masses)}")
+    if scenario.systems != n:
+        raise RecordingError(f"{path}: {n} jumpers recorded but the scenario has {scenario.systems}")
     return scenario
 
 

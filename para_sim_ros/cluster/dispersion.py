@@ -32,10 +32,13 @@ QUANTITIES: dict[str, tuple[float, str]] = {
     "drag_area": (0.5, ""),            # per jumper, relative: (CA)0 × (1 + ε)
     "wind.speed": (30.0, "m/s"),       # per run, added to wind.speed (or every row of a table)
     "wind.direction": (180.0, "deg"),  # per run, added to wind.direction (or every row)
+    "release.along": (1000.0, "m"),    # per aircraft, its navigation error along the track (+ ahead)
+    "release.across": (1000.0, "m"),   # per aircraft, across the track (+ left)
+    "release.time": (10.0, "s"),       # per aircraft, added to its green light (every exit of its stick)
 }
 #: The order of the random streams spawned from SeedSequence([seed, i]); never reorder.
 STREAMS = ("exit_time", "mass", "fill_constant", "drag_area", "wind.speed", "wind.direction", "wind_ensemble",
-           "turbulence")
+           "turbulence", "release.along", "release.across", "release.time")
 #: Smallest values a draw may take (a normal draw is clipped there, and says so in the docs):
 #: a mass 1 kg above the rig's, a fill constant of 0.5, 10 % of the drag area, calm air.
 MIN_FILL_CONSTANT = 0.5
@@ -115,8 +118,8 @@ def parse(block: Any) -> Dispersion:
         raise ConfigError("dispersion", "expected a mapping of quantities to spreads")
     flat: dict[str, Any] = {}
     for key, value in block.items():
-        if key == "wind" and isinstance(value, Mapping):
-            flat.update({f"wind.{k}": v for k, v in value.items()})
+        if key in ("wind", "release") and isinstance(value, Mapping):
+            flat.update({f"{key}.{k}": v for k, v in value.items()})
         else:
             flat[str(key)] = value
     spreads, turbulence, ensemble = {}, "none", ()
@@ -199,9 +202,9 @@ def heights(scenario: Scenario, dispersion: Dispersion) -> np.ndarray:
     """
     base = {k: v for k, v in scenario.values.items() if k.startswith("wind.")}
     members = [base] + [{**base, **m} for m in dispersion.ensemble]
-    tables = [air.mean_table({**v, "wind.speed": max(v["wind.speed"], 1.0)}, top=scenario.altitude)
+    tables = [air.mean_table({**v, "wind.speed": max(v["wind.speed"], 1.0)}, top=scenario.top)
               for v in members]  # the heights a law is tabulated on do not depend on its speed
-    return air.grid(tables, top=scenario.altitude, turbulence=dispersion.turbulence != "none")
+    return air.grid(tables, top=scenario.top, turbulence=dispersion.turbulence != "none")
 
 
 def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -> Draw:
@@ -214,19 +217,23 @@ def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -
     def dev(name: str) -> np.ndarray:
         return sp[name].draw(rng[name], n) if name in sp else np.zeros(n)
 
-    top = scenario.altitude
+    top = scenario.top
     mean = air.mean_table(wind_values(scenario, dispersion, rng), top=top)
     level = dispersion.turbulence
     if level != "none":
         mean = air.with_gusts(air.resample(mean, air.grid([mean], top=top, turbulence=True)), level=level,
                               rng=rng["turbulence"])
-    exits = np.array([s.exit_time for s in base]) + dev("exit_time")
+    # per aircraft (one for a single stick): its navigation error and its green light's timing error
+    planes = list(dict.fromkeys(s.aircraft for s in base))
+    which = np.array([planes.index(s.aircraft) for s in base])
+
+    def per_aircraft(name: str) -> np.ndarray:
+        return sp[name].draw(rng[name], len(planes))[which] if name in sp else np.zeros(n)
+
+    nav_along, nav_across = per_aircraft("release.along"), per_aircraft("release.across")
+    exits = np.array([s.exit_time for s in base]) + dev("exit_time") + per_aircraft("release.time")
     shift = max(0.0, -float(exits.min()))
-    release = scenario.release
-    if shift:  # every exit `shift` s later, the aircraft starting that much earlier: the same doors, same places
-        along, _ = track_axes(scenario.heading)
-        ground = scenario.speed * along + air.at(mean, scenario.altitude)
-        release = (release[0] - ground[0] * shift, release[1] - ground[1] * shift)
+    along, left = track_axes(scenario.heading)
     masses, fills, drags = dev("mass"), dev("fill_constant"), dev("drag_area")
     systems = []
     for k, s in enumerate(base):
@@ -235,6 +242,13 @@ def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -
         if fills[k] or drags[k]:
             chute = replace(chute, fill_constant=max(chute.fill_constant + fills[k], MIN_FILL_CONSTANT),
                             drag_area=chute.drag_area * max(1.0 + drags[k], MIN_DRAG_FACTOR))
+        release = s.release
+        if nav_along[k] or nav_across[k]:
+            off = nav_along[k] * along + nav_across[k] * left
+            release = (release[0] + float(off[0]), release[1] + float(off[1]))
+        if shift:  # every exit `shift` s later, the aircraft starting that much earlier: the same doors, same places
+            ground = scenario.speed * along + air.at(mean, s.altitude)
+            release = (release[0] - ground[0] * shift, release[1] - ground[1] * shift)
         systems.append(replace(s, mass=max(s.mass + masses[k], rig + MIN_MASS_ABOVE_RIG), parachute=chute,
                                exit_time=float(exits[k] + shift), release=release))
     return Draw(index, tuple(systems), mean, shift)

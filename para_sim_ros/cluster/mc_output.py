@@ -40,11 +40,13 @@ def _write_table(cols: dict[str, np.ndarray], path: Path, fmt: str) -> None:
 
 
 def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety: list[float],
-          table_format: str = "parquet", drop_zone: tuple[float, float] | None = None) -> dict[str, object]:
+          table_format: str = "parquet", drop_zone: tuple[float, float] | None = None,
+          pairs: Sequence[tuple[int, int]] | None = None,
+          aircraft: Sequence[tuple[str, str]] = ()) -> dict[str, object]:
     """Write every output into `out` (each file whole or not at all); returns montecarlo.json's content."""
     from para_sim_ros import plots
 
-    result = summarize(study, ids=ids, safety=safety)
+    result = summarize(study, ids=ids, safety=safety, pairs=pairs, aircraft=aircraft)
     out.mkdir(parents=True, exist_ok=True)  # made only now: a refused study leaves no empty directory
     result["scenario"] = {k: v for k, v in scenario.values.items() if not isinstance(v, np.ndarray)}
     b = study.runs
@@ -52,16 +54,18 @@ def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety
     with tempfile.TemporaryDirectory(dir=out, prefix=".montecarlo-") as scratch:
         tmp = Path(scratch)
         name = "runs.parquet" if table_format == "parquet" else "runs.csv"
-        _write_table(table(study, ids=ids), tmp / name, table_format)
+        _write_table(table(study, ids=ids, pairs=pairs, aircraft=aircraft), tmp / name, table_format)
         labels = [f"{p['leader']}-{p['follower']}" for p in result["pairs"]]
         plots.histogram_figure([(lab, b.crit[ok, c]) for c, lab in enumerate(labels)], tmp / "critical_distance.png",
                                title=f"critical distance at line stretch, {int(ok.sum())} runs", xlabel="m",
                                lines=[(s, f"Eq. 6 S = {s:.2f} m") for s in sorted(set(np.round(safety, 2)))])
-        probs = [p["p_breach"] or 0.0 for p in result["pairs"]] + [result["p_any_breach"] or 0.0]
-        cis = [tuple(p["p_breach_ci95"]) for p in result["pairs"]] + [tuple(result["p_any_breach_ci95"])]
-        plots.probability_figure(labels + ["any"], probs, cis,
-                                 tmp / "p_breach.png", title="P(closer than Eq. 6) per adjacent pair",
-                                 ylabel="probability")
+        cross = result.get("aircraft_pairs", [])
+        probs = [p["p_breach"] or 0.0 for p in result["pairs"] + cross] + [result["p_any_breach"] or 0.0]
+        cis = [tuple(p["p_breach_ci95"]) for p in result["pairs"] + cross] + [tuple(result["p_any_breach_ci95"])]
+        plots.probability_figure(labels + [f"{a}×{b}" for a, b in (p["aircraft"] for p in cross)] + ["any"], probs,
+                                 cis, tmp / "p_breach.png", ylabel="probability",
+                                 title="P(closer than Eq. 6) per adjacent pair" + (", per pair of aircraft (a×b)"
+                                                                                   if cross else ""))
         ells = [[(np.array(j["mean"]), j[f"ellipse_{lev}"], style) for lev, style in (("50", ":"), ("95", "-"))]
                 if "ellipse_95" in j else [] for j in result["landing"]]
         dz = (drop_zone[0], drop_zone[1], scenario.heading) if drop_zone is not None else None
@@ -112,6 +116,10 @@ def format_summary(result: dict[str, object]) -> str:
                      f"[{lo:.4f}, {hi:.4f}] {num(p['p_critical_below_eq6'], '10.4f'):>10} {qs:>20}")
     lo, hi = result["p_any_breach_ci95"]
     lines.append(f"P(any pair closer than Eq. 6) = {num(result['p_any_breach'], '.4f')} [{lo:.4f}, {hi:.4f}]")
+    for q in result.get("aircraft_pairs", []):
+        lo, hi = q["p_breach_ci95"]
+        lines.append(f"  across aircraft {q['aircraft'][0]} and {q['aircraft'][1]}: P(a pair closer than Eq. 6) = "
+                     f"{num(q['p_breach'], '.4f')} [{lo:.4f}, {hi:.4f}]")
     for j in result["landing"]:
         if "ellipse_95" in j:
             e = j["ellipse_95"]
@@ -141,23 +149,27 @@ def _quantiles(x: np.ndarray) -> dict[str, float | None]:
     return {"5": float(q[0]), "50": float(q[1]), "95": float(q[2])}
 
 
-def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float],
-              margin: float = 1.0) -> dict[str, object]:
+def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], margin: float = 1.0,
+              pairs: Sequence[tuple[int, int]] | None = None,
+              aircraft: Sequence[tuple[str, str]] = ()) -> dict[str, object]:
     """montecarlo.json (DESIGN §8 fields) of a study.
 
     p_breach counts the runs whose pair came closer than margin × its Eq. 6 distance (the
-    planner's check asks for its own margin; the study itself for 1).
+    planner's check asks for its own margin; the study itself for 1). pairs: the report pairs'
+    indices into ids (default: adjacent); aircraft: a formation's pairs of aircraft, whose
+    P(any cross-stick pair closer than Eq. 6) is ``aircraft_pairs``.
     """
+    pairs = [(k, k + 1) for k in range(len(ids) - 1)] if pairs is None else list(pairs)
     b = study.runs
     ok = ~b.failed
     n = int(ok.sum())
     with np.errstate(invalid="ignore"):
         below = b.dmin < margin * b.threshold
-    pairs = []
-    for c in range(len(ids) - 1):
+    rows = []
+    for c, (i, j) in enumerate(pairs):
         k = int(below[ok, c].sum())
         kc = int((b.crit[ok, c] < safety[c]).sum())
-        pairs.append({"leader": ids[c], "follower": ids[c + 1], "safety_distance": float(safety[c]),
+        rows.append({"leader": ids[i], "follower": ids[j], "safety_distance": float(safety[c]),
                       "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),
                       "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
                       "critical_distance": _quantiles(b.crit[ok, c]), "min_distance": _quantiles(b.dmin[ok, c]),
@@ -165,6 +177,10 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float],
                       "p_contact": float(np.mean(b.clearance[ok, c] <= 0.0)) if n else None,
                       "order_swapped_runs": int(b.swapped[ok, c].sum())})
     k_any = int(b.any_breach[ok].sum())
+    cross = []
+    for q, key in enumerate(aircraft):
+        kq = int(b.cross_breach[ok, q].sum())
+        cross.append({"aircraft": list(key), "p_breach": kq / n if n else None, "p_breach_ci95": list(wilson(kq, n))})
     landing = []
     for j, jid in enumerate(ids):
         xy = np.column_stack([b.landing_x[ok, j], b.landing_y[ok, j]])
@@ -182,17 +198,22 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float],
             "valid": failed <= MAX_FAILED_FRACTION * max(b.size, 1),
             "stopped_early": study.stopped_early, "interrupted": study.interrupted, "lost": study.lost,
             "seconds": study.seconds, "workers": study.workers, "batch": study.batch,
-            "pairs": pairs, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
+            "pairs": rows, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
+            **({"aircraft_pairs": cross} if aircraft else {}),
             "widest_halfwidth": widest_halfwidth(b) if n else None, "landing": landing}
 
 
-def table(study: Study, *, ids: Sequence[str]) -> dict[str, np.ndarray]:
+def table(study: Study, *, ids: Sequence[str], pairs: Sequence[tuple[int, int]] | None = None,
+          aircraft: Sequence[tuple[str, str]] = ()) -> dict[str, np.ndarray]:
     """The per-run table: one row per run, inputs drawn and results (columns named by jumper and pair)."""
     b = study.runs
     cols: dict[str, np.ndarray] = {"run": np.arange(b.start, b.start + b.size), "failed": b.failed,
                                    "any_breach": b.any_breach, "closest_m": b.closest}
-    for c in range(len(ids) - 1):
-        tag = f"{ids[c]}_{ids[c + 1]}"
+    for q, (a, c) in enumerate(aircraft):
+        cols[f"breach_{a}_{c}"] = b.cross_breach[:, q]
+    pairs = [(k, k + 1) for k in range(len(ids) - 1)] if pairs is None else list(pairs)
+    for c, (i, j) in enumerate(pairs):
+        tag = f"{ids[i]}_{ids[j]}"
         cols[f"crit_{tag}"], cols[f"dmin_{tag}"], cols[f"breach_{tag}"] = b.crit[:, c], b.dmin[:, c], b.breach[:, c]
         cols[f"clearance_{tag}"], cols[f"swapped_{tag}"] = b.clearance[:, c], b.swapped[:, c]
     for j, jid in enumerate(ids):

@@ -25,10 +25,12 @@ import numpy as np
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
+from para_sim_ros.cluster.pairs import stick_pairs
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.systems import System
 
 #: z of a two-sided 95 % normal interval.
 Z95 = 1.959963984540054
@@ -80,7 +82,10 @@ class Batch:
     instant, or a critical distance below it; closest (R,): the closest approach of any pair, m
     (ledger.Ledger.closest_approach); landing_x, landing_y (R, N),
     m; landing_time (R, N), s; exit_time, mass (R, N): the draws; failed (R,): a jumper's
-    state stopped being finite or plausible (the run is left out).
+    state stopped being finite or plausible (the run is left out); cross_breach (R, Q): for a
+    formation, whether any pair of systems from each pair of aircraft (``aircraft_pairs``) came
+    closer than its Eq. 6 distance (Q = 0 for one aircraft). With a formation, P counts the
+    adjacent pairs within each stick (``pairs.stick_pairs``).
     """
 
     start: int
@@ -99,6 +104,7 @@ class Batch:
     exit_time: np.ndarray
     mass: np.ndarray
     failed: np.ndarray
+    cross_breach: np.ndarray
 
     @property
     def size(self) -> int:
@@ -131,12 +137,13 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
     systems = [s for d in draws for s in d.systems]
     engine = Engine(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, wind=wind, wind_index=index,
                     strict=False)
-    adjacent = np.array([(q * n + k, q * n + k + 1) for q in range(r) for k in range(n - 1)], dtype=np.int64)
+    within = stick_pairs(draws[0].systems)
+    adjacent = np.array([(q * n + a, q * n + b) for q in range(r) for a, b in within], dtype=np.int64)
     pairs = Ledger(systems, runs=r, report=adjacent)
     failed = fly(pairs, engine, t_max=T_MAX, strict=False)
     shift = np.array([d.time_shift for d in draws])
     s = engine.summary
-    shape, per_pair = (r, n), (r, n - 1)
+    shape, per_pair = (r, n), (r, len(within))
     dmin = pairs.minimum()[0].reshape(per_pair)
     threshold = pairs.crit_thr.reshape(per_pair)
     with np.errstate(invalid="ignore"):
@@ -148,16 +155,39 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
                  landing_y=s.landing_y.reshape(shape).copy(),
                  landing_time=s.landing_time.reshape(shape) - shift[:, None],
                  exit_time=s.exit_time.reshape(shape) - shift[:, None],
-                 mass=np.array([[x.mass for x in d.systems] for d in draws]), failed=failed)
+                 mass=np.array([[x.mass for x in d.systems] for d in draws]), failed=failed,
+                 cross_breach=_cross_breach(pairs, draws[0].systems, runs=r))
+
+
+def aircraft_pairs(systems: Sequence[System]) -> list[tuple[str, str]]:
+    """Every pair of a formation's aircraft, in order (none for one aircraft)."""
+    planes = [a for a in dict.fromkeys(s.aircraft for s in systems) if a]
+    return [(a, b) for i, a in enumerate(planes) for b in planes[i + 1:]]
+
+
+def _cross_breach(ledger: Ledger, systems: Sequence[System], *, runs: int) -> np.ndarray:
+    """(R, Q): whether any breach span of each run joined two systems of each pair of aircraft."""
+    pairs = aircraft_pairs(systems)
+    out = np.zeros((runs, len(pairs)), dtype=bool)
+    if not pairs:
+        return out
+    column = {key: q for q, (a, b) in enumerate(pairs) for key in ((a, b), (b, a))}
+    n = len(systems)
+    for row in ledger.spans():
+        a, b = systems[row.leader % n].aircraft, systems[row.follower % n].aircraft
+        if a != b:
+            out[row.leader // n, column[(a, b)]] = True
+    return out
 
 
 # -- the study: batches in order, on Dask or here -------------------------------------------------
 
 def widest_halfwidth(b: Batch) -> float:
-    """The widest 95 % Wilson half-width among P(any breach) and every adjacent pair's P(breach)."""
+    """The widest 95 % Wilson half-width among P(any breach) and each adjacent pair's and aircraft pair's P(breach)."""
     ok = ~b.failed
     n = int(ok.sum())
-    ks = [int(b.any_breach[ok].sum())] + [int(c) for c in b.breach[ok].sum(axis=0)]
+    ks = [int(b.any_breach[ok].sum())] + [int(c) for c in b.breach[ok].sum(axis=0)] \
+        + [int(c) for c in b.cross_breach[ok].sum(axis=0)]
     return max((hi - lo) / 2.0 for lo, hi in (wilson(k, n) for k in ks))
 
 
@@ -186,9 +216,9 @@ def _check(scenario: Scenario, *, runs: int, batch: int, workers: int, until_hal
         raise ConfigError("--workers", f"expected a whole number in [0, 64] (0: in this process), got {workers}")
     if until_halfwidth is not None and not 0.0 < until_halfwidth < 0.5:
         raise ConfigError("--until-halfwidth", f"expected a number in (0, 0.5), got {until_halfwidth}")
-    if len(scenario.masses) > MAX_JUMPERS:
-        raise ConfigError("stick.masses", f"{len(scenario.masses)} systems: a Monte Carlo flies at most {MAX_JUMPERS}")
-    if len(scenario.masses) < 2:
+    if scenario.systems > MAX_JUMPERS:
+        raise ConfigError("stick.masses", f"{scenario.systems} systems: a Monte Carlo flies at most {MAX_JUMPERS}")
+    if scenario.systems < 2:
         raise ConfigError("stick.masses", "a Monte Carlo of interactions needs at least two systems")
 
 
@@ -293,7 +323,7 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
     widest Wilson half-width is at or below it. Ctrl-C stops it with the runs done so far.
     """
     _check(scenario, runs=runs, batch=batch, workers=workers, until_halfwidth=until_halfwidth)
-    batch = batch_that_fits(batch, len(scenario.masses))
+    batch = batch_that_fits(batch, scenario.systems)
     t0 = time.monotonic()
     starts = list(range(0, runs, batch))
     done: dict[int, Batch] = {}

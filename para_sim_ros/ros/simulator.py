@@ -90,7 +90,12 @@ class Simulator(Node):
         self.scenario, self.values = params.load_scenario(self)
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted, self._same_stick))
         self.published: Counter[str] = Counter()
-        self.ids = [s.id for s in build_stick(self.scenario)]
+        stick = build_stick(self.scenario)
+        self.ids = [s.id for s in stick]
+        # one tf frame per aircraft: "aircraft", or a formation's aircraft_a1, ... (its t = 0 point and height)
+        first = {s.aircraft: s for s in reversed(stick)}
+        self.planes = [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude)
+                       for a in dict.fromkeys(s.aircraft for s in stick)]
         qos = stick_qos(len(self.ids))
         self.per_jumper = per_jumper(self.values["per_jumper_topics"], len(self.ids))
         ids = self.ids if self.per_jumper else []
@@ -114,7 +119,7 @@ class Simulator(Node):
             self.tf_pub = self.create_publisher(TFMessage, TF, TF_QOS)
             self.tf_static_pub = self.create_publisher(TFMessage, TF_STATIC, TF_STATIC_QOS)
             self.tf_pubs = [self.tf_pub, self.tf_static_pub]
-            self.tf_cdr = messages.TransformsCdr(messages.FRAME, [AIRCRAFT_FRAME, *self.ids])
+            self.tf_cdr = messages.TransformsCdr(messages.FRAME, [*(p[0] for p in self.planes), *self.ids])
         else:
             self.get_logger().warning("tf2_msgs is not installed (`make` builds it into the venv): no tf, tf_static")
         self.all_pubs = [self.poses_pub, self.twists_pub, self.phases_pub, self.markers_pub, self.events_pub,
@@ -165,9 +170,9 @@ class Simulator(Node):
 
     def _same_stick(self, scenario: Scenario) -> None:
         """A runtime change may not change the number of systems (the ids and topics are made at start-up)."""
-        if len(scenario.masses) != len(self.ids):
+        if scenario.systems != len(self.ids):
             raise ConfigError("stick.masses", f"the stick's {len(self.ids)} systems are fixed at start-up (their ids "
-                              f"and topics are made then), got {len(scenario.masses)}: restart the node for another")
+                              f"and topics are made then), got {scenario.systems}: restart the node for another")
 
     def _begin_drop(self, scenario: Scenario) -> None:
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
@@ -338,12 +343,14 @@ class Simulator(Node):
         self._send(self.markers_pub, messages.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
         if self.tf_pubs and self._tf_due():
             sc = self.scenario
-            plane = aircraft_position(t=t, speed=sc.speed, heading_deg=sc.heading, release=sc.release,
-                                      altitude=sc.altitude)
+            planes = np.column_stack([aircraft_position(t=t, speed=sc.speed, heading_deg=sc.heading, release=release,
+                                                        altitude=altitude) for _, release, altitude in self.planes])
             along = track_axes(sc.heading)[0]  # the aircraft points along its track, level
-            rotation = messages.path_quaternions(np.column_stack([[along[0], along[1], 0.0], direction]),
-                                                 np.concatenate([yaw[:1], yaw]))
-            self._send(self.tf_pub, self.tf_cdr.message(t, np.column_stack([plane, pos]), rotation))
+            k = len(self.planes)
+            rotation = messages.path_quaternions(
+                np.column_stack([np.tile([[along[0]], [along[1]], [0.0]], k), direction]),
+                np.concatenate([np.repeat(yaw[:1], k), yaw]))
+            self._send(self.tf_pub, self.tf_cdr.message(t, np.column_stack([planes, pos]), rotation))
         for k in range(len(self.pose_pubs)):
             self._send(self.pose_pubs[k], messages.pose_stamped(t, pos[:, k], direction[:, k], yaw[k]))
             self._send(self.twist_pubs[k], messages.twist_stamped(t, vel[:, k]))

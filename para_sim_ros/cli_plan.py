@@ -34,6 +34,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from para_sim_ros.cluster.pairs import fly_stick
     from para_sim_ros.cluster.planner import plan, stick_for
 
+    if args.formation is not None:
+        return _plan_formation(args)
+    if args.masses is None:
+        raise UsageError("--masses", "give the stick's masses, kg (or --formation with a formation --config)")
     masses = _masses(args.masses)
     overrides = {"stick.masses": masses, "stick.queues": args.queues, "stick.exit_width": args.exit_width}
     if args.speed is not None:
@@ -143,6 +147,59 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
         flag = "" if item["meets_target"] else f"  ABOVE THE TARGET {args.probability:g} in its own check"
         print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
               f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}{flag}")
+    return 0
+
+
+def _plan_formation(args: argparse.Namespace) -> int:
+    """`plan --formation SPACING`: the smallest pattern spacing keeping the sticks apart (cluster.formation_plan)."""
+    from para_sim_ros.cluster import dispersion as disp
+    from para_sim_ros.cluster import formation_plan as fp
+    from para_sim_ros.cluster.montecarlo import StudyLost
+    from para_sim_ros.progress import Progress
+
+    if args.masses is not None:
+        raise UsageError("--masses", "a formation's sticks are its config's (formation.sticks, stick.masses)")
+    if args.config is None:
+        raise UsageError("--config", "--formation plans the formation of a --config (formation.pattern.*)")
+    overrides = {k: v for k, v in (("aircraft.speed", args.speed), ("aircraft.altitude", args.altitude)) if v is not None}
+    for key, value in overrides.items():
+        check_value(key, value)
+    scenario = Scenario.load(args.config, overrides)
+    if not 0.0 < args.margin <= 10.0:
+        raise ConfigError("--margin", f"expected a number in (0, 10], got {args.margin:g}")
+    if (args.dispersion is None) != (args.probability is None):
+        raise UsageError("--probability", "planning under uncertainty needs both --dispersion F and --probability P")
+    if args.dispersion is not None:
+        if args.margin != 1.0:
+            raise UsageError("--margin", "a formation's probability plan counts Eq. 6 breaches (margin 1)")
+        if not 0.0 < args.probability < 1.0:
+            raise ConfigError("--probability", f"expected a number in (0, 1), got {args.probability:g}")
+        if not 1 <= args.runs <= 100_000:
+            raise ConfigError("--runs", f"expected a whole number in [1, 100000], got {args.runs}")
+        check = fp.probability_check(dispersion=disp.load(args.dispersion), probability=args.probability,
+                                     runs=args.runs, seed=args.seed, workers=args.workers)
+        goal = f"P(a cross-stick pair closer than Eq. 6) <= {args.probability:g} per pair of aircraft, {args.runs} drops"
+    else:
+        check = fp.deterministic_check(margin=args.margin)
+        goal = f"every cross-stick pair beyond {args.margin:g} × Eq. 6"
+    try:
+        result = fp.smallest_spacing(scenario, spacing=args.formation, high=args.max, check=check,
+                                     progress=None if args.json else Progress(f"plan {args.formation}"))
+    except StudyLost as exc:
+        print(f"para-sim: {exc}: no plan (exit {DISAGREE})", file=sys.stderr)
+        return DISAGREE
+    out = {"goal": goal, **result.as_dict()}
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"{goal}; {len(scenario.formation)} aircraft, {scenario.systems} jumpers; searching "
+          f"formation.pattern.{args.formation} in [0, {args.max:g}] m")
+    for row in out["tried"]:
+        print(f"  {row['value']:8.2f} m  {'safe' if row['safe'] else 'UNSAFE':<6}  {row['worst']}")
+    if result.value is None:
+        print(f"no {args.formation} up to {args.max:g} m keeps the sticks apart (raise --max, or change another spacing)")
+        return 0
+    print(f"smallest safe {args.formation}: {result.value:.2f} m (every larger value tried is safe too)")
     return 0
 
 

@@ -201,3 +201,48 @@ def test_a_formations_monte_carlo_scatters_each_aircraft_and_counts_breaches_per
                   aircraft=aircraft_pairs(stick))
     assert [p["leader"] for p in r["pairs"]] == ["a1j01", "a1j02", "a2j01", "a2j02"]
     assert r["aircraft_pairs"][0]["p_breach"] == a.runs.cross_breach.mean()
+
+
+def test_plan_formation_finds_the_smallest_in_trail_spacing_that_keeps_the_sticks_apart(tmp_path):
+    from conftest import write_params
+
+    from para_sim_ros.cluster.formation_plan import deterministic_check, smallest_spacing, with_spacing
+
+    values = {**STICK, "stick.masses": [90.0, 120.0, 70.0], "aircraft.altitude": 150.0,
+              "formation.pattern.elements": 2, "formation.pattern.ships": 1, "formation.pattern.in_trail": 300.0}
+    sc = Scenario.from_values(values)
+    check = deterministic_check(margin=1.2)
+    plan = smallest_spacing(sc, spacing="in_trail", high=600.0, check=check)
+    assert plan.value is not None and 0.0 < plan.value < 600.0
+    # checked apart from the search: safe at the answer and above, unsafe a metre below it
+    for v, want in ((plan.value, True), (plan.value + 20.0, True), (plan.value - 1.0, False)):
+        r, _ = jump_result(with_spacing(sc, "in_trail", v))
+        c = r["formation"]["aircraft_pairs"][0]["closest"]
+        assert (c["distance"] >= 1.2 * c["safety_distance"]) is want, (v, c)
+    cfg = write_params(tmp_path / "two.yaml", **values)
+    r = run_cli("plan", "--config", str(cfg), "--formation", "in_trail", "--max", "600", "--margin", "1.2", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["value"] == pytest.approx(plan.value, abs=1e-9)
+    r = run_cli("plan", "--config", str(tmp_path / "two.yaml"), "--formation", "in_trail", "--max", "-5")
+    assert r.returncode == 2 and "--max" in r.stderr and "Traceback" not in r.stderr
+    one = write_params(tmp_path / "one.yaml", **STICK)
+    r = run_cli("plan", "--config", str(one), "--formation", "lateral")
+    assert r.returncode == 2 and "formation.pattern" in r.stderr
+
+
+def test_plan_formation_to_a_probability_with_common_random_numbers(tmp_path):
+    from conftest import write_params
+
+    cfg = write_params(tmp_path / "two.yaml", **{"stick.masses": [90.0, 120.0, 70.0], "aircraft.altitude": 150.0,
+                                                 "formation.pattern.elements": 2, "formation.pattern.ships": 1})
+    (tmp_path / "d.yaml").write_text("dispersion:\n  release:\n    along: {dist: normal, sigma: 40.0}\n"
+                                     "    time: {dist: normal, sigma: 0.5}\n")
+    r = run_cli("plan", "--config", str(cfg), "--formation", "in_trail", "--max", "1400", "--dispersion",
+                str(tmp_path / "d.yaml"), "--probability", "0.1", "--runs", "60", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    tried = {row["value"]: row for row in out["tried"]}
+    assert out["value"] is not None and tried[out["value"]]["worst"]["p_breach"] <= 0.1
+    assert all(row["safe"] for v, row in tried.items() if v >= out["value"])
+    below = max(v for v in tried if v < out["value"])
+    assert tried[below]["worst"].get("p_breach", 1.0) > 0.1 or "refused" in tried[below]["worst"]

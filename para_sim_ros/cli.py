@@ -351,7 +351,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--formation", choices=("in_trail", "step_up", "lateral"),
                     help="a formation config's pattern: the smallest such spacing keeping every cross-stick pair "
                          "beyond margin × Eq. 6 (with --dispersion: to --probability per pair of aircraft)")
-    pl.add_argument("--max", type=float, default=1000.0, help="with --formation: largest spacing tried, m (default 1000)")
+    pl.add_argument("--max", type=float, default=1000.0,
+                    help="with --formation: largest spacing tried, m (default 1000)")
     pl.add_argument("--speed", type=float, help="deplaning velocity, m/s (default: config)")
     pl.add_argument("--altitude", type=float, help="exit height above the drop zone, m (default: config)")
     pl.add_argument("--queues", type=int, default=2, help="1 or 2 exit queues (default 2)")

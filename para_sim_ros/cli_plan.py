@@ -161,7 +161,8 @@ def _plan_formation(args: argparse.Namespace) -> int:
         raise UsageError("--masses", "a formation's sticks are its config's (formation.sticks, stick.masses)")
     if args.config is None:
         raise UsageError("--config", "--formation plans the formation of a --config (formation.pattern.*)")
-    overrides = {k: v for k, v in (("aircraft.speed", args.speed), ("aircraft.altitude", args.altitude)) if v is not None}
+    given = (("aircraft.speed", args.speed), ("aircraft.altitude", args.altitude))
+    overrides = {k: v for k, v in given if v is not None}
     for key, value in overrides.items():
         check_value(key, value)
     scenario = Scenario.load(args.config, overrides)
@@ -178,7 +179,8 @@ def _plan_formation(args: argparse.Namespace) -> int:
             raise ConfigError("--runs", f"expected a whole number in [1, 100000], got {args.runs}")
         check = fp.probability_check(dispersion=disp.load(args.dispersion), probability=args.probability,
                                      runs=args.runs, seed=args.seed, workers=args.workers)
-        goal = f"P(a cross-stick pair closer than Eq. 6) <= {args.probability:g} per pair of aircraft, {args.runs} drops"
+        goal = (f"P(a cross-stick pair closer than Eq. 6) <= {args.probability:g} per pair of aircraft, "
+                f"{args.runs} drops")
     else:
         check = fp.deterministic_check(margin=args.margin)
         goal = f"every cross-stick pair beyond {args.margin:g} × Eq. 6"
@@ -197,7 +199,8 @@ def _plan_formation(args: argparse.Namespace) -> int:
     for row in out["tried"]:
         print(f"  {row['value']:8.2f} m  {'safe' if row['safe'] else 'UNSAFE':<6}  {row['worst']}")
     if result.value is None:
-        print(f"no {args.formation} up to {args.max:g} m keeps the sticks apart (raise --max, or change another spacing)")
+        print(f"no {args.formation} up to {args.max:g} m keeps the sticks apart (raise --max, or change another "
+              "spacing)")
         return 0
     print(f"smallest safe {args.formation}: {result.value:.2f} m (every larger value tried is safe too)")
     return 0

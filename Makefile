@@ -17,7 +17,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND := Agg
 
-.PHONY: venv test check demo bench bench-mc bench-live bench-pairs lint clean
+.PHONY: venv test check demo bench bench-mc bench-live bench-pairs bench-formation lint clean
 
 venv: $(STAMP)
 
@@ -79,6 +79,10 @@ bench: $(PKG_STAMP)
 	$(PY) bench/bench_pairs.py
 	$(PY) bench/bench_montecarlo.py
 	$(PY) bench/bench_live.py
+	$(PY) bench/bench_formation.py
+
+bench-formation: $(PKG_STAMP)
+	$(PY) bench/bench_formation.py
 
 bench-live: $(PKG_STAMP)
 	$(PY) bench/bench_live.py

@@ -73,7 +73,8 @@ def _fmt(v: Any, width: int, prec: int = 2) -> str:
 
 def format_jump(result: dict[str, Any]) -> str:
     """The readable table of `para-sim jump`."""
-    cols = [("id", "id", 6, 0), ("mass", "kg", 6, 1), ("exit_time", "exit s", 7, 2),
+    wide = max([4, *(len(j["id"]) for j in result["jumpers"])])
+    cols = [("id", "id", wide, 0), ("mass", "kg", 6, 1), ("exit_time", "exit s", 7, 2),
             ("line_stretch_time", "t2 s", 6, 3), ("line_stretch_speed", "v2 m/s", 7, 1),
             ("full_inflation_time", "tfi s", 6, 2), ("full_inflation_speed", "vfi m/s", 8, 1),
             ("peak_snatch_force", "F_L kN", 7, 2), ("peak_opening_force", "F_k kN", 7, 2),
@@ -107,7 +108,8 @@ def format_jump(result: dict[str, Any]) -> str:
         lines += ["", "across sticks, per pair of aircraft (closest pair, phases then, Eq. 6 breaches):"]
         for r in result["formation"]["aircraft_pairs"]:
             c = r["closest"]
-            near = ("never both in the air" if c is None else
+            near = ("not followed pair by pair (too many cross pairs): breaches from the all-pair search"
+                    if not r["followed"] else "never both in the air" if c is None else
                     f"{c['leader']}-{c['follower']} {c['distance']:.2f} m at {c['time']:.2f} s "
                     f"({c['leader_phase']}/{c['follower_phase']}), Eq. 6 {c['safety_distance']:.2f} m")
             lines.append(f"  {r['aircraft'][0]}-{r['aircraft'][1]}: {near}; {r['breaching_pairs']} pair(s) breach")
@@ -171,7 +173,7 @@ def cmd_carp(args: argparse.Namespace) -> int:
     for a in c.aircraft:
         f = a["footprint"]
         print(f"  aircraft {a['id']}: first exit at E {a['release'][0]:.1f} m, N {a['release'][1]:.1f} m, "
-              f"{a['green_light']:+.2f} s after the lead's; its stick lands {f['length']:.0f} m × {f['width']:.0f} m "
+              f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands {f['length']:.0f} m × {f['width']:.0f} m "
               f"around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
     if c.jumpers_per_pass is not None:
         print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")

@@ -47,6 +47,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
     for key, value in overrides.items():
         check_value(key, value)
     scenario = Scenario.load(args.config, overrides)
+    if scenario.formation:
+        raise UsageError("--config", "has a formation: plan its spacing with --formation, or one stick's order "
+                         "and gaps with a config of one aircraft")
     if args.dispersion is not None or args.probability is not None:
         return _plan_under_uncertainty(args, scenario, masses)
     planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval,
@@ -182,7 +185,7 @@ def _plan_formation(args: argparse.Namespace) -> int:
         goal = (f"P(a cross-stick pair closer than Eq. 6) <= {args.probability:g} per pair of aircraft, "
                 f"{args.runs} drops")
     else:
-        check = fp.deterministic_check(margin=args.margin)
+        check = fp.deterministic_check(scenario, margin=args.margin)
         goal = f"every cross-stick pair beyond {args.margin:g} × Eq. 6"
     try:
         result = fp.smallest_spacing(scenario, spacing=args.formation, high=args.max, check=check,

@@ -90,7 +90,7 @@ def test_a_pattern_is_vs_in_trail_stepped_up():
                     (-305.0, 0.0, 30.0), (-335.0, -30.0, 30.0), (-335.0, 30.0, 30.0)]
     sc = Scenario.from_values({**STICK, "formation.pattern.elements": 2, "formation.pattern.step_up": 30.0})
     stick = build_stick(sc)
-    assert len(stick) == 24 and stick[4].id == "a2j01" and stick[-1].id == "a6j04"
+    assert len(stick) == 24 and stick[1].id == "a2j01" and stick[-1].id == "a6j04"
     # the green light comes as each aircraft reaches the lead's release point: -along / speed
     assert [s.exit_time for s in stick if s.id.endswith("j01")] == pytest.approx(
         [0.0, 0.3, 0.3, 3.05, 3.35, 3.35])
@@ -166,7 +166,8 @@ def test_a_formation_flies_live_and_the_monitor_agrees_with_its_recording(tmp_pa
         tf = [c for c in reader.connections if c.topic == "/tf"]
         frames = [[t.child_frame_id for t in reader.deserialize(raw, c.msgtype).transforms]
                   for c, _, raw in reader.messages(connections=tf)]
-    assert frames and all(f == ["aircraft_a1", "aircraft_a2", "a1j01", "a1j02", "a1j03", "a2j01", "a2j02", "a2j03"]
+    # the systems in exit order across the two sticks (a2's green light 20 m / 60 m/s after a1's)
+    assert frames and all(f == ["aircraft_a1", "aircraft_a2", "a1j01", "a2j01", "a1j02", "a2j02", "a1j03", "a2j03"]
                           for f in frames)
     r = run_cli("analyze", str(bag), "--out", str(tmp_path / "an"), "--json")
     assert r.returncode == 0, r.stderr
@@ -195,7 +196,9 @@ def test_a_formations_monte_carlo_scatters_each_aircraft_and_counts_breaches_per
     assert not np.any(a.runs.cross_breach[:, 0] & ~a.runs.any_breach)
     # each aircraft's draw moves its whole stick: within a stick the doors keep their spacing
     x = a.runs.landing_x
-    assert np.ptp(x[:, 1] - x[:, 0]) < np.ptp(x[:, 3] - x[:, 0])
+    ids = [s.id for s in stick]
+    a1j01, a1j02, a2j01 = (ids.index(i) for i in ("a1j01", "a1j02", "a2j01"))
+    assert np.ptp(x[:, a1j02] - x[:, a1j01]) < np.ptp(x[:, a2j01] - x[:, a1j01])
     within = stick_pairs(stick)
     r = summarize(a, ids=[s.id for s in stick], safety=[13.85] * len(within), pairs=within,
                   aircraft=aircraft_pairs(stick))
@@ -211,7 +214,7 @@ def test_plan_formation_finds_the_smallest_in_trail_spacing_that_keeps_the_stick
     values = {**STICK, "stick.masses": [90.0, 120.0, 70.0], "aircraft.altitude": 150.0,
               "formation.pattern.elements": 2, "formation.pattern.ships": 1, "formation.pattern.in_trail": 300.0}
     sc = Scenario.from_values(values)
-    check = deterministic_check(margin=1.2)
+    check = deterministic_check(sc, margin=1.2)
     plan = smallest_spacing(sc, spacing="in_trail", high=600.0, check=check)
     assert plan.value is not None and 0.0 < plan.value < 600.0
     # checked apart from the search: safe at the answer and above, unsafe a metre below it
@@ -246,3 +249,37 @@ def test_plan_formation_to_a_probability_with_common_random_numbers(tmp_path):
     assert all(row["safe"] for v, row in tried.items() if v >= out["value"])
     below = max(v for v in tried if v < out["value"])
     assert tried[below]["worst"].get("p_breach", 1.0) > 0.1 or "refused" in tried[below]["worst"]
+
+
+def test_an_aircraft_ahead_of_the_lead_goes_first_and_the_clock_starts_with_it():
+    # a2 flies 50 m ahead: it reaches the lead's release point's along position 0.5 s before the
+    # lead, so the formation's first exit is a2's at t = 0 and the lead's green light is 0.5 s
+    sc = Scenario.from_values({**STICK, "wind.speed": 8.0, "wind.direction": 0.0,
+                               "formation.offsets": [0.0, 0.0, 0.0, 50.0, -20.0, 0.0]})
+    stick = build_stick(sc)
+    assert stick[0].id == "a2j01" and stick[0].exit_time == 0.0
+    lead = next(s for s in stick if s.id == "a1j01")
+    assert lead.exit_time == pytest.approx(0.5)
+    # at t = 0 the lead is 50 m short of the release point (x = release - speed·0.5 along +x, heading 90)
+    assert lead.release == pytest.approx((-50.0, 0.0)) and stick[0].release == pytest.approx((0.0, -20.0))
+    # both first exits over the same along-track point in the air mass: the crosswind drifts both alike
+    r, _ = jump_result(sc)
+    x = {j["id"]: j for j in r["jumpers"]}
+    assert x["a1j01"]["landing_x"] == pytest.approx(x["a2j01"]["landing_x"], abs=1e-6)
+    assert x["a1j01"]["landing_y"] - x["a2j01"]["landing_y"] == pytest.approx(20.0 - 8.0 * 0.5, abs=1e-6)
+
+
+def test_a_release_scatter_along_the_track_moves_each_stick_along_it():
+    from para_sim_ros.cluster import dispersion as disp
+
+    sc = Scenario.from_values({**STICK, "aircraft.heading": 0.0,
+                               "formation.offsets": [0.0, 0.0, 0.0, 0.0, 40.0, 0.0]})
+    d = disp.parse({"release": {"along": {"dist": "uniform", "half_width": 30.0}}})
+    base = build_stick(sc)
+    for i in range(5):
+        moved = disp.draw(sc, d, seed=3, index=i).systems
+        shift = {s.aircraft: (m.release[0] - s.release[0], m.release[1] - s.release[1]) for s, m in zip(base, moved,
+                                                                                                     strict=True)}
+        for east, north in shift.values():  # heading 0: along the track is north
+            assert east == pytest.approx(0.0, abs=1e-9) and abs(north) <= 30.0
+        assert shift["a1"] != shift["a2"]  # each aircraft its own draw

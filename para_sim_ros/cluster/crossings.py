@@ -28,23 +28,33 @@ def split_reports(systems: Sequence[System], reports: Sequence[PairReport]) -> t
 
 def aircraft_pairs(systems: Sequence[System], cross: Sequence[PairReport], breaches: Sequence[Breach],
                    summary: Summary) -> list[dict[str, Any]]:
-    """One row per pair of aircraft: its closest cross pair (with each one's phase then) and its breaches."""
+    """One row per pair of aircraft: its closest cross pair (with each one's phase then) and its breaches.
+
+    `cross` empty (a formation of more than pairs.MAX_CROSS_PAIRS cross pairs is not followed
+    pair by pair): each row says ``followed: false`` and has only the breaches, which the
+    all-pair search finds whatever the size.
+    """
     index = {s.id: k for k, s in enumerate(systems)}
     plane = {s.id: s.aircraft for s in systems}
     planes = list(dict.fromkeys(s.aircraft for s in systems))
+    key = lambda a, b: (a, b) if planes.index(a) < planes.index(b) else (b, a)  # noqa: E731
+    mine: dict[tuple[str, str], list[PairReport]] = {}
+    for r in cross:
+        mine.setdefault(key(plane[r.leader], plane[r.follower]), []).append(r)
+    spans: dict[tuple[str, str], list[Breach]] = {}
+    for x in breaches:
+        if plane[x.leader] != plane[x.follower]:
+            spans.setdefault(key(plane[x.leader], plane[x.follower]), []).append(x)
     out = []
     for i, a in enumerate(planes):
         for b in planes[i + 1:]:
-            key = {a, b}
-            mine = [r for r in cross if {plane[r.leader], plane[r.follower]} == key]
-            spans = [x for x in breaches if {plane[x.leader], plane[x.follower]} == key]
-            row: dict[str, Any] = {"aircraft": [a, b], "pairs": len(mine),
-                                   "breaching_pairs": len({(x.leader, x.follower) for x in spans}),
-                                   "breach_spans": len(spans), "closest": None}
-            if spans:
-                worst = min(spans, key=lambda x: x.min_distance - x.threshold)
-                row["deepest_breach"] = worst.as_dict()
-            near = [r for r in mine if r.min_distance == r.min_distance]  # NaN: never both in the air
+            rows, hits = mine.get((a, b), []), spans.get((a, b), [])
+            row: dict[str, Any] = {"aircraft": [a, b], "followed": bool(cross), "pairs": len(rows),
+                                   "breaching_pairs": len({(x.leader, x.follower) for x in hits}),
+                                   "breach_spans": len(hits), "closest": None}
+            if hits:
+                row["deepest_breach"] = min(hits, key=lambda x: x.min_distance - x.threshold).as_dict()
+            near = [r for r in rows if r.min_distance == r.min_distance]  # NaN: never both in the air
             if near:
                 r = min(near, key=lambda r: r.min_distance)
                 t = r.min_distance_time

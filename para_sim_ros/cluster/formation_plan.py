@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from para_sim_ros.cluster.pairs import MAX_CROSS_PAIRS
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
 
@@ -56,9 +57,18 @@ def with_spacing(scenario: Scenario, spacing: str, value: float) -> Scenario:
     return Scenario.from_values({**scenario.values, SPACINGS[spacing]: value})
 
 
-def deterministic_check(*, margin: float) -> Check:
-    """Safe when every cross-stick pair's closest approach is at least margin × its Eq. 6 distance."""
+def deterministic_check(scenario: Scenario, *, margin: float) -> Check:
+    """Safe when every cross-stick pair's closest approach is at least margin × its Eq. 6 distance.
+
+    Refused (ConfigError) for a formation whose cross pairs are too many to follow one by one.
+    """
     from para_sim_ros.cli import jump_result
+
+    n = scenario.systems
+    n_cross = (n * n - sum(a.count ** 2 for a in scenario.formation)) // 2
+    if n_cross > MAX_CROSS_PAIRS:
+        raise ConfigError("--formation", f"{n_cross:,} cross-stick pairs: a deterministic plan follows at most "
+                          f"{MAX_CROSS_PAIRS:,} one by one (plan to a probability with --dispersion, or fewer jumpers)")
 
     def check(sc: Scenario) -> tuple[bool, dict[str, Any]]:
         result, _ = jump_result(sc)

@@ -97,8 +97,19 @@ MAX_CROSS_PAIRS = 50_000
 
 
 def stick_pairs(systems: Sequence[System]) -> list[tuple[int, int]]:
-    """Adjacent pairs in exit order within each aircraft's stick (the paper's leader and follower)."""
-    return [(k, k + 1) for k in range(len(systems) - 1) if systems[k].aircraft == systems[k + 1].aircraft]
+    """Adjacent pairs in exit order within each aircraft's stick (the paper's leader and follower).
+
+    A formation's systems are in exit order across aircraft, so a stick's next system is the
+    next one of the same aircraft, not the next index.
+    """
+    last: dict[str, int] = {}
+    out = []
+    for k, s in enumerate(systems):
+        if s.aircraft in last:
+            out.append((last[s.aircraft], k))
+        last[s.aircraft] = k
+    rank = {a: i for i, a in enumerate(dict.fromkeys(s.aircraft for s in systems))}
+    return sorted(out, key=lambda p: (rank[systems[p[0]].aircraft], p[0]))  # stick by stick
 
 
 def cross_pairs(systems: Sequence[System]) -> list[tuple[int, int]]:
@@ -213,8 +224,8 @@ def fly_stick(systems: Sequence[System], *, dt: float, dt_descent: float, trajec
 
 
 def pair_reports(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[PairReport]:
-    """Reports for the given pairs (default: every adjacent pair in exit order)."""
-    return track(run, report_pairs=pairs, breach_pairs=[]).reports()
+    """Reports for the given pairs (default: every adjacent pair in exit order within each stick)."""
+    return track(run, report_pairs=stick_pairs(run.systems) if pairs is None else pairs, breach_pairs=[]).reports()
 
 
 def breach_spans(run: Run, *, pairs: list[tuple[int, int]] | None = None) -> list[Breach]:

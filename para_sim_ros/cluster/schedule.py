@@ -88,7 +88,11 @@ def aircraft_release(scenario: Scenario, aircraft: Aircraft, *, start: float) ->
 
 def build_formation(scenario: Scenario, *, masses: Sequence[float], exit_times: Sequence[float],
                     parachutes: Sequence[Parachute]) -> list[System]:
-    """Every aircraft's stick (ids a1j01, ...), each aircraft at its offset and green light."""
+    """Every aircraft's stick (ids a1j01, ...), each aircraft at its offset and green light, in exit order.
+
+    Exit order (ties: the aircraft's order) is every stick's invariant: the earlier index is the
+    leader of a pair wherever a pair is named by indices (the monitor's sweep, the ledger).
+    """
     starts = green_lights(scenario.formation, speed=scenario.speed)
     out: list[System] = []
     for a, start in zip(scenario.formation, starts, strict=True):
@@ -96,4 +100,4 @@ def build_formation(scenario: Scenario, *, masses: Sequence[float], exit_times: 
         out += _stick(scenario, masses=masses[part], exit_times=list(exit_times[part]) if exit_times else [],
                       parachutes=parachutes[part], aircraft=a.id, start=start,
                       release=aircraft_release(scenario, a, start=start), altitude=scenario.altitude + a.up)
-    return out
+    return sorted(out, key=lambda s: s.exit_time)  # stable: simultaneous exits keep the aircraft's order

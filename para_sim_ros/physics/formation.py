@@ -35,6 +35,9 @@ from para_sim_ros.errors import ConfigError
 #: Two aircraft given closer than this, m, are one aircraft given twice (refused). Real
 #: formations keep 7.6 m or more (REFERENCES.md); the floor only catches a duplicated row.
 MIN_AIRCRAFT_SPACING = 1.0
+#: Latest green light of a formation, s after its first exit (stick.exit_times' own bound is 3,600 s;
+#: a serial of 45 aircraft a mile long passes in under 30 s at 67 m/s).
+MAX_GREEN_LIGHT = 600.0
 #: Largest formation, aircraft (a 45-plane serial is the largest REFERENCES.md cites).
 MAX_AIRCRAFT = 100
 
@@ -112,8 +115,12 @@ def formation_from_values(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
         out.append(Aircraft(id=f"a{k + 1}", along=float(row[0]), across=float(row[1]), up=float(row[2]),
                             delay=float(delay), first=first if v["formation.sticks"] else 0, count=count))
         first += count
-        if -row[0] / speed + delay < -600.0:
-            raise ConfigError(f"formation.delays[{k}]", "green light more than 600 s before the lead's")
+    lights = green_lights(out, speed=speed)
+    k = max(range(len(out)), key=lambda i: lights[i])
+    if lights[k] > MAX_GREEN_LIGHT:
+        cause = f"formation.delays[{k}]" if out[k].delay else field  # the along offsets' spread
+        raise ConfigError(cause, f"aircraft a{k + 1}'s green light comes {lights[k]:.0f} s after the formation's "
+                          f"first exit at {speed:g} m/s: at most {MAX_GREEN_LIGHT:g} s (one drop, not a stream)")
     return tuple(out)
 
 

@@ -73,6 +73,14 @@ FASTEST_PERIOD = 1e-4
 MATCH_SETTLE = 0.5
 
 
+def aircraft_frames(scenario: Scenario) -> list[tuple[str, tuple[float, float], float]]:
+    """One tf frame per aircraft: ("aircraft" or a formation's aircraft_a1, ...), its t = 0 ground point, height."""
+    stick = build_stick(scenario)
+    first = {s.aircraft: s for s in reversed(stick)}
+    return [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude)
+            for a in dict.fromkeys(s.aircraft for s in stick)]
+
+
 class Finished(Exception):
     """Every system has landed and exit_when_landed is set."""
 
@@ -90,12 +98,8 @@ class Simulator(Node):
         self.scenario, self.values = params.load_scenario(self)
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted, self._same_stick))
         self.published: Counter[str] = Counter()
-        stick = build_stick(self.scenario)
-        self.ids = [s.id for s in stick]
-        # one tf frame per aircraft: "aircraft", or a formation's aircraft_a1, ... (its t = 0 point and height)
-        first = {s.aircraft: s for s in reversed(stick)}
-        self.planes = [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude)
-                       for a in dict.fromkeys(s.aircraft for s in stick)]
+        self.ids = [s.id for s in build_stick(self.scenario)]
+        self.planes = aircraft_frames(self.scenario)
         qos = stick_qos(len(self.ids))
         self.per_jumper = per_jumper(self.values["per_jumper_topics"], len(self.ids))
         ids = self.ids if self.per_jumper else []
@@ -169,14 +173,19 @@ class Simulator(Node):
         self.get_logger().info("parameters accepted; physics changes apply at the next ~/reset")
 
     def _same_stick(self, scenario: Scenario) -> None:
-        """A runtime change may not change the number of systems (the ids and topics are made at start-up)."""
+        """A runtime change may not change the systems' ids (they, their topics and tf frames are made at start-up)."""
         if scenario.systems != len(self.ids):
             raise ConfigError("stick.masses", f"the stick's {len(self.ids)} systems are fixed at start-up (their ids "
                               f"and topics are made then), got {scenario.systems}: restart the node for another")
+        if [s.id for s in build_stick(scenario)] != self.ids or \
+                [p[0] for p in aircraft_frames(scenario)] != [p[0] for p in self.planes]:
+            raise ConfigError("formation", "the systems' ids and aircraft are fixed at start-up (their topics and tf "
+                              "frames are made then): restart the node for another formation")
 
     def _begin_drop(self, scenario: Scenario) -> None:
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
         self.scenario, self.engine = scenario, self._new_engine(scenario)
+        self.planes = aircraft_frames(scenario)  # where each aircraft is (a runtime aircraft.release moves it)
         self.k = self.base_k = 0
         self.base_t = 0.0  # sim time at tick base_k: ticks after it are base_t + (k - base_k) · step
         self.fresh = True  # the t = 0 state has not been published yet

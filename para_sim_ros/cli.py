@@ -173,8 +173,8 @@ def cmd_carp(args: argparse.Namespace) -> int:
     for a in c.aircraft:
         f = a["footprint"]
         print(f"  aircraft {a['id']}: first exit at E {a['release'][0]:.1f} m, N {a['release'][1]:.1f} m, "
-              f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands {f['length']:.0f} m × {f['width']:.0f} m "
-              f"around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
+              f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands {f['length']:.0f} m × "
+              f"{f['width']:.0f} m around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
     if c.jumpers_per_pass is not None:
         print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")
     if c.note:

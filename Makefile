@@ -93,10 +93,9 @@ bench-pairs: $(PKG_STAMP)
 bench-mc: $(PKG_STAMP)
 	$(PY) bench/bench_montecarlo.py
 
+# ruff and the type gate: test/test_lint.py holds the list of strictly typed modules (one place).
 lint: $(PKG_STAMP)
-	$(PY) -m ruff check para_sim_ros test bench
-	$(PY) -m mypy --config-file mypy.ini para_sim_ros/recording para_sim_ros/errors.py para_sim_ros/fileio.py \
-		para_sim_ros/physics/profiles.py para_sim_ros/studies/calibration.py
+	PYTHONSAFEPATH=1 $(PY) -m pytest -q test/test_lint.py
 
 clean:
 	rm -rf $(VENV) build install log $(OUT)

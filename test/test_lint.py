@@ -14,7 +14,9 @@ def test_ruff_is_clean():
 
 #: What the type gate holds strictly so far (mypy.ini); the rest of the package is next.
 TYPED = ["para_sim_ros/recording", "para_sim_ros/errors.py", "para_sim_ros/fileio.py", "para_sim_ros/physics/profiles.py",
-         "para_sim_ros/studies/calibration.py"]
+         "para_sim_ros/studies/calibration.py", "para_sim_ros/physics/formation.py", "para_sim_ros/physics/systems.py",
+         "para_sim_ros/cluster/schedule.py", "para_sim_ros/cluster/crossings.py",
+         "para_sim_ros/cluster/formation_plan.py"]
 
 
 def test_the_type_gate_holds():

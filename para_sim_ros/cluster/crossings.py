@@ -37,7 +37,11 @@ def aircraft_pairs(systems: Sequence[System], cross: Sequence[PairReport], breac
     index = {s.id: k for k, s in enumerate(systems)}
     plane = {s.id: s.aircraft for s in systems}
     planes = list(dict.fromkeys(s.aircraft for s in systems))
-    key = lambda a, b: (a, b) if planes.index(a) < planes.index(b) else (b, a)  # noqa: E731
+    rank = {a: i for i, a in enumerate(planes)}
+
+    def key(a: str, b: str) -> tuple[str, str]:
+        return (a, b) if rank[a] < rank[b] else (b, a)
+
     mine: dict[tuple[str, str], list[PairReport]] = {}
     for r in cross:
         mine.setdefault(key(plane[r.leader], plane[r.follower]), []).append(r)

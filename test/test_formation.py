@@ -283,3 +283,26 @@ def test_a_release_scatter_along_the_track_moves_each_stick_along_it():
         for east, north in shift.values():  # heading 0: along the track is north
             assert east == pytest.approx(0.0, abs=1e-9) and abs(north) <= 30.0
         assert shift["a1"] != shift["a2"]  # each aircraft its own draw
+
+
+def test_each_aircraft_may_fly_its_own_speed_and_exit():
+    sc = Scenario.from_values({**STICK, "formation.offsets": [0.0, 0.0, 0.0, -160.0, 40.0, 0.0],
+                               "formation.speeds": [100.0, 80.0], "formation.queues": [2, 1],
+                               "formation.intervals": [0.4, 1.0], "formation.exit_widths": [2.5, 0.0]})
+    b = [s for s in build_stick(sc) if s.aircraft == "a2"]
+    assert [s.exit_time for s in b] == pytest.approx([2.0, 3.0, 4.0, 5.0])  # 160 m / 80 m/s, then 1 s apart
+    assert {s.speed for s in b} == {80.0} and {s.lateral_offset for s in b} == {0.0}
+    a = [s for s in build_stick(sc) if s.aircraft == "a1"]
+    assert [s.lateral_offset for s in a] == [1.25, -1.25, 1.25, -1.25] and {s.speed for s in a} == {100.0}
+    # a2 over the lead's release point's along position at its green light (calm air)
+    first = b[0]
+    exit_x = first.release[0] + first.speed * first.exit_time
+    assert exit_x == pytest.approx(0.0, abs=1e-9) and first.release[1] == pytest.approx(40.0)
+    with pytest.raises(ConfigError) as err:
+        Scenario.from_values({**STICK, "formation.offsets": [0.0, 0.0, 0.0, -160.0, 40.0, 0.0],
+                              "formation.queues": [2, 1.5]})
+    assert err.value.name == "formation.queues[1]"
+    with pytest.raises(ConfigError) as err:
+        Scenario.from_values({**STICK, "formation.offsets": [0.0, 0.0, 0.0, -160.0, 40.0, 0.0],
+                              "formation.speeds": [100.0]})
+    assert err.value.name == "formation.speeds"

@@ -160,7 +160,7 @@ def _per_aircraft(scenario: Scenario, stick: list, landed: np.ndarray, *, releas
     for a in dict.fromkeys(s.aircraft for s in stick):
         k = np.flatnonzero(np.array([s.aircraft == a for s in stick]))
         first = stick[k[0]]
-        ground = scenario.speed * heading + air.at(scenario.wind, first.altitude)
+        ground = first.speed * heading + air.at(scenario.wind, first.altitude)
         point = np.array(first.release) + release + ground * first.exit_time
         rows.append({"id": a, "release": [float(x) for x in point], "green_light": first.exit_time,
                      "green_light_window": None if green is None else [first.exit_time + g for g in green],

@@ -77,7 +77,8 @@ def formation_block(scenario: Scenario, systems: Sequence[System]) -> dict[str, 
     rows = []
     for a in scenario.formation:
         mine = [s for s in systems if s.aircraft == a.id]
-        rows.append({"id": a.id, "offset": [a.along, a.across, a.up], "delay": a.delay,
+        rows.append({"id": a.id, "offset": [a.along, a.across, a.up], "delay": a.delay, "speed": a.speed,
+                     "queues": a.queues, "interval": a.interval, "exit_width": a.exit_width,
                      "green_light": min(s.exit_time for s in mine), "release": list(mine[0].release),
                      "altitude": mine[0].altitude, "systems": len(mine)})
     return {"aircraft": rows}

@@ -61,12 +61,15 @@ def _stick(scenario: Scenario, *, masses: Sequence[float], exit_times: Sequence[
            parachutes: Sequence[Parachute], aircraft: str = "", start: float = 0.0,
            release: tuple[float, float] | None = None, altitude: float | None = None) -> list[System]:
     """One aircraft's stick: its doors and exit schedule from `start` s, over `release` at t = 0."""
-    times, offsets = exit_schedule(len(masses), queues=scenario.queues, interval=scenario.interval,
-                                   exit_width=scenario.exit_width, exit_times=exit_times)
+    plane = next((a for a in scenario.formation if a.id == aircraft), None)
+    queues, interval, width, speed = ((plane.queues, plane.interval, plane.exit_width, plane.speed) if plane else
+                                      (scenario.queues, scenario.interval, scenario.exit_width, scenario.speed))
+    times, offsets = exit_schedule(len(masses), queues=queues, interval=interval, exit_width=width,
+                                   exit_times=exit_times)
     return [
         System(id=f"{aircraft}{jumper_id(k)}", mass=m, parachute=parachutes[k],
                jumper_drag_area=scenario.jumper_drag_area, exit_time=start + times[k], lateral_offset=offsets[k],
-               speed=scenario.speed, altitude=scenario.altitude if altitude is None else altitude,
+               speed=speed, altitude=scenario.altitude if altitude is None else altitude,
                elevation=scenario.elevation, start_phase=scenario.start_phase, heading=scenario.heading,
                release=scenario.release if release is None else release, aircraft=aircraft)
         for k, m in enumerate(masses)
@@ -80,7 +83,7 @@ def aircraft_release(scenario: Scenario, aircraft: Aircraft, *, start: float) ->
     (physics.formation's timing rule), so at t = 0 it is that far behind it, across-offset.
     """
     along, left = track_axes(scenario.heading)
-    back = scenario.speed * (start - aircraft.delay)
+    back = aircraft.speed * (start - aircraft.delay)
     e = scenario.release[0] - back * along[0] + aircraft.across * left[0]
     n = scenario.release[1] - back * along[1] + aircraft.across * left[1]
     return float(e), float(n)
@@ -93,7 +96,7 @@ def build_formation(scenario: Scenario, *, masses: Sequence[float], exit_times: 
     Exit order (ties: the aircraft's order) is every stick's invariant: the earlier index is the
     leader of a pair wherever a pair is named by indices (the monitor's sweep, the ledger).
     """
-    starts = green_lights(scenario.formation, speed=scenario.speed)
+    starts = green_lights(scenario.formation)
     out: list[System] = []
     for a, start in zip(scenario.formation, starts, strict=True):
         part = slice(a.first, a.first + a.count)

@@ -11,11 +11,14 @@ Parameters (flat, as ROS parameters must be; DESIGN §9 "Formation"):
   on the lead's signal: delay = along / speed).
 - ``formation.sticks``: how many of ``stick.masses`` each aircraft carries, in order (empty:
   every aircraft carries the whole of ``stick.masses``).
+- ``formation.speeds``, ``formation.queues``, ``formation.intervals``, ``formation.exit_widths``:
+  each aircraft's own airspeed and exit (empty: ``aircraft.speed`` and the ``stick.*`` values).
 
-The timing rule: every aircraft flies the lead's track, speed and heading (the formation is
-rigid in the air mass) and gives its green light when it reaches the lead's release point's
-along-track position, after ``-along / speed`` s, plus its delay; its doors and exit schedule
-are the stick's. The formation's clock starts at its first exit.
+The timing rule: every aircraft flies the lead's track and heading at its own airspeed (the
+same speed for all keeps the formation rigid in the air mass) and gives its green light when
+it reaches the lead's release point's along-track position, after ``-along / speed`` s, plus
+its delay. The offsets hold at the lead's green light; the formation's clock starts at its
+first exit.
 
 Numbers a pattern is given (REFERENCES.md "Formations", a unit history quoted by a public
 article, *unverified*, so estimates): 25–100 ft (7.6–30.5 m) between aircraft of a V, about
@@ -35,6 +38,9 @@ from para_sim_ros.errors import ConfigError
 #: Two aircraft given closer than this, m, are one aircraft given twice (refused). Real
 #: formations keep 7.6 m or more (REFERENCES.md); the floor only catches a duplicated row.
 MIN_AIRCRAFT_SPACING = 1.0
+#: The per-aircraft lists (empty: the common value for every aircraft).
+PER_AIRCRAFT = ("formation.delays", "formation.sticks", "formation.speeds", "formation.queues", "formation.intervals",
+                "formation.exit_widths")
 #: Latest green light of a formation, s after its first exit (stick.exit_times' own bound is 3,600 s;
 #: a serial of 45 aircraft a mile long passes in under 30 s at 67 m/s).
 MAX_GREEN_LIGHT = 600.0
@@ -47,7 +53,8 @@ class Aircraft:
     """One aircraft of a formation.
 
     id ``a1``...; offset (along, across, up) m from the lead; delay s added to its green light;
-    first, count: its slice of stick.masses (exit order).
+    first, count: its slice of stick.masses (exit order); speed m/s, queues, interval s and
+    exit_width m of its own stick (the stick's by default).
     """
 
     id: str
@@ -57,6 +64,10 @@ class Aircraft:
     delay: float
     first: int
     count: int
+    speed: float
+    queues: int
+    interval: float
+    exit_width: float
 
 
 def pattern_offsets(*, elements: int, ships: int, in_trail: float, lateral: float, stagger: float,
@@ -91,7 +102,7 @@ def formation_from_values(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
         rows = [tuple(offsets[i:i + 3]) for i in range(0, len(offsets), 3)]
         field = "formation.offsets"
     n_stick = len(v["stick.masses"])
-    for name in ("formation.delays", "formation.sticks"):
+    for name in PER_AIRCRAFT:
         if v[name] and not rows:
             raise ConfigError(name, "is per aircraft: give formation.offsets or formation.pattern.elements")
     if not rows:
@@ -105,23 +116,37 @@ def formation_from_values(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
             if math.dist(a, rows[j]) < MIN_AIRCRAFT_SPACING:
                 raise ConfigError(f"{field}[{i}]", f"aircraft {i + 1} overlaps aircraft {j + 1} (closer than "
                                   f"{MIN_AIRCRAFT_SPACING:g} m): every aircraft needs its own place")
-    delays = v["formation.delays"] or [0.0] * len(rows)
-    if len(delays) != len(rows):
-        raise ConfigError("formation.delays", f"has {len(delays)} entries for {len(rows)} aircraft (or leave it empty)")
+    per = {name: _per_aircraft(v, name, len(rows), default) for name, default in (
+        ("formation.delays", 0.0), ("formation.speeds", v["aircraft.speed"]), ("formation.queues", v["stick.queues"]),
+        ("formation.intervals", v["stick.interval"]), ("formation.exit_widths", v["stick.exit_width"]))}
+    for i, q in enumerate(per["formation.queues"]):
+        if q not in (1.0, 2.0):
+            raise ConfigError(f"formation.queues[{i}]", f"expected 1 or 2 exit queues, got {q:g}")
     sticks = _sticks(v["formation.sticks"], aircraft=len(rows), stick=n_stick)
-    speed = v["aircraft.speed"]
     out, first = [], 0
-    for k, (row, delay, count) in enumerate(zip(rows, delays, sticks, strict=True)):
+    for k, (row, count) in enumerate(zip(rows, sticks, strict=True)):
         out.append(Aircraft(id=f"a{k + 1}", along=float(row[0]), across=float(row[1]), up=float(row[2]),
-                            delay=float(delay), first=first if v["formation.sticks"] else 0, count=count))
+                            delay=per["formation.delays"][k], first=first if v["formation.sticks"] else 0, count=count,
+                            speed=per["formation.speeds"][k], queues=int(per["formation.queues"][k]),
+                            interval=per["formation.intervals"][k], exit_width=per["formation.exit_widths"][k]))
         first += count
-    lights = green_lights(out, speed=speed)
+    lights = green_lights(out)
     k = max(range(len(out)), key=lambda i: lights[i])
     if lights[k] > MAX_GREEN_LIGHT:
         cause = f"formation.delays[{k}]" if out[k].delay else field  # the along offsets' spread
         raise ConfigError(cause, f"aircraft a{k + 1}'s green light comes {lights[k]:.0f} s after the formation's "
-                          f"first exit at {speed:g} m/s: at most {MAX_GREEN_LIGHT:g} s (one drop, not a stream)")
+                          f"first exit: at most {MAX_GREEN_LIGHT:g} s (one drop, not a stream)")
     return tuple(out)
+
+
+def _per_aircraft(v: Mapping[str, Any], name: str, aircraft: int, default: float) -> list[float]:
+    """A per-aircraft list, one entry an aircraft (empty: `default` for each)."""
+    given = v[name]
+    if not given:
+        return [float(default)] * aircraft
+    if len(given) != aircraft:
+        raise ConfigError(name, f"has {len(given)} entries for {aircraft} aircraft (or leave it empty)")
+    return [float(x) for x in given]
 
 
 def _sticks(sticks: Sequence[float], *, aircraft: int, stick: int) -> list[int]:
@@ -146,8 +171,8 @@ def total_systems(formation: Sequence[Aircraft], stick: int) -> int:
     return sum(a.count for a in formation) if formation else stick
 
 
-def green_lights(formation: Sequence[Aircraft], *, speed: float) -> list[float]:
+def green_lights(formation: Sequence[Aircraft]) -> list[float]:
     """Each aircraft's first exit, s from the formation's first (the timing rule of this module)."""
-    raw = [-a.along / speed + a.delay for a in formation]
+    raw = [-a.along / a.speed + a.delay for a in formation]
     t0 = min(raw)
     return [t - t0 for t in raw]

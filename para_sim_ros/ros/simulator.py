@@ -73,11 +73,11 @@ FASTEST_PERIOD = 1e-4
 MATCH_SETTLE = 0.5
 
 
-def aircraft_frames(scenario: Scenario) -> list[tuple[str, tuple[float, float], float]]:
-    """One tf frame per aircraft: ("aircraft" or a formation's aircraft_a1, ...), its t = 0 ground point, height."""
+def aircraft_frames(scenario: Scenario) -> list[tuple[str, tuple[float, float], float, float]]:
+    """One tf frame per aircraft: its name ("aircraft", or aircraft_a1, ...), t = 0 ground point, height, speed."""
     stick = build_stick(scenario)
     first = {s.aircraft: s for s in reversed(stick)}
-    return [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude)
+    return [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude, first[a].speed)
             for a in dict.fromkeys(s.aircraft for s in stick)]
 
 
@@ -352,8 +352,8 @@ class Simulator(Node):
         self._send(self.markers_pub, messages.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
         if self.tf_pubs and self._tf_due():
             sc = self.scenario
-            planes = np.column_stack([aircraft_position(t=t, speed=sc.speed, heading_deg=sc.heading, release=release,
-                                                        altitude=altitude) for _, release, altitude in self.planes])
+            planes = np.column_stack([aircraft_position(t=t, speed=v, heading_deg=sc.heading, release=release,
+                                                        altitude=altitude) for _, release, altitude, v in self.planes])
             along = track_axes(sc.heading)[0]  # the aircraft points along its track, level
             k = len(self.planes)
             rotation = messages.path_quaternions(

@@ -10,15 +10,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from para_sim_ros.cluster.jump import JUMPER_FIELDS as JUMPER_FIELDS  # the CLI's names, as importers have them
+from para_sim_ros.cluster.jump import jump_result as jump_result
 from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
 from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILES
-
-JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_inflation_time",
-                 "full_inflation_speed", "peak_snatch_force", "peak_opening_force", "landing_time",
-                 "landing_speed", "landing_x", "landing_y")
-
-
 
 
 class _Parser(argparse.ArgumentParser):
@@ -36,28 +32,6 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         check_value(key, value)
         overrides[key] = value
     return Scenario.load(args.config, overrides)
-
-
-def jump_result(scenario: Scenario, *, trajectory: bool = False) -> tuple[dict[str, Any], Any]:
-    """Simulate the scenario's stick; the DESIGN §7 JSON object and the Run (trajectory if asked)."""
-    from para_sim_ros.cluster.pairs import fly_stick
-    from para_sim_ros.cluster.schedule import build_stick
-
-    run, tracker = fly_stick(build_stick(scenario), dt=scenario.dt, dt_descent=scenario.dt_descent,
-                             trajectory=trajectory, wind=scenario.wind)
-    from para_sim_ros.cluster.crossings import aircraft_pairs, formation_block, split_reports
-
-    s = run.summary
-    jumpers = [{"id": sys_.id, "mass": sys_.mass, **s.row(k, JUMPER_FIELDS)} for k, sys_ in enumerate(run.systems)]
-    within, cross = split_reports(run.systems, tracker.reports())
-    # Every pair, not only adjacent ones: each span spent closer than its Eq. 6 distance.
-    spans = tracker.breaches()
-    result: dict[str, Any] = {"jumpers": jumpers, "pairs": [p.as_dict() for p in within],
-                              "breaches": [b.as_dict() for b in spans]}
-    if scenario.formation:
-        result["formation"] = {**formation_block(scenario, run.systems),
-                               "aircraft_pairs": aircraft_pairs(run.systems, cross, spans, s)}
-    return result, run
 
 
 def _fmt(v: Any, width: int, prec: int = 2) -> str:

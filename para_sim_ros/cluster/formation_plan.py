@@ -62,7 +62,7 @@ def deterministic_check(scenario: Scenario, *, margin: float) -> Check:
 
     Refused (ConfigError) for a formation whose cross pairs are too many to follow one by one.
     """
-    from para_sim_ros.cli import jump_result
+    from para_sim_ros.cluster.jump import jump_result
 
     n = scenario.systems
     n_cross = (n * n - sum(a.count ** 2 for a in scenario.formation)) // 2

@@ -11,11 +11,12 @@ LocalCluster by default, or an existing scheduler); workers import no ROS.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, fields
 from itertools import islice
 from typing import Any
@@ -293,6 +294,8 @@ def _quiet_workers(client: Any) -> None:
 
 def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distributed.Client, imported lazily
     """A Dask client: an existing scheduler by address, or a LocalCluster on 127.0.0.1."""
+    import logging
+
     from distributed import Client, LocalCluster
 
     quiet_distributed()
@@ -305,7 +308,7 @@ def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distribut
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=False)
+                               dashboard_address=None, silence_logs=logging.CRITICAL)
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
@@ -371,6 +374,30 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
                  time.monotonic() - t0, n_workers, lost, batch)
 
 
+#: How often the Dask loop looks for a finished batch or a stop signal, s.
+POLL = 0.05
+
+
+@contextlib.contextmanager
+def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
+    """While on the main thread, SIGINT and SIGTERM set `stop` instead of raising.
+
+    A KeyboardInterrupt raised inside distributed's own calls (a result being fetched) hit a
+    fault of distributed's sync (NameError: free variable 'future', logged with a traceback)
+    and was sometimes swallowed: a terminal's Ctrl-C then let the whole study run on (CI,
+    issue 22 item 11's test). The loop stops at its next look instead, within POLL s.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
 class StudyLost(RuntimeError):
     """The study's workers or scheduler went away before any batch finished: nothing to keep."""
 
@@ -405,18 +432,28 @@ def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int
         for s in list(islice(todo, 2 * n)):
             queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s, stop=min(s + batch, runs),
                                     threads=threads, pure=False))
+        stop = threading.Event()
         try:
-            for fut in queue:
-                try:
-                    part = fut.result()
-                except lost_errors as exc:  # the scheduler or a worker went away; a bug in a batch still raises
-                    return False, f"stopped: a batch could not be had from Dask ({type(exc).__name__})"
-                if absorb(part):
-                    break
-                for s in islice(todo, 1):
-                    queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s,
-                                            stop=min(s + batch, runs), threads=threads, pure=False))
-        except KeyboardInterrupt:
+            with _stop_on_signals(stop):
+                while not queue.is_empty():
+                    if stop.is_set():
+                        return True, ""
+                    if not queue.has_ready():
+                        stop.wait(POLL)
+                        continue
+                    fut = next(queue)
+                    try:
+                        part = fut.result()
+                    except lost_errors as exc:  # the scheduler or a worker went away; a bug in a batch still raises
+                        return False, f"stopped: a batch could not be had from Dask ({type(exc).__name__})"
+                    if absorb(part):
+                        break
+                    for s in islice(todo, 1):
+                        queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s,
+                                                stop=min(s + batch, runs), threads=threads, pure=False))
+                if stop.is_set():
+                    return True, ""
+        except KeyboardInterrupt:  # off the main thread no handler can be set: Python's own Ctrl-C
             return True, ""
         finally:
             for fut in list(queue.futures):

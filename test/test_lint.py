@@ -17,6 +17,7 @@ TYPED = ["para_sim_ros/recording", "para_sim_ros/errors.py", "para_sim_ros/filei
          "para_sim_ros/studies/calibration.py", "para_sim_ros/physics/formation.py", "para_sim_ros/physics/systems.py",
          "para_sim_ros/cluster/schedule.py", "para_sim_ros/cluster/crossings.py",
          "para_sim_ros/cluster/formation_plan.py", "para_sim_ros/cluster/jump.py", "para_sim_ros/cluster/neighbours.py",
+         "para_sim_ros/cluster/pairs.py", "para_sim_ros/cluster/carp.py", "para_sim_ros/cluster/dispersion.py",
          *(f"para_sim_ros/physics/{m}.py" for m in ("atmosphere", "config_text", "kernel_cache", "parameters",
                                                      "registry", "run", "turbulence", "wind"))]
 

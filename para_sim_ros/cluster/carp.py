@@ -25,7 +25,7 @@ from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import simulate
-from para_sim_ros.physics.systems import track_axes
+from para_sim_ros.physics.systems import System, track_axes
 
 #: Knot, m/s (international nautical mile per hour).
 KNOT = 1852.0 / 3600.0
@@ -80,7 +80,7 @@ class Carp:
                 **({"aircraft": list(self.aircraft)} if self.aircraft else {})}
 
 
-def _landings(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, list]:
+def _landings(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, list[System]]:
     """(N, 2) landing points, (N,) landing times, and the stick, for a scenario."""
     stick = build_stick(scenario)
     run = simulate(stick, dt=scenario.dt, dt_descent=scenario.dt_descent, trajectory=False, wind=scenario.wind)
@@ -133,7 +133,7 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
     planes = _per_aircraft(origin, stick, landed, release=release, along=along, green=green) \
         if scenario.formation else ()
     return Carp(release=(float(release[0]), float(release[1])), forward_throw=throw,
-                drift=tuple(float(x) for x in drift.mean(axis=0)), center=(0.0, 0.0), length=length,
+                drift=(float(drift.mean(axis=0)[0]), float(drift.mean(axis=0)[1])), center=(0.0, 0.0), length=length,
                 width=width, landings=tuple((s.id, float(p[0]), float(p[1])) for s, p in zip(stick, landed,
                                                                                             strict=True)),
                 time_aloft=float(np.mean(aloft)), ground_speed=gs, green_light=green, jumpers_per_pass=per_pass,
@@ -147,8 +147,8 @@ def _footprint(points: np.ndarray, along: np.ndarray) -> dict[str, object]:
             "width": float(np.ptp(rel @ np.array([-along[1], along[0]])))}
 
 
-def _per_aircraft(scenario: Scenario, stick: list, landed: np.ndarray, *, release: np.ndarray, along: np.ndarray,
-                  green: tuple[float, float] | None) -> tuple[dict[str, object], ...]:
+def _per_aircraft(scenario: Scenario, stick: list[System], landed: np.ndarray, *, release: np.ndarray,
+                  along: np.ndarray, green: tuple[float, float] | None) -> tuple[dict[str, object], ...]:
     """A formation's aircraft: each one's release point (its first exit's ground point), green light and footprint.
 
     The release and green light follow from the lead's (the formation's `release`): an

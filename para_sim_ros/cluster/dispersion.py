@@ -122,7 +122,9 @@ def parse(block: Any) -> Dispersion:
             flat.update({f"{key}.{k}": v for k, v in value.items()})
         else:
             flat[str(key)] = value
-    spreads, turbulence, ensemble = {}, "none", ()
+    spreads: dict[str, Spread] = {}
+    turbulence = "none"
+    ensemble: tuple[dict[str, Any], ...] = ()
     for key, value in flat.items():
         if key in QUANTITIES:
             spreads[key] = _spread(key, value)

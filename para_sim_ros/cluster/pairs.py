@@ -54,7 +54,7 @@ def critical_distance(run: Run, *, leader: int, follower: int) -> tuple[float, f
     t2 = float(run.summary.line_stretch_time[follower])
     if not np.isfinite(t2):
         return float("nan"), float("nan")
-    d = run.trajectory.position_at(leader, t2) - run.trajectory.position_at(follower, t2)
+    d = run.path().position_at(leader, t2) - run.path().position_at(follower, t2)
     return t2, float(np.linalg.norm(d))
 
 
@@ -63,7 +63,7 @@ def separations(run: Run, pairs: np.ndarray) -> np.ndarray:
 
     NaN where either system is aboard or landed: only the shared descent counts.
     """
-    tr = run.trajectory
+    tr = run.path()
     i, j = pairs[:, 0], pairs[:, 1]
     d = np.sqrt((tr.x[:, i] - tr.x[:, j]) ** 2 + (tr.y[:, i] - tr.y[:, j]) ** 2 + (tr.z[:, i] - tr.z[:, j]) ** 2)
     airborne = (tr.phase > Phase.ABOARD) & (tr.phase < Phase.LANDED)

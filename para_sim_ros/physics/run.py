@@ -106,6 +106,12 @@ class Run:
     trajectory: Trajectory | None
     events: tuple[Event, ...] = ()
 
+    def path(self) -> Trajectory:
+        """The trajectory; ValueError for a run flown without one (``trajectory=False``)."""
+        if self.trajectory is None:
+            raise ValueError("the run was simulated without a trajectory; fly it with trajectory=True")
+        return self.trajectory
+
 
 class _Recorder:
     """Keeps every sample: the Trajectory of a run."""

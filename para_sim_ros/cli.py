@@ -149,6 +149,11 @@ def cmd_carp(args: argparse.Namespace) -> int:
         print(f"  aircraft {a['id']}: first exit at E {a['release'][0]:.1f} m, N {a['release'][1]:.1f} m, "
               f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands {f['length']:.0f} m × "
               f"{f['width']:.0f} m around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
+    if c.aircraft:
+        delays = ", ".join(f"{a['own_point_delay']:.3f}" for a in c.aircraft)
+        miss = max(float(a["own_point_miss"]) for a in c.aircraft)  # type: ignore[arg-type]
+        print(f"each stick on its own point (the target moved across by its aircraft's offset): "
+              f"--set formation.delays='[{delays}]' (within {miss:.1f} m across its ground track)")
     if c.jumpers_per_pass is not None:
         print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")
     if c.note:

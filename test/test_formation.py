@@ -306,3 +306,18 @@ def test_each_aircraft_may_fly_its_own_speed_and_exit():
         Scenario.from_values({**STICK, "formation.offsets": [0.0, 0.0, 0.0, -160.0, 40.0, 0.0],
                               "formation.speeds": [100.0]})
     assert err.value.name == "formation.speeds"
+
+
+def test_carp_gives_the_delays_that_put_each_stick_on_its_own_point_of_the_drop_zone():
+    # Two V's in a quartering wind: carp centres the whole formation; its own_point_delay for
+    # each aircraft, flown, centres each stick on the target moved across by its offset.
+    values = {**STICK, "aircraft.heading": 30.0, "wind.speed": 6.0, "wind.direction": 300.0,
+              "formation.pattern.elements": 2, "formation.pattern.ships": 3, "formation.pattern.step_up": 20.0}
+    c = compute_carp(Scenario.from_values(values))
+    delays = [a["own_point_delay"] for a in c.aircraft]
+    assert len(set(np.round(delays, 6))) > 1  # the trail V is timed differently from the lead one
+    again = compute_carp(Scenario.from_values({**values, "formation.delays": delays}))
+    for a in again.aircraft:
+        centre = np.array(a["footprint"]["center"])
+        assert np.linalg.norm(centre - np.array(a["own_point"])) < 0.5 + a["own_point_miss"], a["id"]
+        assert a["own_point_delay"] == pytest.approx(delays[int(a["id"][1:]) - 1], abs=0.05)

@@ -154,15 +154,27 @@ def _per_aircraft(scenario: Scenario, stick: list[System], landed: np.ndarray, *
     The release and green light follow from the lead's (the formation's `release`): an
     aircraft's first exit comes `start` s after the lead's, from where it then is (its ground
     velocity: the airspeed along the heading plus the wind at its own height, as the engine flies it).
+
+    own_point_delay: the formation.delays entry that lands the aircraft's stick centred on its
+    own point of the drop zone instead, the target moved across the track by its across offset.
+    An exit Δt later starts the same flight Δt later from ground·Δt further on (the wind depends
+    on height only), so the delay is the least-squares Δt along its ground velocity; what it
+    cannot move (across its ground track) is `own_point_miss`.
     """
-    heading = track_axes(scenario.heading)[0]
+    heading, left = track_axes(scenario.heading)
+    by_id = {a.id: a for a in scenario.formation}
     rows = []
     for a in dict.fromkeys(s.aircraft for s in stick):
         k = np.flatnonzero(np.array([s.aircraft == a for s in stick]))
         first = stick[k[0]]
         ground = first.speed * heading + air.at(scenario.wind, first.altitude)
         point = np.array(first.release) + release + ground * first.exit_time
+        foot = _footprint(landed[k], along)
+        error = np.array(foot["center"]) - by_id[a].across * left  # from its own point
+        dt = -float(error @ ground) / float(ground @ ground)
+        miss = error + ground * dt
         rows.append({"id": a, "release": [float(x) for x in point], "green_light": first.exit_time,
                      "green_light_window": None if green is None else [first.exit_time + g for g in green],
-                     "footprint": _footprint(landed[k], along)})
+                     "footprint": foot, "own_point": [float(x) for x in by_id[a].across * left],
+                     "own_point_delay": by_id[a].delay + dt, "own_point_miss": float(np.hypot(*miss))})
     return tuple(rows)

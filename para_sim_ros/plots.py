@@ -213,9 +213,11 @@ def formation_figure(run: Run, worst: Sequence[tuple[str, str]], path: str | Pat
         colour = f"C{c % 10}"
         side.plot(tr.x[i, k], tr.z[i, k], ".", color=colour, label=a, ms=5)
         plan.plot(tr.x[i, k], tr.y[i, k], ".", color=colour, ms=5)
-    for a, b in worst:
+    for a, b in worst:  # joined where both are in the air at that moment
+        ja, jb = ids.index(a), ids.index(b)
+        if not (up[ja] and up[jb]):
+            continue
         for ax, col in ((side, tr.z), (plan, tr.y)):
-            ja, jb = ids.index(a), ids.index(b)
             ax.plot([tr.x[i, ja], tr.x[i, jb]], [col[i, ja], col[i, jb]], "k-", lw=0.8)
     side.set(xlabel="east x (m)", ylabel="height z (m)", title=f"side view at t = {tr.t[i]:.2f} s")
     plan.set(xlabel="east x (m)", ylabel="north y (m)", title="plan view (lines: the worst cross pairs)")
@@ -228,7 +230,7 @@ def formation_figure(run: Run, worst: Sequence[tuple[str, str]], path: str | Pat
                     + (tr.z[:, ja] - tr.z[:, jb]) ** 2)
         sep.plot(tr.t[both], d[both], label=f"{a}-{b}")
     sep.axvline(tr.t[i], color="0.6", lw=0.8)
-    sep.set(xlabel="time t (s)", ylabel="separation (m)", title="worst cross-stick pairs", yscale="log")
+    sep.set(xlabel="time t (s)", ylabel="separation (m)", title="worst cross-stick pairs (grey: the moment drawn)")
     sep.legend(fontsize=7)
     fig.suptitle(title)
     return save(fig, path)

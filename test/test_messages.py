@@ -122,3 +122,25 @@ def test_tf_message_decodes_as_rclpy_reads_it(n):
     # and the same bytes rclpy would write, but for padding (rclpy leaves it uninitialised)
     again = serialize_message(deserialize_message(builder.message(1.5, pos, rot), TFMessage))
     assert len(again) == len(builder.message(1.5, pos, rot))
+
+
+def test_a_stick_message_serialised_once_per_shape_carries_each_ticks_own_stamp():
+    # The templates are serialised once per shape with a marked stamp and re-stamped every tick:
+    # each message of a run of ticks decodes with its own stamp and its own rows, for every kind,
+    # and the canopy groups changing between ticks give a new template, not a stale one.
+    rng = np.random.default_rng(7)
+    ids = [f"a1j{k:02d}" for k in range(1, 13)]
+    for k, t in enumerate([0.0, 0.02, 1.999999999, 3600.5, 0.02]):
+        pos, vel = rng.normal(size=(3, 12)), rng.normal(size=(3, 12))
+        direction = pos / np.linalg.norm(pos, axis=0)
+        diameter = np.full(12, 11.7) if k % 2 else np.round(rng.uniform(0.3, 11.7, 12), 1)
+        st = messages.stamp(t)
+        poses = deserialize_message(messages.pose_array_cdr(t, pos, direction, np.zeros(12)), PoseArray)
+        twists = deserialize_message(messages.twists_cdr(t, ids, vel), MultiDOFJointTrajectory)
+        marks = deserialize_message(messages.stick_markers_cdr(t, pos, pos + 1.0, diameter), MarkerArray)
+        for h in [poses.header, twists.header, *(m.header for m in marks.markers)]:
+            assert (h.stamp.sec, h.stamp.nanosec, h.frame_id) == (st.sec, st.nanosec, "map")
+        assert [p.position.x for p in poses.poses] == pos[0].tolist()
+        assert [v.linear.z for v in twists.points[0].velocities] == vel[2].tolist()
+        assert sorted(m.scale.x for m in marks.markers if m.ns == "canopies") == sorted(
+            float(d) for d in np.unique(np.round(np.maximum(diameter, 0.3), 1)))

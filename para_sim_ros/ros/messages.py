@@ -64,9 +64,9 @@ def twist_stamped(t: float, velocity: Sequence[float]) -> TwistStamped:
     return msg
 
 
-def _marker(t: float, ns: str, mid: int, kind: int, color: tuple[float, float, float, float]) -> Marker:
+def _marker(h: Header, ns: str, mid: int, kind: int, color: tuple[float, float, float, float]) -> Marker:
     """A marker with the common fields set (lifetime 1 s so stale ones vanish)."""
-    m = Marker(header=header(t), ns=ns, id=mid, type=kind, action=Marker.ADD)
+    m = Marker(header=h, ns=ns, id=mid, type=kind, action=Marker.ADD)
     m.color = ColorRGBA(r=color[0], g=color[1], b=color[2], a=color[3])
     m.lifetime = Duration(sec=1, nanosec=0)
     m.pose.orientation.w = 1.0
@@ -78,9 +78,13 @@ def key_values(**items: object) -> list[KeyValue]:
     return [KeyValue(key=k, value=f"{v:.3f}" if isinstance(v, float) else str(v)) for k, v in items.items()]
 
 
+#: The hardware_id of every DiagnosticStatus the nodes publish.
+HARDWARE_ID = "para_sim_ros"
+
+
 def status(level: bytes, name: str, message: str, **items: object) -> DiagnosticStatus:
     """A DiagnosticStatus with key-values."""
-    return DiagnosticStatus(level=level, name=name, message=message, hardware_id="para_sim_ros",
+    return DiagnosticStatus(level=level, name=name, message=message, hardware_id=HARDWARE_ID,
                             values=key_values(**items))
 
 
@@ -146,11 +150,59 @@ def path_quaternions(direction: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack([-sz * sy, cz * sy, sz * cy, cz * cy], axis=1)
 
 
-def _twice(build: Callable[[int], object]) -> tuple[bytes, bytes]:
-    """A stick message serialised with one and with two sentinel elements in each spliced sequence."""
+#: The stamp the cached templates are serialised with: sec 2,000,000,001 (year 2033), nanosec
+#: 987,654,321; its 8 CDR bytes are found and overwritten with each tick's stamp.
+_STAMP_MARK = (2_000_000_001).to_bytes(4, "little") + (987_654_321).to_bytes(4, "little")
+#: Shapes of stick messages kept serialised (a marker array's canopy groups change as canopies fill).
+_TEMPLATES_KEPT = 256
+_templates: dict[tuple[object, ...], tuple[bytes, bytes, list[int], list[int]]] = {}
+
+
+def _stamp_bytes(t: float) -> bytes:
+    """The CDR bytes (int32 sec, uint32 nanosec, little-endian) of sim time t."""
+    st = stamp(t)
+    return int(st.sec).to_bytes(4, "little", signed=True) + int(st.nanosec).to_bytes(4, "little")
+
+
+def _twice(t: float, key: tuple[object, ...], build: Callable[[Header, int], object], headers: int
+           ) -> tuple[bytes, bytes]:
+    """A stick message at t serialised with one and with two sentinel elements in each spliced sequence.
+
+    build(header, m) makes the message with m sentinel elements, every header the one given.
+    rclpy builds and converts it element by element (a 1,000-jumper marker array with its
+    canopy groups took 10 ms a tick), so it is serialised once per shape `key`, with a marked
+    stamp, and each tick writes its stamp over the `headers` marks. A shape whose marks do not
+    come out `headers` times in each (never seen) is serialised afresh every time.
+    """
     from rclpy.serialization import serialize_message
 
-    return serialize_message(build(1)), serialize_message(build(2))
+    cached = _templates.get(key)
+    if cached is None:
+        mark = Header(stamp=Time(sec=2_000_000_001, nanosec=987_654_321), frame_id=FRAME)
+        one, two = serialize_message(build(mark, 1)), serialize_message(build(mark, 2))
+        at_one, at_two = _marks(one), _marks(two)
+        if len(at_one) != headers or len(at_two) != headers:
+            return serialize_message(build(header(t), 1)), serialize_message(build(header(t), 2))
+        if len(_templates) >= _TEMPLATES_KEPT:
+            _templates.pop(next(iter(_templates)))
+        cached = _templates[key] = (one, two, at_one, at_two)
+    one, two, at_one, at_two = cached
+    words = _stamp_bytes(t)
+    out_one, out_two = bytearray(one), bytearray(two)
+    for at in at_one:
+        out_one[at:at + 8] = words
+    for at in at_two:
+        out_two[at:at + 8] = words
+    return bytes(out_one), bytes(out_two)
+
+
+def _marks(data: bytes) -> list[int]:
+    """Offsets of the marked stamp in a serialised template."""
+    out, at = [], data.find(_STAMP_MARK)
+    while at >= 0:
+        out.append(at)
+        at = data.find(_STAMP_MARK, at + 8)
+    return out
 
 
 def pose_array_cdr(t: float, position: np.ndarray, direction: np.ndarray, yaw: np.ndarray) -> bytes:
@@ -159,7 +211,7 @@ def pose_array_cdr(t: float, position: np.ndarray, direction: np.ndarray, yaw: n
     sentinel = Pose(position=Point(x=mark[0], y=mark[1], z=mark[2]),
                     orientation=Quaternion(x=mark[3], y=mark[4], z=mark[5], w=mark[6]))
     rows = np.hstack([np.asarray(position, float).T, path_quaternions(np.asarray(direction, float), yaw)])
-    return splice(*_twice(lambda m: PoseArray(header=header(t), poses=[sentinel] * m)), [rows])
+    return splice(*_twice(t, ("poses",), lambda h, m: PoseArray(header=h, poses=[sentinel] * m), 1), [rows])
 
 
 def twists_cdr(t: float, ids: Sequence[str], velocity: np.ndarray) -> bytes:
@@ -168,14 +220,14 @@ def twists_cdr(t: float, ids: Sequence[str], velocity: np.ndarray) -> bytes:
     twist = Twist(linear=Vector3(x=mark[0], y=mark[1], z=mark[2]), angular=Vector3(x=mark[3], y=mark[4], z=mark[5]))
     rows = np.hstack([np.asarray(velocity, float).T, np.zeros((np.shape(velocity)[1], 3))])
     names = list(ids)
-    return splice(*_twice(lambda m: MultiDOFJointTrajectory(
-        header=header(t), joint_names=names, points=[MultiDOFJointTrajectoryPoint(velocities=[twist] * m)])), [rows])
+    return splice(*_twice(t, ("twists", tuple(names)), lambda h, m: MultiDOFJointTrajectory(
+        header=h, joint_names=names, points=[MultiDOFJointTrajectoryPoint(velocities=[twist] * m)]), 1), [rows])
 
 
-def _list_marker(t: float, ns: str, mid: int, kind: int, color: tuple[float, float, float, float],
+def _list_marker(h: Header, ns: str, mid: int, kind: int, color: tuple[float, float, float, float],
                  scale: tuple[float, float, float], k: int, m: int) -> Marker:
     """A SPHERE_LIST/LINE_LIST marker whose points are m copies of sentinel k (spliced by stick_markers_cdr)."""
-    marker = _marker(t, ns, mid, kind, color)
+    marker = _marker(h, ns, mid, kind, color)
     marker.scale = Vector3(x=scale[0], y=scale[1], z=scale[2])
     mark = _sentinel(k, 3)
     marker.points = [Point(x=mark[0], y=mark[1], z=mark[2])] * m
@@ -196,16 +248,16 @@ def stick_markers_cdr(t: float, jumper: np.ndarray, canopy: np.ndarray, diameter
     lines[0::2], lines[1::2] = jumper, canopy
     rows = [jumper, lines, *(canopy[sizes == d] for d in groups)]
 
-    def build(m: int) -> MarkerArray:
-        markers = [Marker(header=header(t), action=Marker.DELETEALL),
-                   _list_marker(t, "jumpers", 0, Marker.SPHERE_LIST, (0.2, 0.3, 0.9, 1.0), (0.6, 0.6, 1.8), 0, m),
-                   _list_marker(t, "lines", 0, Marker.LINE_LIST, (0.8, 0.8, 0.8, 1.0), (0.05, 0.0, 0.0), 1, m)]
-        markers += [_list_marker(t, "canopies", g, Marker.SPHERE_LIST, (1.0, 0.6, 0.1, 0.8),
+    def build(h: Header, m: int) -> MarkerArray:
+        markers = [Marker(header=h, action=Marker.DELETEALL),
+                   _list_marker(h, "jumpers", 0, Marker.SPHERE_LIST, (0.2, 0.3, 0.9, 1.0), (0.6, 0.6, 1.8), 0, m),
+                   _list_marker(h, "lines", 0, Marker.LINE_LIST, (0.8, 0.8, 0.8, 1.0), (0.05, 0.0, 0.0), 1, m)]
+        markers += [_list_marker(h, "canopies", g, Marker.SPHERE_LIST, (1.0, 0.6, 0.1, 0.8),
                                  (float(d), float(d), max(0.15 * float(d), 0.2)), 2 + g, m)
                     for g, d in enumerate(groups)]
         return MarkerArray(markers=markers)
 
-    return splice(*_twice(build), rows)
+    return splice(*_twice(t, ("markers", tuple(groups.tolist())), build, 3 + len(groups)), rows)
 
 
 def _align(offset: int, n: int) -> int:

@@ -15,7 +15,6 @@ from para_sim_ros.cluster.dispersion import Dispersion, parse
 from para_sim_ros.cluster.mc_output import ellipse
 from para_sim_ros.cluster.montecarlo import (
     CHECK_EVERY,
-    _client,
     fly_batch,
     run_study,
     widest_halfwidth,
@@ -101,7 +100,9 @@ def test_results_do_not_depend_on_workers_or_batch_size():
 
 
 def test_dask_workers_never_import_rclpy():
-    client = _client(workers=1, scheduler=None)
+    from para_sim_ros.cluster.dask_batches import dask_client
+
+    client = dask_client(workers=1, scheduler=None)
     try:
         sc = Scenario.from_values(WINDY)
         b = client.submit(fly_batch, sc, parse(SPREAD), seed=1, start=0, stop=2).result()

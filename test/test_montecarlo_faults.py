@@ -41,7 +41,7 @@ def test_a_listener_that_is_not_a_scheduler_is_refused_within_the_deadline(tmp_p
     import subprocess
     import threading
 
-    from para_sim_ros.cluster.montecarlo import CONNECT_DEADLINE
+    from para_sim_ros.cluster.dask_batches import CONNECT_DEADLINE
 
     silent = socket.socket()
     silent.bind(("127.0.0.1", 0))

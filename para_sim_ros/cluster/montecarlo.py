@@ -6,23 +6,20 @@ on its own grid, by the same rule as ``run.simulate`` (every medium step while o
 jumpers exits, deploys, inflates or settles, else every coarse step), and the engine never
 cuts a step for a caller, so a run's result is the same whatever batch it is flown in: it
 depends only on (seed, run index). Batches run in this process or on Dask distributed (a
-LocalCluster by default, or an existing scheduler); workers import no ROS.
+LocalCluster by default, or an existing scheduler: cluster.dask_batches); workers import no ROS.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from itertools import islice
-from typing import Any
+from functools import partial
 
 import numpy as np
 
+from para_sim_ros.cluster.dask_batches import on_dask
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
@@ -223,100 +220,6 @@ def _check(scenario: Scenario, *, runs: int, batch: int, workers: int, until_hal
         raise ConfigError("stick.masses", "a Monte Carlo of interactions needs at least two systems")
 
 
-#: Wall time a scheduler has to answer, s (distributed's own 5 s connect timeout does not cover
-#: a listener that accepts and then says nothing, or speaks another protocol).
-CONNECT_DEADLINE = 10.0
-
-
-def _connect(client_type: Any, scheduler: str) -> Any:
-    """A client of the Dask scheduler at tcp://HOST:PORT, or ConfigError within CONNECT_DEADLINE s.
-
-    Only plain TCP is taken (inproc:// lives inside one process; tls:// needs certificates this
-    command does not take). The handshake runs in a daemon thread, so a silent or foreign
-    listener cannot hold the command past the deadline.
-    """
-    import re
-    import threading
-
-    m = re.fullmatch(r"tcp://([A-Za-z0-9.\-]{1,253}|\[[0-9A-Fa-f:]{2,45}\]):(\d{1,5})", scheduler)
-    if m is None or not 0 < int(m.group(2)) < 65536:
-        raise ConfigError("--scheduler", f"expected tcp://HOST:PORT (port 1-65535), got {scheduler!r:.80}")
-    box: dict[str, Any] = {}
-
-    def attempt() -> None:
-        try:
-            box["client"] = client_type(scheduler, timeout="5s")
-        except BaseException as exc:  # noqa: BLE001 - any failure to talk to it is "cannot reach"
-            box["error"] = exc
-
-    thread = threading.Thread(target=attempt, name="dask-connect", daemon=True)
-    thread.start()
-    thread.join(CONNECT_DEADLINE)
-    if "client" in box:
-        return box["client"]
-    reason = (f"{type(box['error']).__name__}" if "error" in box
-              else f"no Dask scheduler answered within {CONNECT_DEADLINE:g} s")
-    raise ConfigError("--scheduler", f"cannot reach {scheduler}: {reason}")
-
-
-def quiet_distributed() -> None:
-    """Sets every `distributed` logger of this process to CRITICAL.
-
-    A study reports a lost scheduler or worker in one line (run_study's `lost`) and a batch's own
-    fault by raising it here; distributed would also log each reconnect attempt's and each
-    heartbeat's traceback on stderr while a cluster shuts down. distributed sets its loggers'
-    levels itself, so each is set.
-    """
-    import logging
-
-    for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"]:
-        logging.getLogger(name).setLevel(logging.CRITICAL)
-    logging.getLogger("distributed").setLevel(logging.CRITICAL)
-
-
-def _quiet_workers(client: Any) -> None:
-    """Runs quiet_distributed in each of a LocalCluster's worker processes, restarted ones too.
-
-    A worker still flying a batch when the study stops outlives the scheduler for a moment, and
-    its heartbeat then logged "Failed to communicate with scheduler" with a traceback (CI, issue
-    22 item 11's SIGTERM test on a loaded machine).
-    """
-    from distributed.diagnostics.plugin import WorkerPlugin
-
-    class Quiet(WorkerPlugin):
-        idempotent = True
-
-        def setup(self, worker: Any) -> None:  # noqa: ARG002 - the plugin's protocol
-            quiet_distributed()
-
-    client.register_plugin(Quiet(), name="para_sim_ros-quiet")
-
-
-def _client(*, workers: int, scheduler: str | None):  # noqa: ANN202 - distributed.Client, imported lazily
-    """A Dask client: an existing scheduler by address, or a LocalCluster on 127.0.0.1."""
-    import logging
-
-    from distributed import Client, LocalCluster
-
-    quiet_distributed()
-    if scheduler is not None:  # its workers are the user's: their logs are left as they are
-        return _connect(Client, scheduler)
-    # The workers are started with SIGINT ignored (an ignored signal stays ignored across exec,
-    # and Python then installs no KeyboardInterrupt handler): a Ctrl-C at the terminal reaches
-    # the whole process group, and every worker printed its traceback. This process stops them.
-    main = threading.current_thread() is threading.main_thread()  # only there can a handler be set
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
-    try:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, silence_logs=logging.CRITICAL)
-    finally:
-        if main:
-            signal.signal(signal.SIGINT, previous)
-    client = Client(cluster)
-    _quiet_workers(client)
-    return client
-
-
 def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 256,
               workers: int = 2, scheduler: str | None = None, until_halfwidth: float | None = None,
               progress: Callable[[float, str], None] | None = None) -> Study:
@@ -359,8 +262,9 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
                 if absorb(fly_batch(scenario, dispersion, seed=seed, start=s, stop=min(s + batch, runs))):
                     break
         else:
-            interrupted, lost = _on_dask(scenario, dispersion, seed=seed, runs=runs, batch=batch, starts=starts,
-                                         workers=workers, scheduler=scheduler, absorb=absorb)
+            work = partial(fly_batch, scenario, dispersion, seed=seed)
+            interrupted, lost = on_dask(work, starts, runs=runs, batch=batch, workers=workers, scheduler=scheduler,
+                                        absorb=absorb)
             n_workers = workers if scheduler is None else -1
     except KeyboardInterrupt:
         interrupted = True
@@ -374,99 +278,5 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
                  time.monotonic() - t0, n_workers, lost, batch)
 
 
-#: How often the Dask loop looks for a finished batch or a stop signal, s.
-POLL = 0.05
-
-
-@contextlib.contextmanager
-def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
-    """While on the main thread, SIGINT and SIGTERM set `stop` instead of raising.
-
-    A KeyboardInterrupt raised inside distributed's own calls (a result being fetched) hit a
-    fault of distributed's sync (NameError: free variable 'future', logged with a traceback)
-    and was sometimes swallowed: a terminal's Ctrl-C then let the whole study run on (CI,
-    issue 22 item 11's test). The loop stops at its next look instead, within POLL s.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-
 class StudyLost(RuntimeError):
     """The study's workers or scheduler went away before any batch finished: nothing to keep."""
-
-
-#: Wall time given to closing a client whose scheduler may be gone, s.
-CLOSE_TIMEOUT = 5.0
-
-
-def _on_dask(scenario: Scenario, dispersion: Dispersion, *, seed: int, runs: int, batch: int,
-             starts: list[int], workers: int, scheduler: str | None, absorb: Callable[[Batch], bool]
-             ) -> tuple[bool, str]:
-    """Batches on Dask, a bounded number in flight; returns (interrupted, why it stopped short or "").
-
-    A batch that cannot be had (the scheduler killed, its workers gone: any error fetching a
-    result) ends the study there with the batches finished so far, and says so: issue 22
-    item 11, where a killed scheduler threw away 320 finished drops.
-    """
-    from concurrent.futures import CancelledError
-
-    from distributed import as_completed
-    from distributed.scheduler import KilledWorker
-
-    # What a lost scheduler or worker raises (CommClosedError is an OSError): the finished batches
-    # are kept. Anything else a batch raises is a fault of the batch, and is not hidden as "lost".
-    lost_errors = (OSError, TimeoutError, CancelledError, KilledWorker)
-    client = _client(workers=workers, scheduler=scheduler)
-    try:
-        n = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})) or workers or 1)
-        threads = 1 if scheduler is None else None
-        todo = iter(starts)
-        queue = as_completed()
-        for s in list(islice(todo, 2 * n)):
-            queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s, stop=min(s + batch, runs),
-                                    threads=threads, pure=False))
-        stop = threading.Event()
-        try:
-            with _stop_on_signals(stop):
-                while not queue.is_empty():
-                    if stop.is_set():
-                        return True, ""
-                    if not queue.has_ready():
-                        stop.wait(POLL)
-                        continue
-                    fut = next(queue)
-                    try:
-                        part = fut.result()
-                    except lost_errors as exc:  # the scheduler or a worker went away; a bug in a batch still raises
-                        return False, f"stopped: a batch could not be had from Dask ({type(exc).__name__})"
-                    if absorb(part):
-                        break
-                    for s in islice(todo, 1):
-                        queue.add(client.submit(fly_batch, scenario, dispersion, seed=seed, start=s,
-                                                stop=min(s + batch, runs), threads=threads, pure=False))
-                if stop.is_set():
-                    return True, ""
-        except KeyboardInterrupt:  # off the main thread no handler can be set: Python's own Ctrl-C
-            return True, ""
-        finally:
-            for fut in list(queue.futures):
-                try:
-                    fut.cancel()
-                except Exception:  # noqa: BLE001, S110 - a lost scheduler cannot cancel; nothing to undo
-                    pass
-        return False, ""
-    finally:
-        cluster = getattr(client, "cluster", None)
-        try:
-            client.close(timeout=CLOSE_TIMEOUT)
-        except Exception:  # noqa: BLE001, S110 - closing a client whose scheduler died: nothing left to close
-            pass
-        if cluster is not None:
-            cluster.close()

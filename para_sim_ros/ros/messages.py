@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, Twist, TwistStamped, Vector3
 from std_msgs.msg import ColorRGBA, Float64MultiArray, Header, MultiArrayDimension, MultiArrayLayout
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
@@ -86,6 +87,39 @@ def status(level: bytes, name: str, message: str, **items: object) -> Diagnostic
     """A DiagnosticStatus with key-values."""
     return DiagnosticStatus(level=level, name=name, message=message, hardware_id=HARDWARE_ID,
                             values=key_values(**items))
+
+
+class StickPhases:
+    """airdrop/phases: one DiagnosticStatus whose key-values are every jumper's phase, in exit order.
+
+    One KeyValue per (jumper, phase) is made once and reused: building 1,000 a tick cost 4 ms
+    of the simulator's tick at 1,000 jumpers.
+    """
+
+    def __init__(self, ids: Sequence[str]) -> None:
+        self.ids = list(ids)
+        self.values: dict[tuple[str, str], KeyValue] = {}
+
+    def message(self, t: float, labels: Sequence[str]) -> DiagnosticArray:
+        """The stick's phases at sim time t (labels in exit order)."""
+        values = [self.values.get(pair) or self.values.setdefault(pair, KeyValue(key=pair[0], value=pair[1]))
+                  for pair in zip(self.ids, labels, strict=True)]
+        return DiagnosticArray(header=header(t), status=[DiagnosticStatus(
+            level=DiagnosticStatus.OK, name="airdrop/phases", message="phase per jumper, exit order",
+            hardware_id=HARDWARE_ID, values=values)])
+
+
+def phase_events(t: float, ids: Sequence[str], events: Sequence[Any]) -> DiagnosticArray:
+    """airdrop/events: the engine's phase events (physics.engine.Event) since the last tick, stamped t.
+
+    Every number as repr, so a reader gets the event's exact doubles back.
+    """
+    return DiagnosticArray(header=header(t), status=[
+        status(DiagnosticStatus.OK, f"airdrop/{ids[ev.jumper]}/phase", ev.phase.label,
+               jumper=ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
+               x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
+               vx=repr(ev.velocity[0]), vy=repr(ev.velocity[1]), vz=repr(ev.velocity[2]),
+               speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in events])
 
 
 #: The fields of the monitor's airdrop/closest_breach, in order (its layout's dimension label).

@@ -7,7 +7,7 @@ from collections import Counter, deque
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -99,7 +99,7 @@ class Simulator(Node):
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted, self._same_stick))
         self.published: Counter[str] = Counter()
         self.ids = [s.id for s in build_stick(self.scenario)]
-        self.phase_values: dict[tuple[str, str], KeyValue] = {}
+        self.stick_phases = messages.StickPhases(self.ids)
         self.planes = aircraft_frames(self.scenario)
         qos = stick_qos(len(self.ids))
         self.per_jumper = per_jumper(self.values["per_jumper_topics"], len(self.ids))
@@ -316,23 +316,11 @@ class Simulator(Node):
         for k, label in enumerate(labels):
             changed |= self._send_phase(k, label)
         if changed or new:
-            # one KeyValue per (jumper, phase), made once: building 1,000 a tick cost 4 ms at 1,000 jumpers
-            values = [self.phase_values.get(pair) or self.phase_values.setdefault(pair, KeyValue(key=pair[0],
-                                                                                                  value=pair[1]))
-                      for pair in zip(self.ids, labels, strict=True)]
-            self._send(self.phases_pub, DiagnosticArray(header=messages.header(self.engine.t), status=[
-                DiagnosticStatus(level=DiagnosticStatus.OK, name="airdrop/phases",
-                                 message="phase per jumper, exit order", hardware_id=messages.HARDWARE_ID,
-                                 values=values)]))
+            self._send(self.phases_pub, self.stick_phases.message(self.engine.t, labels))
 
     def _publish_events(self, new: list[Event]) -> None:
         """The phase events since the last tick, stamped with this tick (empty: none)."""
-        self._send(self.events_pub, DiagnosticArray(header=messages.header(self.engine.t), status=[
-            messages.status(DiagnosticStatus.OK, f"airdrop/{self.ids[ev.jumper]}/phase", ev.phase.label,
-                            jumper=self.ids[ev.jumper], phase=ev.phase.label, time_s=repr(ev.time),
-                            x=repr(ev.position[0]), y=repr(ev.position[1]), z=repr(ev.position[2]),
-                            vx=repr(ev.velocity[0]), vy=repr(ev.velocity[1]), vz=repr(ev.velocity[2]),
-                            speed=repr(ev.speed), path_angle=repr(ev.path_angle)) for ev in new]))
+        self._send(self.events_pub, messages.phase_events(self.engine.t, self.ids, new))
 
     def _send_phase(self, k: int, label: str) -> bool:
         """One jumper's phase if it changed (transient local: late joiners get the last); whether it changed."""

@@ -1,0 +1,143 @@
+"""`para-sim jump` and `para-sim carp`: one stick or formation flown offline, its table and figure, its release point.
+
+The command line's parser and the other commands are in cli.py (cli_plan.py: plan, montecarlo).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from para_sim_ros.cluster.jump import jump_result
+from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics.parameters import Scenario
+
+
+def _fmt(v: Any, width: int, prec: int = 2) -> str:
+    """A table cell: numbers right-aligned, None as a dash."""
+    if v is None:
+        return "-".rjust(width)
+    if isinstance(v, bool):
+        return ("yes" if v else "NO").rjust(width)
+    if isinstance(v, float):
+        return f"{v:{width}.{prec}f}"
+    return str(v).rjust(width)
+
+
+def format_jump(result: dict[str, Any]) -> str:
+    """The readable table of `para-sim jump`."""
+    wide = max([4, *(len(j["id"]) for j in result["jumpers"])])
+    cols = [("id", "id", wide, 0), ("mass", "kg", 6, 1), ("exit_time", "exit s", 7, 2),
+            ("line_stretch_time", "t2 s", 6, 3), ("line_stretch_speed", "v2 m/s", 7, 1),
+            ("full_inflation_time", "tfi s", 6, 2), ("full_inflation_speed", "vfi m/s", 8, 1),
+            ("peak_snatch_force", "F_L kN", 7, 2), ("peak_opening_force", "F_k kN", 7, 2),
+            ("landing_time", "land s", 7, 1), ("landing_speed", "vl m/s", 7, 2),
+            ("landing_x", "x m", 7, 1), ("landing_y", "y m", 6, 2)]
+    lines = ["  ".join(h.rjust(w) for _, h, w, _ in cols)]
+    for j in result["jumpers"]:
+        row = []
+        for key, _, w, prec in cols:
+            v = j[key]
+            if key.startswith("peak_") and v is not None:
+                v = v / 1000.0
+            row.append(_fmt(v, w, prec))
+        lines.append("  ".join(row))
+    if result["pairs"]:
+        lines.append("")
+        pc = [("leader", "leader", 6, 0), ("follower", "follower", 8, 0), ("critical_time", "t2 s", 6, 3),
+              ("critical_distance", "crit m", 7, 2), ("safety_distance", "Eq.6 m", 7, 2), ("safe", "safe", 5, 0),
+              ("min_distance", "min m", 7, 2), ("min_distance_time", "at s", 6, 2),
+              ("critical_clearance", "clear@t2", 8, 2), ("clearance", "clear m", 7, 2),
+              ("clearance_time", "at s", 6, 2)]
+        lines.append("  ".join(h.rjust(w) for _, h, w, _ in pc))
+        for p in result["pairs"]:
+            lines.append("  ".join(_fmt(p[k], w, prec) for k, _, w, prec in pc))
+    if result.get("formation"):
+        lines += ["", "formation (offset along, across, up m; green light s):"]
+        for a in result["formation"]["aircraft"]:
+            o = a["offset"]
+            lines.append(f"  {a['id']:>4}  {o[0]:8.1f} {o[1]:7.1f} {o[2]:6.1f}  {a['green_light']:6.2f} s  "
+                         f"{a['systems']} systems")
+        lines += ["", "across sticks, per pair of aircraft (closest pair, phases then, Eq. 6 breaches):"]
+        for r in result["formation"]["aircraft_pairs"]:
+            c = r["closest"]
+            near = ("not followed pair by pair (too many cross pairs): breaches from the all-pair search"
+                    if not r["followed"] else "never both in the air" if c is None else
+                    f"{c['leader']}-{c['follower']} {c['distance']:.2f} m at {c['time']:.2f} s "
+                    f"({c['leader_phase']}/{c['follower_phase']}), Eq. 6 {c['safety_distance']:.2f} m")
+            lines.append(f"  {r['aircraft'][0]}-{r['aircraft'][1]}: {near}; {r['breaching_pairs']} pair(s) breach")
+    if result.get("breaches"):
+        lines += ["", "closer than Eq. 6 (all pairs):"]
+        for b in result["breaches"]:
+            lines.append(f"  {b['leader']}-{b['follower']}: {b['start']:.3f}-{b['end']:.3f} s, "
+                         f"closest {b['min_distance']:.2f} m < {b['threshold']:.2f} m")
+    return "\n".join(lines)
+
+
+def worst_cross_pairs(result: dict[str, Any], *, count: int = 5) -> tuple[list[tuple[str, str]], float]:
+    """The closest cross pairs of a formation's jump (one per pair of aircraft, nearest first) and the worst time."""
+    rows = sorted((r["closest"] for r in result["formation"]["aircraft_pairs"] if r["closest"]),
+                  key=lambda c: c["distance"])
+    at = rows[0]["time"] if rows else 0.0
+    return [(c["leader"], c["follower"]) for c in rows[:count]], at
+
+
+def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
+    """`para-sim jump`: one stick (or formation) offline; table, JSON and figure.
+
+    scenario: --config with its --set overrides (cli.scenario_from_args).
+    """
+    from para_sim_ros.fileio import check_writable_file
+
+    if not 0.0 < args.plot_seconds <= 3600.0:  # also refuses nan
+        raise ConfigError("--plot-seconds", f"expected a time in (0, 3600] s, got {args.plot_seconds}")
+    if args.plot:
+        check_writable_file(args.plot, field="--plot")
+    result, run = jump_result(scenario, trajectory=bool(args.plot))
+    if args.plot and scenario.formation:
+        from para_sim_ros.plots import formation_figure
+
+        worst, at = worst_cross_pairs(result)
+        formation_figure(run, worst, args.plot, at=at, title=f"para-sim jump: {len(scenario.formation)} aircraft, "
+                         f"{len(run.systems)} jumpers")
+    elif args.plot:
+        from para_sim_ros.plots import velocity_and_trajectory
+
+        curves = [(f"{s.id} {s.mass:g} kg", run, k) for k, s in enumerate(run.systems)]
+        velocity_and_trajectory(curves, args.plot, title="para-sim jump", t_end=args.plot_seconds)
+    print(json.dumps(result, indent=2) if args.json else format_jump(result))
+    return 0
+
+
+def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
+    """`para-sim carp`: the release point, forward throw, drift, footprint and green light (per aircraft too)."""
+    from para_sim_ros.cluster.carp import compute_carp
+
+    c = compute_carp(scenario, dz_length=args.dz_length, dz_width=args.dz_width)
+    if args.json:
+        print(json.dumps(c.as_dict(), indent=2))
+        return 0
+    print(f"release (first exit) at E {c.release[0]:.1f} m, N {c.release[1]:.1f} m from the target")
+    print(f"forward throw {c.forward_throw:.1f} m along the track; wind drift E {c.drift[0]:.1f} m, "
+          f"N {c.drift[1]:.1f} m; mean time aloft {c.time_aloft:.1f} s; ground speed {c.ground_speed:.1f} m/s")
+    print(f"footprint {c.length:.1f} m along the track × {c.width:.1f} m across, centred on the target")
+    for jid, e, n in c.landings:
+        print(f"  {jid}: E {e:8.1f} m  N {n:8.1f} m")
+    if c.green_light is not None:
+        print(f"green light: {c.green_light[0]:+.2f} s to {c.green_light[1]:+.2f} s around the release time")
+    for a in c.aircraft:
+        f = a["footprint"]
+        print(f"  aircraft {a['id']}: first exit at E {a['release'][0]:.1f} m, N {a['release'][1]:.1f} m, "
+              f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands {f['length']:.0f} m × "
+              f"{f['width']:.0f} m around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
+    if c.aircraft:
+        delays = ", ".join(f"{a['own_point_delay']:.3f}" for a in c.aircraft)
+        miss = max(float(a["own_point_miss"]) for a in c.aircraft)  # type: ignore[arg-type]
+        print(f"each stick on its own point (the target moved across by its aircraft's offset): "
+              f"--set formation.delays='[{delays}]' (within {miss:.1f} m across its ground track)")
+    if c.jumpers_per_pass is not None:
+        print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")
+    if c.note:
+        print(f"note: {c.note}")
+    return 0

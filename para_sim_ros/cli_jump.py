@@ -9,6 +9,8 @@ import argparse
 import json
 from typing import Any
 
+import numpy as np
+
 from para_sim_ros.cluster.jump import jump_result
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
@@ -96,11 +98,14 @@ def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
         check_writable_file(args.plot, field="--plot")
     result, run = jump_result(scenario, trajectory=bool(args.plot))
     if args.plot and scenario.formation:
+        from para_sim_ros.cluster.pairs import separations
         from para_sim_ros.plots import formation_figure
 
         worst, at = worst_cross_pairs(result)
-        formation_figure(run, worst, args.plot, at=at, title=f"para-sim jump: {len(scenario.formation)} aircraft, "
-                         f"{len(run.systems)} jumpers")
+        index = {s.id: k for k, s in enumerate(run.systems)}
+        pairs = np.array([(index[a], index[b]) for a, b in worst], dtype=np.int64).reshape(-1, 2)
+        formation_figure(run, worst, separations(run, pairs), args.plot, at=at,
+                         title=f"para-sim jump: {len(scenario.formation)} aircraft, {len(run.systems)} jumpers")
     elif args.plot:
         from para_sim_ros.plots import velocity_and_trajectory
 

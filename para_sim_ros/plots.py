@@ -195,12 +195,13 @@ def footprint_figure(points: Sequence[tuple[str, np.ndarray, np.ndarray]],
     return save(fig, path)
 
 
-def formation_figure(run: Run, worst: Sequence[tuple[str, str]], path: str | Path, *, at: float,
-                     title: str) -> Path:
+def formation_figure(run: Run, worst: Sequence[tuple[str, str]], separations: np.ndarray, path: str | Path, *,
+                     at: float, title: str) -> Path:
     """A formation at its worst moment, and the separations of its worst cross-stick pairs.
 
     Side and plan views of every jumper in the air, coloured by aircraft, the worst pairs (ids
-    leader, follower) joined by a line; their separation over time on the right.
+    leader, follower) joined by a line; their separation over time on the right: `separations`
+    (samples × pairs, m, NaN unless both are in the air: cluster.pairs.separations).
     """
     tr = run.trajectory
     ids = [s.id for s in run.systems]
@@ -223,12 +224,8 @@ def formation_figure(run: Run, worst: Sequence[tuple[str, str]], path: str | Pat
     plan.set(xlabel="east x (m)", ylabel="north y (m)", title="plan view (lines: the worst cross pairs)")
     plan.set_aspect("equal", adjustable="datalim")
     side.legend(fontsize=7, ncol=max(1, len(planes) // 5), loc="best")
-    for a, b in worst:
-        ja, jb = ids.index(a), ids.index(b)
-        both = ((tr.phase[:, [ja, jb]] > Phase.ABOARD) & (tr.phase[:, [ja, jb]] < Phase.LANDED)).all(axis=1)
-        d = np.sqrt((tr.x[:, ja] - tr.x[:, jb]) ** 2 + (tr.y[:, ja] - tr.y[:, jb]) ** 2
-                    + (tr.z[:, ja] - tr.z[:, jb]) ** 2)
-        sep.plot(tr.t[both], d[both], label=f"{a}-{b}")
+    for q, (a, b) in enumerate(worst):
+        sep.plot(tr.t, separations[:, q], label=f"{a}-{b}")
     sep.axvline(tr.t[i], color="0.6", lw=0.8)
     sep.set(xlabel="time t (s)", ylabel="separation (m)", title="worst cross-stick pairs (grey: the moment drawn)")
     sep.legend(fontsize=7)

@@ -278,8 +278,10 @@ def test_a_release_scatter_along_the_track_moves_each_stick_along_it():
     base = build_stick(sc)
     for i in range(5):
         moved = disp.draw(sc, d, seed=3, index=i).systems
-        shift = {s.aircraft: (m.release[0] - s.release[0], m.release[1] - s.release[1]) for s, m in zip(base, moved,
-                                                                                                     strict=True)}
+        shifts = [(s.aircraft, (m.release[0] - s.release[0], m.release[1] - s.release[1]))
+                  for s, m in zip(base, moved, strict=True)]
+        shift = dict(shifts)
+        assert all(d == shift[a] for a, d in shifts)  # each stick moves as a whole: one draw per aircraft
         for east, north in shift.values():  # heading 0: along the track is north
             assert east == pytest.approx(0.0, abs=1e-9) and abs(north) <= 30.0
         assert shift["a1"] != shift["a2"]  # each aircraft its own draw

@@ -130,6 +130,7 @@ def test_a_stick_message_serialised_once_per_shape_carries_each_ticks_own_stamp(
     # and the canopy groups changing between ticks give a new template, not a stale one.
     rng = np.random.default_rng(7)
     ids = [f"a1j{k:02d}" for k in range(1, 13)]
+    messages._templates.clear()
     for k, t in enumerate([0.0, 0.02, 1.999999999, 3600.5, 0.02]):
         pos, vel = rng.normal(size=(3, 12)), rng.normal(size=(3, 12))
         direction = pos / np.linalg.norm(pos, axis=0)
@@ -144,3 +145,6 @@ def test_a_stick_message_serialised_once_per_shape_carries_each_ticks_own_stamp(
         assert [v.linear.z for v in twists.points[0].velocities] == vel[2].tolist()
         assert sorted(m.scale.x for m in marks.markers if m.ns == "canopies") == sorted(
             float(d) for d in np.unique(np.round(np.maximum(diameter, 0.3), 1)))
+    # serialised once per shape: poses and twists once each, the markers once per canopy grouping
+    # (the odd ticks share one: every canopy full), not once per tick
+    assert len(messages._templates) == 2 + 1 + 3

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
@@ -114,9 +115,8 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
     center = windy.mean(axis=0)
     release = -center
     landed = windy + release
-    rel = landed - landed.mean(axis=0)
-    length = float(np.ptp(rel @ along)) if len(stick) > 1 else 0.0
-    width = float(np.ptp(rel @ np.array([-along[1], along[0]]))) if len(stick) > 1 else 0.0
+    foot = _footprint(landed, along)
+    length, width = foot["length"], foot["width"]
     gs = float(np.linalg.norm(ground[:2]))
     green = None
     per_pass = None
@@ -140,7 +140,7 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
                 note=note, aircraft=planes)
 
 
-def _footprint(points: np.ndarray, along: np.ndarray) -> dict[str, object]:
+def _footprint(points: np.ndarray, along: np.ndarray) -> dict[str, Any]:
     """Centre (east, north), length along the run-in and width across it of landing points, m."""
     rel = points - points.mean(axis=0)
     return {"center": [float(x) for x in points.mean(axis=0)], "length": float(np.ptp(rel @ along)),

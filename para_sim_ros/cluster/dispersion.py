@@ -226,8 +226,8 @@ def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -
         mean = air.with_gusts(air.resample(mean, air.grid([mean], top=top, turbulence=True)), level=level,
                               rng=rng["turbulence"])
     # per aircraft (one for a single stick): its navigation error and its green light's timing error
-    planes = list(dict.fromkeys(s.aircraft for s in base))
-    which = np.array([planes.index(s.aircraft) for s in base])
+    planes = {a: q for q, a in enumerate(dict.fromkeys(s.aircraft for s in base))}
+    which = np.array([planes[s.aircraft] for s in base])
 
     def per_aircraft(name: str) -> np.ndarray:
         return sp[name].draw(rng[name], len(planes))[which] if name in sp else np.zeros(n)

@@ -58,10 +58,10 @@ def build_stick(scenario: Scenario, *, masses: Sequence[float] | None = None,
 
 
 def _stick(scenario: Scenario, *, masses: Sequence[float], exit_times: Sequence[float],
-           parachutes: Sequence[Parachute], aircraft: str = "", start: float = 0.0,
+           parachutes: Sequence[Parachute], plane: Aircraft | None = None, start: float = 0.0,
            release: tuple[float, float] | None = None, altitude: float | None = None) -> list[System]:
-    """One aircraft's stick: its doors and exit schedule from `start` s, over `release` at t = 0."""
-    plane = next((a for a in scenario.formation if a.id == aircraft), None)
+    """One aircraft's stick (`plane` of a formation, or the scenario's one): its doors and exits from `start` s."""
+    aircraft = plane.id if plane else ""
     queues, interval, width, speed = ((plane.queues, plane.interval, plane.exit_width, plane.speed) if plane else
                                       (scenario.queues, scenario.interval, scenario.exit_width, scenario.speed))
     times, offsets = exit_schedule(len(masses), queues=queues, interval=interval, exit_width=width,
@@ -101,6 +101,6 @@ def build_formation(scenario: Scenario, *, masses: Sequence[float], exit_times: 
     for a, start in zip(scenario.formation, starts, strict=True):
         part = slice(a.first, a.first + a.count)
         out += _stick(scenario, masses=masses[part], exit_times=list(exit_times[part]) if exit_times else [],
-                      parachutes=parachutes[part], aircraft=a.id, start=start,
+                      parachutes=parachutes[part], plane=a, start=start,
                       release=aircraft_release(scenario, a, start=start), altitude=scenario.altitude + a.up)
     return sorted(out, key=lambda s: s.exit_time)  # stable: simultaneous exits keep the aircraft's order

@@ -184,12 +184,13 @@ def path_quaternions(direction: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     return np.stack([-sz * sy, cz * sy, sz * cy, cz * cy], axis=1)
 
 
-#: The stamp the cached templates are serialised with: sec 2,000,000,001 (year 2033), nanosec
-#: 987,654,321; its 8 CDR bytes are found and overwritten with each tick's stamp.
-_STAMP_MARK = (2_000_000_001).to_bytes(4, "little") + (987_654_321).to_bytes(4, "little")
+#: The stamp the cached templates are serialised with (2033, an improbable nanosecond); its 8 CDR
+#: bytes are found and overwritten with each tick's stamp.
+_MARKED = Time(sec=2_000_000_001, nanosec=987_654_321)
+_STAMP_MARK = _MARKED.sec.to_bytes(4, "little") + _MARKED.nanosec.to_bytes(4, "little")
 #: Shapes of stick messages kept serialised (a marker array's canopy groups change as canopies fill).
 _TEMPLATES_KEPT = 256
-_templates: dict[tuple[object, ...], tuple[bytes, bytes, list[int], list[int]]] = {}
+_templates: dict[tuple[object, ...], tuple[bytes, bytes, list[int]]] = {}
 
 
 def _stamp_bytes(t: float) -> bytes:
@@ -212,22 +213,20 @@ def _twice(t: float, key: tuple[object, ...], build: Callable[[Header, int], obj
 
     cached = _templates.get(key)
     if cached is None:
-        mark = Header(stamp=Time(sec=2_000_000_001, nanosec=987_654_321), frame_id=FRAME)
+        mark = Header(stamp=_MARKED, frame_id=FRAME)
         one, two = serialize_message(build(mark, 1)), serialize_message(build(mark, 2))
         at_one, at_two = _marks(one), _marks(two)
         if len(at_one) != headers or len(at_two) != headers:
             return serialize_message(build(header(t), 1)), serialize_message(build(header(t), 2))
         if len(_templates) >= _TEMPLATES_KEPT:
             _templates.pop(next(iter(_templates)))
-        cached = _templates[key] = (one, two, at_one, at_two)
-    one, two, at_one, at_two = cached
+        cached = _templates[key] = (one, two, at_one)
+    one, two, at_one = cached
     words = _stamp_bytes(t)
-    out_one, out_two = bytearray(one), bytearray(two)
+    out = bytearray(one)
     for at in at_one:
-        out_one[at:at + 8] = words
-    for at in at_two:
-        out_two[at:at + 8] = words
-    return bytes(out_one), bytes(out_two)
+        out[at:at + 8] = words
+    return bytes(out), two  # `two` only locates the sequence counts for splice: its stamps never reach a message
 
 
 def _marks(data: bytes) -> list[int]:
@@ -369,9 +368,7 @@ class TransformsCdr:
     def message(self, t: float, position: np.ndarray, rotation: np.ndarray) -> bytes:
         """The TFMessage at sim time t: position 3 × n m, rotation n × 4 (x, y, z, w), in children's order."""
         out = self.template.copy()
-        st = stamp(t)
-        words = np.array([st.sec], "<i4").tobytes() + np.array([st.nanosec], "<u4").tobytes()
-        out[self.stamp_at] = np.frombuffer(words, dtype=np.uint8)
+        out[self.stamp_at] = np.frombuffer(_stamp_bytes(t), dtype=np.uint8)
         rows = np.hstack([np.asarray(position, float).T, np.asarray(rotation, float)]).astype("<f8")
         out[self.double_at] = rows.view(np.uint8).reshape(len(rows), 56)
         return out.tobytes()

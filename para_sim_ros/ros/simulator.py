@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections import Counter, deque
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -24,7 +25,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario, scenario_text
-from para_sim_ros.physics.systems import aircraft_position, track_axes
+from para_sim_ros.physics.systems import System, aircraft_position, track_axes
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.topics import (
@@ -73,9 +74,8 @@ FASTEST_PERIOD = 1e-4
 MATCH_SETTLE = 0.5
 
 
-def aircraft_frames(scenario: Scenario) -> list[tuple[str, tuple[float, float], float, float]]:
+def aircraft_frames(stick: Sequence[System]) -> list[tuple[str, tuple[float, float], float, float]]:
     """One tf frame per aircraft: its name ("aircraft", or aircraft_a1, ...), t = 0 ground point, height, speed."""
-    stick = build_stick(scenario)
     first = {s.aircraft: s for s in reversed(stick)}
     return [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude, first[a].speed)
             for a in dict.fromkeys(s.aircraft for s in stick)]
@@ -98,9 +98,10 @@ class Simulator(Node):
         self.scenario, self.values = params.load_scenario(self)
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted, self._same_stick))
         self.published: Counter[str] = Counter()
-        self.ids = [s.id for s in build_stick(self.scenario)]
+        stick = build_stick(self.scenario)
+        self.ids = [s.id for s in stick]
         self.stick_phases = messages.StickPhases(self.ids)
-        self.planes = aircraft_frames(self.scenario)
+        self.planes = aircraft_frames(stick)
         qos = stick_qos(len(self.ids))
         self.per_jumper = per_jumper(self.values["per_jumper_topics"], len(self.ids))
         ids = self.ids if self.per_jumper else []
@@ -178,15 +179,14 @@ class Simulator(Node):
         if scenario.systems != len(self.ids):
             raise ConfigError("stick.masses", f"the stick's {len(self.ids)} systems are fixed at start-up (their ids "
                               f"and topics are made then), got {scenario.systems}: restart the node for another")
-        if [s.id for s in build_stick(scenario)] != self.ids or \
-                [p[0] for p in aircraft_frames(scenario)] != [p[0] for p in self.planes]:
+        if [s.id for s in build_stick(scenario)] != self.ids:  # an id names its aircraft: the frames follow
             raise ConfigError("formation", "the systems' ids and aircraft are fixed at start-up (their topics and tf "
                               "frames are made then): restart the node for another formation")
 
     def _begin_drop(self, scenario: Scenario) -> None:
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
         self.scenario, self.engine = scenario, self._new_engine(scenario)
-        self.planes = aircraft_frames(scenario)  # where each aircraft is (a runtime aircraft.release moves it)
+        self.planes = aircraft_frames(self.engine.systems)  # where each is (a runtime aircraft.release moves it)
         self.k = self.base_k = 0
         self.base_t = 0.0  # sim time at tick base_k: ticks after it are base_t + (k - base_k) · step
         self.fresh = True  # the t = 0 state has not been published yet

@@ -17,11 +17,11 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from para_sim_ros.physics.canopy import opened_by_time_law, trailing_parts
 from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.jit import compiled
 from para_sim_ros.physics.parameters import Parachute
 
 #: Edges of the polygon standing for a canopy's rim.
@@ -29,7 +29,7 @@ RIM_EDGES = 16
 _EPS = 1e-12
 #: Rounding allowance of the pruning bounds, m (far above float error, far below any clearance that matters).
 _SLACK = 1e-9
-_jit = numba.njit(cache=True)
+_jit = compiled(errors="python")
 #: cos and sin of the rim vertices' angles 2πk/RIM_EDGES (the C library's, as math.cos compiled gives them).
 _RIM_COS = np.array([math.cos(2.0 * math.pi * k / RIM_EDGES) for k in range(RIM_EDGES + 1)])
 _RIM_SIN = np.array([math.sin(2.0 * math.pi * k / RIM_EDGES) for k in range(RIM_EDGES + 1)])

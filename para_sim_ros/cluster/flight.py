@@ -10,17 +10,17 @@ Results are those of the Python loop to the last bit (test_ledger, test_montecar
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.ledger_kernel import LedgerState, take_sample
 from para_sim_ros.physics.dynamics import C_CA, E_PHASE, E_TIME, E_VX, E_X, LANDED, P_EXIT_TIME
 from para_sim_ros.physics.engine import TIME_TOL, Engine
+from para_sim_ros.physics.jit import compiled
 from para_sim_ros.physics.stepping import OK, advance_jumper, largest_wind_squared
 from para_sim_ros.physics.viewing import event_order, needs_step, next_sample, view_rows
 
-_jit = numba.njit(cache=True)
+_jit = compiled(errors="python")
 _next_sample = _jit(next_sample)
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numba import types
 from numba.typed import Dict, List
@@ -22,9 +21,12 @@ from para_sim_ros.cluster.neighbours import eq6, sweep
 from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
 from para_sim_ros.physics.engine import TIME_TOL
 from para_sim_ros.physics.interpolation import hermite_between
+from para_sim_ros.physics.jit import compiled
 
-_jit = numba.njit(cache=True)
-_reach = _jit(clearance.reach)
+_jit = compiled(errors="python")
+#: The per-pair helpers allocate nothing: no reference counts (physics/jit.py).
+_kernel = compiled(refcounts=False, errors="python")
+_reach = _kernel(clearance.reach)
 
 #: Open span record: (start s, min distance m, last evaluation time s, distance then m, stamp,
 #: Eq. 6 threshold m, 1 if the lower index is the leader).
@@ -80,7 +82,7 @@ class LedgerState(NamedTuple):
     closest: np.ndarray
 
 
-@_jit
+@_kernel
 def _phase_at(o: int, t: float, prev_phase: np.ndarray, ev_j: np.ndarray, ev_t: np.ndarray,
               ev_ph: np.ndarray) -> int:
     """Jumper o's phase at t inside the interval: its previous sample's, advanced by its events up to t."""
@@ -91,19 +93,20 @@ def _phase_at(o: int, t: float, prev_phase: np.ndarray, ev_j: np.ndarray, ev_t: 
     return ph
 
 
-@_jit
-def _dist(p: np.ndarray, q: np.ndarray) -> float:
-    dx, dy, dz = p[0] - q[0], p[1] - q[1], p[2] - q[2]
+@_kernel
+def _dist(p: np.ndarray, a: int, q: np.ndarray, b: int) -> float:
+    """Distance of row a of p from row b of q, m (rows by index: no array view, see dynamics.wind_at)."""
+    dx, dy, dz = p[a, 0] - q[b, 0], p[a, 1] - q[b, 1], p[a, 2] - q[b, 2]
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@_jit
+@_kernel
 def _crossing(t0: float, d0: float, t1: float, d1: float, level: float) -> float:
     """Time at which a linearly interpolated distance crosses level."""
     return t0 if d1 == d0 else t0 + (level - d0) * (t1 - t0) / (d1 - d0)
 
 
-@_jit
+@_kernel
 def _leads(a: int, b: int, exit_t: np.ndarray) -> bool:
     """Whether a left before b (ties: exit order)."""
     return exit_t[a] < exit_t[b] or (exit_t[a] == exit_t[b] and a < b)
@@ -151,7 +154,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                                                             st.inside, st.closest)
     cl_range = st.cl_range
     big_j = pos.shape[0]
-    here = np.empty(3)
+    at = np.empty((1, 3))  # a jumper's position between samples (row 0)
+    here = at[0]
     ga, gb = np.empty((4, 3)), np.empty((4, 3))
     evals = Dict.empty(key_type=types.int64, value_type=_EVAL)
     # the events grouped by run (time order kept): each run looks only at its own
@@ -179,7 +183,6 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
             te = ev_t[e]
             if first or te >= t - TIME_TOL:
                 continue  # the sample itself is the exit instant
-            pe = ev_pos[e]
             for q in range(lo[r], hi[r]):
                 o = base + q
                 if o == j:
@@ -189,7 +192,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                     continue
                 hermite_between(o, te, prev_t[r], prev_pos[o], prev_vel[o], t, pos[o], vel[o], ev_j, ev_t, ev_pos,
                                 ev_vel, here)
-                d = _dist(here, pe)
+                d = _dist(at, 0, ev_pos, e)
                 closest[r] = min(closest[r], d)
                 for k in range(rep_ptr[j], rep_ptr[j + 1]):
                     p = rep_idx[k]
@@ -220,7 +223,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 else:
                     hermite_between(o, ev_t[e], prev_t[r], prev_pos[o], prev_vel[o], t, pos[o], vel[o], ev_j, ev_t,
                                     ev_pos, ev_vel, here)
-                crit[p] = _dist(here, ev_pos[e])
+                crit[p] = _dist(at, 0, ev_pos, e)
                 t2[p] = ev_t[e]
                 crit_thr[p] = eq6(d0[o], l0[f])
                 swapped[p] = o == rep_b[p]
@@ -247,7 +250,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 b = rep_b[p]
                 if rep_a[p] != a or not (ABOARD < phase[b] < LANDED):
                     continue
-                d = _dist(pos[a], pos[b])
+                d = _dist(pos, a, pos, b)
                 closest[r] = min(closest[r], d)
                 if d < dmin[p]:
                     dmin[p], tmin[p] = d, t
@@ -277,7 +280,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                     t0, dist0 = evals[key]
                     start = _crossing(t0, dist0, t, d, thr)
                 elif not first and ABOARD < prev_phase[a] < LANDED and ABOARD < prev_phase[b] < LANDED:
-                    start = _crossing(prev_t[r], _dist(prev_pos[a], prev_pos[b]), t, d, thr)
+                    start = _crossing(prev_t[r], _dist(prev_pos, a, prev_pos, b), t, d, thr)
                 _note(key, lead, fol, t, d, thr, stamp, open_, inside, r, start)
     # spans of the due runs not inside at this sample end where their distance crossed back
     done = List.empty_list(types.int64)
@@ -287,7 +290,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
             continue
         end = s[2]
         if ABOARD < phase[a] < LANDED and ABOARD < phase[b] < LANDED:
-            end = _crossing(s[2], s[3], t, _dist(pos[a], pos[b]), s[5])
+            end = _crossing(s[2], s[3], t, _dist(pos, a, pos, b), s[5])
         lead, fol = (a, b) if s[6] > 0.5 else (b, a)
         closed.append((float(lead), float(fol), s[0], end, s[1], s[5]))
         done.append(key)

@@ -13,13 +13,13 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from para_sim_ros.cluster import clearance
+from para_sim_ros.physics.jit import compiled
 from para_sim_ros.physics.parameters import Parachute
 
-_jit = numba.njit(cache=True)
+_jit = compiled(errors="python")
 
 
 def safety_distance(leader_d0: float | np.ndarray, follower_l0: float | np.ndarray) -> float | np.ndarray:

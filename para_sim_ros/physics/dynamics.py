@@ -17,13 +17,11 @@ from __future__ import annotations
 import math
 from enum import IntEnum
 
-import numba
 import numpy as np
 
-from para_sim_ros.physics import atmosphere, canopy, deployment, inflation, kernel_cache
+from para_sim_ros.physics import atmosphere, canopy, deployment, inflation
 from para_sim_ros.physics.atmosphere import G0
-
-kernel_cache.refresh()  # before any kernel is loaded from numba's cache
+from para_sim_ros.physics.jit import compiled
 
 
 class Phase(IntEnum):
@@ -73,7 +71,8 @@ N_CURRENT = 7
 EVENT_TOL = 1e-10
 EVENT_ITERATIONS = 40
 
-_jit = numba.njit(cache=True, error_model="numpy")
+#: Every kernel here allocates nothing: compiled without reference counts (physics/jit.py).
+_jit = compiled(refcounts=False)
 # The paper's equations, compiled from their plain sources (one source of each equation); the
 # public names (added_mass, merge_at_line_stretch, density) are the stepping kernel's too.
 _filling_drag_area = _jit(canopy.filling_drag_area)
@@ -111,24 +110,26 @@ def density(altitude_msl: float) -> float:
 
 
 @_jit
-def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[float, float, float, float]:
-    """Wind (east, north, m/s) and its height gradient (1/s) at height z (m): linear in a table.
+def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, r: int) -> tuple[float, float, float, float]:
+    """Wind (east, north, m/s) and its height gradient (1/s) at height z (m) in row r of the tables: linear.
 
-    The table (heights wz ascending, m; components we, wn, m/s) is held constant beyond its
-    ends; an empty table is calm air.
+    The tables (heights wz ascending, m; components we, wn (T, M), m/s, one row per wind
+    table) are held constant beyond their ends; an empty table is calm air. The row is an
+    index, not a slice: a compiled caller makes no array view (each one costs two atomic
+    reference counts, a third of the flight's time when it was one per jumper and sample).
     """
     k = wz.size
     if k == 0:
         return 0.0, 0.0, 0.0, 0.0
     if z <= wz[0]:
-        return we[0], wn[0], 0.0, 0.0
+        return we[r, 0], wn[r, 0], 0.0, 0.0
     if z >= wz[k - 1]:
-        return we[k - 1], wn[k - 1], 0.0, 0.0
+        return we[r, k - 1], wn[r, k - 1], 0.0, 0.0
     i = np.searchsorted(wz, z) - 1
     h = wz[i + 1] - wz[i]
     f = (z - wz[i]) / h
-    de, dn = (we[i + 1] - we[i]) / h, (wn[i + 1] - wn[i]) / h
-    return we[i] + f * (we[i + 1] - we[i]), wn[i] + f * (wn[i + 1] - wn[i]), de, dn
+    de, dn = (we[r, i + 1] - we[r, i]) / h, (wn[r, i + 1] - wn[r, i]) / h
+    return we[r, i] + f * (we[r, i + 1] - we[r, i]), wn[r, i] + f * (wn[r, i + 1] - wn[r, i]), de, dn
 
 
 #: A jumper's state as the kernel carries it: N_STATE = 9 floats in a tuple (in registers, not memory).
@@ -151,14 +152,15 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
     Eq. 4 substituted (inflating, descending); across it gravity turns the path,
     dê/dt = g_⊥/v (the paper's dθ/dt = -g·cosθ/v), with v the mass-weighted speed of both
     bodies while deploying. Position moves with u + w(z); in a shear the air-relative
-    velocity also changes by -dw/dz·u_z.
+    velocity also changes by -dw/dz·u_z. Wind: heights wz (M,), tables we, wn (T, M), the
+    jumper flying in row p[P_WIND].
     """
     ux, uy, uz = s[UX], s[UY], s[UZ]
     v = math.sqrt(ux * ux + uy * uy + uz * uz)
     ex, ey, ez = ux / v, uy / v, uz / v
     sin_t = ez
     rho = density(s[Z] + p[P_ELEVATION])
-    w_e, w_n, dwe, dwn = wind_at(s[Z], wz, we, wn)
+    w_e, w_n, dwe, dwn = wind_at(s[Z], wz, we, wn, int(p[P_WIND]))
     f_l = 0.0
     f_k = 0.0
     ca_s = 0.0

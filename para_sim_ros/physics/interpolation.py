@@ -1,16 +1,18 @@
 """Cubic Hermite interpolation of positions from states at two times: the one interpolant of the package.
 
 ``cubic`` is the one statement of the cubic, plain arithmetic: numpy runs it on arrays
-(``hermite``), numba compiles it for one jumper (``hermite3``, ``hermite_between``: the
-engine's view, the pair ledger, a trajectory's positions between samples).
+(``hermite``), numba compiles it for one jumper (``hermite3``, ``hermite_between``: the pair
+ledger, a trajectory's positions between samples; ``hermite_row``: the engine's view).
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-_jit = numba.njit(cache=True, error_model="numpy")
+from para_sim_ros.physics.jit import compiled
+
+#: The per-jumper interpolants allocate nothing: no reference counts (physics/jit.py).
+_kernel = compiled(refcounts=False)
 
 
 def cubic(s: np.ndarray | float, hh: np.ndarray | float, pa: np.ndarray | float, va: np.ndarray | float,
@@ -26,7 +28,7 @@ def cubic(s: np.ndarray | float, hh: np.ndarray | float, pa: np.ndarray | float,
     return pos, vel
 
 
-_cubic = _jit(cubic)
+_cubic = _kernel(cubic)
 
 
 def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb: np.ndarray | float,
@@ -46,19 +48,40 @@ def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb
     return pos, np.where(hh > 0.0, vel, va)
 
 
-@_jit
+@_kernel
+def _span(t: float, ta: float, tb: float) -> tuple[float, float]:
+    """(s, hh) of ``cubic`` for time t in a span from ta to tb, s; (0, 0) for an empty span."""
+    h = tb - ta
+    return ((t - ta) / h if h > 0.0 else 0.0), (h if h > 0.0 else 0.0)
+
+
+@_kernel
 def hermite3(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray, vb: np.ndarray,
              pos: np.ndarray, vel: np.ndarray) -> None:
     """``hermite`` for one jumper, written into pos and vel (3,) (which may be pb and vb)."""
-    h = tb - ta
-    s = (t - ta) / h if h > 0.0 else 0.0
-    hh = h if h > 0.0 else 0.0
+    s, hh = _span(t, ta, tb)
     for c in range(3):  # both read before either is written
         pc, vc = _cubic(s, hh, pa[c], va[c], pb[c], vb[c])
         pos[c], vel[c] = pc, (vc if hh > 0.0 else va[c])
 
 
-@_jit
+@_kernel
+def hermite_row(t: float, ta: float, pa: np.ndarray, va: np.ndarray, a: int, tb: float, pb: np.ndarray,
+                vb: np.ndarray, b: int, pos: np.ndarray, vel: np.ndarray, j: int) -> None:
+    """``hermite3`` with its ends and its output as rows of (N, 3) arrays, by index.
+
+    Start: row a of pa and va; end: row b of pb and vb; written into row j of pos and vel
+    (which may be the end's arrays: the engine's view). No array view is
+    made (each costs two atomic reference counts: dynamics.wind_at); the arithmetic is
+    hermite3's, to the bit.
+    """
+    s, hh = _span(t, ta, tb)
+    for c in range(3):  # both read before either is written
+        pc, vc = _cubic(s, hh, pa[a, c], va[a, c], pb[b, c], vb[b, c])
+        pos[j, c], vel[j, c] = pc, (vc if hh > 0.0 else va[a, c])
+
+
+@_kernel
 def hermite_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray,
                     vb: np.ndarray, ev_j: np.ndarray, ev_t: np.ndarray, ev_pos: np.ndarray, ev_vel: np.ndarray,
                     out: np.ndarray) -> None:
@@ -74,4 +97,6 @@ def hermite_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray,
                 tb, pb_, vb_ = ev_t[e], ev_pos[e], ev_vel[e]
             else:
                 ta, pa_, va_ = ev_t[e], ev_pos[e], ev_vel[e]
-    hermite3(t, ta, pa_, va_, tb, pb_, vb_, out, np.empty(3))
+    s, hh = _span(t, ta, tb)
+    for c in range(3):  # hermite3's position
+        out[c] = _cubic(s, hh, pa_[c], va_[c], pb_[c], vb_[c])[0]

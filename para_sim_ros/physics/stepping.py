@@ -94,8 +94,10 @@ from para_sim_ros.physics.dynamics import (
     rk4,
     wind_at,
 )
+from para_sim_ros.physics.jit import compiled
 
-_jit = numba.njit(cache=True, error_model="numpy")
+#: Every kernel here but the parallel driver allocates nothing: no reference counts (physics/jit.py).
+_jit = compiled(refcounts=False)
 
 #: Steady descent takes the coarse step only while coarse step × the jumper's fastest rate
 #: (speed relaxation 2gM/((M+m_f)v), path turning g/v near the vertical) stays below this;
@@ -122,15 +124,14 @@ def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float
     third order in the step), so the reported peak does not depend on the step. Events
     (smooth=False) restart that history: F_k jumps where dm_f/dS does.
     """
-    c = current[j]
-    c[C_FL], c[C_FK], c[C_CA] = forces
+    current[j, C_FL], current[j, C_FK], current[j, C_CA] = forces
     summary[j, S_PEAK_FL] = max(summary[j, S_PEAK_FL], forces[0])
     f = forces[1]
     summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], f)
     if not smooth:
-        c[C_T1] = c[C_T2] = np.nan
+        current[j, C_T1] = current[j, C_T2] = np.nan
         return
-    t1, f1, t2, f2 = c[C_T1], c[C_F1], c[C_T2], c[C_F2]
+    t1, f1, t2, f2 = current[j, C_T1], current[j, C_F1], current[j, C_T2], current[j, C_F2]
     if math.isfinite(t2) and f1 >= f2 and f1 >= f and t > t1 > t2:
         d01 = (f1 - f2) / (t1 - t2)
         a = ((f - f1) / (t - t1) - d01) / (t - t2)
@@ -138,20 +139,20 @@ def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float
             ts = 0.5 * (t2 + t1) - d01 / (2.0 * a)
             if t2 <= ts <= t:
                 summary[j, S_PEAK_FK] = max(summary[j, S_PEAK_FK], f2 + d01 * (ts - t2) + a * (ts - t2) * (ts - t1))
-    c[C_T2], c[C_F2], c[C_T1], c[C_F1] = t1, f1, t, f
+    current[j, C_T2], current[j, C_F2], current[j, C_T1], current[j, C_F1] = t1, f1, t, f
 
 
 @_jit
 def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: State,
-            wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> None:
+            wz: np.ndarray, we: np.ndarray, wn: np.ndarray, r: int) -> None:
     """Store an event: time, phase entered, position and velocity (ground) just before the transition."""
-    w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn)
+    w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn, r)
     v = math.sqrt(s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2)
-    e = events[j, slot]
-    e[E_TIME], e[E_PHASE] = t, phase
-    e[E_X], e[E_Y], e[E_Z] = s[X], s[Y], s[Z]
-    e[E_VX], e[E_VY], e[E_VZ] = s[UX] + w_e, s[UY] + w_n, s[UZ]
-    e[E_SPEED], e[E_PATH] = v, math.asin(max(-1.0, min(1.0, s[UZ] / v))) if v > 0.0 else 0.0
+    events[j, slot, E_TIME], events[j, slot, E_PHASE] = t, phase
+    events[j, slot, E_X], events[j, slot, E_Y], events[j, slot, E_Z] = s[X], s[Y], s[Z]
+    events[j, slot, E_VX], events[j, slot, E_VY], events[j, slot, E_VZ] = s[UX] + w_e, s[UY] + w_n, s[UZ]
+    events[j, slot, E_SPEED] = v
+    events[j, slot, E_PATH] = math.asin(max(-1.0, min(1.0, s[UZ] / v))) if v > 0.0 else 0.0
 
 
 @_jit
@@ -188,13 +189,13 @@ def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.nda
                 events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[int, State]:
     """Apply the event just reached at time t (s) to jumper j; returns the new phase and state."""
     if landing:
-        _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn)
+        _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn, int(p[P_WIND]))
         summary[j, S_TLAND] = t
         summary[j, S_VLAND] = events[j, EV_LANDED, E_SPEED]
         summary[j, S_XLAND], summary[j, S_YLAND] = s[X], s[Y]
         return LANDED, (s[X], s[Y], 0.0, s[UX], s[UY], s[UZ], s[VB], s[ELL], s[S])
     if phase == DEPLOYING:  # line stretch: the lines snap taut, momentum is conserved
-        _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn)
+        _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn, int(p[P_WIND]))
         v = events[j, EV_STRETCH, E_SPEED]
         m_front = p[P_JUMPER_MASS] + p[P_CANOPY_MASS]
         v_new = merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
@@ -203,7 +204,7 @@ def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.nda
         return INFLATING, (s[X], s[Y], s[Z], s[UX] * f, s[UY] * f, s[UZ] * f, v_new, p[P_LENGTH], 0.0)
     # full inflation at S = S_m: steady canopy from here on
     s = (s[X], s[Y], s[Z], s[UX], s[UY], s[UZ], s[VB], s[ELL], p[P_SM])
-    _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn)
+    _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn, int(p[P_WIND]))
     summary[j, S_TFI], summary[j, S_VFI] = t, events[j, EV_INFLATED, E_SPEED]
     return DESCENDING, s
 
@@ -224,7 +225,7 @@ def _check(s: State, p: np.ndarray, w2: float) -> int:
 
 @_jit
 def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
-                   params: np.ndarray, wz: np.ndarray, we_rows: np.ndarray, wn_rows: np.ndarray, dt: float,
+                   params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
                    medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
                    current: np.ndarray, status: np.ndarray, prev: np.ndarray, w2: float) -> None:
     """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
@@ -236,9 +237,9 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
     north components (T, M), the jumper flying in row params[j, P_WIND]; w2: the tables' largest
     wind speed squared, m²/s² (for the plausibility check).
     """
-    p, row = params[j], state[j]
-    we, wn = we_rows[int(p[P_WIND])], wn_rows[int(p[P_WIND])]
-    s = (row[0], row[1], row[2], row[3], row[4], row[5], row[6], row[7], row[8])
+    p = params[j]
+    s = (state[j, 0], state[j, 1], state[j, 2], state[j, 3], state[j, 4], state[j, 5], state[j, 6], state[j, 7],
+         state[j, 8])
     tick = ticks[j]
     ph = phase[j]
     t0 = tick * dt
@@ -251,7 +252,7 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
                 te = exit_tick * dt
             s = place_at_exit(p, te)
             ph = INFLATING if p[P_INFLATE_AT_EXIT] > 0.5 else DEPLOYING
-            _record(events, j, EV_EXIT, ph, te, s, wz, we, wn)
+            _record(events, j, EV_EXIT, ph, te, s, wz, we, wn, int(p[P_WIND]))
             summary[j, S_EXIT] = te
             if ph == INFLATING:
                 summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
@@ -292,7 +293,7 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
     if ph == ABOARD:  # still aboard at the target (the Engine places it with the aircraft)
         tick = target
     for i in range(N_STATE):
-        row[i] = s[i]
+        state[j, i] = s[i]
     ticks[j] = tick
     phase[j] = ph
 
@@ -320,7 +321,7 @@ def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.
                        summary, events, current, status, prev, w2)
 
 
-@numba.njit(cache=True, parallel=True)
+@compiled(parallel=True)
 def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
                      wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
                      settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,

@@ -15,8 +15,9 @@ the scale is 1,750 ft, linear between 1,000 and 2,000 ft.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from para_sim_ros.physics.jit import compiled
 
 #: Metres per foot (exact, international foot).
 FT = 0.3048
@@ -65,7 +66,7 @@ def gust_profile(z: np.ndarray, *, level: str, rng: np.random.Generator) -> tupl
     return sigma * unit[0], sigma * unit[1]
 
 
-@numba.njit(cache=True)
+@compiled(errors="python")
 def _ar1(phi: np.ndarray, xi: np.ndarray) -> np.ndarray:
     """Unit-variance AR(1) rows: x_0 = ξ_0, x_i = φ_i·x_{i-1} + sqrt(1 − φ_i²)·ξ_i (compiled: a loop in height)."""
     out = np.empty_like(xi)

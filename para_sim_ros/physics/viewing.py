@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
 from para_sim_ros.physics import canopy
@@ -54,19 +53,22 @@ from para_sim_ros.physics.dynamics import (
     X,
     wind_at,
 )
-from para_sim_ros.physics.interpolation import hermite3
+from para_sim_ros.physics.interpolation import hermite_row
+from para_sim_ros.physics.jit import compiled
 from para_sim_ros.physics.stepping import EXIT_TOL
 
-_jit = numba.njit(cache=True, error_model="numpy")
-_parts_behind = _jit(canopy.parts_behind)
+_jit = compiled()
+#: The per-jumper kernels allocate nothing: no reference counts (physics/jit.py).
+_kernel = compiled(refcounts=False)
+_parts_behind = _kernel(canopy.parts_behind)
 
 
-@_jit
-def _ground(x: np.ndarray, p: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, out: np.ndarray) -> None:
-    """Ground velocity (3,) of a state row: air-relative plus the wind of the jumper's table at its height."""
-    r = int(p[P_WIND])
-    e, n, _, _ = wind_at(x[X + 2], wz, we[r], wn[r])
-    out[0], out[1], out[2] = x[UX] + e, x[UX + 1] + n, x[UZ]
+@_kernel
+def _ground(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
+            wn: np.ndarray) -> tuple[float, float, float]:
+    """Ground velocity of row j of a state array: air-relative plus the wind of the jumper's table at its height."""
+    e, n, _, _ = wind_at(x[j, X + 2], wz, we, wn, int(p[P_WIND]))
+    return x[j, UX] + e, x[j, UX + 1] + n, x[j, UZ]
 
 
 @_jit
@@ -81,13 +83,23 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
     phase (N,), pos/vel (N, 3) m and m/s over the ground, ell (N,) deployed length m, direction
     (N, 3) unit air-relative path (the track aboard, the touchdown path landed), segment/disc_at/
     radius (N,) m (canopy.trailing_parts), busy (N,) within `horizon` s; `new` (4N, 2) gets the
-    events at or before t not yet marked in `seen` (which it marks).
+    events at or before t not yet marked in `seen` (which it marks). Rows are read by index
+    throughout (no array views: the view runs once per jumper and sample).
     """
+    return _view(rows, t, tol, dt, horizon, settle, state, kphase, ticks, params, lines, wz, we, wn, summary, events,
+                 prev, current_ca, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy, new,
+                 np.empty(10), np.empty((10, 3)), np.empty((10, 3)))
+
+
+@_kernel
+def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray,
+          kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray,
+          we: np.ndarray, wn: np.ndarray, summary: np.ndarray, events: np.ndarray, prev: np.ndarray,
+          current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray,
+          ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray,
+          busy: np.ndarray, new: np.ndarray, knot_t: np.ndarray, knot_p: np.ndarray, knot_v: np.ndarray) -> int:
+    """``view_rows`` with its knot buffers given (10,), (10, 3), (10, 3): it allocates nothing, counts no references."""
     n_new = 0
-    knot_t = np.empty(10)
-    knot_p = np.empty((10, 3))
-    knot_v = np.empty((10, 3))
-    g = np.empty(3)
     for row in range(rows.size):
         j = rows[row]
         p = params[j]
@@ -111,7 +123,7 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
         else:
             for c in range(3):
                 pos[j, c] = state[j, X + c]
-            _ground(state[j], p, wz, we, wn, vel[j])
+            vel[j, 0], vel[j, 1], vel[j, 2] = _ground(state, j, p, wz, we, wn)
             t1 = summary[j, S_TLAND] if kphase[j] == LANDED else ticks[j] * dt
             if t1 > t + tol:
                 t0 = prev[j, N_STATE]
@@ -120,52 +132,47 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
                     te = events[j, slot, E_TIME]
                     if te > t0 + tol and te <= t1 + tol:
                         inside = True
-                _ground(prev[j], p, wz, we, wn, g)
+                knot_t[0] = t0  # the step's start, the first knot
+                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2] = _ground(prev, j, p, wz, we, wn)
+                for c in range(3):
+                    knot_p[0, c] = prev[j, X + c]
                 if not inside:
                     f = (t - t0) / (t1 - t0)
                     ell[j] = prev[j, ELL] + f * (state[j, ELL] - prev[j, ELL])
-                    hermite3(t, t0, prev[j, X:X + 3], g, t1, pos[j], vel[j], pos[j], vel[j])
+                    hermite_row(t, t0, knot_p, knot_v, 0, t1, pos, vel, j, pos, vel, j)
                 else:
-                    knot_t[0] = t0
-                    knot_p[0] = prev[j, X:X + 3]
-                    knot_v[0] = g
                     m = 1
                     for slot in range(4):
                         te = events[j, slot, E_TIME]
                         if not (knot_t[0] + tol < te <= t1 + tol):
                             continue
-                        knot_t[m] = te
-                        knot_p[m] = events[j, slot, E_X:E_Z + 1]
-                        knot_v[m] = events[j, slot, E_VX:E_VX + 3]
+                        for q in (m, m + 1):
+                            knot_t[q] = te
+                            for c in range(3):
+                                knot_p[q, c], knot_v[q, c] = events[j, slot, E_X + c], events[j, slot, E_VX + c]
                         m += 1
-                        knot_t[m] = te
-                        knot_p[m] = events[j, slot, E_X:E_Z + 1]
-                        knot_v[m] = events[j, slot, E_VX:E_VX + 3]
                         if slot == EV_STRETCH:  # the merge changes the speed, not the direction
-                            r = int(p[P_WIND])
-                            e, nn, _, _ = wind_at(events[j, slot, E_Z], wz, we[r], wn[r])
+                            e, nn, _, _ = wind_at(events[j, slot, E_Z], wz, we, wn, int(p[P_WIND]))
                             k = summary[j, S_V2] / events[j, slot, E_SPEED]
                             knot_v[m, 0] = (knot_v[m, 0] - e) * k + e
                             knot_v[m, 1] = (knot_v[m, 1] - nn) * k + nn
                             knot_v[m, 2] = (knot_v[m, 2] - 0.0) * k + 0.0
                         m += 1
                     knot_t[m] = t1
-                    knot_p[m] = pos[j]
-                    knot_v[m] = vel[j]
+                    for c in range(3):
+                        knot_p[m, c], knot_v[m, c] = pos[j, c], vel[j, c]
                     i = 0
                     for q in range(m):
                         if knot_t[q] <= t + tol:
                             i = q
-                    hermite3(t, knot_t[i], knot_p[i], knot_v[i], knot_t[i + 1], knot_p[i + 1], knot_v[i + 1], pos[j],
-                             vel[j])
+                    hermite_row(t, knot_t[i], knot_p, knot_v, i, knot_t[i + 1], knot_p, knot_v, i + 1, pos, vel, j)
         # the air-relative path and the parts along it
         if ph == ABOARD:
             ax, ay, az = p[P_UX0], p[P_UY0], 0.0
         elif ph == LANDED:
             ax, ay, az = state[j, UX], state[j, UX + 1], state[j, UZ]
         else:
-            r = int(p[P_WIND])
-            e, nn, _, _ = wind_at(pos[j, 2], wz, we[r], wn[r])
+            e, nn, _, _ = wind_at(pos[j, 2], wz, we, wn, int(p[P_WIND]))
             ax, ay, az = vel[j, 0] - e, vel[j, 1] - nn, vel[j, 2]
         norm = max(math.sqrt(ax * ax + ay * ay + az * az), 1e-300)
         direction[j, 0], direction[j, 1], direction[j, 2] = ax / norm, ay / norm, az / norm
@@ -178,7 +185,7 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
     return n_new
 
 
-@_jit
+@_kernel
 def needs_step(j: int, target: int, dt: float, ticks: np.ndarray, kphase: np.ndarray, exit_time: np.ndarray) -> bool:
     """Whether jumper j has steps to take to reach fine tick `target`.
 

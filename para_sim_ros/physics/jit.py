@@ -1,0 +1,50 @@
+"""The package's one way to compile a function with numba, typed so a strict checker sees the function.
+
+``numba.njit`` is untyped: a decorated function becomes a ``Dispatcher`` and every call of it an
+``Any`` to mypy. ``compiled`` returns the same decorator with the function's own signature, so
+the plain source and its compiled form type-check alike (pvlib's spa.py pattern: one source,
+run as numpy or compiled).
+
+``refcounts=False`` compiles without numba's reference counting (its ``_nrt=False`` flag), for
+kernels that allocate nothing and only index the arrays they are given. Numba counts a reference
+for every array a compiled function receives or views (``params[j]``, ``we[r]``), each an atomic
+operation on the array's shared count; in the flight's per-jumper, per-sample loops those were
+60 % of the compiled time (perf, issue 17). Without counts such a kernel cannot allocate: numba
+refuses to compile one that does, so the flag cannot leak or free memory behind our back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Literal, ParamSpec, TypeVar, cast
+
+import numba
+
+from para_sim_ros.physics import kernel_cache
+
+kernel_cache.refresh()  # before any kernel is loaded from numba's cache: every compiled module imports this one
+
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def compiled(*, refcounts: bool = True, errors: Literal["numpy", "python"] = "numpy",
+             parallel: bool = False) -> Callable[[Callable[P, R]], Callable[P, R]]:
+    """A decorator compiling a function in nopython mode, cached on disk (physics/kernel_cache.py).
+
+    errors: numba's error_model ("numpy": a division by zero gives inf/NaN as numpy does;
+    "python": it raises). refcounts=False: no reference counting (see the module docstring).
+    parallel: numba.prange loops spread over the cores.
+    """
+    options: dict[str, object] = {"cache": True, "error_model": errors}
+    if not refcounts:
+        options["_nrt"] = False
+    if parallel:
+        options["parallel"] = True
+
+    njit: Any = numba.njit  # its stubs know no _nrt option
+
+    def decorate(fn: Callable[P, R]) -> Callable[P, R]:
+        return cast(Callable[P, R], njit(**options)(fn))
+
+    return decorate

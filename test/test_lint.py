@@ -12,14 +12,15 @@ def test_ruff_is_clean():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-#: What the type gate holds strictly so far (mypy.ini); the rest of the package is next.
-TYPED = ["para_sim_ros/recording", "para_sim_ros/errors.py", "para_sim_ros/fileio.py", "para_sim_ros/physics/profiles.py",
-         "para_sim_ros/studies/calibration.py", "para_sim_ros/physics/formation.py", "para_sim_ros/physics/systems.py",
-         "para_sim_ros/cluster/schedule.py", "para_sim_ros/cluster/crossings.py",
-         "para_sim_ros/cluster/formation_plan.py", "para_sim_ros/cluster/jump.py", "para_sim_ros/cluster/neighbours.py",
-         "para_sim_ros/cluster/pairs.py", "para_sim_ros/cluster/carp.py", "para_sim_ros/cluster/dispersion.py",
-         *(f"para_sim_ros/physics/{m}.py" for m in ("atmosphere", "config_text", "kernel_cache", "parameters",
-                                                     "registry", "run", "turbulence", "wind"))]
+#: The packages the type gate holds strictly (mypy.ini), every module of them but NOT_YET.
+STRICT = ("para_sim_ros/recording", "para_sim_ros/cluster", "para_sim_ros/physics")
+#: The plain equations typed for arrays but compiled for floats, and the kernels that call them
+#: (41 errors under --strict at the end of session 9: a float-or-array type for them is next).
+NOT_YET = {f"para_sim_ros/physics/{m}.py" for m in ("canopy", "deployment", "inflation", "dynamics", "stepping",
+                                                   "viewing")}
+TYPED = [*(str(p.relative_to(ROOT)) for d in STRICT for p in sorted((ROOT / d).glob("*.py"))
+           if str(p.relative_to(ROOT)) not in NOT_YET),
+         "para_sim_ros/errors.py", "para_sim_ros/fileio.py", "para_sim_ros/studies/calibration.py"]
 
 
 def test_the_type_gate_holds():

@@ -101,7 +101,8 @@ def _parts_rows(position: np.ndarray, direction: np.ndarray, segment: np.ndarray
 
 @_kernel
 def _dot(a: np.ndarray, b: np.ndarray) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    d: float = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return d
 
 
 @_kernel
@@ -363,13 +364,14 @@ def clearance(a: Parts, b: Parts, *, bound: np.ndarray | None = None) -> np.ndar
 
     n = np.atleast_1d(a.radius).shape[0]
     lim = np.full(n, np.inf) if bound is None else arr(bound)
-    return _clearances(*(arr(x) for x in (a.jumper, a.tail, a.centre, a.normal, a.radius, b.jumper, b.tail, b.centre,
-                                          b.normal, b.radius)), lim)
+    return _clearances(arr(a.jumper), arr(a.tail), arr(a.centre), arr(a.normal), arr(a.radius), arr(b.jumper),
+                       arr(b.tail), arr(b.centre), arr(b.normal), arr(b.radius), lim)
 
 
 def reach(segment: np.ndarray, radius: np.ndarray) -> np.ndarray:
     """How far, m, a system's parts reach from its jumper: no part is farther than this."""
-    return np.sqrt(segment * segment + radius * radius)
+    far: np.ndarray = np.sqrt(segment * segment + radius * radius)
+    return far
 
 
 def observed_parts(*, parachutes: Sequence[Parachute] | np.ndarray, phase: np.ndarray, t: np.ndarray,

@@ -10,6 +10,8 @@ Results are those of the Python loop to the last bit (test_ledger, test_montecar
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from para_sim_ros.cluster.ledger import Ledger
@@ -164,7 +166,8 @@ def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True) ->
     next_tick = np.zeros(ledger.runs, dtype=np.int64)
     active = np.ones(ledger.runs, dtype=np.bool_)
     failed = np.zeros(ledger.runs, dtype=np.bool_)
-    tick, bad = _fly(*engine.kernel_arrays(), limit, strict, ledger.n, next_tick, active, failed, ledger.state)
+    kernel: Callable[..., tuple[int, int]] = _fly  # the engine's arrays come as one tuple
+    tick, bad = kernel(*engine.kernel_arrays(), limit, strict, ledger.n, next_tick, active, failed, ledger.state)
     engine.adopt(tick)
     if bad >= 0:
         raise engine.numerical_error(int(bad))

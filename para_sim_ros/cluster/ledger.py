@@ -33,6 +33,7 @@ import numpy as np
 from para_sim_ros.cluster.ledger_kernel import LedgerState, allow, containers, span_rows, take_sample
 from para_sim_ros.cluster.neighbours import safety_distance
 from para_sim_ros.physics.engine import Event, SystemParts
+from para_sim_ros.physics.jit import entry_point
 from para_sim_ros.physics.systems import System
 
 
@@ -70,8 +71,10 @@ class Ledger:
         self.d0 = np.array([c.nominal_diameter for c in chutes], dtype=float)
         self.l0 = np.array([c.system_length for c in chutes], dtype=float)
         self.deployed = np.array([c.deployed_length for c in chutes], dtype=float)
-        by_run = lambda a: a.reshape(runs, self.n).max(axis=1)  # noqa: E731
-        self.reach = np.asarray(safety_distance(by_run(self.d0), by_run(self.l0)), dtype=float)
+        def by_run(a: np.ndarray) -> np.ndarray:
+            return np.asarray(a.reshape(runs, self.n).max(axis=1), dtype=float)
+
+        self.reach = safety_distance(by_run(self.d0), by_run(self.l0))
         self.open, self.closed, self.allowed = containers()
         if isinstance(search, str):
             if search not in ("all", "none"):
@@ -120,6 +123,7 @@ class Ledger:
         ev_t = np.fromiter((e.time for e in events), float, k)
         ev_pos = np.array([e.position for e in events], dtype=float).reshape(k, 3)
         ev_vel = np.array([e.velocity for e in events], dtype=float).reshape(k, 3)
+        geo: tuple[np.ndarray, ...]
         if parts is None:
             z1, z3 = np.zeros(1), np.zeros((1, 3))
             geo = (z3, z1, z1, z1)
@@ -133,8 +137,7 @@ class Ledger:
             # every argument has one type for the ledger's life (normalised above), so the compiled
             # function is looked up once: numba's dispatcher would type the 30-field state again
             # at every call (1.4 ms a sample at 300 jumpers, more than the sample's arithmetic)
-            take_sample(*args)
-            self._take = take_sample.overloads[tuple(take_sample.typeof_pyval(a) for a in args)].entry_point
+            self._take = entry_point(take_sample, args)
         else:
             self._take(*args)
 

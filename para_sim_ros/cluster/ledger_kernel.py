@@ -21,7 +21,7 @@ from para_sim_ros.cluster.neighbours import eq6, sweep
 from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
 from para_sim_ros.physics.engine import TIME_TOL
 from para_sim_ros.physics.interpolation import hermite_between
-from para_sim_ros.physics.jit import compiled
+from para_sim_ros.physics.jit import compiled, float_tuple
 
 _jit = compiled(errors="python")
 #: The per-pair helpers allocate nothing: no reference counts (physics/jit.py).
@@ -30,10 +30,10 @@ _reach = _kernel(clearance.reach)
 
 #: Open span record: (start s, min distance m, last evaluation time s, distance then m, stamp,
 #: Eq. 6 threshold m, 1 if the lower index is the leader).
-_SPAN = types.UniTuple(types.float64, 7)
+_SPAN = float_tuple(7)
 #: A closed span: (leader, follower, start s, end s, min distance m, threshold m).
-_CLOSED = types.UniTuple(types.float64, 6)
-_EVAL = types.UniTuple(types.float64, 2)
+_CLOSED = float_tuple(6)
+_EVAL = float_tuple(2)
 
 
 class LedgerState(NamedTuple):
@@ -86,7 +86,7 @@ class LedgerState(NamedTuple):
 def _phase_at(o: int, t: float, prev_phase: np.ndarray, ev_j: np.ndarray, ev_t: np.ndarray,
               ev_ph: np.ndarray) -> int:
     """Jumper o's phase at t inside the interval: its previous sample's, advanced by its events up to t."""
-    ph = prev_phase[o]
+    ph: int = prev_phase[o]
     for e in range(ev_j.size):
         if ev_j[e] == o and ev_t[e] <= t:
             ph = max(ph, ev_ph[e])

@@ -8,6 +8,7 @@ import math
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -21,6 +22,10 @@ TABLE_FORMATS = ("parquet", "csv")
 #: Largest fraction of a study's runs that may fail (a state that stopped being finite) for its
 #: probabilities to stand: the failed runs are left out, so beyond a few they are a biased sample.
 MAX_FAILED_FRACTION = 0.01
+
+
+#: A JSON document (montecarlo.json): values of many types, read by key as the JSON is.
+Document = dict[str, Any]
 
 
 def _write_table(cols: dict[str, np.ndarray], path: Path, fmt: str) -> None:
@@ -42,7 +47,7 @@ def _write_table(cols: dict[str, np.ndarray], path: Path, fmt: str) -> None:
 def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety: list[float],
           table_format: str = "parquet", drop_zone: tuple[float, float] | None = None,
           pairs: Sequence[tuple[int, int]] | None = None,
-          aircraft: Sequence[tuple[str, str]] = ()) -> dict[str, object]:
+          aircraft: Sequence[tuple[str, str]] = ()) -> Document:
     """Write every output into `out` (each file whole or not at all); returns montecarlo.json's content."""
     from para_sim_ros import plots
 
@@ -94,7 +99,7 @@ def check_outputs(out: Path) -> None:
             raise ConfigError("--out", f"{target} exists and is not a file: the study's {name} cannot replace it")
 
 
-def format_summary(result: dict[str, object]) -> str:
+def format_summary(result: Document) -> str:
     """The readable summary `para-sim montecarlo` prints."""
     lines = [f"{result['runs']} runs (seed {result['seed']}; {result['failed_runs']} failed)"
              + (", stopped early at the requested half-width" if result["stopped_early"] else "")
@@ -151,7 +156,7 @@ def _quantiles(x: np.ndarray) -> dict[str, float | None]:
 
 def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], margin: float = 1.0,
               pairs: Sequence[tuple[int, int]] | None = None,
-              aircraft: Sequence[tuple[str, str]] = ()) -> dict[str, object]:
+              aircraft: Sequence[tuple[str, str]] = ()) -> Document:
     """montecarlo.json (DESIGN §8 fields) of a study.
 
     p_breach counts the runs whose pair came closer than margin × its Eq. 6 distance (the
@@ -185,7 +190,7 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
     for j, jid in enumerate(ids):
         xy = np.column_stack([b.landing_x[ok, j], b.landing_y[ok, j]])
         xy = xy[np.isfinite(xy).all(axis=1)]
-        entry: dict[str, object] = {"id": jid, "runs": int(xy.shape[0])}
+        entry: Document = {"id": jid, "runs": int(xy.shape[0])}
         if xy.shape[0] >= 3:
             cov = np.cov(xy.T)
             entry.update(mean=xy.mean(axis=0).tolist(), covariance=cov.tolist(),
@@ -209,8 +214,8 @@ def table(study: Study, *, ids: Sequence[str], pairs: Sequence[tuple[int, int]] 
     b = study.runs
     cols: dict[str, np.ndarray] = {"run": np.arange(b.start, b.start + b.size), "failed": b.failed,
                                    "any_breach": b.any_breach, "closest_m": b.closest}
-    for q, (a, c) in enumerate(aircraft):
-        cols[f"breach_{a}_{c}"] = b.cross_breach[:, q]
+    for q, (first, second) in enumerate(aircraft):
+        cols[f"breach_{first}_{second}"] = b.cross_breach[:, q]
     pairs = [(k, k + 1) for k in range(len(ids) - 1)] if pairs is None else list(pairs)
     for c, (i, j) in enumerate(pairs):
         tag = f"{ids[i]}_{ids[j]}"

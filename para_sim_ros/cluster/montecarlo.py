@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from functools import partial
 
 import numpy as np
@@ -27,6 +27,7 @@ from para_sim_ros.cluster.pairs import stick_pairs
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.engine import Engine
+from para_sim_ros.physics.jit import set_threads
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.systems import System
 
@@ -125,9 +126,7 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
               threads: int | None = None) -> Batch:
     """Runs [start, stop) of a study seeded `seed`, flown together through one Engine."""
     if threads is not None:
-        import numba
-
-        numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
+        set_threads(threads)
     draws = [draw(scenario, dispersion, seed=seed, index=i) for i in range(start, stop)]
     r, n = len(draws), len(draws[0].systems)
     wind = air.stack([d.wind for d in draws], heights(scenario, dispersion))
@@ -220,6 +219,16 @@ def _check(scenario: Scenario, *, runs: int, batch: int, workers: int, until_hal
         raise ConfigError("stick.masses", "a Monte Carlo of interactions needs at least two systems")
 
 
+@dataclass
+class _Prefix:
+    """The finished batches taken in run order so far: runs taken, the batches, the last early-stop check, the stop."""
+
+    prefix: int = 0
+    parts: list[Batch] = field(default_factory=list)
+    checked: int = 0
+    final: int | None = None
+
+
 def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 256,
               workers: int = 2, scheduler: str | None = None, until_halfwidth: float | None = None,
               progress: Callable[[float, str], None] | None = None) -> Study:
@@ -233,25 +242,25 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
     t0 = time.monotonic()
     starts = list(range(0, runs, batch))
     done: dict[int, Batch] = {}
-    state = {"prefix": 0, "parts": [], "checked": 0, "final": None}
+    state = _Prefix()
 
     def absorb(b: Batch) -> bool:
         """Take a finished batch; True once the study may stop."""
         done[b.start] = b
-        while state["prefix"] in done:
-            part = done.pop(state["prefix"])
-            state["parts"].append(part)
-            state["prefix"] += part.size
-        if until_halfwidth is not None and state["prefix"] >= state["checked"] + CHECK_EVERY:
-            joined = Batch.concat(state["parts"])
-            for c in range(state["checked"] + CHECK_EVERY, state["prefix"] + 1, CHECK_EVERY):
-                state["checked"] = c
+        while state.prefix in done:
+            part = done.pop(state.prefix)
+            state.parts.append(part)
+            state.prefix += part.size
+        if until_halfwidth is not None and state.prefix >= state.checked + CHECK_EVERY:
+            joined = Batch.concat(state.parts)
+            for c in range(state.checked + CHECK_EVERY, state.prefix + 1, CHECK_EVERY):
+                state.checked = c
                 if widest_halfwidth(joined.head(c)) <= until_halfwidth:
-                    state["final"] = c
+                    state.final = c
                     return True
         if progress is not None:
-            progress(state["prefix"] / runs, f"{state['prefix']}/{runs} runs")
-        return state["prefix"] >= runs
+            progress(state.prefix / runs, f"{state.prefix}/{runs} runs")
+        return state.prefix >= runs
 
     interrupted = False
     lost = ""
@@ -268,13 +277,13 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
             n_workers = workers if scheduler is None else -1
     except KeyboardInterrupt:
         interrupted = True
-    if not state["parts"]:
+    if not state.parts:
         if lost:
             raise StudyLost(f"{lost}, before the first batch finished")
         raise KeyboardInterrupt("interrupted before the first batch finished")
-    joined = Batch.concat(state["parts"])
-    final = state["final"] if state["final"] is not None else joined.size
-    return Study(joined.head(final), runs, seed, state["final"] is not None, interrupted,
+    joined = Batch.concat(state.parts)
+    final = state.final if state.final is not None else joined.size
+    return Study(joined.head(final), runs, seed, state.final is not None, interrupted,
                  time.monotonic() - t0, n_workers, lost, batch)
 
 

@@ -16,18 +16,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from para_sim_ros.cluster import clearance
-from para_sim_ros.physics.jit import compiled
+from para_sim_ros.physics.jit import Real, compiled
 from para_sim_ros.physics.parameters import Parachute
 
 _jit = compiled(errors="python")
 
 
-def safety_distance(leader_d0: float | np.ndarray, follower_l0: float | np.ndarray) -> float | np.ndarray:
+def safety_distance(leader_d0: Real, follower_l0: Real) -> Real:
     """S = D0/2 + L0, m (Eq. 6): the inflated leader's radius plus the deployed follower's length.
 
     The one statement of Eq. 6 (plain arithmetic: numpy columns and the compiled ledger alike).
     """
-    return leader_d0 / 2.0 + follower_l0
+    s: Real = leader_d0 / 2.0 + follower_l0
+    return s
 
 
 #: Eq. 6 compiled (the pair ledger's kernels call it).

@@ -61,7 +61,7 @@ class Flights:
         """
         gaps = np.atleast_1d(np.asarray(gap, dtype=float))
         t2 = self.deployment_time(follower)
-        tr, sc = self.run.trajectory, self.scenario
+        tr, sc = self.run.path(), self.scenario
         ground, _, left = aircraft_axes(sc)
         chute = self.run.systems[leader].parachute
         out = np.empty(gaps.size)
@@ -87,7 +87,7 @@ class Flights:
 
     def _air_direction(self, j: int, t: float) -> np.ndarray:
         """Flight j's air-relative path direction at t (its ground velocity less the wind)."""
-        tr = self.run.trajectory
+        tr = self.run.path()
         v = np.array([np.interp(t, tr.t, c[:, j]) for c in (tr.vx, tr.vy, tr.vz)])
         z = float(np.interp(t, tr.t, tr.z[:, j]))
         v[:2] -= wind.at(self.scenario.wind, z)
@@ -102,12 +102,12 @@ class Flights:
         """Critical distance, m, of leader flight then follower flight after `gap` s."""
         gaps = np.atleast_1d(np.asarray(gap, dtype=float))
         t2 = self.deployment_time(follower)
-        tr = self.run.trajectory
+        tr = self.run.path()
         fpos = tr.position_at(follower, t2)
         lead = np.array([tr.position_at(leader, g + t2) for g in gaps])
         ground, _, left = aircraft_axes(self.scenario)
         rel = lead - (fpos + ground * gaps[:, None] + left * dy)
-        return np.linalg.norm(rel, axis=1)
+        return np.asarray(np.linalg.norm(rel, axis=1), dtype=float)
 
 
 def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

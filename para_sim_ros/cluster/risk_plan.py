@@ -84,7 +84,7 @@ def fly_solo(scenario: Scenario, dispersion: Dispersion, masses: Sequence[float]
     index = None if wind is None else np.repeat(np.arange(r), 2 * m)
     run = simulate(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, t_max=HORIZON + MAX_GAP + 2.0,
                    wind=wind, wind_index=index)
-    tr = run.trajectory
+    tr = run.path()
     shape = (tr.t.size, r, 2, m)
     pos = np.stack([tr.x, tr.y, tr.z], axis=-1).reshape(*shape, 3)
     vel = np.stack([tr.vx, tr.vy, tr.vz], axis=-1).reshape(*shape, 3)

@@ -303,7 +303,8 @@ class Engine:
 
     def speed(self) -> np.ndarray:
         """(N,) air-relative speed, m/s: the aircraft's aboard, the jumper's in the air, 0 landed."""
-        return np.linalg.norm(self.air_velocity(), axis=0)
+        speed: np.ndarray = np.linalg.norm(self.air_velocity(), axis=0)
+        return speed
 
     def path_direction(self) -> np.ndarray:
         """(3, N) unit vector along the air-relative path (the track aboard, the touchdown path landed)."""
@@ -311,7 +312,8 @@ class Engine:
 
     def track_yaw(self) -> np.ndarray:
         """(N,) direction of the aircraft's track, rad counter-clockwise from east (REP 103 yaw)."""
-        return np.arctan2(self.params[:, k.P_UY0], self.params[:, k.P_UX0])
+        yaw: np.ndarray = np.arctan2(self.params[:, k.P_UY0], self.params[:, k.P_UX0])
+        return yaw
 
     def phase_labels(self) -> list[str]:
         """Phase name of every jumper (``aboard`` ... ``landed``)."""
@@ -341,7 +343,8 @@ class Engine:
         ph = self.phase
         airborne = (ph != ABOARD) & (ph != LANDED)
         length = np.where(ph == DEPLOYING, self._ell, np.where(airborne, self.p.length, 0.0))
-        return self.position() - length * self.path_direction()
+        canopy: np.ndarray = self.position() - length * self.path_direction()
+        return canopy
 
     def canopy_diameter(self) -> np.ndarray:
         """(N,) projected canopy diameter, m: Dp·sqrt((CA)s/(CA)0), 0 before line stretch."""

@@ -45,7 +45,7 @@ def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb
     hh = np.where(h > 0.0, h, 0.0)[..., None]
     with np.errstate(divide="ignore", invalid="ignore"):
         pos, vel = cubic(s, hh, pa, va, pb, vb)
-    return pos, np.where(hh > 0.0, vel, va)
+    return np.asarray(pos, dtype=float), np.where(hh > 0.0, vel, va)
 
 
 @_kernel

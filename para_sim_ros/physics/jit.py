@@ -19,6 +19,7 @@ from collections.abc import Callable
 from typing import Any, Literal, ParamSpec, TypeVar, cast
 
 import numba
+import numpy as np
 
 from para_sim_ros.physics import kernel_cache
 
@@ -26,6 +27,9 @@ kernel_cache.refresh()  # before any kernel is loaded from numba's cache: every 
 
 P = ParamSpec("P")
 R = TypeVar("R")
+#: A quantity the plain equations compute: numpy runs them on arrays, numba compiles them for
+#: floats (every argument of one call the same kind).
+Real = TypeVar("Real", float, np.ndarray)
 
 
 def compiled(*, refcounts: bool = True, errors: Literal["numpy", "python"] = "numpy",
@@ -48,3 +52,26 @@ def compiled(*, refcounts: bool = True, errors: Literal["numpy", "python"] = "nu
         return cast(Callable[P, R], njit(**options)(fn))
 
     return decorate
+
+
+def set_threads(n: int) -> None:
+    """Use at most n of numba's threads (1 up to the number it started with: NUMBA_NUM_THREADS)."""
+    config: Any = numba.config  # its settings are set at import, unknown to the stubs
+    numba.set_num_threads(max(1, min(n, int(config.NUMBA_NUM_THREADS))))
+
+
+def entry_point(fn: Callable[..., R], args: tuple[Any, ...]) -> Callable[..., R]:
+    """The machine code of compiled fn for these arguments' types (compiled now if it is not yet).
+
+    Calling it skips numba's dispatcher, which types every argument again at each call: worth
+    it where one signature is called very often with a large state (the pair ledger's samples).
+    """
+    dispatcher: Any = fn
+    dispatcher(*args)
+    return cast(Callable[..., R], dispatcher.overloads[tuple(dispatcher.typeof_pyval(a) for a in args)].entry_point)
+
+
+def float_tuple(n: int) -> Any:
+    """Numba's type of a tuple of n float64 (for typed containers' values)."""
+    unituple: Any = numba.types.UniTuple
+    return unituple(numba.types.float64, n)

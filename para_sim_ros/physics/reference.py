@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -72,7 +73,7 @@ class _Model:
         return np.array([vw * math.cos(th), vw * math.sin(th), aw, ab, -G0 * math.cos(th) / vcm, vw - vb])
 
     def snatch(self, y: np.ndarray) -> float:
-        ell, vr = y[5], y[2] - y[3]
+        ell, vr = float(y[5]), float(y[2] - y[3])
         return 2.0 * self.ms * ell / self.L0**2 * vr**2 + self.fld
 
     # inflation and descent: y = [x, z, v, θ, S]
@@ -107,14 +108,23 @@ class _Model:
         return f
 
 
-def _event(index: int, level: float):  # noqa: ANN202 - a terminal solve_ivp event
-    def g(_t: float, y: np.ndarray) -> float:
-        return y[index] - level
-    g.terminal = True
-    return g
+class _Event:
+    """A terminal solve_ivp event: y[index] reaches level."""
+
+    terminal = True
+
+    def __init__(self, index: int, level: float) -> None:
+        self.index, self.level = index, level
+
+    def __call__(self, _t: float, y: np.ndarray) -> float:
+        return float(y[self.index]) - self.level
 
 
-def _peak(sol, t0: float, t1: float, fn) -> float:  # noqa: ANN001 - dense solution and a force of y
+def _event(index: int, level: float) -> _Event:
+    return _Event(index, level)
+
+
+def _peak(sol: Any, t0: float, t1: float, fn: Callable[[np.ndarray], float]) -> float:  # sol: solve_ivp's dense result
     """Maximum of fn(y(t)) over [t0, t1]: a fine grid, then bounded refinement around the best."""
     grid = np.linspace(t0, t1, 4001)
     vals = np.array([fn(sol.sol(t)) for t in grid])

@@ -12,14 +12,9 @@ def test_ruff_is_clean():
     assert r.returncode == 0, r.stdout + r.stderr
 
 
-#: The packages the type gate holds strictly (mypy.ini), every module of them but NOT_YET.
+#: The packages the type gate holds strictly (mypy.ini), every module of them.
 STRICT = ("para_sim_ros/recording", "para_sim_ros/cluster", "para_sim_ros/physics")
-#: The plain equations typed for arrays but compiled for floats, and the kernels that call them
-#: (41 errors under --strict at the end of session 9: a float-or-array type for them is next).
-NOT_YET = {f"para_sim_ros/physics/{m}.py" for m in ("canopy", "deployment", "inflation", "dynamics", "stepping",
-                                                   "viewing")}
-TYPED = [*(str(p.relative_to(ROOT)) for d in STRICT for p in sorted((ROOT / d).glob("*.py"))
-           if str(p.relative_to(ROOT)) not in NOT_YET),
+TYPED = [*(str(p.relative_to(ROOT)) for d in STRICT for p in sorted((ROOT / d).glob("*.py"))),
          "para_sim_ros/errors.py", "para_sim_ros/fileio.py", "para_sim_ros/studies/calibration.py"]
 
 

@@ -7,24 +7,28 @@ bind a call to a function whose parameters are all keyword-only.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from para_sim_ros.physics.atmosphere import G0
 
+if TYPE_CHECKING:  # the type only: these equations import no numba
+    from para_sim_ros.physics.jit import Real
 
-def snatch_force_eq2(linear_density: np.ndarray, v_rel: np.ndarray,
-                     deployment_force: np.ndarray) -> np.ndarray:
+
+def snatch_force_eq2(linear_density: Real, v_rel: Real,
+                     deployment_force: Real) -> Real:
     """Snatch force F_L = m'·v_R² + F_LD, N (Eq. 2).
 
     m' (kg/m) is the linear density leaving the bag, v_R = v_w - v_ys (m/s) the
     pay-out speed and F_LD (N) the bag-strip force that holds the bag back.
     """
-    return linear_density * v_rel**2 + deployment_force
+    out: Real = linear_density * v_rel**2 + deployment_force
+    return out
 
 
-def deployment_accelerations_eq1(sin_theta: np.ndarray, q_w: np.ndarray, q_ys: np.ndarray,
-                                 f_l: np.ndarray, f_ld: np.ndarray, m_front: np.ndarray,
-                                 m_back: np.ndarray, v_rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def deployment_accelerations_eq1(sin_theta: Real, q_w: Real, q_ys: Real,
+                                 f_l: Real, f_ld: Real, m_front: Real,
+                                 m_back: Real, v_rel: Real) -> tuple[Real, Real]:
     """dv_w/dt and dv_ys/dt, m/s², of Eq. 1.
 
     dv_w/dt = -g·sinθ - (Q_w + F_L)/(m_w + m_s,e); dv_ys/dt = -g·sinθ - (Q_ys - F_LD)/(m_ys + m_s,v).
@@ -39,7 +43,8 @@ def deployment_accelerations_eq1(sin_theta: np.ndarray, q_w: np.ndarray, q_ys: n
     return a_w + held * (a_one - a_w), a_b + held * (a_one - a_b)
 
 
-def merge_at_line_stretch(m_front: np.ndarray, v_w: np.ndarray, m_back: np.ndarray,
-                          v_ys: np.ndarray) -> np.ndarray:
+def merge_at_line_stretch(m_front: Real, v_w: Real, m_back: Real,
+                          v_ys: Real) -> Real:
     """Common speed, m/s, after the inextensible lines snap taut: momentum is conserved."""
-    return (m_front * v_w + m_back * v_ys) / (m_front + m_back)
+    out: Real = (m_front * v_w + m_back * v_ys) / (m_front + m_back)
+    return out

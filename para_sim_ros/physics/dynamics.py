@@ -106,7 +106,8 @@ def density(altitude_msl: float) -> float:
     x = (altitude_msl - atmosphere.MIN_ALTITUDE) / DENSITY_STEP
     i = min(max(int(x), 0), _DENSITY_TABLE.size - 2)
     f = x - i
-    return _DENSITY_TABLE[i] + f * (_DENSITY_TABLE[i + 1] - _DENSITY_TABLE[i])
+    out: float = _DENSITY_TABLE[i] + f * (_DENSITY_TABLE[i + 1] - _DENSITY_TABLE[i])
+    return out
 
 
 @_jit
@@ -236,11 +237,12 @@ def rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.nd
 @_jit
 def event_function(s: State, phase: int, p: np.ndarray) -> float:
     """Phase-end function, negative before the event: ℓ - (deployed length) deploying, S - S_m inflating."""
+    g: float = -np.inf
     if phase == DEPLOYING:
-        return s[ELL] - p[P_LENGTH]
-    if phase == INFLATING:
-        return s[S] - p[P_SM]
-    return -np.inf
+        g = s[ELL] - p[P_LENGTH]
+    elif phase == INFLATING:
+        g = s[S] - p[P_SM]
+    return g
 
 
 @_jit

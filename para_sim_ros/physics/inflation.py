@@ -5,29 +5,34 @@ Plain arithmetic (numpy or compiled by ``dynamics``); call with keywords (see ``
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
 from para_sim_ros.physics.atmosphere import G0
 
+if TYPE_CHECKING:  # the type only: these equations import no numba
+    from para_sim_ros.physics.jit import Real
 
-def inflation_acceleration_eq3(sin_theta: np.ndarray, v: np.ndarray, mass: np.ndarray,
-                               m_f: np.ndarray, dmf_ds: np.ndarray, q_w: np.ndarray,
-                               q_s: np.ndarray) -> np.ndarray:
+
+def inflation_acceleration_eq3(sin_theta: Real, v: Real, mass: Real,
+                               m_f: Real, dmf_ds: Real, q_w: Real,
+                               q_s: Real) -> Real:
     """dv/dt = v·dv/dS, m/s², from Eq. 3 with Eq. 4 substituted.
 
     (M + m_f)·dv/dt = -M·g·sinθ - Q_w - Q_s - v·dm_f/dt, with dm_f/dt = v·dm_f/dS.
     M (kg) is the whole system (jumper, canopy, pilot chute and bag), m_f (kg) the
     added mass, Q_w and Q_s (N) the jumper's and the canopy's (with pilot chute) drag.
     """
-    return (-mass * G0 * sin_theta - q_w - q_s - v**2 * dmf_ds) / (mass + m_f)
+    out: Real = (-mass * G0 * sin_theta - q_w - q_s - v**2 * dmf_ds) / (mass + m_f)
+    return out
 
 
-def opening_force_eq4(sin_theta: np.ndarray, v: np.ndarray, dv_dt: np.ndarray,
-                      canopy_mass: np.ndarray, m_f: np.ndarray, dmf_ds: np.ndarray,
-                      q_s: np.ndarray) -> np.ndarray:
+def opening_force_eq4(sin_theta: Real, v: Real, dv_dt: Real,
+                      canopy_mass: Real, m_f: Real, dmf_ds: Real,
+                      q_s: Real) -> Real:
     """Dynamic load F_k, N, of Eq. 4: the riser force between canopy and jumper.
 
     F_k = (m_s + m_f)·v·dv/dS + Q_s + v·dm_f/dt + m_s·g·sinθ, with v·dv/dS = dv/dt;
     canopy_mass is everything above the risers (canopy, lines, pilot chute, bag).
     """
-    return (canopy_mass + m_f) * dv_dt + q_s + v**2 * dmf_ds + canopy_mass * G0 * sin_theta
+    out: Real = (canopy_mass + m_f) * dv_dt + q_s + v**2 * dmf_ds + canopy_mass * G0 * sin_theta
+    return out

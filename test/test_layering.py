@@ -35,10 +35,8 @@ ALLOWED = {
     "analysis": {"errors", "fileio", "physics", "plots", "cluster", "recording"},
     "studies": {"errors", "fileio", "physics", "plots", "cluster", "resources", "progress"},
     "ros": {"errors", "fileio", "physics", "cluster", "recording", "analysis"},
-    "cli_plan": {"errors", "fileio", "physics", "cluster", "plots", "progress"},
-    "cli_jump": {"errors", "fileio", "physics", "cluster", "plots"},
     "cli": {"errors", "fileio", "physics", "plots", "cluster", "recording", "analysis", "studies", "ros", "progress",
-            "resources", "cli_plan", "cli_jump"},
+            "resources"},
     "__main__": {"cli"},
 }
 

@@ -1,6 +1,6 @@
 """`para-sim jump` and `para-sim carp`: one stick or formation flown offline, its table and figure, its release point.
 
-The command line's parser and the other commands are in cli.py (cli_plan.py: plan, montecarlo).
+The command line's parser is in cli/main.py (cli/plan.py: plan, montecarlo).
 """
 
 from __future__ import annotations

@@ -1,200 +1,55 @@
-"""`para-sim`: the offline command line (jump, carp, reproduce, plan, montecarlo, live, analyze)."""
+"""`para-sim`'s parser and dispatch: one subcommand per command, each run by its family's module.
+
+jump, carp: cli/jump.py; plan, montecarlo: cli/plan.py; reproduce: cli/reproduce.py; live,
+analyze: cli/live.py; the options every command shares: cli/common.py.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
-from typing import NoReturn
 
-from para_sim_ros.cluster.jump import JUMPER_FIELDS as JUMPER_FIELDS  # the CLI's names, as importers have them
-from para_sim_ros.cluster.jump import jump_result as jump_result
-from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
-from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
+from para_sim_ros.cli.common import Parser, scenario_from_args
+from para_sim_ros.cli.live import cmd_analyze, cmd_live
+from para_sim_ros.cli.reproduce import cmd_reproduce
+from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILES
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse that reports a usage error as one line and exit status 2."""
-
-    def error(self, message: str) -> NoReturn:
-        raise UsageError(self.prog, message)
-
-
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """Load --config and apply every --set override (names as in DESIGN §5)."""
-    overrides = {}
-    for text in args.set or []:
-        key, value = parse_override(text)
-        check_value(key, value)
-        overrides[key] = value
-    return Scenario.load(args.config, overrides)
-
-
 def _cmd_jump(args: argparse.Namespace) -> int:
-    """`para-sim jump` (cli_jump)."""
-    from para_sim_ros.cli_jump import cmd_jump
+    """`para-sim jump` (cli/jump.py)."""
+    from para_sim_ros.cli.jump import cmd_jump
 
     return cmd_jump(args, scenario_from_args(args))
 
 
 def _cmd_carp(args: argparse.Namespace) -> int:
-    """`para-sim carp` (cli_jump)."""
-    from para_sim_ros.cli_jump import cmd_carp
+    """`para-sim carp` (cli/jump.py)."""
+    from para_sim_ros.cli.jump import cmd_carp
 
     return cmd_carp(args, scenario_from_args(args))
 
 
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    """`para-sim reproduce`: the paper's validation and studies, figures, claims.json, report.md."""
-    import tempfile
-
-    from para_sim_ros.fileio import check_writable_dir
-    from para_sim_ros.progress import Progress
-    from para_sim_ros.studies.reproduce import reproduce
-
-    out = check_writable_dir(args.out, field="--out")
-    try:
-        out.mkdir(parents=True, exist_ok=True)  # nothing to refuse after this: reproduce takes no other input
-    except OSError as exc:
-        raise ConfigError("--out", f"output directory {out} cannot be made ({exc.strerror})") from None
-    # Everything is written into a scratch folder and moved in at the end: nothing half-written.
-    with tempfile.TemporaryDirectory(dir=out, prefix=".reproduce-") as scratch:
-        by_profile = reproduce(Path(scratch), model=args.model, progress=Progress("reproduce"))
-        _remove_other_layout(out, both=args.model == "both")
-        for f in Path(scratch).iterdir():
-            if f.is_dir() and (out / f.name).is_dir():
-                for g in f.iterdir():
-                    g.replace(out / f.name / g.name)
-            else:
-                f.replace(out / f.name)
-    for name, claims in by_profile.items():
-        print(f"{name} profile:")
-        width = max(len(c.id) for c in claims)
-        for c in claims:
-            print(f"  {c.id:<{width}}  {c.verdict:<15} paper {c.paper}  model {c.model} {c.unit}")
-        where = out / name if len(by_profile) > 1 else out
-        fit = json.loads((where / "calibration.json").read_text())
-        print(f"  calibration: {', '.join(fit['consumed_claims']) or 'nothing'} consumed; "
-              + (", ".join(f"{k} = {v:g}" for k, v in fit["fitted"].items()) or "no constant fitted"))
-    print(f"wrote {out / 'report.md'}, the claims, checks and calibration JSON and the figures")
-    return 0
-
-
-#: The files `reproduce` writes per profile (in --out for one profile, in --out/<profile>/ for both).
-REPRODUCE_FILES = ("claims.json", "checks.json", "calibration.json")
-
-
-def _remove_other_layout(out: Path, *, both: bool) -> None:
-    """An earlier run's files of the other layout, which would sit beside this run's as if they were its."""
-    from para_sim_ros.physics.profiles import PROFILES
-
-    dirs = [out] if both else [out / p for p in PROFILES]
-    for d in dirs:
-        for name in REPRODUCE_FILES:
-            if (d / name).is_file():
-                (d / name).unlink()
-        if d != out and d.is_dir() and not any(d.iterdir()):
-            d.rmdir()
-
-
 def _cmd_montecarlo(args: argparse.Namespace) -> int:
-    """`para-sim montecarlo` (cli_plan)."""
-    from para_sim_ros.cli_plan import cmd_montecarlo
+    """`para-sim montecarlo` (cli/plan.py)."""
+    from para_sim_ros.cli.plan import cmd_montecarlo
 
     return cmd_montecarlo(args, scenario_from_args(args))
 
 
-def cmd_live(args: argparse.Namespace) -> int:
-    """`para-sim live`: simulator + monitor + recorder on a real ROS graph; the bag DIR/<name>/, summary.md."""
-    from para_sim_ros.fileio import check_writable_dir
-    from para_sim_ros.resources import config_dir
-
-    config = Path(args.config) if args.config else config_dir() / "two_queue_stick.yaml"
-    Scenario.load(config)  # bad input stops here, before any process starts
-    port = args.foxglove
-    if port is not None and not 0 <= port <= 65535:
-        raise ConfigError("--foxglove", f"{port} is not a TCP port in [0, 65535] (0: any free port)")
-    out = check_writable_dir(args.out, field="--out")
-    from para_sim_ros.ros.live import run_live
-    from para_sim_ros.ros.live_summary import print_summary
-
-    out.mkdir(parents=True, exist_ok=True)  # the input was accepted: the nodes write into it
-    result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port)
-    print_summary(result)
-    bad = {k: v for k, v in result.codes.items() if v != 0}
-    if bad:
-        print(f"para-sim: error: node exit codes {bad}; logs in {out / 'logs'}", file=sys.stderr)
-        return 1
-    if result.interrupted:
-        return 130
-    if not result.safe_to_report:
-        print(f"para-sim: the live check is incomplete or disagrees with the recording (exit {DISAGREE}); "
-              f"see {result.summary}", file=sys.stderr)
-        return DISAGREE
-    return 0
-
-
-def cmd_analyze(args: argparse.Namespace) -> int:
-    """`para-sim analyze`: playback analysis of a recording."""
-    from para_sim_ros.analysis import playback, report
-    from para_sim_ros.fileio import check_writable_dir
-    from para_sim_ros.recording.reader import RecordingError, Recovery, check_file
-
-    try:
-        check_file(args.recording)
-    except RecordingError as exc:
-        raise ConfigError("RUN.mcap", str(exc)) from None
-    rec = Path(args.recording)
-    default = rec.with_name(rec.name + "_analysis") if rec.is_dir() else rec.with_suffix("")  # never inside a bag
-    out = check_writable_dir(args.out or default, field="--out")
-    recovery = Recovery() if args.recover else None
-    try:
-        pb = playback.load(args.recording, recover=args.recover, report=recovery)
-    except RecordingError as exc:
-        raise ConfigError("RUN.mcap", str(exc)) from None
-    result = report.write(pb, out, Path(args.recording).name, figures=not args.no_figures)
-    agree = all(w["agree"] for w in result["warnings"])
-    if recovery is not None:
-        result["recovery"] = {"messages": recovery.messages, "stopped_at": recovery.stopped_at,
-                              "file_size": recovery.file_size, "reason": recovery.reason}
-        print(f"para-sim: --recover: {recovery.describe()}", file=sys.stderr)
-    code = 0 if agree else DISAGREE
-    if args.json:
-        print(json.dumps(result, indent=2))
-        return code
-    print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
-    for p in result["pairs"]:
-        crit = p["critical_distance"]
-        clear = p.get("clearance")
-        if crit is None:  # the follower's lines never stretched in this recording (it ended first)
-            print(f"  {p['leader']}-{p['follower']}: not reached (no line stretch of {p['follower']} recorded)")
-            continue
-        print(f"  {p['leader']}-{p['follower']}: critical {crit:.2f} m at {p['critical_time']:.3f} s vs Eq. 6 "
-              f"{p['safety_distance']:.2f} m -> {'safe' if p['safe'] else 'UNSAFE'}"
-              f"; nearest parts {'-' if clear is None else round(clear, 2)} m")
-    print(f"monitor warnings {'agree' if agree else 'DISAGREE'} with the offline breaches "
-          f"({len(result['breaching_pairs_monitor'])} vs {len(result['breaching_pairs_offline'])} pairs)")
-    print(f"wrote {out}/analysis.md, analysis.json, trajectories.csv and figures")
-    if not agree:
-        print(f"para-sim: the monitor's warnings disagree with the recomputation (exit {DISAGREE})", file=sys.stderr)
-    return code
-
-
 def _cmd_plan(args: argparse.Namespace) -> int:
-    """`para-sim plan` (cli_plan)."""
-    from para_sim_ros.cli_plan import cmd_plan
+    """`para-sim plan` (cli/plan.py)."""
+    from para_sim_ros.cli.plan import cmd_plan
 
     return cmd_plan(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = _Parser(prog="para-sim", description="Airdrop stick simulator (paper Eq. 1-6).")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = Parser(prog="para-sim", description="Airdrop stick simulator (paper Eq. 1-6).")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     jump = sub.add_parser("jump", help="simulate the configured stick offline")
     jump.add_argument("--config", help="ROS 2 parameter YAML (default: built-in Section 3 values)")
     jump.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (YAML value)")

@@ -1,0 +1,27 @@
+"""What every `para-sim` command shares: the parser that reports a usage error in one line, --config/--set."""
+
+from __future__ import annotations
+
+import argparse
+from typing import NoReturn
+
+from para_sim_ros.errors import UsageError
+from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a usage error as one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Raise the usage error (main prints it in one line, exit 2)."""
+        raise UsageError(self.prog, message)
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Load --config and apply every --set override (names as in DESIGN §5)."""
+    overrides = {}
+    for text in args.set or []:
+        key, value = parse_override(text)
+        check_value(key, value)
+        overrides[key] = value
+    return Scenario.load(args.config, overrides)

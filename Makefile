@@ -6,7 +6,8 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 # Install the package itself (its kernel cache refreshes itself: physics/kernel_cache.py).
-INSTALL = $(PY) -m pip install --quiet --no-deps --force-reinstall .
+# setuptools builds in build/lib and reuses it: a module moved or deleted would be installed again.
+INSTALL = rm -rf build/lib && $(PY) -m pip install --quiet --no-deps --force-reinstall .
 OUT ?= demo_out
 # The suite's workers: most of a test's wall time is waiting (DDS discovery, nodes starting), so
 # more workers than cores pays; each has its own DDS domain (test/conftest.py).

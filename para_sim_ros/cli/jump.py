@@ -88,7 +88,7 @@ def worst_cross_pairs(result: dict[str, Any], *, count: int = 5) -> tuple[list[t
 def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
     """`para-sim jump`: one stick (or formation) offline; table, JSON and figure.
 
-    scenario: --config with its --set overrides (cli.scenario_from_args).
+    scenario: --config with its --set overrides (cli.common.scenario_from_args).
     """
     from para_sim_ros.fileio import check_writable_file
 

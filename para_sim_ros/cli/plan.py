@@ -217,7 +217,7 @@ def _terminate(_signum: int, _frame: object) -> None:
 def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask).
 
-    scenario: --config with its --set overrides (cli.scenario_from_args).
+    scenario: --config with its --set overrides (cli.common.scenario_from_args).
     """
     from para_sim_ros.cluster import dispersion as disp
     from para_sim_ros.cluster.mc_output import MAX_FAILED_FRACTION, check_outputs, format_summary, write

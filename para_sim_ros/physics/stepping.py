@@ -321,7 +321,7 @@ def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.
                        summary, events, current, status, prev, w2)
 
 
-@compiled(parallel=True)
+@compiled(parallel=True, errors="python")
 def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
                      wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
                      settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,

@@ -3,17 +3,8 @@
 import numpy as np
 import pytest
 
-from para_sim_ros.cluster.clearance import (
-    RIM_EDGES,
-    clearance,
-    disc_disc,
-    pair_clearances,
-    parts,
-    point_disc,
-    point_segment,
-    segment_disc,
-    segment_segment,
-)
+from para_sim_ros.cluster.clearance import clearance, pair_clearances, parts
+from para_sim_ros.cluster.geometry import RIM_EDGES, disc_disc, point_disc, point_segment, segment_disc, segment_segment
 
 X, Y, Z = np.eye(3)
 RIM = 1.0 - np.cos(np.pi / RIM_EDGES)  # the polygon's largest inward error, as a fraction of r

@@ -16,7 +16,8 @@ from numba import types
 from numba.typed import Dict, List
 
 from para_sim_ros.cluster import clearance
-from para_sim_ros.cluster.clearance import pair_clearance_into, scratch, system_parts
+from para_sim_ros.cluster.clearance import systems_clearance
+from para_sim_ros.cluster.geometry import scratch
 from para_sim_ros.cluster.neighbours import eq6, sweep
 from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
 from para_sim_ros.physics.engine import TIME_TOL
@@ -124,21 +125,6 @@ def _note(key: int, a: int, b: int, t: float, d: float, thr: float, stamp: float
     inside[run] = True
 
 
-@_kernel
-def _clear(pa: np.ndarray, dir_a: np.ndarray, seg_a: float, disc_a: float, rad_a: float, pb: np.ndarray,
-           dir_b: np.ndarray, seg_b: float, disc_b: float, rad_b: float, bound: float, parts: np.ndarray,
-           rims: np.ndarray, work: np.ndarray) -> float:
-    """Clearance of two systems drawn at pa, pb along their paths (a value ≥ bound where it cannot be below it).
-
-    parts (2, 4, 3), rims and work (clearance.scratch()): the buffers, given.
-    """
-    ga, gb = parts[0], parts[1]
-    system_parts(pa, dir_a, seg_a, disc_a, ga)
-    system_parts(pb, dir_b, seg_b, disc_b, gb)
-    return pair_clearance_into(ga[0], ga[1], ga[2], ga[3], rad_a, gb[0], gb[1], gb[2], gb[3], rad_b, bound, rims,
-                               work)
-
-
 @_jit
 def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray, vel: np.ndarray, phase: np.ndarray,
             has_parts: bool, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray,
@@ -234,8 +220,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 crit_thr[p] = eq6(d0[o], l0[f])
                 swapped[p] = o == rep_b[p]
                 if has_parts:
-                    c = _clear(here, direction[o], segment[o], disc_at[o], radius[o], ev_pos[e], direction[f],
-                               deployed[f], 0.0, 0.0, np.inf, parts, rims, work)
+                    c = systems_clearance(here, direction[o], segment[o], disc_at[o], radius[o], ev_pos[e],
+                                          direction[f], deployed[f], 0.0, 0.0, np.inf, parts, rims, work)
                     crit_cl[p] = c
                     if c < cl[p]:
                         cl[p], cl_t[p] = c, ev_t[e]
@@ -262,8 +248,9 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                     dmin[p], tmin[p] = d, t
                 if has_parts:
                     if d - _reach(segment[a], radius[a]) - _reach(segment[b], radius[b]) < min(cl[p], cl_range[p]):
-                        c = _clear(pos[a], direction[a], segment[a], disc_at[a], radius[a], pos[b], direction[b],
-                                   segment[b], disc_at[b], radius[b], cl[p], parts, rims, work)
+                        c = systems_clearance(pos[a], direction[a], segment[a], disc_at[a], radius[a], pos[b],
+                                              direction[b], segment[b], disc_at[b], radius[b], cl[p], parts, rims,
+                                              work)
                         if c < cl[p]:
                             cl[p], cl_t[p] = c, t
         if search != 0 and m >= 2:

@@ -1,8 +1,8 @@
 """Cubic Hermite interpolation of positions from states at two times: the one interpolant of the package.
 
 ``cubic`` is the one statement of the cubic, plain arithmetic: numpy runs it on arrays
-(``hermite``), numba compiles it for one jumper (``hermite3``, ``hermite_between``: the pair
-ledger, a trajectory's positions between samples; ``hermite_row``: the engine's view).
+(``hermite``), numba compiles it for one jumper (``hermite_row``: the engine's view;
+``hermite_between``: the pair ledger, a trajectory's positions between samples).
 """
 
 from __future__ import annotations
@@ -56,24 +56,13 @@ def _span(t: float, ta: float, tb: float) -> tuple[float, float]:
 
 
 @_kernel
-def hermite3(t: float, ta: float, pa: np.ndarray, va: np.ndarray, tb: float, pb: np.ndarray, vb: np.ndarray,
-             pos: np.ndarray, vel: np.ndarray) -> None:
-    """``hermite`` for one jumper, written into pos and vel (3,) (which may be pb and vb)."""
-    s, hh = _span(t, ta, tb)
-    for c in range(3):  # both read before either is written
-        pc, vc = _cubic(s, hh, pa[c], va[c], pb[c], vb[c])
-        pos[c], vel[c] = pc, (vc if hh > 0.0 else va[c])
-
-
-@_kernel
 def hermite_row(t: float, ta: float, pa: np.ndarray, va: np.ndarray, a: int, tb: float, pb: np.ndarray,
                 vb: np.ndarray, b: int, pos: np.ndarray, vel: np.ndarray, j: int) -> None:
-    """``hermite3`` with its ends and its output as rows of (N, 3) arrays, by index.
+    """``hermite`` for one jumper, its ends and its output rows of (N, 3) arrays, by index.
 
     Start: row a of pa and va; end: row b of pb and vb; written into row j of pos and vel
-    (which may be the end's arrays: the engine's view). No array view is
-    made (each costs two atomic reference counts: dynamics.wind_at); the arithmetic is
-    hermite3's, to the bit.
+    (which may be the end's arrays: the engine's view). No array view is made (each costs two
+    atomic reference counts: dynamics.wind_at).
     """
     s, hh = _span(t, ta, tb)
     for c in range(3):  # both read before either is written
@@ -98,5 +87,5 @@ def hermite_between(j: int, t: float, ta: float, pa: np.ndarray, va: np.ndarray,
             else:
                 ta, pa_, va_ = ev_t[e], ev_pos[e], ev_vel[e]
     s, hh = _span(t, ta, tb)
-    for c in range(3):  # hermite3's position
+    for c in range(3):  # the cubic's position only
         out[c] = _cubic(s, hh, pa_[c], va_[c], pb_[c], vb_[c])[0]

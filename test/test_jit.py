@@ -1,0 +1,59 @@
+"""physics/jit.py: kernels without reference counts cannot allocate; the typed helpers do what numba does."""
+
+import numba
+import numpy as np
+import pytest
+from numba.core.errors import TypingError
+
+from para_sim_ros.physics.jit import compiled, entry_point, float_tuple, set_threads
+
+
+@compiled(refcounts=False)
+def _row_sums(a: np.ndarray, out: np.ndarray) -> None:
+    for j in range(a.shape[0]):
+        row = a[j]  # a view: free without reference counts
+        out[j] = row[0] + row[1] + row[2]
+
+
+@compiled(refcounts=False)
+def _allocates(n: int) -> float:
+    return float(np.empty(n).sum())
+
+
+@compiled()
+def _counted_sum(a: np.ndarray) -> float:
+    return float(np.sum(a * 2.0))
+
+
+def test_a_kernel_without_reference_counts_reads_views_and_writes_its_output():
+    a = np.arange(30.0).reshape(10, 3)
+    out = np.empty(10)
+    _row_sums(a, out)
+    assert np.array_equal(out, a.sum(axis=1))
+
+
+def test_a_kernel_without_reference_counts_that_allocates_is_refused_at_compile_time():
+    with pytest.raises(TypingError):
+        _allocates(3)
+
+
+def test_the_entry_point_gives_the_dispatchers_result():
+    a = np.linspace(0.0, 1.0, 7)
+    fast = entry_point(_counted_sum, (a,))
+    assert fast(a) == _counted_sum(a) == pytest.approx(7.0)
+
+
+def test_set_threads_clamps_to_one_and_to_the_number_numba_started_with():
+    most = numba.config.NUMBA_NUM_THREADS
+    before = numba.get_num_threads()
+    try:
+        set_threads(0)
+        assert numba.get_num_threads() == 1
+        set_threads(most + 100)
+        assert numba.get_num_threads() == most
+    finally:
+        numba.set_num_threads(before)
+
+
+def test_float_tuple_is_numbas_tuple_of_floats():
+    assert float_tuple(3) == numba.types.UniTuple(numba.types.float64, 3)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import re
 import sys
 import tempfile
 import time
@@ -26,6 +25,7 @@ import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
 from para_sim_ros.ros.live import run_live  # noqa: E402
+from para_sim_ros.ros.status import read_status  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 MASSES = [90.0, 120.0, 70.0, 145.0]
@@ -49,27 +49,8 @@ CASES = {
 }
 #: The viewer's client takes these (the heavy ones: a 1,000-jumper tick's poses, tf and markers).
 CLIENT_TOPICS = ["/airdrop/poses", "/tf", "/airdrop/markers", "/airdrop/interaction_warnings"]
-STAMP = re.compile(r"^\[\w+\] \[(\d+\.\d+)\] \[(\w+)\]: (.*)$")
-TICKS = re.compile(r"ticks (\d+) in ([\d.]+) s: ([\d.]+) Hz of ([\d.]+) requested, lag ([\d.]+) s")
-LATENCY = re.compile(r"latency p50=(\S+) p95=(\S+) warning_p50=(\S+) warning_p95=(\S+) ms")
-
-
-def _lines(log: Path) -> list[tuple[float, str]]:
-    """(wall time s, message) of every rcutils log line."""
-    out = []
-    for line in log.read_text(errors="replace").splitlines():
-        m = STAMP.match(line)
-        if m:
-            out.append((float(m.group(1)), m.group(3)))
-    return out
-
-
-def _first(lines: list[tuple[float, str]], text: str) -> tuple[float, str]:
-    return next((t, m) for t, m in lines if text in m)
-
-
 def run_case(name: str, case: dict, work: Path) -> dict:
-    """One live run; its figures from the nodes' logs and the summary."""
+    """One live run; its figures from the nodes' status files (ros/status.py) and the summary."""
     n = case["n"]
     values = {"aircraft.speed": 100.0, "aircraft.altitude": case["aircraft.altitude"],
               "stick.masses": np.resize(MASSES, n).tolist(), "stick.queues": 2,
@@ -96,23 +77,21 @@ def run_case(name: str, case: dict, work: Path) -> dict:
     wall = time.monotonic() - t0
     heard = client.finish() if client is not None else None
     logs = out / "logs"
-    rec, sim, mon = (_lines(logs / f"{x}.log") for x in ("recorder", "simulator", "monitor"))
-    started, _ = _first(sim, "drop started")
-    ticks = TICKS.search(_first(sim, "ticks ")[1])
-    lat = LATENCY.search(_first(mon, "latency ")[1])
+    rec, sim, mon = (read_status(logs / f"{x}.json") for x in ("recorder", "simulator", "monitor"))
+    lat = {k: float("nan") if v is None else v for k, v in mon["latency_ms"].items()}  # null: none measured
     lost = {t: k - result.recorded.get(t, 0) for t, k in result.published.items() if result.recorded.get(t, 0) != k}
-    row = {"case": name, "jumpers": n, "requested_hz": float(ticks.group(4)), "achieved_hz": float(ticks.group(3)),
-           "rate_fraction": float(ticks.group(3)) / float(ticks.group(4)), "ticks": int(ticks.group(1)),
-           "final_lag_s": float(ticks.group(5)), "startup_s": started - rec[0][0],
-           "latency_p50_ms": float(lat.group(1)), "latency_p95_ms": float(lat.group(2)),
-           "warning_latency_p50_ms": float(lat.group(3)), "warning_latency_p95_ms": float(lat.group(4)),
+    row = {"case": name, "jumpers": n, "requested_hz": sim["requested_hz"], "achieved_hz": sim["rate_hz"],
+           "rate_fraction": sim["rate_hz"] / sim["requested_hz"], "ticks": sim["ticks"],
+           "final_lag_s": sim["lag_s"], "startup_s": sim["since"]["running"] - rec["since"]["recording"],
+           "latency_p50_ms": lat["p50"], "latency_p95_ms": lat["p95"],
+           "warning_latency_p50_ms": lat["warning_p50"], "warning_latency_p95_ms": lat["warning_p95"],
            "published": sum(result.published.values()), "recorded": sum(result.recorded.values()),
            "lossless": not lost, "lost": lost, "missed_ticks": result.coverage.get("missed"),
            "monitor_agrees_offline": bool(result.offline.get("agree")),
            "disagreeing_pairs": result.offline.get("disagreeing", [])[:20],
            "offline_error": result.offline.get("error", ""), "wall_s": wall,
            "offline_s": float(result.offline.get("seconds", float("nan"))),
-           "drop_s": int(ticks.group(1)) * case["real_time_factor"] / case["publish_rate_hz"],
+           "drop_s": sim["ticks"] * case["real_time_factor"] / case["publish_rate_hz"],
            "exit_codes": result.codes}
     row["offline_over_drop"] = row["offline_s"] / row["drop_s"]  # live's offline check against the drop's sim time
     if heard is not None:

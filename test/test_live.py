@@ -28,18 +28,23 @@ def live(tmp_path_factory):
     return cfg, out, out / "unsafe_stick" / "unsafe_stick_0.mcap", r
 
 
-def _logged_counts(path, verb):
-    for line in path.read_text().splitlines():
-        if f"]: {verb} " in line:
-            return {k: int(v) for k, v in (i.rsplit("=", 1) for i in line.split(f"]: {verb} ", 1)[1].split())}
-    raise AssertionError(f"no '{verb}' line in {path}")
+def _reported_counts(out, name, key):
+    """The counts a node wrote in its status file at exit (what `live` reads), checked against its log line."""
+    status = json.loads((out / "logs" / f"{name}.json").read_text())
+    assert status["node"] == name and status["state"] == "finished", status
+    assert status["since"]["finished"] >= min(status["since"].values())
+    verb = "published" if key == "published" else "recorded"
+    line = next(x for x in (out / "logs" / f"{name}.log").read_text().splitlines() if f"]: {verb} " in x)
+    assert {k: int(v) for k, v in (i.rsplit("=", 1) for i in line.split(f"]: {verb} ", 1)[1].split())} == status[key]
+    return status[key]
 
 
 def test_every_published_message_is_in_the_file(live):
     _, out, mcap, r = live
-    published = _logged_counts(out / "logs" / "simulator.log", "published")
-    for topic, n in _logged_counts(out / "logs" / "monitor.log", "published").items():
+    published = _reported_counts(out, "simulator", "published")
+    for topic, n in _reported_counts(out, "monitor", "published").items():
         published[topic] = published.get(topic, 0) + n  # both publish on /diagnostics
+    assert _reported_counts(out, "recorder", "recorded") == {t: v["count"] for t, v in topics(mcap).items()}
     recorded = {t: v["count"] for t, v in topics(mcap).items()}
     assert published == recorded
     assert published["/airdrop/j01/pose"] > 100 and published["/airdrop/interaction_warnings"] > 0

@@ -77,9 +77,10 @@ def test_monitor_declares_only_its_own_parameters(ros_context, tmp_path):
         future = client.list_parameters()
         assert spin_until(node, future.done, 10.0)
         assert set(future.result().result.names) == {"monitor.clearance_threshold", "monitor.diagnostics_rate_hz",
-                                                      "monitor.stale_after_s", "use_sim_time",
+                                                      "monitor.stale_after_s", "use_sim_time", "status_file",
                                                       "start_type_description_service"}  # rclpy's own two
-        for name, value in (("publish_rate_hz", 5.0), ("parachute.nominal_diameter", 30.0)):
+        for name, value in (("publish_rate_hz", 5.0), ("parachute.nominal_diameter", 30.0),
+                            ("status_file", "/tmp/elsewhere.json")):  # where a launcher looks: read-only
             future = client.set_parameters([Parameter(name, value=value)])
             assert spin_until(node, future.done, 10.0)
             assert not future.result().results[0].successful, name  # not the monitor's: refused, not ignored

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -22,11 +23,15 @@ def cmd_live(args: argparse.Namespace) -> int:
     if port is not None and not 0 <= port <= 65535:
         raise ConfigError("--foxglove", f"{port} is not a TCP port in [0, 65535] (0: any free port)")
     out = check_writable_dir(args.out, field="--out")
-    from para_sim_ros.ros.live import run_live
+    from para_sim_ros.ros.live import graph_environment, run_live
     from para_sim_ros.ros.live_summary import print_summary
 
+    # This process joins the nodes' graph: it takes their environment (DDS on this machine, one
+    # domain) once, here at the program's top, before rclpy starts; run_live itself changes none.
+    env = graph_environment(os.environ)
+    os.environ.update(env)
     out.mkdir(parents=True, exist_ok=True)  # the input was accepted: the nodes write into it
-    result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port)
+    result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port, env=env)
     print_summary(result)
     bad = {k: v for k, v in result.codes.items() if v != 0}
     if bad:

@@ -8,14 +8,15 @@ as they happen, stop everything once all have landed, and summarise.
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import signal
 import subprocess
 import sys
 import threading
 import time
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -34,10 +35,10 @@ from para_sim_ros.ros.live_summary import (
     summary_markdown,
 )
 from para_sim_ros.ros.messages import seconds
-from para_sim_ros.ros.topics import EVENTS_TOPIC, RELIABLE
+from para_sim_ros.ros.status import PARAMETER as STATUS
+from para_sim_ros.ros.status import read_status
+from para_sim_ros.ros.topics import DIAGNOSTICS, EVENTS_TOPIC, RELIABLE, WARNINGS
 
-COUNTS = re.compile(r"\]: (published|recorded) (.*)$")
-COVERAGE = re.compile(r"\]: coverage evaluated=(\d+) missed=(\d+) late=(\d+) spans=(\S+)")
 #: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
 
@@ -101,33 +102,16 @@ class WarningPrinter(Node):
                 self._say(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m")
 
 
-def _log_lines(log: Path) -> list[str]:
-    """A node's log lines; none if it never wrote one (stopped before it started: nothing to count)."""
-    try:
-        return log.read_text(errors="replace").splitlines()
-    except FileNotFoundError:
-        return []
+def _status(logs: Path, name: str) -> dict[str, Any]:
+    """A node's latest status document (ros/status.py); {} if it wrote none (stopped before it started)."""
+    return read_status(logs / f"{name}.json")
 
 
-def _counts(log: Path, verb: str) -> dict[str, int]:
-    """The per-topic counts a node logged at exit ('published a=1 b=2' or 'recorded ...')."""
-    out: dict[str, int] = {}
-    for line in _log_lines(log):
-        m = COUNTS.search(line)
-        if m and m.group(1) == verb:
-            out.update({k: int(v) for k, v in (item.rsplit("=", 1) for item in m.group(2).split())})
-    return out
-
-
-def _coverage(log: Path) -> dict[str, object]:
-    """The monitor's last coverage line: ticks evaluated, missed, evaluated late, missed spans."""
-    out: dict[str, object] = {}
-    for line in _log_lines(log):
-        m = COVERAGE.search(line)
-        if m:
-            out = {"evaluated": int(m.group(1)), "missed": int(m.group(2)), "late": int(m.group(3)),
-                   "spans": [] if m.group(4) == "-" else m.group(4).split(",")}
-    return out
+def _counts(logs: Path, name: str, key: str) -> dict[str, int]:
+    """The per-topic counts a node reported at exit (`published`, `recorded`); {} if it did not finish."""
+    doc = _status(logs, name)
+    counts = doc.get(key, {}) if doc.get("state") == "finished" else {}
+    return {str(k): int(v) for k, v in counts.items()}
 
 
 def _die_with_parent() -> None:
@@ -138,15 +122,20 @@ def _die_with_parent() -> None:
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
-def _start(name: str, args: list[str], logs: Path) -> subprocess.Popen:
-    """Start an installed node executable with its log in logs/<name>.log; it dies with this process."""
+def _start(name: str, args: list[str], logs: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
+    """Start an installed node executable: its log in logs/<name>.log, its status in logs/<name>.json.
+
+    It dies with this process.
+    """
     exe = Path(sys.executable).parent / name
+    (logs / f"{name}.json").unlink(missing_ok=True)  # an earlier run's status is not this one's
     log = (logs / f"{name}.log").open("w")
-    return subprocess.Popen([str(exe), "--ros-args", *args], stdout=log, stderr=subprocess.STDOUT,
-                            env=os.environ.copy(), start_new_session=True, preexec_fn=_die_with_parent)
+    return subprocess.Popen([str(exe), "--ros-args", *args, "-p", f"{STATUS}:={logs / (name + '.json')}"],
+                            stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True,
+                            preexec_fn=_die_with_parent)
 
 
-def _stop(proc: subprocess.Popen, timeout: float = 30.0) -> int:
+def _stop(proc: subprocess.Popen[bytes], timeout: float = 30.0) -> int:
     """SIGINT and wait (the recorder finishes its file); SIGKILL only if it hangs."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
@@ -163,17 +152,17 @@ STARTUP_TIMEOUT = 60.0
 CATCH_UP = 30.0
 
 
-def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path) -> None:
+def _await_listeners(node: Node, procs: dict[str, subprocess.Popen[bytes]], logs: Path) -> None:
     """Before the drop starts: the recorder records the monitor's topics and this console hears it."""
-    wanted = ("recording /airdrop/interaction_warnings", "recording /diagnostics")
+    wanted = {node.resolve_topic_name(t) for t in (WARNINGS, DIAGNOSTICS)}
     deadline = time.monotonic() + STARTUP_TIMEOUT
     while time.monotonic() < deadline:
         _spin(node)
         for name, proc in procs.items():
             if proc.poll() is not None:
                 raise RuntimeError(f"{name} exited at start-up; see {logs / (name + '.log')}")
-        text = (logs / "recorder.log").read_text(errors="replace")
-        if all(w in text for w in wanted) and node.count_publishers("/airdrop/interaction_warnings") > 0:
+        recording = set(_status(logs, "recorder").get("topics", []))
+        if wanted <= recording and node.count_publishers(WARNINGS) > 0:
             end = time.monotonic() + 0.5  # let the subscriptions' side of discovery settle
             while time.monotonic() < end:
                 _spin(node)
@@ -181,60 +170,80 @@ def _await_listeners(node: Node, procs: dict[str, subprocess.Popen], logs: Path)
     raise RuntimeError(f"recorder and monitor not ready after {STARTUP_TIMEOUT:g} s; see {logs}")
 
 
-def _await_viewer(node: Node, proc: subprocess.Popen, logs: Path) -> str:
-    """The viewer's address once it serves (its log says so), before the drop starts."""
+def _await_viewer(node: Node, proc: subprocess.Popen[bytes], logs: Path) -> str:
+    """The viewer's address once it serves (its status says so), before the drop starts."""
     deadline = time.monotonic() + STARTUP_TIMEOUT
     while time.monotonic() < deadline:
         _spin(node)
         if proc.poll() is not None:
             raise RuntimeError(f"viewer exited at start-up (port taken?); see {logs / 'viewer.log'}")
-        for line in (logs / "viewer.log").read_text(errors="replace").splitlines():
-            if "to Foxglove at ws://" in line:
-                return line.rsplit(" ", 1)[-1]
+        status = _status(logs, "viewer")
+        if status.get("state") == "serving":
+            return str(status["address"])
     raise RuntimeError(f"viewer not serving after {STARTUP_TIMEOUT:g} s; see {logs / 'viewer.log'}")
 
 
+def graph_environment(environ: Mapping[str, str]) -> dict[str, str]:
+    """The environment the nodes run in: `environ` with DDS kept on this machine and a domain of its own.
+
+    What the caller set wins (a test session's domain, a user's); the defaults are loopback
+    discovery and a domain id from this process's pid.
+    """
+    env = dict(environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
+    return env
+
+
 def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
-             foxglove_port: int | None = None) -> LiveResult:
-    """Run the live airdrop; the scenario was validated by the caller. foxglove_port: also serve it live."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 200))
+             foxglove_port: int | None = None, env: Mapping[str, str] | None = None) -> LiveResult:
+    """Run the live airdrop; the scenario was validated by the caller. foxglove_port: also serve it live.
+
+    env: the nodes' environment (graph_environment(os.environ) if not given). This process's own
+    console joins the same domain; its discovery range is its own environment's, which must keep
+    DDS on this machine as the nodes' does (the `para-sim` entry point sees to it).
+    """
+    env = graph_environment(os.environ if env is None else env)
+    if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") != env["ROS_AUTOMATIC_DISCOVERY_RANGE"]:
+        raise RuntimeError("this process's ROS_AUTOMATIC_DISCOVERY_RANGE differs from the nodes': set it before "
+                           "starting (para-sim's entry point keeps DDS on this machine)")
     recording = out / name  # a rosbag2 bag directory; summary.md and logs/ beside it
     _replace_bag(recording)
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     result = LiveResult(recording=recording, summary=out / "summary.md")
     params = ["--params-file", str(config)]
-    print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
-          f"discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
+    print(f"live airdrop: {config} -> {recording} (ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, "
+          f"discovery {env['ROS_AUTOMATIC_DISCOVERY_RANGE']})", flush=True)
     # Ctrl-C and SIGTERM take the same way out: stop the nodes in order, finish the recording.
     _STOP.clear()
     previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    procs: dict[str, subprocess.Popen] = {}
+    procs: dict[str, subprocess.Popen[bytes]] = {}
     node = None
     start = time.monotonic()
     try:
-        procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs)
-        procs["monitor"] = _start("monitor", params, logs)
-        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs, env)
+        procs["monitor"] = _start("monitor", params, logs, env)
+        rclpy.init(domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
         node = WarningPrinter(result.pairs)
         _await_listeners(node, procs, logs)
         if foxglove_port is not None:
-            procs["viewer"] = _start("viewer", ["-p", f"port:={foxglove_port}"], logs)
+            procs["viewer"] = _start("viewer", ["-p", f"port:={foxglove_port}"], logs, env)
             address = _await_viewer(node, procs["viewer"], logs)
             print(f"Foxglove: open a WebSocket connection to {address} (layout: config/foxglove_layout.json)",
                   flush=True)
         procs["simulator"] = _start("simulator", [*params, "-p", "wait_for_subscribers:=2",
                                                   "-p", "wait_for_every_topic:=true",
-                                                  "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"], logs)
+                                                  "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"],
+                                    logs, env)
         while procs["simulator"].poll() is None and time.monotonic() - start < timeout:
             _spin(node)
             for other in ("recorder", "monitor"):
                 if procs[other].poll() is not None:
                     raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
         # The monitor caught up: its health accounts for every tick the simulator announced (its
-        # exit line counts them), at most CATCH_UP s; what it has not evaluated by then is missed.
-        announced = _counts(logs / "simulator.log", "published").get(node.resolve_topic_name(EVENTS_TOPIC), 0)
+        # status at exit counts them), at most CATCH_UP s; what it has not evaluated by then is missed.
+        announced = _counts(logs, "simulator", "published").get(node.resolve_topic_name(EVENTS_TOPIC), 0)
         end = time.monotonic() + CATCH_UP
         while time.monotonic() < end and node.monitor_accounted < announced:
             _spin(node)
@@ -258,11 +267,12 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         rclpy.try_shutdown()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    result.published = dict(_counts(logs / "simulator.log", "published"))
-    for topic, n in _counts(logs / "monitor.log", "published").items():  # both publish on diagnostics
+    result.published = _counts(logs, "simulator", "published")
+    for topic, n in _counts(logs, "monitor", "published").items():  # both publish on diagnostics
         result.published[topic] = result.published.get(topic, 0) + n
-    result.recorded = _counts(logs / "recorder.log", "recorded")
-    result.coverage = _coverage(logs / "monitor.log")
+    result.recorded = _counts(logs, "recorder", "recorded")
+    monitor = _status(logs, "monitor")
+    result.coverage = dict(monitor["coverage"]) if monitor.get("state") == "finished" else {}
     announced = result.published.get("/airdrop/events")
     if result.coverage and announced is not None:
         # Ticks the monitor never even heard of (still queued when it was stopped) are missed too.

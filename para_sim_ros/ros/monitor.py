@@ -27,6 +27,7 @@ from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import scenario_from_text
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
+from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
     CLOSEST_BREACH,
     DIAGNOSTICS,
@@ -67,6 +68,7 @@ class Monitor(Node):
     def __init__(self) -> None:
         super().__init__("monitor")
         self.values = params.load_own(self, "monitor")
+        self.status = StatusFile(self)  # declared before the guard, which refuses other names
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.scenario_text: str | None = None
         self.ids: list[str] = []
@@ -352,12 +354,16 @@ class Monitor(Node):
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))
         self.published[self.diag_pub.topic_name] += 1
 
+    def spans(self) -> list[str]:
+        """The missed ticks as 't0-t1' spans in sim s."""
+        return [f"{a:.3f}-{b:.3f}" for a, b in self.missed_spans]
+
     def spans_text(self) -> str:
-        """The missed ticks as 't0-t1' spans in sim s, comma-separated ('' if none)."""
-        return ",".join(f"{a:.3f}-{b:.3f}" for a, b in self.missed_spans)
+        """The missed spans comma-separated ('' if none)."""
+        return ",".join(self.spans())
 
     def close(self) -> None:
-        """Account for the ticks never evaluated; log the messages published, coverage and latency (live reads them)."""
+        """Account for the ticks never evaluated; log and report (status file) its counts, coverage, latency."""
         self._flush()
         self.pending.clear()
         self._account(None)
@@ -369,6 +375,11 @@ class Monitor(Node):
         self.get_logger().info(f"coverage evaluated={self.stats['evaluations']} missed={self.stats['missed_ticks']} "
                                f"late={self.stats['late_ticks']} spans={self.spans_text() or '-'}")
         self.get_logger().info(f"latency p50={p50:.1f} p95={p95:.1f} warning_p50={w50:.1f} warning_p95={w95:.1f} ms")
+        self.status.write("finished", published=dict(self.published),
+                          coverage={"evaluated": self.stats["evaluations"], "missed": self.stats["missed_ticks"],
+                                    "late": self.stats["late_ticks"],
+                                    "spans": self.spans()},
+                          latency_ms={"p50": p50, "p95": p95, "warning_p50": w50, "warning_p95": w95})
 
 
 def main(args: list[str] | None = None) -> int:

@@ -23,6 +23,7 @@ from para_sim_ros.physics.parameters import (
     read_files,
 )
 from para_sim_ros.physics.profiles import PROFILE_KEYS
+from para_sim_ros.ros.status import PARAMETER as STATUS
 
 #: Parameters a running node cannot honour a change of: refused at runtime, not accepted and ignored.
 FIXED_AT_START = {
@@ -67,10 +68,11 @@ def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
 def unknown_overrides(node: Node) -> list[str]:
     """Parameter names given to the node (params file, -p) that the registry does not know.
 
-    A Monte Carlo config's `dispersion.*` block is not the node's: it is left alone, not refused.
+    A Monte Carlo config's `dispersion.*` block is not the node's: it is left alone, not refused; nor are
+    rclpy's `use_sim_time` and every node's `status_file` (ros/status.py).
     """
     given = getattr(node, "_parameter_overrides", {})
-    return sorted(n for n in given if n not in SPECS and n != "use_sim_time"
+    return sorted(n for n in given if n not in SPECS and n not in ("use_sim_time", STATUS)
                   and not n.startswith(f"{DISPERSION_KEY}."))
 
 

@@ -15,6 +15,7 @@ from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.writer import INFINITE, BagWriter
 from para_sim_ros.ros.discovery import message_class, new_topics, own_parameter, reader_qos, topic_patterns
 from para_sim_ros.ros.spin import counts_line, spin
+from para_sim_ros.ros.status import StatusFile
 
 #: The default topics, relative to the recorder's namespace (`-r __ns:=/team2` records that drop).
 DEFAULT_TOPICS = ["airdrop/.*", "clock", "diagnostics", "tf", "tf_static"]
@@ -66,6 +67,8 @@ class Recorder(Node):
             raise ConfigError("output", f"cannot create {out}: {exc.strerror}") from None
         self.output = out
         self.channels: dict[str, int] = {}
+        self.status = StatusFile(self)
+        self.status.write("recording", topics=[])
         self.create_timer(0.2, self._discover)
         self._discover()
         self.get_logger().info(f"recording {[p.pattern for p in self.patterns]} to the bag {out}")
@@ -80,6 +83,7 @@ class Recorder(Node):
                                      lambda data, info, c=cid: self._write(c, data, info),
                                      reader_qos(infos, depth=DEPTH), raw=True)
             self.get_logger().info(f"recording {topic} [{type_name}]")
+            self.status.write("recording", topics=sorted(self.channels))
 
     def _write(self, channel: int, data: bytes, info: dict[str, Any]) -> None:
         """One message: log time the receive time, publish time the send time (rmw's, ns since the epoch)."""
@@ -99,6 +103,7 @@ class Recorder(Node):
         """Finish the file (summary, indexes) and report what was written."""
         self.writer.finish()
         self.get_logger().info(counts_line("recorded", self.writer.counts))
+        self.status.write("finished", recorded=dict(self.writer.counts))
 
 
 def main(args: list[str] | None = None) -> int:

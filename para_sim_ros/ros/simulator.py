@@ -28,6 +28,7 @@ from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario, scenario
 from para_sim_ros.physics.systems import System, aircraft_position, track_axes
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.spin import counts_line, spin
+from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
     AIRCRAFT_FRAME,
     BEST_EFFORT,
@@ -96,6 +97,7 @@ class Simulator(Node):
     def __init__(self) -> None:
         super().__init__("simulator")
         self.scenario, self.values = params.load_scenario(self)
+        self.status = StatusFile(self)  # declared before the guard, which refuses other names
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted, self._same_stick))
         self.published: Counter[str] = Counter()
         stick = build_stick(self.scenario)
@@ -147,6 +149,7 @@ class Simulator(Node):
             f"{len(self.ids)} systems, {self.values['publish_rate_hz']:g} Hz, real-time factor "
             f"{self.values['real_time_factor']:g}, per-jumper topics {'on' if self.per_jumper else 'off'}; "
             f"waiting for {self.values['wait_for_subscribers']} subscriber(s)")
+        self.status.write("running" if self.running else "waiting", systems=len(self.ids))
 
     # -- set-up --------------------------------------------------------------------------
     @staticmethod
@@ -223,10 +226,12 @@ class Simulator(Node):
             self.running = now - self.matched_at >= MATCH_SETTLE
             if self.running:
                 self.get_logger().info(f"drop started: {have} subscriber(s) matched on the stick's topics")
+                self.status.write("running")
         elif now - self.waiting_since > self.values["wait_timeout"]:
             self.get_logger().warning(f"starting with {have} of {want} subscribers after the wait timeout"
                                       + ("" if every else " (and a topic without any)"))
             self.running = True
+            self.status.write("running")
         else:
             self.matched_at = None
         return self.running
@@ -373,13 +378,16 @@ class Simulator(Node):
                 unacked.append(pub.topic_name)
         if unacked:
             self.get_logger().warning(f"not acknowledged within {wait:g} s: {' '.join(unacked)}")
+        ticks: dict[str, float] = {}
         if self.started_wall is not None and len(self.tick_walls) > 1:
             span = self.tick_walls[-1] - self.started_wall
-            ticks = self.k - self.base_k
-            rate, lag = (ticks / span if span > 0 else 0.0), self.rate_and_lag(self.tick_walls[-1])[1]
+            rate = (self.k - self.base_k) / span if span > 0 else 0.0
+            ticks = {"ticks": self.k + 1, "span_s": span, "rate_hz": rate,
+                     "requested_hz": self.values["publish_rate_hz"], "lag_s": self.rate_and_lag(self.tick_walls[-1])[1]}
             self.get_logger().info(f"ticks {self.k + 1} in {span:.2f} s: {rate:.2f} Hz "
-                                   f"of {self.values['publish_rate_hz']:g} requested, lag {lag:.3f} s")
+                                   f"of {self.values['publish_rate_hz']:g} requested, lag {ticks['lag_s']:.3f} s")
         self.get_logger().info(counts_line("published", self.published))
+        self.status.write("finished", published=dict(self.published), landed=self.finished, **ticks)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -26,6 +26,7 @@ from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.schemas import SchemaError, definition
 from para_sim_ros.ros.discovery import latched, message_class, new_topics, own_parameter, reader_qos, topic_patterns
 from para_sim_ros.ros.spin import counts_line, spin
+from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import EVENTS_TOPIC
 
 #: The default topics, relative to the viewer's namespace, and the TF trees.
@@ -85,6 +86,8 @@ class Viewer(Node):
         self._discover()
         self.get_logger().info(f"serving {[p.pattern for p in self.patterns]} to Foxglove at "
                                f"ws://{HOST}:{self.server.port}")
+        self.status = StatusFile(self)
+        self.status.write("serving", address=f"ws://{HOST}:{self.server.port}")
 
     def _discover(self) -> None:
         """Advertise a channel for each new matching topic; read a topic only while a client subscribes to it.
@@ -137,6 +140,7 @@ class Viewer(Node):
         """Stop the server and report what was served."""
         self.server.stop()
         self.get_logger().info(counts_line("served", self.counts))
+        self.status.write("finished", served=dict(self.counts))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -94,7 +94,7 @@ bench-pairs: $(PKG_STAMP)
 bench-mc: $(PKG_STAMP)
 	$(PY) bench/bench_montecarlo.py
 
-# ruff and the type gate: test/test_lint.py holds the list of strictly typed modules (one place).
+# ruff and the type gate (mypy.ini: strict over physics, cluster, recording; the rest in default mode).
 lint: $(PKG_STAMP)
 	PYTHONSAFEPATH=1 $(PY) -m pytest -q test/test_lint.py
 

@@ -4,19 +4,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
 
 from para_sim_ros.fileio import atomic_write  # noqa: E402
 from para_sim_ros.physics.dynamics import Phase  # noqa: E402
 from para_sim_ros.physics.run import Run  # noqa: E402
 
 
-def save(fig: plt.Figure, path: str | Path) -> Path:
+def save(fig: Figure, path: str | Path) -> Path:
     """Save a figure as PNG atomically and close it."""
     out = atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120, bbox_inches="tight"))
     plt.close(fig)
@@ -25,7 +28,7 @@ def save(fig: plt.Figure, path: str | Path) -> Path:
 
 def airborne_window(run: Run, j: int, *, t_end: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Sample indices of jumper j from its exit to t_end (or landing), and its times from exit."""
-    tr = run.trajectory
+    tr = run.path()
     t0 = run.summary.exit_time[j]
     stop = run.summary.landing_time[j] if t_end is None else t0 + t_end
     k = np.flatnonzero((tr.t >= t0) & (tr.t <= stop) & (tr.phase[:, j] != Phase.ABOARD))
@@ -33,11 +36,13 @@ def airborne_window(run: Run, j: int, *, t_end: float | None = None) -> tuple[np
 
 
 Curve = tuple[str, Run, int]
+#: A figure's x or y values.
+Values = Sequence[float] | np.ndarray
 #: Line styles of the blocks of a grouped figure (one block of curves per model profile).
 BLOCK_STYLES = ("-", "--", ":", "-.")
 
 
-def _block_style(k: int, n: int, blocks: int) -> dict[str, str]:
+def _block_style(k: int, n: int, blocks: int) -> dict[str, Any]:
     """Curve k of n in `blocks` equal blocks: the same colour per case across blocks, a line style per block."""
     if blocks <= 1:
         return {}
@@ -45,11 +50,11 @@ def _block_style(k: int, n: int, blocks: int) -> dict[str, str]:
     return {"color": f"C{(k % per) % 10}", "ls": BLOCK_STYLES[min(k // per, len(BLOCK_STYLES) - 1)]}
 
 
-def _draw_velocity(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float, blocks: int = 1) -> None:
+def _draw_velocity(ax: Axes, curves: Sequence[Curve], *, t_end: float, blocks: int = 1) -> None:
     """Speed vs time since exit, dots at line stretch and full inflation."""
     for c, (label, run, j) in enumerate(curves):
         k, t = airborne_window(run, j, t_end=t_end)
-        tr = run.trajectory
+        tr = run.path()
         (line,) = ax.plot(t, tr.speed[k, j], label=label, **_block_style(c, len(curves), blocks))
         for when in (run.summary.line_stretch_time[j], run.summary.full_inflation_time[j]):
             since = when - run.summary.exit_time[j]
@@ -60,18 +65,18 @@ def _draw_velocity(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float, block
                 ha="right", va="top", fontsize=7)
 
 
-def _draw_trajectory(ax: plt.Axes, curves: Sequence[Curve], *, t_end: float, blocks: int = 1) -> None:
+def _draw_trajectory(ax: Axes, curves: Sequence[Curve], *, t_end: float, blocks: int = 1) -> None:
     """Side view: height change vs horizontal distance from the exit point."""
     for c, (label, run, j) in enumerate(curves):
         k, _ = airborne_window(run, j, t_end=t_end)
-        tr = run.trajectory
+        tr = run.path()
         x0, y0, _ = tr.position_at(j, float(run.summary.exit_time[j]))  # the exit event: an exact knot
         ax.plot(np.hypot(tr.x[k, j] - x0, tr.y[k, j] - y0), tr.z[k, j] - run.systems[j].altitude, label=label,
                 **_block_style(c, len(curves), blocks))
     ax.set(xlabel="horizontal distance from the exit point (m)", ylabel="height change z (m)")
 
 
-def _finish(ax: plt.Axes, title: str) -> None:
+def _finish(ax: Axes, title: str) -> None:
     """Grid, legend and title."""
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -106,7 +111,7 @@ def velocity_and_trajectory(curves: Sequence[Curve], path: str | Path, *, title:
     return save(fig, path)
 
 
-def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], path: str | Path, *, title: str,
+def xy_figure(series: Sequence[tuple[str, Values, Values]], path: str | Path, *, title: str,
               xlabel: str, ylabel: str, hline: tuple[float, str] | None = None,
               marks: Sequence[tuple[float, float, str]] = (), scatter: bool = False, blocks: int = 1) -> Path:
     """Lines with markers (or points, scatter), a horizontal reference line, labelled points (Figs. 3, 12-15).
@@ -117,7 +122,8 @@ def xy_figure(series: Sequence[tuple[str, Sequence[float], Sequence[float]]], pa
     lines = len(series) - 1 if scatter else len(series)
     for k, (label, xs, ys) in enumerate(series):
         if scatter and k < len(series) - 1:
-            ax.plot(xs, ys, "o", label=label, ms=4, **({"mfc": "none"} if blocks > 1 and k >= lines // blocks else {}))
+            hollow: dict[str, Any] = {"mfc": "none"} if blocks > 1 and k >= lines // blocks else {}
+            ax.plot(xs, ys, "o", label=label, ms=4, **hollow)
         elif scatter:  # the last series of a scatter figure is its reference line
             order = np.argsort(xs)
             ax.plot(np.asarray(xs)[order], np.asarray(ys)[order], "k:", label=label, lw=1)
@@ -139,7 +145,8 @@ def histogram_figure(samples: Sequence[tuple[str, np.ndarray]], path: str | Path
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     finite = [x[np.isfinite(x)] for _, x in samples]
     allx = np.concatenate(finite) if finite else np.zeros(0)
-    bins = np.linspace(allx.min(), allx.max(), 41) if allx.size and allx.max() > allx.min() else 20
+    spread = bool(allx.size) and allx.max() > allx.min()
+    bins: int | list[float] = np.linspace(allx.min(), allx.max(), 41).tolist() if spread else 20
     for (label, _), x in zip(samples, finite, strict=True):
         if x.size:
             ax.hist(x, bins=bins, histtype="step", lw=1.4, label=label)
@@ -203,7 +210,7 @@ def formation_figure(run: Run, worst: Sequence[tuple[str, str]], separations: np
     leader, follower) joined by a line; their separation over time on the right: `separations`
     (samples × pairs, m, NaN unless both are in the air: cluster.pairs.separations).
     """
-    tr = run.trajectory
+    tr = run.path()
     ids = [s.id for s in run.systems]
     planes = list(dict.fromkeys(s.aircraft for s in run.systems))
     i = int(np.argmin(np.abs(tr.t - at)))

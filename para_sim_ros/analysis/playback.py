@@ -6,6 +6,7 @@ import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -26,8 +27,9 @@ PER_JUMPER = re.compile(r"^(?P<id>[A-Za-z0-9_]+)/(?P<kind>pose|twist|phase)$")
 PHASES = {p.label: p for p in Phase}
 
 
-def _secs(stamp) -> float:  # noqa: ANN001 - a decoded builtin_interfaces/Time
-    return stamp.sec + stamp.nanosec * 1e-9
+def _secs(stamp: Any) -> float:
+    """A decoded builtin_interfaces/Time in s."""
+    return float(stamp.sec + stamp.nanosec * 1e-9)
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ TYPES = {"pose": "geometry_msgs/msg/PoseStamped", "twist": "geometry_msgs/msg/Tw
 EVENT_NUMBERS = ("time_s", "x", "y", "z", "speed", "path_angle")
 
 
-def _finite(value: object, what: str) -> float:
+def _finite(value: str | float, what: str) -> float:
     """A recorded number; raises ValueError naming it if it is missing, not a number or not finite."""
     x = float(value)  # ValueError/TypeError for text such as 'soon'
     if not np.isfinite(x):
@@ -59,18 +61,30 @@ def _finite(value: object, what: str) -> float:
     return x
 
 
-def _event(kv: dict[str, str]) -> dict[str, object]:
+@dataclass(frozen=True)
+class _Recorded:
+    """One recorded phase event, checked (DESIGN §6); velocity None if recorded before version 2."""
+
+    jumper: str
+    phase: Phase
+    time: float
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float] | None
+    speed: float
+    path_angle: float
+
+
+def _event(kv: dict[str, str]) -> _Recorded:
     """One recorded phase event, checked: jumper and phase names and finite numbers."""
     for key in ("jumper", "phase", *EVENT_NUMBERS):
         if key not in kv:
             raise ValueError(f"an event without {key!r}")
     if kv["phase"] not in PHASES:
         raise ValueError(f"phase {kv['phase']!r:.20} is not one of {', '.join(PHASES)}")
-    out: dict[str, object] = {"jumper": kv["jumper"], "phase": kv["phase"]}
-    for key in (*EVENT_NUMBERS, "vx", "vy", "vz"):
-        if key in kv:
-            out[key] = _finite(kv[key], key)
-    return out
+    num = {key: _finite(kv[key], key) for key in (*EVENT_NUMBERS, "vx", "vy", "vz") if key in kv}
+    velocity = (num["vx"], num["vy"], num["vz"]) if all(c in num for c in ("vx", "vy", "vz")) else None
+    return _Recorded(kv["jumper"], PHASES[kv["phase"]], num["time_s"], (num["x"], num["y"], num["z"]), velocity,
+                     num["speed"], num["path_angle"])
 
 
 @dataclass
@@ -82,13 +96,17 @@ class _Drop:
     stick_poses: dict[float, np.ndarray] = field(default_factory=dict)
     stick_twists: dict[float, tuple[list[str], np.ndarray]] = field(default_factory=dict)
     phases: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
-    events: list[dict[str, object]] = field(default_factory=list)
+    events: list[_Recorded] = field(default_factory=list)
     warnings: dict[tuple[str, str], list[float]] = field(default_factory=lambda: defaultdict(list))
     scenario_text: str | None = None
     has_events: bool = False
 
-    def add(self, kind: str, jumper: str | None, msg: object) -> None:  # noqa: C901 - one branch per topic kind
-        """One decoded message of this drop; raises ValueError/TypeError/... for a field it cannot hold."""
+    def add(self, kind: str, jumper: str, msg: Any) -> None:  # noqa: C901 - one branch per topic kind
+        """One decoded message of this drop; raises ValueError/TypeError/... for a field it cannot hold.
+
+        jumper: the id of a per-jumper topic ("" for the stick's); msg: as the reader decoded it
+        (mcap-ros2's dynamic message, no static type: a field it lacks is an AttributeError).
+        """
         if kind == "pose":
             q, o = msg.pose.position, msg.pose.orientation
             self.poses[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
@@ -156,7 +174,7 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
         if m.type_name != expected:
             raise RecordingError(f"{where}: type {m.type_name!r:.60}, expected {expected}")
         try:
-            drops[g.group("ns")].add(kind, jumper.group("id") if jumper is not None else None, m.message)
+            drops[g.group("ns")].add(kind, jumper.group("id") if jumper is not None else "", m.message)
         except (AttributeError, TypeError, ValueError, KeyError, OverflowError, IndexError) as exc:
             raise RecordingError(f"{where}: {exc}") from None
     spaces = sorted(ns for ns, d in drops.items() if d.scenario_text is not None) or sorted(drops)
@@ -210,7 +228,8 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
     return scenario
 
 
-def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[str, object]]) -> tuple[Run, np.ndarray]:
+def _rebuild(scenario: Scenario, poses: dict[str, dict[float, np.ndarray]], twists: dict[str, dict[float, np.ndarray]],
+             events: list[_Recorded]) -> tuple[Run, np.ndarray]:
     """A Run on the recorded tick grid, with the recorded phase events as exact samples."""
     systems = build_stick(scenario)
     ids = [s.id for s in systems]
@@ -240,19 +259,16 @@ def _rebuild(scenario: Scenario, poses: dict, twists: dict, events: list[dict[st
     field = {Phase.DEPLOYING: "exit_time", Phase.INFLATING: "line_stretch_time",
              Phase.DESCENDING: "full_inflation_time", Phase.LANDED: "landing_time"}
     for e in events:
-        if e["jumper"] not in ids:
-            raise RecordingError(f"an event names jumper {e['jumper']!r:.20}, not one of the recorded {len(ids)}")
-        k, ph, t = ids.index(e["jumper"]), PHASES[e["phase"]], e["time_s"]
-        speed, angle = e["speed"], e["path_angle"]
-        if all(c in e for c in ("vx", "vy", "vz")):
-            velocity = (e["vx"], e["vy"], e["vz"])
-        else:  # recorded before version 2: the path lies in the x-z plane
-            velocity = (speed * np.cos(angle), 0.0, speed * np.sin(angle))
-        ev_objs.append(Event(k, ph, t, (e["x"], e["y"], e["z"]), velocity, speed, angle))
+        if e.jumper not in ids:
+            raise RecordingError(f"an event names jumper {e.jumper!r:.20}, not one of the recorded {len(ids)}")
+        k, ph, t, speed, angle = ids.index(e.jumper), e.phase, e.time, e.speed, e.path_angle
+        # recorded before version 2: the path lies in the x-z plane
+        velocity = e.velocity or (speed * float(np.cos(angle)), 0.0, speed * float(np.sin(angle)))
+        ev_objs.append(Event(k, ph, t, e.position, velocity, speed, angle))
         if ph in field:
             getattr(summary, field[ph])[k] = t
         if ph == Phase.LANDED:
-            summary.landing_x[k], summary.landing_y[k] = e["x"], e["y"]
+            summary.landing_x[k], summary.landing_y[k] = e.position[0], e.position[1]
             summary.landing_speed[k] = speed
     phase = np.zeros((n, m), dtype=int)
     for ev in sorted(ev_objs, key=lambda e: e.time):
@@ -284,7 +300,7 @@ def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:
     Tick by tick, by the ledger's compiled neighbour search over the airborne jumpers (the
     monitor's own ``close_pairs``): memory O(n) per tick, not O(ticks × n²).
     """
-    run, tr = pb.run, pb.run.trajectory
+    run, tr = pb.run, pb.run.path()
     ids = [s.id for s in run.systems]
     if len(ids) < 2:
         return {}

@@ -11,7 +11,7 @@ import numpy as np
 
 from para_sim_ros.analysis.playback import Playback, tick_breaches
 from para_sim_ros.cluster.pairs import pair_reports, separations
-from para_sim_ros.fileio import atomic_write, atomic_write_text
+from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.physics.dynamics import PHASE_LABELS, Phase
 from para_sim_ros.physics.engine import finite_or_none
 
@@ -43,7 +43,7 @@ def summarize(pb: Playback) -> dict[str, Any]:
 
 def trajectory_csv(pb: Playback) -> str:
     """id, t, x, y, z, vx, vz, speed, phase for every jumper at every recorded tick."""
-    tr = pb.run.trajectory
+    tr = pb.run.path()
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["id", "t_s", "x_m", "y_m", "z_m", "vx_mps", "vz_mps", "speed_mps", "phase"])
@@ -61,7 +61,7 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
 
     from para_sim_ros.plots import save
 
-    run, tr = pb.run, pb.run.trajectory
+    run, tr = pb.run, pb.run.path()
     end = float(max(s.exit_time for s in run.systems)) + window
     keep = tr.t <= end
     names = []
@@ -155,5 +155,5 @@ def write(pb: Playback, out: Path, source: str, *, figures: bool = True) -> dict
     figs = draw(pb, out) if figures else []
     atomic_write_text(out / "trajectories.csv", trajectory_csv(pb))
     atomic_write_text(out / "analysis.md", markdown(result, source, figs))
-    atomic_write(out / "analysis.json", lambda p: p.write_text(json.dumps(result, indent=2) + "\n"))
+    atomic_write_text(out / "analysis.json", json.dumps(result, indent=2) + "\n")
     return result

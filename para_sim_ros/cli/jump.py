@@ -138,7 +138,7 @@ def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
               f"{f['width']:.0f} m around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
     if c.aircraft:
         delays = ", ".join(f"{a['own_point_delay']:.3f}" for a in c.aircraft)
-        miss = max(float(a["own_point_miss"]) for a in c.aircraft)  # type: ignore[arg-type]
+        miss = max(a["own_point_miss"] for a in c.aircraft)
         print(f"each stick on its own point (the target moved across by its aircraft's offset): "
               f"--set formation.delays='[{delays}]' (within {miss:.1f} m across its ground track)")
     if c.jumpers_per_pass is not None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -52,6 +52,19 @@ def jumpers_per_pass(*, dz_length: float, ground_speed: float) -> int:
     return int(math.floor((dz_length - DZ_MARGIN) / (ground_speed / KNOT * 0.51))) + 1
 
 
+class AircraftCarp(TypedDict):
+    """One aircraft of a formation's CARP (m east/north of the target, s from the formation's first exit)."""
+
+    id: str
+    release: list[float]
+    green_light: float
+    green_light_window: list[float] | None
+    footprint: dict[str, Any]
+    own_point: list[float]
+    own_point_delay: float
+    own_point_miss: float
+
+
 @dataclass(frozen=True)
 class Carp:
     """The release point and what it rests on; lengths m (map frame, ENU), times s."""
@@ -68,7 +81,7 @@ class Carp:
     green_light: tuple[float, float] | None
     jumpers_per_pass: int | None
     note: str
-    aircraft: tuple[dict[str, object], ...] = ()  # a formation's: each one's release point, green light, footprint
+    aircraft: tuple[AircraftCarp, ...] = ()  # a formation's: each one's release point, green light, footprint
 
     def as_dict(self) -> dict[str, object]:
         """DESIGN §8's JSON object of `para-sim carp`."""
@@ -148,7 +161,7 @@ def _footprint(points: np.ndarray, along: np.ndarray) -> dict[str, Any]:
 
 
 def _per_aircraft(scenario: Scenario, stick: list[System], landed: np.ndarray, *, release: np.ndarray,
-                  along: np.ndarray, green: tuple[float, float] | None) -> tuple[dict[str, object], ...]:
+                  along: np.ndarray, green: tuple[float, float] | None) -> tuple[AircraftCarp, ...]:
     """A formation's aircraft: each one's release point (its first exit's ground point), green light and footprint.
 
     The release and green light follow from the lead's (the formation's `release`): an
@@ -163,7 +176,7 @@ def _per_aircraft(scenario: Scenario, stick: list[System], landed: np.ndarray, *
     """
     heading, left = track_axes(scenario.heading)
     by_id = {a.id: a for a in scenario.formation}
-    rows = []
+    rows: list[AircraftCarp] = []
     for a in dict.fromkeys(s.aircraft for s in stick):
         k = np.flatnonzero(np.array([s.aircraft == a for s in stick]))
         first = stick[k[0]]

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import importlib
 import re
-from collections.abc import Container, Iterator, Sequence
+from collections.abc import Callable, Container, Iterator, Sequence
 from typing import Any
 
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 
 from para_sim_ros.errors import ConfigError
 
@@ -35,9 +36,11 @@ def message_class(type_name: str) -> type:
 
 def topic_patterns(values: object, namespace: str) -> list[re.Pattern[str]]:
     """The `topics` regexes, each checked (a bad one is a ConfigError naming it); a relative one is in namespace."""
+    if not isinstance(values, list | tuple) or not all(isinstance(v, str) for v in values):
+        raise ConfigError("topics", "expected a list of regular expressions (strings)")
     out = []
     prefix = namespace.rstrip("/") + "/"
-    for k, text in enumerate(values):  # type: ignore[call-overload]  # a list of str, as declared
+    for k, text in enumerate(values):
         try:
             out.append(re.compile(text if text.startswith("/") else re.escape(prefix) + text))
         except re.error as exc:
@@ -71,3 +74,13 @@ def reader_qos(infos: Sequence[Any], *, depth: int, best_effort: bool = False) -
     return QoSProfile(depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL if keep else DurabilityPolicy.VOLATILE)
+
+
+def subscribe_raw(node: Node, msg_type: type, topic: str, callback: Callable[[bytes, dict[str, Any]], None],
+                  qos: QoSProfile) -> Subscription:
+    """A raw subscription (CDR bytes) whose callback also takes the message info (its timestamps).
+
+    rclpy 7.1.6 calls a two-argument callback with the info (Subscription.CallbackType.WithMessageInfo);
+    its annotation names only the one-argument form, hence the one ignore, here.
+    """
+    return node.create_subscription(msg_type, topic, callback, qos, raw=True)  # type: ignore[arg-type]

@@ -29,7 +29,9 @@ from para_sim_ros.ros.live_summary import (
     CONSOLE_LINES,
     PAGE_PAIRS,
     PAIRS_TABLE,
+    Coverage,
     LiveResult,
+    Offline,
     PairLog,
     pairs_csv,
     summary_markdown,
@@ -272,11 +274,14 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         result.published[topic] = result.published.get(topic, 0) + n
     result.recorded = _counts(logs, "recorder", "recorded")
     monitor = _status(logs, "monitor")
-    result.coverage = dict(monitor["coverage"]) if monitor.get("state") == "finished" else {}
-    announced = result.published.get("/airdrop/events")
-    if result.coverage and announced is not None:
+    if monitor.get("state") == "finished":
+        c = monitor["coverage"]
+        result.coverage = Coverage(evaluated=int(c["evaluated"]), missed=int(c["missed"]), late=int(c["late"]),
+                                   spans=[str(x) for x in c["spans"]])
+    ticks = result.published.get("/airdrop/events")
+    if result.coverage and ticks is not None:
         # Ticks the monitor never even heard of (still queued when it was stopped) are missed too.
-        unheard = announced - result.coverage["evaluated"] - result.coverage["missed"]
+        unheard = ticks - result.coverage["evaluated"] - result.coverage["missed"]
         if unheard > 0:
             result.coverage["missed"] += unheard
             result.coverage["spans"].append(f"{unheard} tick(s) never received")
@@ -317,7 +322,7 @@ def _spin(node: Node) -> None:
         raise KeyboardInterrupt
 
 
-def _recompute(recording: Path) -> dict[str, object]:
+def _recompute(recording: Path) -> Offline:
     """The recording's breaches recomputed offline, and whether the monitor's warnings agree tick by tick."""
     from para_sim_ros.analysis import playback, report
     from para_sim_ros.recording.reader import RecordingError
@@ -326,7 +331,7 @@ def _recompute(recording: Path) -> dict[str, object]:
     try:
         result = report.summarize(playback.load(recording))
     except RecordingError as exc:
-        return {"agree": False, "error": str(exc)}
-    return {"agree": all(w["agree"] for w in result["warnings"]), "seconds": time.monotonic() - t0,
-            "pairs_offline": result["breaching_pairs_offline"], "pairs_monitor": result["breaching_pairs_monitor"],
-            "disagreeing": [f"{w['leader']}-{w['follower']}" for w in result["warnings"] if not w["agree"]]}
+        return Offline(agree=False, error=str(exc))
+    return Offline(agree=all(w["agree"] for w in result["warnings"]), seconds=time.monotonic() - t0,
+                   pairs_offline=result["breaching_pairs_offline"], pairs_monitor=result["breaching_pairs_monitor"],
+                   disagreeing=[f"{w['leader']}-{w['follower']}" for w in result["warnings"] if not w["agree"]])

@@ -8,12 +8,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TypedDict
 
 #: Warning lines `live` prints per wall second at most (a 1,000-jumper stick makes hundreds).
 CONSOLE_LINES = 40
 #: Pairs summary.md lists (the closest); with more, all go to PAIRS_TABLE beside it.
 PAGE_PAIRS = 40
 PAIRS_TABLE = "warned_pairs.csv"
+
+class Coverage(TypedDict, total=False):
+    """The monitor's coverage at exit (its status file); empty if it did not report one."""
+
+    evaluated: int
+    missed: int
+    late: int
+    spans: list[str]  # missed ticks as 't0-t1' sim s, and how many were never received
+
+
+class Offline(TypedDict, total=False):
+    """The recording recomputed offline: whether the monitor agrees, or why it could not be checked."""
+
+    agree: bool
+    error: str
+    seconds: float
+    pairs_offline: list[list[str]]
+    pairs_monitor: list[list[str]]
+    disagreeing: list[str]
+
 
 @dataclass
 class PairLog:
@@ -37,8 +58,8 @@ class LiveResult:
     published: dict[str, int] = field(default_factory=dict)
     recorded: dict[str, int] = field(default_factory=dict)
     codes: dict[str, int] = field(default_factory=dict)
-    coverage: dict[str, object] = field(default_factory=dict)  # the monitor's: evaluated, missed, late, spans
-    offline: dict[str, object] = field(default_factory=dict)  # the recording recomputed: agree, pairs
+    coverage: Coverage = field(default_factory=Coverage)  # the monitor's: evaluated, missed, late, spans
+    offline: Offline = field(default_factory=Offline)  # the recording recomputed: agree, pairs
     interrupted: bool = False
 
     @property

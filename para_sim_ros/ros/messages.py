@@ -16,6 +16,9 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from para_sim_ros.physics.systems import x_axis
 
+#: A 3-vector as the physics hands it over: a row of an array, or a sequence.
+Vector = Sequence[float] | np.ndarray
+
 FRAME = "map"
 
 
@@ -38,7 +41,7 @@ def header(t: float) -> Header:
     return Header(stamp=stamp(t), frame_id=FRAME)
 
 
-def path_orientation(direction: Sequence[float], yaw: float = 0.0) -> Quaternion:
+def path_orientation(direction: Vector, yaw: float = 0.0) -> Quaternion:
     """Orientation whose x axis points along the unit direction: yaw ψ about z, then pitch -θ about y (REP 103).
 
     On a (numerically) vertical path the yaw is undefined; it is then `yaw` (rad), the track's.
@@ -47,18 +50,18 @@ def path_orientation(direction: Sequence[float], yaw: float = 0.0) -> Quaternion
     return Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))
 
 
-def pose(position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> Pose:
+def pose(position: Vector, direction: Vector, yaw: float = 0.0) -> Pose:
     """A Pose at position (m) oriented along the flight-path direction (unit vector; `yaw` if vertical)."""
     return Pose(position=Point(x=float(position[0]), y=float(position[1]), z=float(position[2])),
                 orientation=path_orientation(direction, yaw))
 
 
-def pose_stamped(t: float, position: Sequence[float], direction: Sequence[float], yaw: float = 0.0) -> PoseStamped:
+def pose_stamped(t: float, position: Vector, direction: Vector, yaw: float = 0.0) -> PoseStamped:
     """A PoseStamped in `map` at sim time t."""
     return PoseStamped(header=header(t), pose=pose(position, direction, yaw))
 
 
-def twist_stamped(t: float, velocity: Sequence[float]) -> TwistStamped:
+def twist_stamped(t: float, velocity: Vector) -> TwistStamped:
     """The map-frame velocity (m/s) as a TwistStamped."""
     msg = TwistStamped(header=header(t))
     msg.twist.linear = Vector3(x=float(velocity[0]), y=float(velocity[1]), z=float(velocity[2]))

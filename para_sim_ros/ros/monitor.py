@@ -26,6 +26,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import scenario_from_text
 from para_sim_ros.ros import messages, params
+from para_sim_ros.ros.discovery import subscribe_raw
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
@@ -89,8 +90,8 @@ class Monitor(Node):
         self.create_subscription(DiagnosticArray, EVENTS_TOPIC, self._events, EVENTS)
         self.create_subscription(DiagnosticArray, PHASES, self._joined, LATCHED)
         self.joined: tuple[float, dict[str, str]] | None = None  # the first phases heard of this drop
-        self.create_subscription(PoseArray, POSES, self._poses,
-                                 QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+        subscribe_raw(self, PoseArray, POSES, self._poses,
+                      QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.warn_pub = self.create_publisher(DiagnosticArray, WARNINGS, RELIABLE)
         self.closest_pub = self.create_publisher(Float64MultiArray, CLOSEST_BREACH, RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)

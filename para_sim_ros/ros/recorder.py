@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
 from typing import Any
@@ -13,7 +14,14 @@ from rclpy.qos import QoSProfile
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.writer import INFINITE, BagWriter
-from para_sim_ros.ros.discovery import message_class, new_topics, own_parameter, reader_qos, topic_patterns
+from para_sim_ros.ros.discovery import (
+    message_class,
+    new_topics,
+    own_parameter,
+    reader_qos,
+    subscribe_raw,
+    topic_patterns,
+)
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 
@@ -55,7 +63,7 @@ class Recorder(Node):
     def __init__(self) -> None:
         super().__init__("recorder")
         self.patterns = topic_patterns(own_parameter(self, "topics", DEFAULT_TOPICS), self.get_namespace())
-        out = Path(own_parameter(self, "output", "recording"))
+        out = Path(str(own_parameter(self, "output", "recording")))
         if out.suffix == ".mcap" or not out.name:
             raise ConfigError("output", f"{out}: give the bag directory (rosbag2 writes <dir>/<dir>_0.mcap and "
                                         "metadata.yaml), not a file name")
@@ -79,9 +87,8 @@ class Recorder(Node):
             cid = self.writer.add_channel(topic, type_name, qos=[offered(i.qos_profile) for i in infos],
                                           type_hash=type_hash(infos))
             self.channels[topic] = cid
-            self.create_subscription(message_class(type_name), topic,
-                                     lambda data, info, c=cid: self._write(c, data, info),
-                                     reader_qos(infos, depth=DEPTH), raw=True)
+            subscribe_raw(self, message_class(type_name), topic, functools.partial(self._write, cid),
+                          reader_qos(infos, depth=DEPTH))
             self.get_logger().info(f"recording {topic} [{type_name}]")
             self.status.write("recording", topics=sorted(self.channels))
 

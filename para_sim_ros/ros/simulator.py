@@ -15,6 +15,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -136,7 +137,8 @@ class Simulator(Node):
         # Deep enough that a burst of reset requests is answered, every one (depth 10 dropped 39 of 50).
         self.create_service(Trigger, "~/reset", self._reset, qos_profile=QoSProfile(depth=RESET_QUEUE))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.timer = self.diag_timer = None
+        self.timer: Timer | None = None
+        self.diag_timer: Timer | None = None
         self.finished = False  # every system landed and exit_when_landed: the run's natural end
         self._start_timer()
         self.waiting_since = time.monotonic()
@@ -190,7 +192,8 @@ class Simulator(Node):
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
         self.scenario, self.engine = scenario, self._new_engine(scenario)
         self.planes = aircraft_frames(self.engine.systems)  # where each is (a runtime aircraft.release moves it)
-        self.k = self.base_k = 0
+        self.k: int = 0  # ticks since the drop began
+        self.base_k = 0
         self.base_t = 0.0  # sim time at tick base_k: ticks after it are base_t + (k - base_k) · step
         self.fresh = True  # the t = 0 state has not been published yet
         self.last_phase: list[str | None] = [None] * len(self.ids)

@@ -44,6 +44,7 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
     """
     node = None
     code = 0
+    finished: tuple[type[BaseException], ...] = (KeyboardInterrupt, ExternalShutdownException, *done)
     try:
         try:
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -64,7 +65,7 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
     except ConfigError as exc:
         rclpy.logging.get_logger(name).error(f"bad parameter {exc}")
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException, *done):
+    except finished:
         pass
     except (_rclpy.RCLError, ParameterException) as exc:
         # Before the node exists: a parameter the middleware refused (a binary file, mixed arrays).
@@ -78,7 +79,9 @@ def spin(factory: Callable[[], Node], name: str, args: list[str] | None = None, 
         for sig in (signal.SIGINT, signal.SIGTERM):  # a second signal must not cut the close short
             signal.signal(sig, signal.SIG_IGN)
         if node is not None:
-            node.close()
+            close = getattr(node, "close", None)  # every node of ours has one; a plain Node needs none
+            if close is not None:
+                close()
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -14,6 +14,7 @@ next drop's publishers give it a new one, with their QoS.
 
 from __future__ import annotations
 
+import functools
 import threading
 import time
 from typing import Any
@@ -24,7 +25,15 @@ from rclpy.node import Node
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.recording.schemas import SchemaError, definition
-from para_sim_ros.ros.discovery import latched, message_class, new_topics, own_parameter, reader_qos, topic_patterns
+from para_sim_ros.ros.discovery import (
+    latched,
+    message_class,
+    new_topics,
+    own_parameter,
+    reader_qos,
+    subscribe_raw,
+    topic_patterns,
+)
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import EVENTS_TOPIC
@@ -117,10 +126,10 @@ class Viewer(Node):
                 # a latched state, not the events (a latched stream with history; DDS discovery
                 # does not carry a writer's depth, so the stream is known by its name)
                 state = latched(infos) and not topic.endswith("/" + EVENTS_TOPIC)
-                self.readers[topic] = self.create_subscription(
-                    message_class(self.types[topic]), topic,
-                    lambda data, info, t=topic, c=channel, k=state: self._forward(t, c, data, info, k),
-                    reader_qos(infos, depth=STREAM_DEPTH, best_effort=True), raw=True)
+                self.readers[topic] = subscribe_raw(
+                    self, message_class(self.types[topic]), topic,
+                    functools.partial(self._forward, topic, channel, keep=state),
+                    reader_qos(infos, depth=STREAM_DEPTH, best_effort=True))
             elif reading and (not watched or self.count_publishers(topic) == 0):
                 # nobody watches, or the publishers went (between drops: the next one's QoS may differ)
                 self.destroy_subscription(self.readers.pop(topic))

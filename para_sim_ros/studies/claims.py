@@ -65,7 +65,7 @@ def rule_verdict(*, clauses: Mapping[str, bool], magnitudes: Sequence[Sequence[A
 
 def crossing_time(run: Run, a: int, b: int, *, after: float) -> float:
     """First time since exit (s) after `after` at which speed b drops below speed a (same exit)."""
-    tr = run.trajectory
+    tr = run.path()
     t = tr.t - run.summary.exit_time[a]
     k = np.flatnonzero((t > after) & (tr.speed[:, b] < tr.speed[:, a]))
     return float(t[k[0]]) if k.size else float("nan")
@@ -106,7 +106,7 @@ def deceleration_grows(run: Run, j: int) -> tuple[bool, float, float]:
 
     Returns (holds, first half m/s², second half m/s²) from the trajectory's speeds.
     """
-    s, tr = run.summary, run.trajectory
+    s, tr = run.summary, run.path()
     t2, tf = float(s.line_stretch_time[j]), float(s.full_inflation_time[j])
     mid = 0.5 * (t2 + tf)
     v0, vm, v1 = (float(np.interp(t, tr.t, tr.speed[:, j])) for t in (t2, mid, tf))
@@ -162,7 +162,7 @@ def evaluate_claims(run: Run, p: Plan, base: Scenario, *, calibrated: Sequence[s
              f"{d_first:.1f} then {d_second:.1f} m/s² over the two halves of the fill")
     # S1
     t_dep = {h: dep_time(p.alt[h]) for h in ALTITUDES}
-    drop = {h: h - float(np.interp(s.line_stretch_time[p.alt[h]], run.trajectory.t, run.trajectory.z[:, p.alt[h]]))
+    drop = {h: h - float(np.interp(s.line_stretch_time[p.alt[h]], run.path().t, run.path().z[:, p.alt[h]]))
             for h in ALTITUDES}
     add("S1", "Table 2, 100 m/s, 95 kg, 1000-4000 m", 0.3, {f"{h:g} m": round(t, 3) for h, t in t_dep.items()}, "s",
         "time from exit to line stretch; 'flat' = height lost before line stretch < 1 m",
@@ -286,7 +286,7 @@ def inflation_check(run: Run, p: Plan) -> Claim:
     constant inflation distance (the paper's law) then takes seconds of falling to cover the rest of
     S_m, and "full inflation" marks the end of the fill geometry, not of the deceleration.
     """
-    s, tr = run.summary, run.trajectory
+    s, tr = run.summary, run.path()
     margins = {}
     for key, cases in (("h", p.alt), ("v", p.speed), ("m", p.mass)):
         for k, j in cases.items():

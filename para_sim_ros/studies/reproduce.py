@@ -64,7 +64,7 @@ def _figures(run: Run, results: Sequence[ProfileResult], out: Path, safety: floa
                                 "velocity, Table 1 deployment case"),
                     title="Fig. 3 - deployed velocity", xlabel="deplaning velocity (m/s)", ylabel="deployed velocity (m/s)",
                     blocks=len(results))
-    s, tr = run.summary, run.trajectory
+    s, tr = run.summary, run.path()
     early = tr.t <= 3.0
     marks = [(float(s.full_inflation_time[results[0].plan.v2]), C9_EXPERIMENT_SPEED, "experiment at full inflation (22.9 m/s)"),
              (float(s.full_inflation_time[results[0].plan.v2]), C9_PAPER_MODEL_SPEED, "paper's model (24.7 m/s)")]
@@ -246,7 +246,7 @@ def reproduce(out: Path, *, model: str = DEFAULT_PROFILE, progress: Callable[[fl
                         ("paper_section3.yaml", "validation_deployment.yaml", "validation_c9.yaml"))
         loaded.append((name, base, v2, build_batch(base, v1, v2, batch=batch)[1]))
     # Expected end: the highest system at its sea-level descent speed.
-    v_t = min(np.sqrt(2 * s.mass * G0 / (density(0.0) * (s.parachute.drag_area + s.jumper_drag_area)))
+    v_t = min(float(np.sqrt(2 * s.mass * G0 / (density(0.0) * (s.parachute.drag_area + s.jumper_drag_area))))
               for s in batch.systems)
     t_end = max(s.altitude for s in batch.systems) / v_t
 

@@ -249,6 +249,9 @@ def test_plan_formation_to_a_probability_with_common_random_numbers(tmp_path):
     assert all(row["safe"] for v, row in tried.items() if v >= out["value"])
     below = max(v for v in tried if v < out["value"])
     assert tried[below]["worst"].get("p_breach", 1.0) > 0.1 or "refused" in tried[below]["worst"]
+    r = run_cli("plan", "--config", str(cfg), "--formation", "in_trail", "--dispersion", str(tmp_path / "d.yaml"),
+                "--probability", "0.1", "--seed", "-1")  # was an internal error (numpy's SeedSequence refused it)
+    assert r.returncode == 2 and "--seed" in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
 def test_an_aircraft_ahead_of_the_lead_goes_first_and_the_clock_starts_with_it():

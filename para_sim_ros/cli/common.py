@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import NoReturn
 
-from para_sim_ros.errors import UsageError
+from para_sim_ros.errors import ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
 
 
@@ -25,3 +25,14 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         check_value(key, value)
         overrides[key] = value
     return Scenario.load(args.config, overrides)
+
+
+#: A study seed S: run i draws from SeedSequence([S, i]) (numpy takes any whole number >= 0; 63 bits is plenty).
+SEED_LIMIT = 2**63
+
+
+def check_seed(seed: int) -> int:
+    """The --seed of a study, checked: a whole number in [0, 2^63)."""
+    if not 0 <= seed < SEED_LIMIT:
+        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {seed}")
+    return seed

@@ -14,6 +14,7 @@ import signal
 import sys
 from typing import Any
 
+from para_sim_ros.cli.common import check_seed
 from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value
 
@@ -104,8 +105,7 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     if args.dispersion is None or args.probability is None:
         raise UsageError("--probability", "planning under uncertainty needs both --dispersion F and --probability P")
     d = disp.load(args.dispersion)
-    if not 0 <= args.seed < 2**63:
-        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
+    check_seed(args.seed)
     schedule, cost = risk_plan(scenario, masses, d, probability=args.probability, margin=args.margin,
                                min_interval=args.min_interval, runs=args.runs, seed=args.seed)
     deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
@@ -180,6 +180,7 @@ def _plan_formation(args: argparse.Namespace) -> int:
             raise ConfigError("--probability", f"expected a number in (0, 1), got {args.probability:g}")
         if not 1 <= args.runs <= 100_000:
             raise ConfigError("--runs", f"expected a whole number in [1, 100000], got {args.runs}")
+        check_seed(args.seed)
         check = fp.probability_check(dispersion=disp.load(args.dispersion), probability=args.probability,
                                      runs=args.runs, seed=args.seed, workers=args.workers)
         goal = (f"P(a cross-stick pair closer than Eq. 6) <= {args.probability:g} per pair of aircraft, "
@@ -231,8 +232,7 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     if source is None:
         raise UsageError("--dispersion", "give --config with a dispersion: block, or --dispersion F")
     dispersion = disp.load(source, field_="--dispersion" if args.dispersion else "--config")
-    if not 0 <= args.seed < 2**63:
-        raise ConfigError("--seed", f"expected a whole number in [0, 2^63), got {args.seed}")
+    check_seed(args.seed)
     for name, v in (("--dz-length", args.dz_length), ("--dz-width", args.dz_width)):
         if v is not None and not 0.0 < v <= 1e5:
             raise ConfigError(name, f"expected a length in (0, 100000] m, got {v}")

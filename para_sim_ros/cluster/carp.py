@@ -180,7 +180,7 @@ def _per_aircraft(scenario: Scenario, stick: list[System], landed: np.ndarray, *
     for a in dict.fromkeys(s.aircraft for s in stick):
         k = np.flatnonzero(np.array([s.aircraft == a for s in stick]))
         first = stick[k[0]]
-        ground = first.speed * heading + air.at(scenario.wind, first.altitude)
+        ground = air.ground_velocity(scenario.wind, speed=first.speed, along=heading, z=first.altitude)
         point = np.array(first.release) + release + ground * first.exit_time
         foot = _footprint(landed[k], along)
         error = np.array(foot["center"]) - by_id[a].across * left  # from its own point

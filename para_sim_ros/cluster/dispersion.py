@@ -249,7 +249,7 @@ def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -
             off = nav_along[k] * along + nav_across[k] * left
             release = (release[0] + float(off[0]), release[1] + float(off[1]))
         if shift:  # every exit `shift` s later, the aircraft starting that much earlier: the same doors, same places
-            ground = s.speed * along + air.at(mean, s.altitude)
+            ground = air.ground_velocity(mean, speed=s.speed, along=along, z=s.altitude)
             release = (release[0] - ground[0] * shift, release[1] - ground[1] * shift)
         systems.append(replace(s, mass=max(s.mass + masses[k], rig + MIN_MASS_ABOVE_RIG), parachute=chute,
                                exit_time=float(exits[k] + shift), release=release))

@@ -116,7 +116,7 @@ def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarra
     The ground velocity (m/s) is the airspeed along the heading plus the wind at its height.
     """
     along, left = track_axes(scenario.heading)
-    ground = scenario.speed * along + wind.at(scenario.wind, scenario.altitude)
+    ground = wind.ground_velocity(scenario.wind, speed=scenario.speed, along=along, z=scenario.altitude)
     return np.append(ground, 0.0), np.append(along, 0.0), np.append(left, 0.0)
 
 

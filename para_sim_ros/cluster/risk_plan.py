@@ -75,7 +75,8 @@ def fly_solo(scenario: Scenario, dispersion: Dispersion, masses: Sequence[float]
         d0 = per_mass[0]
         jitter.append(d0.systems[1].exit_time - d0.systems[0].exit_time)
         tables.append(d0.wind)
-        ground.append(np.append(scenario.speed * along + air.at(d0.wind, scenario.altitude), 0.0))
+        ground.append(np.append(air.ground_velocity(d0.wind, speed=scenario.speed, along=along, z=scenario.altitude),
+                                0.0))
         for slot in (0, 1):
             for d in per_mass:
                 systems.append(replace(d.systems[slot], exit_time=0.0, lateral_offset=0.0, release=(0.0, 0.0)))

@@ -85,6 +85,15 @@ def at(table: WindTable | None, z: float | np.ndarray) -> np.ndarray:
     return np.array([np.interp(z, wz, we), np.interp(z, wz, wn)])
 
 
+def ground_velocity(table: WindTable | None, *, speed: float, along: np.ndarray, z: float) -> np.ndarray:
+    """(2,) ground velocity (east, north), m/s, of an aircraft at height z (m) flying `speed` m/s along `along`.
+
+    Its airspeed along the unit vector `along` plus the wind there: it holds its heading, it does not crab.
+    """
+    ground: np.ndarray = speed * along + at(table, z)
+    return ground
+
+
 def check_rows(rows: Sequence[float], *, field: str) -> np.ndarray:
     """A sounding as an (n, 3) array [height m, speed m/s, from deg], checked; raises ConfigError."""
     t = np.asarray(rows, dtype=float).reshape(-1, 3)

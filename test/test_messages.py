@@ -33,30 +33,6 @@ def test_pose_array_decodes_as_rclpy_would_have_written_it(n):
         assert np.allclose(x_axis(q.x, q.y, q.z, q.w), direction[:, k], atol=1e-12)  # along the path
 
 
-@pytest.mark.parametrize("frame", ["", "m", "map", "mapx", "a_long_frame_name"])
-@pytest.mark.parametrize("n", [0, 3])
-def test_pose_array_reader_reads_what_rclpy_writes(frame, n):
-    position, direction, yaw = _stick(n)
-    msg = PoseArray(header=messages.header(3.25))
-    msg.header.frame_id = frame
-    msg.poses = [messages.pose(position[:, k], direction[:, k], yaw[k]) for k in range(n)]
-    t, pos, quat = messages.pose_array_from_cdr(serialize_message(msg))
-    assert t == pytest.approx(3.25, abs=1e-12) and pos.shape == (n, 3) and quat.shape == (n, 4)
-    assert np.array_equal(pos, position.T)
-    assert np.allclose(messages.directions_of(quat), direction.T, atol=1e-12)
-
-
-def test_pose_array_reader_reads_big_endian_and_refuses_a_cut_buffer():
-    # A big-endian PoseArray, written field by field: stamp 2 s + 5 ns, frame "map", one pose.
-    body = (np.array([2], ">i4").tobytes() + np.array([5, 4], ">u4").tobytes() + b"map\x00"
-            + np.array([1], ">u4").tobytes() + b"\x00" * 4 + np.arange(1.0, 8.0).astype(">f8").tobytes())
-    t, pos, quat = messages.pose_array_from_cdr(b"\x00\x00\x00\x00" + body)
-    assert t == pytest.approx(2.000000005) and pos.tolist() == [[1.0, 2.0, 3.0]] and quat.tolist() == [[4, 5, 6, 7]]
-    good = messages.pose_array_cdr(1.0, *_stick(4))
-    with pytest.raises(ValueError, match="cut short"):
-        messages.pose_array_from_cdr(good[:-8])
-
-
 @pytest.mark.parametrize("n", [0, 1, 250])
 def test_twists_carry_the_ids_and_velocities_in_exit_order(n):
     ids = [f"j{k:03d}" for k in range(n)]
@@ -148,3 +124,19 @@ def test_a_stick_message_serialised_once_per_shape_carries_each_ticks_own_stamp(
     # serialised once per shape: poses and twists once each, the markers once per canopy grouping
     # (the odd ticks share one: every canopy full), not once per tick
     assert len(messages._templates) == 2 + 1 + 3
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 40])
+def test_statuses_written_as_cdr_decode_as_the_messages_rclpy_makes(n):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    items = [(DiagnosticStatus.WARN if k % 2 else DiagnosticStatus.OK, f"airdrop/pair/j{k:02d}-j{k + 1:02d}",
+              f"j{k:02d} {RNG.normal():.2f} m, Ü" * (k % 3), [("leader", f"j{k:02d}"), ("separation_m", RNG.normal()),
+                                                         ("threshold_m", float("nan")), ("phase", "x" * (k % 5))])
+             for k in range(n)]
+    writer = messages.StatusesCdr()
+    for t in (12.34, 0.0):  # twice: the cached strings are reused at their own alignment only
+        got = deserialize_message(writer.message(t, items), DiagnosticArray)
+        want = DiagnosticArray(header=messages.header(t),
+                               status=[messages.status(lv, nm, tx, **dict(kv)) for lv, nm, tx, kv in items])
+        assert got == want

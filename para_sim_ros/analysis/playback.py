@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from collections import defaultdict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,12 +20,15 @@ from para_sim_ros.physics.engine import Event, Summary, SystemParts
 from para_sim_ros.physics.parameters import Scenario, scenario_from_text
 from para_sim_ros.physics.run import Run, Trajectory
 from para_sim_ros.physics.systems import x_axis
+from para_sim_ros.recording import cdr
 from para_sim_ros.recording.reader import RecordingError, Recovery, read
 
 #: A drop's topic under its namespace: <ns>/airdrop/<rest> (`-r __ns:=/team2` puts it under /team2).
 TOPIC = re.compile(r"^(?P<ns>(?:/[^/]+)*?)/airdrop/(?P<rest>.+)$")
 PER_JUMPER = re.compile(r"^(?P<id>[A-Za-z0-9_]+)/(?P<kind>pose|twist|phase)$")
 PHASES = {p.label: p for p in Phase}
+#: diagnostic_msgs/DiagnosticStatus WARN: the monitor's level for a pair inside Eq. 6.
+WARN = 1
 
 
 def _secs(stamp: Any) -> float:
@@ -49,6 +53,26 @@ TYPES = {"pose": "geometry_msgs/msg/PoseStamped", "twist": "geometry_msgs/msg/Tw
          "phase": "std_msgs/msg/String", "poses": "geometry_msgs/msg/PoseArray",
          "twists": "trajectory_msgs/msg/MultiDOFJointTrajectory", "events": "diagnostic_msgs/msg/DiagnosticArray",
          "interaction_warnings": "diagnostic_msgs/msg/DiagnosticArray", "scenario": "std_msgs/msg/String"}
+#: The stick's bulk messages are read from their CDR by numpy and a plain loop: mcap-ros2's decoder took
+#: ~10 ms a 1,000-pose message (measured on a 1,000-jumper drop at 50 Hz).
+def _fast() -> dict[str, Callable[[bytes], Any]]:
+    """The decoders of the stick's bulk messages (recording/cdr.py) for one recording."""
+    return {TYPES["poses"]: cdr.pose_array, TYPES["twists"]: cdr.JointVelocities(),
+            TYPES["events"]: cdr.diagnostic_array}  # events and interaction_warnings: both DiagnosticArray
+
+
+def _read(topic: str) -> bool:
+    """Whether playback reads a topic's messages: the drop's own kinds (TYPES); the rest are only counted.
+
+    The markers, tf, phases, clock and diagnostics of a 1,000-jumper drop were most of the decoding.
+    """
+    g = TOPIC.match(topic)
+    if g is None:
+        return False
+    jumper = PER_JUMPER.match(g.group("rest"))
+    return (jumper.group("kind") if jumper is not None else g.group("rest")) in TYPES
+
+
 #: Fields every recorded phase event carries (DESIGN §6), parsed as finite numbers but jumper/phase.
 EVENT_NUMBERS = ("time_s", "x", "y", "z", "speed", "path_angle")
 
@@ -105,7 +129,8 @@ class _Drop:
         """One decoded message of this drop; raises ValueError/TypeError/... for a field it cannot hold.
 
         jumper: the id of a per-jumper topic ("" for the stick's); msg: as the reader decoded it
-        (mcap-ros2's dynamic message, no static type: a field it lacks is an AttributeError).
+        (mcap-ros2's dynamic message, no static type: a field it lacks is an AttributeError),
+        the stick's poses and twists as recording.cdr reads them (FAST).
         """
         if kind == "pose":
             q, o = msg.pose.position, msg.pose.orientation
@@ -113,37 +138,34 @@ class _Drop:
                 [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
                  *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
         elif kind == "poses":
-            rows = np.array([[p.position.x, p.position.y, p.position.z,
-                              *x_axis(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w)]
-                             for p in msg.poses], dtype=float).reshape(-1, 6)
+            t, poses = msg
+            rows = np.column_stack([poses[:, :3], *x_axis(*poses[:, 3:].T)]) if len(poses) else np.zeros((0, 6))
             if not np.all(np.isfinite(rows)):
                 raise ValueError("a pose that is not a finite number")
-            self.stick_poses[round(_secs(msg.header.stamp), 9)] = rows
+            self.stick_poses[round(t, 9)] = rows
         elif kind == "twist":
             v = msg.twist.linear
             self.twists[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
                 [_finite(v.x, "vx"), _finite(v.y, "vy"), _finite(v.z, "vz")])
         elif kind == "twists":
-            vel = msg.points[0].velocities if msg.points else []
-            self.stick_twists[round(_secs(msg.header.stamp), 9)] = (
-                list(msg.joint_names),
-                np.array([[v.linear.x, v.linear.y, v.linear.z] for v in vel], dtype=float).reshape(-1, 3))
+            t, names, velocities = msg
+            self.stick_twists[round(t, 9)] = (names, velocities[:, :3])
         elif kind == "phase":
             if msg.data not in PHASES:
                 raise ValueError(f"phase {msg.data!r:.20} is not one of {', '.join(PHASES)}")
             self.phases[jumper].append(msg.data)
         elif kind == "events":
             self.has_events = True
-            self.events += [_event({kv.key: kv.value for kv in st.values}) for st in msg.status]
+            self.events += [_event(kv) for _, _, kv in msg[1]]
         elif kind == "interaction_warnings":
-            for st in msg.status:
-                kv = {k.key: k.value for k in st.values}
-                if st.name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
+            t, statuses = msg
+            for level, name, kv in statuses:
+                if name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
                     continue
-                if st.level in (1, b"\x01"):  # byte: int from mcap-ros2, bytes from rclpy
+                if level == WARN:
                     if "leader" not in kv or "follower" not in kv:
                         raise ValueError("a warning without leader and follower")
-                    self.warnings[(kv["leader"], kv["follower"])].append(round(_secs(msg.header.stamp), 9))
+                    self.warnings[(kv["leader"], kv["follower"])].append(round(t, 9))
         else:
             self.scenario_text = msg.data
 
@@ -159,7 +181,7 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
     """
     drops: dict[str, _Drop] = defaultdict(_Drop)
     counts: dict[str, int] = defaultdict(int)
-    for m in read(path, recover=recover, report=report):
+    for m in read(path, recover=recover, report=report, decode=_read, fast=_fast()):
         counts[m.topic] += 1
         g = TOPIC.match(m.topic)
         if g is None:
@@ -190,29 +212,55 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
                              "cannot be known")
     n = len(next(iter(d.stick_poses.values()))) if d.stick_poses else len(d.poses)
     scenario = _scenario(d.scenario_text, n=n, path=path)
-    poses, twists = d.poses, d.twists
+    ids = [s.id for s in build_stick(scenario)]
     if d.stick_poses:  # the stick topics are the record; the per-jumper ones (if any) repeat them
-        poses, twists = _per_jumper([s.id for s in build_stick(scenario)], d.stick_poses, d.stick_twists, path)
-    run, ticks = _rebuild(scenario, poses, twists, d.events)
+        ticks, rows, vel = _stick_arrays(ids, d.stick_poses, d.stick_twists, path)
+    else:
+        ticks, rows, vel = _jumper_arrays(ids, d.poses, d.twists)
+    run = _rebuild(scenario, ticks, rows, vel, d.events)
     return Playback(run, scenario, dict(d.phases), dict(d.warnings), dict(counts), ticks)
 
 
-def _per_jumper(ids: list[str], stick_poses: dict[float, np.ndarray],
-                stick_twists: dict[float, tuple[list[str], np.ndarray]], path: str | Path) -> tuple[dict, dict]:
-    """The stick topics' rows (exit order) as per-jumper {id: {stamp: row}}, checked against the scenario's ids."""
-    poses: dict[str, dict[float, np.ndarray]] = {j: {} for j in ids}
-    twists: dict[str, dict[float, np.ndarray]] = {j: {} for j in ids}
+def _stick_arrays(ids: list[str], stick_poses: dict[float, np.ndarray],
+                  stick_twists: dict[float, tuple[list[str], np.ndarray]], path: str | Path
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The stick topics' rows (exit order) on their ticks: ticks, pose rows (ticks × n × 6), velocities (× 3).
+
+    Checked against the scenario's ids; a tick without its twists keeps velocity 0.
+    """
+    ticks = np.array(sorted(stick_poses))
     for t, rows in stick_poses.items():
         if len(rows) != len(ids):
             raise RecordingError(f"{path}: a pose array of {len(rows)} poses at t = {t:g} s for {len(ids)} systems")
-        for k, j in enumerate(ids):
-            poses[j][t] = rows[k]
-    for t, (names, rows) in stick_twists.items():
-        if names != ids or len(rows) != len(ids):
+    pose_rows = np.stack([stick_poses[t] for t in ticks.tolist()]) if ticks.size else np.zeros((0, len(ids), 6))
+    vel = np.zeros((ticks.size, len(ids), 3))
+    at = {t: i for i, t in enumerate(ticks.tolist())}
+    for t, (names, v) in stick_twists.items():
+        if names != ids or len(v) != len(ids):
             raise RecordingError(f"{path}: airdrop/twists at t = {t:g} s does not list the scenario's systems")
-        for k, j in enumerate(ids):
-            twists[j][t] = rows[k]
-    return poses, twists
+        if t in at:
+            vel[at[t]] = v
+    return ticks, pose_rows, vel
+
+
+def _jumper_arrays(ids: list[str], poses: dict[str, dict[float, np.ndarray]],
+                   twists: dict[str, dict[float, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-jumper topics (recordings before version 2) on the union of their stamps, each interpolated onto it."""
+    missing = [j for j in ids if j not in poses]
+    if missing:
+        raise RecordingError(f"recording lacks the poses of {', '.join(missing)}")
+    ticks = np.array(sorted(set().union(*(poses[j].keys() for j in ids))))
+    rows = np.zeros((ticks.size, len(ids), 6))
+    vel = np.zeros((ticks.size, len(ids), 3))
+    for k, j in enumerate(ids):
+        tj = np.array(sorted(poses[j]))
+        pj = np.array([poses[j][t] for t in tj])
+        for d in range(6):
+            rows[:, k, d] = np.interp(ticks, tj, pj[:, d])
+        for i, t in enumerate(ticks):
+            if t in twists.get(j, {}):
+                vel[i, k] = twists[j][t]
+    return ticks, rows, vel
 
 
 def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
@@ -228,32 +276,17 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
     return scenario
 
 
-def _rebuild(scenario: Scenario, poses: dict[str, dict[float, np.ndarray]], twists: dict[str, dict[float, np.ndarray]],
-             events: list[_Recorded]) -> tuple[Run, np.ndarray]:
-    """A Run on the recorded tick grid, with the recorded phase events as exact samples."""
+def _rebuild(scenario: Scenario, ticks: np.ndarray, rows: np.ndarray, vel: np.ndarray,
+             events: list[_Recorded]) -> Run:
+    """A Run on the recorded tick grid (pose rows: position, path direction); the phase events as exact samples."""
     systems = build_stick(scenario)
     ids = [s.id for s in systems]
-    missing = [j for j in ids if j not in poses]
-    if missing:
-        raise RecordingError(f"recording lacks the poses of {', '.join(missing)}")
-    ticks = np.array(sorted(set().union(*(poses[j].keys() for j in ids))))
     if ticks.size < 2:
         raise RecordingError(f"only {ticks.size} tick recorded: nothing to rebuild a flight from")
     if not np.all(np.isfinite(ticks)):
         raise RecordingError("a pose stamp is not a finite time")
     n, m = ticks.size, len(ids)
-    pos = np.full((n, m, 3), np.nan)
-    direction = np.zeros((n, m, 3))
-    vel = np.zeros((n, m, 3))
-    for k, j in enumerate(ids):
-        tj = np.array(sorted(poses[j]))
-        pj = np.array([poses[j][t] for t in tj])
-        for d in range(3):
-            pos[:, k, d] = np.interp(ticks, tj, pj[:, d])
-            direction[:, k, d] = np.interp(ticks, tj, pj[:, 3 + d])
-        for i, t in enumerate(ticks):
-            if t in twists.get(j, {}):
-                vel[i, k] = twists[j][t]
+    pos, direction = np.ascontiguousarray(rows[:, :, :3]), np.ascontiguousarray(rows[:, :, 3:])
     summary = Summary.empty(np.array([s.exit_time for s in systems]))
     ev_objs: list[Event] = []
     field = {Phase.DEPLOYING: "exit_time", Phase.INFLATING: "line_stretch_time",
@@ -278,7 +311,7 @@ def _rebuild(scenario: Scenario, poses: dict[str, dict[float, np.ndarray]], twis
     traj = Trajectory(t=ticks, x=pos[:, :, 0], y=pos[:, :, 1], z=pos[:, :, 2], vx=vel[:, :, 0], vy=vel[:, :, 1],
                       vz=vel[:, :, 2], speed=speed, phase=phase, canopy_drag_area=np.zeros((n, m)),
                       events=tuple(ev_objs), parts=parts)
-    return Run(tuple(systems), summary, traj), ticks
+    return Run(tuple(systems), summary, traj)
 
 
 def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndarray, phase: np.ndarray,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import zlib
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -193,13 +193,18 @@ def _records(p: Path, recover: bool, report: Recovery | None) -> Iterator[Schema
 
 
 def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = False,
-         report: Recovery | None = None) -> Iterator[Decoded]:
+         report: Recovery | None = None, decode: Callable[[str], bool] | None = None,
+         fast: Mapping[str, Callable[[bytes], Any]] | None = None) -> Iterator[Decoded]:
     """Every message (optionally only some topics), decoded, in file order.
 
     A file without its footer (a recorder killed by SIGKILL) or with a damaged record (CRCs
     are checked) is refused unless recover, which returns everything up to the damage and says
     in `report` where it stopped. A message that does not decode as its schema is refused
     naming its topic, whether or not recover.
+
+    decode(topic): whether to decode that topic's messages (the others come with message None:
+    counted, not read). fast: a decoder by schema name for CDR messages (recording/cdr.py: the
+    stick's bulk arrays read by numpy); it raises ValueError for bytes that are not its type.
     """
     p = check_file(path)
     if not recover and not _has_footer(p):
@@ -232,9 +237,17 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
             if schema is None:
                 raise RecordingError(f"{p}: channel {ch.topic!r:.80} refers to schema {ch.schema_id}, "
                                      "which the file does not define")
+            if decode is not None and not decode(ch.topic):
+                if report is not None:
+                    report.messages += 1
+                yield Decoded(ch.topic, schema.name, rec.log_time, rec.publish_time, rec.data, None)
+                continue
             try:
                 if rec.channel_id not in decoders:
-                    decoders[rec.channel_id] = factory.decoder_for(ch.message_encoding, schema)
+                    own = (fast or {}).get(schema.name)
+                    cdr = ch.message_encoding == "cdr" and schema.encoding == "ros2msg"
+                    decoders[rec.channel_id] = own if own is not None and cdr else \
+                        factory.decoder_for(ch.message_encoding, schema)
                 decoder = decoders[rec.channel_id]
                 if decoder is None:
                     raise ValueError(f"no decoder for {ch.message_encoding!r:.20}/{schema.encoding!r:.20}")

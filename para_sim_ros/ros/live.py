@@ -19,12 +19,13 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.fileio import atomic_write_text
+from para_sim_ros.recording import cdr
 from para_sim_ros.ros.live_summary import (
     CONSOLE_LINES,
     PAGE_PAIRS,
@@ -36,11 +37,12 @@ from para_sim_ros.ros.live_summary import (
     pairs_csv,
     summary_markdown,
 )
-from para_sim_ros.ros.messages import seconds
 from para_sim_ros.ros.status import PARAMETER as STATUS
 from para_sim_ros.ros.status import read_status
 from para_sim_ros.ros.topics import DIAGNOSTICS, EVENTS_TOPIC, RELIABLE, WARNINGS
 
+#: diagnostic_msgs/DiagnosticStatus WARN (a byte in the message, an int as recording.cdr reads it).
+WARN = 1
 #: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
 
@@ -54,7 +56,8 @@ class WarningPrinter(Node):
         self.window_start, self.in_window, self.held = time.monotonic(), 0, 0  # console lines per wall second
         self.contacts: dict[tuple[str, str], float] = {}  # closest parts per pair at or below the threshold
         self.monitor_accounted = -1  # ticks the monitor evaluated or counted missed, from its latest health status
-        self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE)
+        # raw, read by recording.cdr: rclpy's conversion of a 400-pair array cost ~13 ms, at 50 Hz most of a core
+        self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE, raw=True)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._health, RELIABLE)
 
     def _say(self, line: str) -> None:
@@ -76,12 +79,11 @@ class WarningPrinter(Node):
                 kv = {v.key: v.value for v in st.values}
                 self.monitor_accounted = int(kv.get("evaluations", -1)) + int(kv.get("missed_ticks", 0))
 
-    def _on(self, msg: DiagnosticArray) -> None:
-        t = seconds(msg.header.stamp)
-        for st in msg.status:
-            kv = {v.key: v.value for v in st.values}
+    def _on(self, data: bytes) -> None:
+        t, statuses = cdr.diagnostic_array(data)
+        for level, name, kv in statuses:
             key = (kv["leader"], kv["follower"])
-            if st.name.startswith("airdrop/clearance/"):  # parts within monitor.clearance_threshold
+            if name.startswith("airdrop/clearance/"):  # parts within monitor.clearance_threshold
                 if key not in self.contacts:
                     self.contacts[key] = float(kv["clearance_m"])
                     self._say(f"  t = {t:7.3f} s  CLEARANCE  {key[0]}-{key[1]}: parts {float(kv['clearance_m']):.2f} "
@@ -90,7 +92,7 @@ class WarningPrinter(Node):
                 continue
             sep = float(kv["separation_m"])
             log = self.pairs.get(key)
-            if st.level == DiagnosticStatus.WARN:
+            if level == WARN:
                 thr = float(kv["threshold_m"])
                 if log is None or not log.open:
                     self._say(f"  t = {t:7.3f} s  WARN  {key[0]}-{key[1]}: {sep:5.2f} m < {thr:.2f} m "

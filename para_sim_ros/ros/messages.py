@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -15,6 +16,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from para_sim_ros.physics.systems import x_axis
+from para_sim_ros.recording.cdr import align
 
 #: A 3-vector as the physics hands it over: a row of an array, or a sequence.
 Vector = Sequence[float] | np.ndarray
@@ -90,6 +92,62 @@ def status(level: bytes, name: str, message: str, **items: object) -> Diagnostic
     """A DiagnosticStatus with key-values."""
     return DiagnosticStatus(level=level, name=name, message=message, hardware_id=HARDWARE_ID,
                             values=key_values(**items))
+
+
+class StatusesCdr:
+    """A diagnostic_msgs/DiagnosticArray written straight to little-endian CDR, as rclpy would serialise it.
+
+    The monitor's warnings at 1,000 jumpers hold hundreds of statuses of ten key-values each:
+    made as messages and serialised by rclpy they cost ~20 ms a tick (400 statuses, measured),
+    a tick's whole budget at 50 Hz. Here each string is its length, bytes and NUL at its CDR
+    alignment (4 for the length, counted from after the encapsulation, which is itself 4 bytes,
+    so the buffer's own length gives it); the constant strings (keys, hardware id) are made once
+    per alignment. test_messages checks the bytes against rclpy's own.
+    """
+
+    def __init__(self) -> None:
+        self.buf = bytearray()
+        self.cached: dict[tuple[str, int], bytes] = {}
+
+    def _string(self, text: str) -> None:
+        raw = text.encode()
+        buf = self.buf
+        buf += _PADS[-len(buf) % 4]
+        buf += _U32.pack(len(raw) + 1)
+        buf += raw
+        buf += b"\x00"
+
+    def _constant(self, text: str) -> None:
+        key = (text, len(self.buf) % 4)
+        data = self.cached.get(key)
+        if data is None:
+            start = len(self.buf)
+            self._string(text)
+            data = self.cached[key] = bytes(self.buf[start:])
+            return
+        self.buf += data
+
+    def message(self, t: float, statuses: Sequence[tuple[bytes, str, str, Sequence[tuple[str, object]]]]) -> bytes:
+        """The array at sim time t of (level, name, message, [(key, value)]) statuses (values as key_values)."""
+        self.buf = bytearray(b"\x00\x01\x00\x00")
+        self.buf += _stamp_bytes(t)
+        self._constant(FRAME)
+        self.buf += _PADS[-len(self.buf) % 4] + _U32.pack(len(statuses))
+        for level, name, text, values in statuses:
+            self.buf += level
+            self._string(name)
+            self._string(text)
+            self._constant(HARDWARE_ID)
+            self.buf += _PADS[-len(self.buf) % 4] + _U32.pack(len(values))
+            for key, value in values:
+                self._constant(key)
+                self._string(f"{value:.3f}" if isinstance(value, float) else str(value))
+        return bytes(self.buf)
+
+
+#: Zero padding of 0 to 3 bytes, by how many are needed; a little-endian uint32.
+_PADS = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00")
+_U32 = struct.Struct("<I")
 
 
 class StickPhases:
@@ -296,35 +354,6 @@ def stick_markers_cdr(t: float, jumper: np.ndarray, canopy: np.ndarray, diameter
     return splice(*_twice(t, ("markers", tuple(groups.tolist())), build, 3 + len(groups)), rows)
 
 
-def _align(offset: int, n: int) -> int:
-    """Offset rounded up to a multiple of n (CDR alignment, counted from after the encapsulation)."""
-    return (offset + n - 1) // n * n
-
-
-def pose_array_from_cdr(data: bytes) -> tuple[float, np.ndarray, np.ndarray]:
-    """A CDR geometry_msgs/PoseArray read by numpy: (stamp s, positions n × 3 m, orientations n × 4 x, y, z, w).
-
-    The inverse of pose_array_cdr, for the monitor: rclpy's element-by-element conversion of a
-    1,000-pose array costs tens of ms a tick. Raises ValueError for a truncated or foreign buffer.
-    """
-    if len(data) < 16 or data[1] not in (0x00, 0x01):
-        raise ValueError("not a CDR message")
-    order = "<" if data[1] == 0x01 else ">"
-    body = memoryview(data)[4:]
-    sec, nanosec, length = np.frombuffer(body, f"{order}i4,{order}u4,{order}u4", count=1)[0]
-    count_at = _align(12 + int(length), 4)
-    if count_at + 4 > len(body):
-        raise ValueError("a PoseArray cut short")
-    n = int(np.frombuffer(body, f"{order}u4", count=1, offset=count_at)[0])
-    if n == 0:
-        return int(sec) + int(nanosec) * 1e-9, np.zeros((0, 3)), np.zeros((0, 4))
-    start = _align(count_at + 4, 8)
-    if start + 56 * n > len(body):
-        raise ValueError("a PoseArray cut short")
-    rows = np.frombuffer(body, f"{order}f8", count=7 * n, offset=start).reshape(n, 7)
-    return int(sec) + int(nanosec) * 1e-9, rows[:, :3].astype(float), rows[:, 3:].astype(float)
-
-
 def directions_of(q: np.ndarray) -> np.ndarray:
     """The unit x axis of each orientation row (x, y, z, w), n × 3: the flight-path directions poses carry."""
     return np.stack(x_axis(*q.T), axis=1)
@@ -344,8 +373,8 @@ class TransformsCdr:
         buf = bytearray(b"\x00\x01\x00\x00")  # little-endian CDR
         body: list[int] = [0]  # offset from after the encapsulation
 
-        def put(data: bytes, align: int) -> int:
-            pad = _align(body[0], align) - body[0]
+        def put(data: bytes, alignment: int) -> int:
+            pad = align(body[0], alignment) - body[0]
             buf.extend(b"\x00" * pad)
             at = 4 + body[0] + pad
             buf.extend(data)

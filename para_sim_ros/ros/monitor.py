@@ -25,6 +25,7 @@ from para_sim_ros.cluster.neighbours import evaluate_tick
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import scenario_from_text
+from para_sim_ros.recording import cdr
 from para_sim_ros.ros import messages, params
 from para_sim_ros.ros.discovery import subscribe_raw
 from para_sim_ros.ros.spin import counts_line, spin
@@ -70,6 +71,7 @@ class Monitor(Node):
         super().__init__("monitor")
         self.values = params.load_own(self, "monitor")
         self.status = StatusFile(self)  # declared before the guard, which refuses other names
+        self.warnings_cdr = messages.StatusesCdr()
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.scenario_text: str | None = None
         self.ids: list[str] = []
@@ -186,7 +188,8 @@ class Monitor(Node):
     def _poses(self, data: bytes, info: dict[str, Any]) -> None:
         """Queue a tick (the whole stick's poses, CDR read by numpy); evaluate what is ready."""
         try:
-            t, position, orientation = messages.pose_array_from_cdr(data)
+            t, rows = cdr.pose_array(data)
+            position, orientation = rows[:, :3], rows[:, 3:]
         except ValueError as exc:
             self.get_logger().error(f"{self.resolve_topic_name(POSES)}: {exc}", throttle_duration_sec=5.0)
             return
@@ -262,33 +265,34 @@ class Monitor(Node):
                                        verdict.threshold.tolist(), verdict.clearance.tolist(), strict=True):
                 key = (ids[i], ids[j])
                 now[key] = d
-                statuses.append(messages.status(
+                statuses.append((
                     DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
                     f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr:.2f} m",
-                    leader=key[0], follower=key[1], separation_m=d, threshold_m=thr, clearance_m=c,
-                    leader_phase=ph[i], follower_phase=ph[j], stamp=t))
+                    [("leader", key[0]), ("follower", key[1]), ("separation_m", d), ("threshold_m", thr),
+                     ("clearance_m", c), ("leader_phase", ph[i]), ("follower_phase", ph[j]), ("stamp", t)]))
             for i, j, c in sorted(zip(verdict.near_i.tolist(), verdict.near_j.tolist(),
                                       verdict.near_clearance.tolist(), strict=True)):
                 self.stats["clearance_warnings"] += 1
-                statuses.append(messages.status(
+                statuses.append((
                     DiagnosticStatus.WARN, f"airdrop/clearance/{ids[i]}-{ids[j]}",
                     f"{ids[i]}-{ids[j]} parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m",
-                    leader=ids[i], follower=ids[j], clearance_m=c, clearance_threshold_m=float(limit),
-                    leader_phase=ph[i], follower_phase=ph[j], stamp=t))
+                    [("leader", ids[i]), ("follower", ids[j]), ("clearance_m", c),
+                     ("clearance_threshold_m", float(limit)), ("leader_phase", ph[i]), ("follower_phase", ph[j]),
+                     ("stamp", t)]))
         for key in sorted(set(self.breaching) - set(now)):
             a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
             sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
-            statuses.append(messages.status(
+            statuses.append((
                 DiagnosticStatus.OK, f"airdrop/pair/{key[0]}-{key[1]}", f"{key[0]}-{key[1]} clear ({sep:.2f} m)",
-                leader=key[0], follower=key[1], separation_m=sep, threshold_m=float("nan"),
-                leader_phase=self.tracks[key[0]].phase_at(t), follower_phase=self.tracks[key[1]].phase_at(t),
-                stamp=t))
+                [("leader", key[0]), ("follower", key[1]), ("separation_m", sep), ("threshold_m", float("nan")),
+                 ("leader_phase", self.tracks[key[0]].phase_at(t)),
+                 ("follower_phase", self.tracks[key[1]].phase_at(t)), ("stamp", t)]))
             self.stats["cleared"] += 1
         self.stats["evaluations"] += 1
         self.stats["warnings"] += len(now)
         self.breaching = now
-        if statuses:
-            self.warn_pub.publish(DiagnosticArray(header=messages.header(t), status=statuses))
+        if statuses:  # written as CDR directly (messages.StatusesCdr: rclpy's way cost ~20 ms at 400 pairs)
+            self.warn_pub.publish(self.warnings_cdr.message(t, statuses))
             self.published[self.warn_pub.topic_name] += 1
         self._publish_closest(verdict if now else None)
         latency = max(0.0, time.time() - tick.sent)

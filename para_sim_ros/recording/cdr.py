@@ -1,0 +1,155 @@
+"""The stick's bulk messages read straight from their CDR bytes by numpy, without rclpy.
+
+A 1,000-pose PoseArray decoded field by field (mcap-ros2's decoder, rclpy's conversion) costs
+milliseconds a message; a recording of a 1,000-jumper drop at 50 Hz holds 9,000 of them and as
+many MultiDOFJointTrajectory twists. Their doubles sit at one stride after a short header, so
+numpy reads them in one view each. CDR (OMG XCDR1, as rmw_fastrtps writes it): a 4-byte
+encapsulation (0x00 0x01 little-endian, 0x00 0x00 big-endian), then every field aligned to its
+own size counted from after the encapsulation; a string is a uint32 length (with its NUL) and
+its bytes, a sequence a uint32 count and its elements. Raises ValueError for a buffer that is
+cut short, foreign or has bytes left over, so a damaged message is refused, never half-read.
+"""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+#: Doubles per geometry_msgs/Pose (position x, y, z; orientation x, y, z, w) and per Twist (linear, angular).
+POSE_DOUBLES, TWIST_DOUBLES = 7, 6
+
+
+def align(offset: int, n: int) -> int:
+    """Offset rounded up to a multiple of n (CDR alignment, counted from after the encapsulation)."""
+    return (offset + n - 1) // n * n
+
+
+class _Cursor:
+    """A read position in a CDR body, with its byte order (scalars by struct, arrays by numpy)."""
+
+    def __init__(self, data: bytes, what: str) -> None:
+        if len(data) < 4 or data[0] != 0x00 or data[1] not in (0x00, 0x01):
+            raise ValueError(f"not a CDR {what}")
+        self.order = "<" if data[1] == 0x01 else ">"
+        self.uint32 = struct.Struct(self.order + "I")
+        self.body = memoryview(data)[4:]
+        self.size = len(self.body)
+        self.at = 0
+        self.what = what
+
+    def take(self, size: int, alignment: int) -> int:
+        """The offset of the next `size` bytes at `alignment`; the cursor moves past them."""
+        start = (self.at + alignment - 1) // alignment * alignment
+        if start + size > self.size:
+            raise ValueError(f"a {self.what} cut short")
+        self.at = start + size
+        return start
+
+    def u32(self) -> int:
+        start = (self.at + 3) & ~3
+        if start + 4 > self.size:
+            raise ValueError(f"a {self.what} cut short")
+        self.at = start + 4
+        value: int = self.uint32.unpack_from(self.body, start)[0]
+        return value
+
+    def stamp(self) -> float:
+        """A builtin_interfaces/Time (int32 sec, uint32 nanosec) in s."""
+        sec, nanosec = struct.unpack_from(self.order + "iI", self.body, self.take(8, 4))
+        return int(sec) + int(nanosec) * 1e-9
+
+    def string(self) -> str:
+        length = self.u32()
+        end = self.at + length
+        if end > self.size:
+            raise ValueError(f"a {self.what} cut short")
+        if not length or self.body[end - 1] != 0:
+            raise ValueError(f"a {self.what} string without its terminating NUL")
+        text = str(self.body[self.at:end - 1], "utf-8")
+        self.at = end
+        return text
+
+    def doubles(self, n: int) -> np.ndarray:
+        """N float64 as a fresh native array."""
+        offset = self.take(8 * n, 8) if n else self.at
+        return np.frombuffer(self.body, f"{self.order}f8", count=n, offset=offset).astype(float)
+
+    def end(self) -> None:
+        """Nothing but CDR's final padding (to 4 bytes) may follow the last field."""
+        if self.size - self.at > 3:
+            raise ValueError(f"a {self.what} with {self.size - self.at} bytes left over")
+
+
+def pose_array(data: bytes) -> tuple[float, np.ndarray]:
+    """A geometry_msgs/msg/PoseArray: (stamp s, poses n × 7: position x, y, z m, orientation x, y, z, w)."""
+    c = _Cursor(data, "PoseArray")
+    t = c.stamp()
+    c.string()  # frame_id
+    n = c.u32()
+    rows = c.doubles(POSE_DOUBLES * n).reshape(n, POSE_DOUBLES)
+    c.end()
+    return t, rows
+
+
+class JointVelocities:
+    """Reads trajectory_msgs/msg/MultiDOFJointTrajectory: (stamp s, joint names, first point's velocities n × 6).
+
+    The stick's twists carry one point whose velocities are the jumpers' (linear, angular); a
+    message without points has none (0 × 6). Every point's fields are read through, so a
+    damaged later point is refused too. The joint names are the same 1,000 strings tick after
+    tick: the bytes of the last message's names are kept, and a message whose names block is
+    those bytes again takes the same list without reading each string.
+    """
+
+    def __init__(self) -> None:
+        self.block = b""  # the names block's bytes, from the end of frame_id (its padding included)
+        self.phase = 0  # where that block began mod 4: the same bytes mean the same names only there
+        self.names: list[str] = []
+
+    def __call__(self, data: bytes) -> tuple[float, list[str], np.ndarray]:
+        """One message's stamp, names and velocities."""
+        c = _Cursor(data, "MultiDOFJointTrajectory")
+        t = c.stamp()
+        c.string()  # frame_id
+        start = c.at
+        if self.block and start % 4 == self.phase and bytes(c.body[start:start + len(self.block)]) == self.block:
+            c.at = start + len(self.block)
+            names = self.names
+        else:
+            names = [c.string() for _ in range(c.u32())]
+            self.block, self.phase, self.names = bytes(c.body[start:c.at]), start % 4, names
+        velocities = np.zeros((0, TWIST_DOUBLES))
+        for k in range(c.u32()):
+            c.doubles(POSE_DOUBLES * c.u32())  # transforms: translation, rotation
+            v = c.doubles(TWIST_DOUBLES * c.u32()).reshape(-1, TWIST_DOUBLES)
+            c.doubles(TWIST_DOUBLES * c.u32())  # accelerations
+            c.take(8, 4)  # time_from_start
+            if k == 0:
+                velocities = v
+        c.end()
+        return t, names, velocities
+
+
+def diagnostic_array(data: bytes) -> tuple[float, list[tuple[int, str, dict[str, str]]]]:
+    """A diagnostic_msgs/msg/DiagnosticArray: (stamp s, [(level, name, {key: value})] per status).
+
+    The message and hardware_id of each status are read past, not kept. A key given twice keeps
+    its last value (as a dict made from the decoded message would).
+    """
+    c = _Cursor(data, "DiagnosticArray")
+    t = c.stamp()
+    c.string()  # frame_id
+    statuses = []
+    for _ in range(c.u32()):
+        level = int(c.body[c.take(1, 1)])
+        name = c.string()
+        c.string()  # message
+        c.string()  # hardware_id
+        values = {}
+        for _ in range(c.u32()):
+            key = c.string()
+            values[key] = c.string()
+        statuses.append((level, name, values))
+    c.end()
+    return t, statuses

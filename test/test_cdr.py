@@ -5,19 +5,13 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray, Transform, Twist, Vector3
 from rclpy.serialization import serialize_message
+from test_messages import _stick
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from para_sim_ros.recording import cdr
 from para_sim_ros.ros import messages
 
 RNG = np.random.default_rng(5)
-
-
-def _stick(n):
-    position = RNG.normal(0.0, 100.0, (3, n))
-    direction = RNG.normal(0.0, 1.0, (3, n))
-    direction /= np.linalg.norm(direction, axis=0)
-    return position, direction, RNG.uniform(-np.pi, np.pi, n)
 
 
 @pytest.mark.parametrize("frame", ["", "m", "map", "mapx", "a_long_frame_name"])

@@ -58,7 +58,8 @@ def test_channels_carry_qos_and_schemas_parse(live):
         summary = make_reader(f).get_summary()
     by_topic = {c.topic: c for c in summary.channels.values()}
     assert "durability: transient_local" in by_topic["/airdrop/j01/phase"].metadata["offered_qos_profiles"]
-    assert "reliability: best_effort" in by_topic["/clock"].metadata["offered_qos_profiles"]
+    # reliable, so the recording keeps every tick's clock; a use_sim_time node's best-effort reader matches it
+    assert "reliability: reliable" in by_topic["/clock"].metadata["offered_qos_profiles"]
     for c in summary.channels.values():  # rosbag2's type hash, as every publisher reports it
         assert c.metadata["topic_type_hash"].startswith("RIHS01_") and len(c.metadata["topic_type_hash"]) == 71
     for sc in summary.schemas.values():

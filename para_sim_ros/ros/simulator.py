@@ -32,8 +32,8 @@ from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
     AIRCRAFT_FRAME,
-    BEST_EFFORT,
     CLOCK,
+    CLOCK_QOS,
     DIAGNOSTICS,
     DROP_ZONE_FRAME,
     EVENTS,
@@ -41,6 +41,7 @@ from para_sim_ros.ros.topics import (
     LATCHED,
     MARKERS,
     PHASES,
+    PHASES_QOS,
     POSES,
     RELEASE_FRAME,
     RELIABLE,
@@ -113,9 +114,9 @@ class Simulator(Node):
         self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", LATCHED) for i in ids]
         self.poses_pub = self.create_publisher(PoseArray, POSES, STICK)
         self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, STICK)
-        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, LATCHED)
+        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, PHASES_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS, RELIABLE)
-        self.clock_pub = self.create_publisher(ClockMsg, CLOCK, BEST_EFFORT)
+        self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)
         # The scenario (the monitor configures itself from it; recordings carry it), and each
         # tick the phase events since the last tick at their exact sim times (an empty array
@@ -374,8 +375,6 @@ class Simulator(Node):
         deadline = time.monotonic() + wait
         unacked = []
         for pub in self.all_pubs:
-            if pub is self.clock_pub:  # best effort: nothing to acknowledge
-                continue
             left = max(0.0, deadline - time.monotonic())
             if not pub.wait_for_all_acked(Duration(seconds=left)):
                 unacked.append(pub.topic_name)

@@ -5,7 +5,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseArray, Transform, Twist, Vector3
 from rclpy.serialization import serialize_message
-from test_messages import _stick
+from test_messages import random_stick
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from para_sim_ros.recording import cdr
@@ -17,7 +17,7 @@ RNG = np.random.default_rng(5)
 @pytest.mark.parametrize("frame", ["", "m", "map", "mapx", "a_long_frame_name"])
 @pytest.mark.parametrize("n", [0, 3])
 def test_a_pose_array_reads_as_rclpy_writes_it(frame, n):
-    position, direction, yaw = _stick(n)
+    position, direction, yaw = random_stick(n)
     msg = PoseArray(header=messages.header(3.25))
     msg.header.frame_id = frame
     msg.poses = [messages.pose(position[:, k], direction[:, k], yaw[k]) for k in range(n)]
@@ -34,7 +34,7 @@ def test_a_big_endian_pose_array_reads_and_a_cut_or_padded_one_is_refused():
             + np.array([1], ">u4").tobytes() + b"\x00" * 4 + np.arange(1.0, 8.0).astype(">f8").tobytes())
     t, rows = cdr.pose_array(b"\x00\x00\x00\x00" + body)
     assert t == pytest.approx(2.000000005) and rows.tolist() == [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]]
-    good = messages.pose_array_cdr(1.0, *_stick(4))
+    good = messages.pose_array_cdr(1.0, *random_stick(4))
     with pytest.raises(ValueError, match="cut short"):
         cdr.pose_array(good[:-8])
     with pytest.raises(ValueError, match="left over"):

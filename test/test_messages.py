@@ -13,7 +13,7 @@ from para_sim_ros.ros import messages
 RNG = np.random.default_rng(11)
 
 
-def _stick(n):
+def random_stick(n):
     position = RNG.normal(0.0, 100.0, (3, n))
     direction = RNG.normal(0.0, 1.0, (3, n))
     direction /= np.linalg.norm(direction, axis=0)
@@ -22,7 +22,7 @@ def _stick(n):
 
 @pytest.mark.parametrize("n", [0, 1, 2, 7, 1000])
 def test_pose_array_decodes_as_rclpy_would_have_written_it(n):
-    position, direction, yaw = _stick(n)
+    position, direction, yaw = random_stick(n)
     msg = deserialize_message(messages.pose_array_cdr(12.345, position, direction, yaw), PoseArray)
     assert msg.header.frame_id == "map" and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345000000)
     assert len(msg.poses) == n

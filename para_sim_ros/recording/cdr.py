@@ -13,6 +13,7 @@ cut short, foreign or has bytes left over, so a damaged message is refused, neve
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 
 import numpy as np
 
@@ -131,25 +132,48 @@ class JointVelocities:
         return t, names, velocities
 
 
+def _text(body: bytes, at: int, unpack: Callable[[bytes, int], tuple[int]], what: str) -> tuple[str, int]:
+    """The CDR string at `at` (its length aligned to 4) and the offset after it: the statuses' inner loop."""
+    at = (at + 3) & ~3
+    if at + 4 > len(body):
+        raise ValueError(f"a {what} cut short")
+    end = at + 4 + unpack(body, at)[0]
+    if end > len(body) or end == at + 4 or body[end - 1] != 0:
+        raise ValueError(f"a {what} cut short or a string without its terminating NUL")
+    return body[at + 4:end - 1].decode(), end
+
+
 def diagnostic_array(data: bytes) -> tuple[float, list[tuple[int, str, dict[str, str]]]]:
     """A diagnostic_msgs/msg/DiagnosticArray: (stamp s, [(level, name, {key: value})] per status).
 
     The message and hardware_id of each status are read past, not kept. A key given twice keeps
-    its last value (as a dict made from the decoded message would).
+    its last value (as a dict made from the decoded message would). The statuses' strings are
+    read by one plain function on the bytes (a 400-status array, 8,000 strings: ~9 ms through
+    the cursor's methods).
     """
     c = _Cursor(data, "DiagnosticArray")
     t = c.stamp()
     c.string()  # frame_id
+    count = c.u32()
+    body, at, unpack, what = bytes(c.body), c.at, c.uint32.unpack_from, c.what
     statuses = []
-    for _ in range(c.u32()):
-        level = int(c.body[c.take(1, 1)])
-        name = c.string()
-        c.string()  # message
-        c.string()  # hardware_id
+    for _ in range(count):
+        if at >= len(body):
+            raise ValueError(f"a {what} cut short")
+        level = body[at]
+        name, at = _text(body, at + 1, unpack, what)
+        _, at = _text(body, at, unpack, what)  # message
+        _, at = _text(body, at, unpack, what)  # hardware_id
+        at = (at + 3) & ~3
+        if at + 4 > len(body):
+            raise ValueError(f"a {what} cut short")
+        pairs = unpack(body, at)[0]
+        at += 4
         values = {}
-        for _ in range(c.u32()):
-            key = c.string()
-            values[key] = c.string()
+        for _ in range(pairs):
+            key, at = _text(body, at, unpack, what)
+            values[key], at = _text(body, at, unpack, what)
         statuses.append((level, name, values))
+    c.at = at
     c.end()
     return t, statuses

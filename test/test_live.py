@@ -234,6 +234,21 @@ def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(t
     assert len(table) == 501 and table[1].startswith("j0499,j0500,") and table[-1].startswith("j0000,j0001,")
 
 
+def test_a_run_whose_simulator_reported_no_counts_is_never_reported_checked(tmp_path, capsys):
+    from para_sim_ros.ros.live_summary import LiveResult, print_summary, summary_markdown
+
+    checked = dict(recording=tmp_path / "bag", summary=tmp_path / "summary.md",
+                   offline={"agree": True, "pairs_monitor": [], "pairs_offline": []},
+                   coverage={"evaluated": 10, "missed": 0, "late": 0, "spans": []})
+    assert LiveResult(**checked).safe_to_report
+    result = LiveResult(**checked, simulator_finished=False)  # killed before its status said "finished"
+    assert not result.safe_to_report
+    assert "The simulator reported no counts" in summary_markdown(result, tmp_path / "stick.yaml")
+    print_summary(result)
+    out = capsys.readouterr().out
+    assert "NOT CHECKED: the simulator reported no counts" in out and "no pair came within" not in out
+
+
 def test_the_closest_breach_is_the_deepest_warning_of_each_tick(live):
     # airdrop/closest_breach (for plots): every evaluated tick, the breach with the smallest
     # separation / Eq. 6 distance, or NaN with a count of 0; the same pair the warnings name.

@@ -105,7 +105,7 @@ class JointVelocities:
 
     def __init__(self) -> None:
         self.block = b""  # the names block's bytes, from the end of frame_id (its padding included)
-        self.phase = 0  # where that block began mod 4: the same bytes mean the same names only there
+        self.phase = (0, "<")  # where it began mod 4, and its byte order: the same bytes mean the same names there
         self.names: list[str] = []
 
     def __call__(self, data: bytes) -> tuple[float, list[str], np.ndarray]:
@@ -114,12 +114,13 @@ class JointVelocities:
         t = c.stamp()
         c.string()  # frame_id
         start = c.at
-        if self.block and start % 4 == self.phase and bytes(c.body[start:start + len(self.block)]) == self.block:
+        if (self.block and (start % 4, c.order) == self.phase
+                and bytes(c.body[start:start + len(self.block)]) == self.block):
             c.at = start + len(self.block)
             names = self.names
         else:
             names = [c.string() for _ in range(c.u32())]
-            self.block, self.phase, self.names = bytes(c.body[start:c.at]), start % 4, names
+            self.block, self.phase, self.names = bytes(c.body[start:c.at]), (start % 4, c.order), names
         velocities = np.zeros((0, TWIST_DOUBLES))
         for k in range(c.u32()):
             c.doubles(POSE_DOUBLES * c.u32())  # transforms: translation, rotation

@@ -203,7 +203,7 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
     naming its topic, whether or not recover.
 
     decode(topic): whether to decode that topic's messages (the others come with message None:
-    counted, not read). fast: a decoder by schema name for CDR messages (recording/cdr.py: the
+    counted, not read, so not checked either). fast: a decoder by schema name for CDR messages (recording/cdr.py: the
     stick's bulk arrays read by numpy); it raises ValueError for bytes that are not its type.
     """
     p = check_file(path)
@@ -245,8 +245,7 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
             try:
                 if rec.channel_id not in decoders:
                     own = (fast or {}).get(schema.name)
-                    cdr = ch.message_encoding == "cdr" and schema.encoding == "ros2msg"
-                    decoders[rec.channel_id] = own if own is not None and cdr else \
+                    decoders[rec.channel_id] = own if own is not None and ch.message_encoding == "cdr" else \
                         factory.decoder_for(ch.message_encoding, schema)
                 decoder = decoders[rec.channel_id]
                 if decoder is None:

@@ -80,7 +80,13 @@ class WarningPrinter(Node):
                 self.monitor_accounted = int(kv.get("evaluations", -1)) + int(kv.get("missed_ticks", 0))
 
     def _on(self, data: bytes) -> None:
-        t, statuses = cdr.diagnostic_array(data)
+        try:
+            t, statuses = cdr.diagnostic_array(data)
+            if any("leader" not in kv or "follower" not in kv for _, _, kv in statuses):
+                raise ValueError("a status without leader and follower")
+        except ValueError as exc:  # not the monitor's: said, not shown (the offline check reads the recording)
+            self.get_logger().error(f"a warnings message it cannot read: {exc}", throttle_duration_sec=5.0)
+            return
         for level, name, kv in statuses:
             key = (kv["leader"], kv["follower"])
             if name.startswith("airdrop/clearance/"):  # parts within monitor.clearance_threshold
@@ -280,6 +286,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         c = monitor["coverage"]
         result.coverage = Coverage(evaluated=int(c["evaluated"]), missed=int(c["missed"]), late=int(c["late"]),
                                    spans=[str(x) for x in c["spans"]])
+    result.simulator_finished = _status(logs, "simulator").get("state") == "finished"
     ticks = result.published.get("/airdrop/events")
     if result.coverage and ticks is not None:
         # Ticks the monitor never even heard of (still queued when it was stopped) are missed too.

@@ -61,11 +61,16 @@ class LiveResult:
     coverage: Coverage = field(default_factory=Coverage)  # the monitor's: evaluated, missed, late, spans
     offline: Offline = field(default_factory=Offline)  # the recording recomputed: agree, pairs
     interrupted: bool = False
+    simulator_finished: bool = True  # it reported its counts at exit (the ticks it announced are known)
 
     @property
     def safe_to_report(self) -> bool:
-        """Whether the run may be reported as checked: every tick evaluated, the monitor agreeing offline."""
-        return not self.interrupted and self.coverage.get("missed") == 0 and bool(self.offline.get("agree"))
+        """Whether the run may be reported as checked: every tick evaluated, the monitor agreeing offline.
+
+        Without the simulator's counts the ticks it announced are unknown, so none can be shown missed.
+        """
+        return (not self.interrupted and self.simulator_finished and self.coverage.get("missed") == 0
+                and bool(self.offline.get("agree")))
 
 
 def summary_markdown(result: LiveResult, config: Path) -> str:
@@ -91,6 +96,8 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
         lines.append("- **Interrupted** before every system had landed: the rest of the drop was not evaluated.")
     if not cov:
         lines.append("- The monitor reported no coverage (it did not exit cleanly): its warnings cannot be trusted.")
+    if not result.simulator_finished:
+        lines.append("- The simulator reported no counts (it did not exit cleanly): the ticks it sent are unknown.")
     else:
         lines.append(f"- Ticks evaluated by the monitor: {cov['evaluated']}; **not evaluated: {cov['missed']}**"
                      + (f" (sim s {', '.join(cov['spans'])})" if cov["spans"] else "")
@@ -129,6 +136,8 @@ def print_summary(result: LiveResult) -> None:
               f"({', '.join(cov['spans']) or '-'} s): no all-clear for them")
     elif not cov:
         print("NOT CHECKED: the monitor reported no coverage")
+    if not result.simulator_finished:
+        print("NOT CHECKED: the simulator reported no counts (the ticks it sent are unknown)")
     if off and not off.get("agree"):
         print("NOT CHECKED: the monitor's warnings disagree with the offline recomputation of the recording "
               f"({off.get('error') or ', '.join(off.get('disagreeing', []))})")

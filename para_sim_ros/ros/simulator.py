@@ -41,7 +41,6 @@ from para_sim_ros.ros.topics import (
     LATCHED,
     MARKERS,
     PHASES,
-    PHASES_QOS,
     POSES,
     RELEASE_FRAME,
     RELIABLE,
@@ -114,7 +113,7 @@ class Simulator(Node):
         self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", LATCHED) for i in ids]
         self.poses_pub = self.create_publisher(PoseArray, POSES, STICK)
         self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, STICK)
-        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, PHASES_QOS)
+        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, LATCHED)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS, RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)

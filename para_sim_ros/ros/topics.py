@@ -30,11 +30,6 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 #: rclcpp's ClockQoS) matches a reliable writer; the recorder, which reads as reliably as every
 #: writer offers, then keeps every tick's clock (best effort lost 10 of 9,061 at 1,000 jumpers, 50 Hz).
 CLOCK_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-#: The stick's phases (on change, at 1,000 jumpers nearly every tick): latched, and deep enough that a
-#: busy reader gets every change (depth 1 lost 13 of 2,610 to the recorder at 1,000 jumpers, 50 Hz);
-#: a late joiner gets the history in order and keeps the first (the monitor's _joined).
-PHASES_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: The per-tick phase events: what the monitor evaluates each tick with and how it knows which
 #: ticks exist, so they must survive a stalled reader: reliable, keep last 10,000 (100 s at
 #: 100 Hz; keep-all would block the simulator behind a stopped monitor instead). Transient

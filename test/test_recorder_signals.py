@@ -68,8 +68,11 @@ def test_sigkill_leaves_every_complete_chunk_readable(tmp_path):
     stamps = _pose_stamps(msgs)
     assert stamps.size > 50
     assert stamps[0] == 0.0 and np.allclose(np.diff(stamps), 2.0 / 50.0)  # a contiguous prefix: nothing inside lost
-    # What is lost is at most the open chunk, which never reached the file: the file ends on a
-    # record boundary, every byte of it belongs to a complete record.
+    # What is lost is at most the open chunk, which never reached the file, and the record being
+    # written when the kill came (between the writes of one record, or inside one write(), which
+    # Linux may stop short at a fatal signal; seen once: a 262,144-byte file whose last complete
+    # record ended at byte 258,913). So the file ends on a record boundary or inside its last
+    # record, at most one chunk long (a chunk closes once past CHUNK_SIZE: one message more).
     consumed = 0
     with out.open("rb") as f:
         reader = StreamReader(f, skip_magic=False)
@@ -78,5 +81,5 @@ def test_sigkill_leaves_every_complete_chunk_readable(tmp_path):
                 consumed = f.tell()
         except Exception:  # noqa: BLE001 - the end of an unfinished file
             pass
-    assert consumed == out.stat().st_size
+    assert 0 <= out.stat().st_size - consumed < 2 * CHUNK_SIZE
     assert sum(len(m.data) for m in msgs) > 64 * 1024

@@ -9,7 +9,7 @@ from test_messages import random_stick
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 
 from para_sim_ros.recording import cdr
-from para_sim_ros.ros import messages
+from para_sim_ros.ros import messages, serialised
 
 RNG = np.random.default_rng(5)
 
@@ -34,7 +34,7 @@ def test_a_big_endian_pose_array_reads_and_a_cut_or_padded_one_is_refused():
             + np.array([1], ">u4").tobytes() + b"\x00" * 4 + np.arange(1.0, 8.0).astype(">f8").tobytes())
     t, rows = cdr.pose_array(b"\x00\x00\x00\x00" + body)
     assert t == pytest.approx(2.000000005) and rows.tolist() == [[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]]
-    good = messages.pose_array_cdr(1.0, *random_stick(4))
+    good = serialised.pose_array_cdr(1.0, *random_stick(4))
     with pytest.raises(ValueError, match="cut short"):
         cdr.pose_array(good[:-8])
     with pytest.raises(ValueError, match="left over"):
@@ -67,7 +67,7 @@ def test_joint_velocities_read_the_first_points_twists_and_keep_the_names_only_w
     assert read(_trajectory(1.56, ["j01", "j02", "j004"], [(v, [])], frame="mapx"))[1] == ["j01", "j02", "j004"]
     t, names, got = read(_trajectory(2.0, ["a"], []))
     assert names == ["a"] and got.shape == (0, 6)
-    whole = messages.twists_cdr(3.0, ["j01", "j02"], np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]))
+    whole = serialised.twists_cdr(3.0, ["j01", "j02"], np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]))
     assert np.array_equal(read(whole)[2][:, :3], [[1.0, 3.0, 5.0], [2.0, 4.0, 6.0]])  # the simulator's own
     with pytest.raises(ValueError, match="cut short"):
         read(whole[:-12])

@@ -1,4 +1,4 @@
-"""The stick messages serialised by numpy (ros/messages.py): every kind decodes as rclpy's own, exactly."""
+"""The stick messages serialised by numpy (ros/serialised.py): every kind decodes as rclpy's own, exactly."""
 
 import numpy as np
 import pytest
@@ -8,7 +8,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from para_sim_ros.physics.systems import x_axis
-from para_sim_ros.ros import messages
+from para_sim_ros.ros import messages, serialised
 
 RNG = np.random.default_rng(11)
 
@@ -23,7 +23,7 @@ def random_stick(n):
 @pytest.mark.parametrize("n", [0, 1, 2, 7, 1000])
 def test_pose_array_decodes_as_rclpy_would_have_written_it(n):
     position, direction, yaw = random_stick(n)
-    msg = deserialize_message(messages.pose_array_cdr(12.345, position, direction, yaw), PoseArray)
+    msg = deserialize_message(serialised.pose_array_cdr(12.345, position, direction, yaw), PoseArray)
     assert msg.header.frame_id == "map" and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (12, 345000000)
     assert len(msg.poses) == n
     for k, p in enumerate(msg.poses):
@@ -37,7 +37,7 @@ def test_pose_array_decodes_as_rclpy_would_have_written_it(n):
 def test_twists_carry_the_ids_and_velocities_in_exit_order(n):
     ids = [f"j{k:03d}" for k in range(n)]
     velocity = RNG.normal(0.0, 30.0, (3, n))
-    msg = deserialize_message(messages.twists_cdr(4.5, ids, velocity), MultiDOFJointTrajectory)
+    msg = deserialize_message(serialised.twists_cdr(4.5, ids, velocity), MultiDOFJointTrajectory)
     assert list(msg.joint_names) == ids and len(msg.points) == 1 and not msg.points[0].transforms
     got = np.array([[v.linear.x, v.linear.y, v.linear.z] for v in msg.points[0].velocities]).reshape(-1, 3)
     assert np.array_equal(got, velocity.T)
@@ -48,7 +48,7 @@ def test_markers_group_canopies_by_size_and_keep_every_point():
     n = 40
     jumper, canopy = RNG.normal(0.0, 50.0, (3, n)), RNG.normal(0.0, 50.0, (3, n))
     diameter = np.where(np.arange(n) % 3 == 0, 8.19, np.where(np.arange(n) % 3 == 1, 2.04, 0.0))
-    msg = deserialize_message(messages.stick_markers_cdr(7.0, jumper, canopy, diameter), MarkerArray)
+    msg = deserialize_message(serialised.stick_markers_cdr(7.0, jumper, canopy, diameter), MarkerArray)
     kinds = [(m.ns, m.type, m.action) for m in msg.markers]
     assert kinds[0][2] == Marker.DELETEALL
     assert kinds[1:3] == [("jumpers", Marker.SPHERE_LIST, Marker.ADD), ("lines", Marker.LINE_LIST, Marker.ADD)]
@@ -64,7 +64,7 @@ def test_markers_group_canopies_by_size_and_keep_every_point():
 def test_splice_finds_the_count_by_layout_not_by_a_padding_word_that_reads_one():
     # rclpy leaves CDR padding uninitialised: the word before a PoseArray's first double is padding,
     # and when it happened to read 1 the count used to be written there (a 1-pose array came out).
-    mark = messages._sentinel(0, 7)
+    mark = serialised._sentinel(0, 7)
     pose = Pose(position=Point(x=mark[0], y=mark[1], z=mark[2]),
                 orientation=Quaternion(x=mark[3], y=mark[4], z=mark[5], w=mark[6]))
     one = bytearray(serialize_message(PoseArray(header=messages.header(1.0), poses=[pose])))
@@ -73,7 +73,7 @@ def test_splice_finds_the_count_by_layout_not_by_a_padding_word_that_reads_one()
     assert one[i - 8:i - 4] == b"\x01\x00\x00\x00"  # the count; the word after it is padding
     one[i - 4:i] = b"\x01\x00\x00\x00"  # padding that reads 1, as it can in a real process
     rows = np.arange(35.0).reshape(5, 7)
-    msg = deserialize_message(messages.splice(bytes(one), two, [rows]), PoseArray)
+    msg = deserialize_message(serialised.splice(bytes(one), two, [rows]), PoseArray)
     assert len(msg.poses) == 5 and msg.poses[4].orientation.w == 34.0
 
 
@@ -84,7 +84,7 @@ def test_tf_message_decodes_as_rclpy_reads_it(n):
     from tf2_msgs.msg import TFMessage
 
     ids = ["aircraft"] + [f"j{k + 1:02d}" for k in range(n)]
-    builder = messages.TransformsCdr("map", ids)
+    builder = serialised.TransformsCdr("map", ids)
     rng = np.random.default_rng(n)
     pos, rot = rng.normal(size=(3, len(ids))), rng.normal(size=(len(ids), 4))
     for t in (0.0, 12.345, 3601.999999999):
@@ -106,15 +106,15 @@ def test_a_stick_message_serialised_once_per_shape_carries_each_ticks_own_stamp(
     # and the canopy groups changing between ticks give a new template, not a stale one.
     rng = np.random.default_rng(7)
     ids = [f"a1j{k:02d}" for k in range(1, 13)]
-    messages._templates.clear()
+    serialised._templates.clear()
     for k, t in enumerate([0.0, 0.02, 1.999999999, 3600.5, 0.02]):
         pos, vel = rng.normal(size=(3, 12)), rng.normal(size=(3, 12))
         direction = pos / np.linalg.norm(pos, axis=0)
         diameter = np.full(12, 11.7) if k % 2 else np.round(rng.uniform(0.3, 11.7, 12), 1)
         st = messages.stamp(t)
-        poses = deserialize_message(messages.pose_array_cdr(t, pos, direction, np.zeros(12)), PoseArray)
-        twists = deserialize_message(messages.twists_cdr(t, ids, vel), MultiDOFJointTrajectory)
-        marks = deserialize_message(messages.stick_markers_cdr(t, pos, pos + 1.0, diameter), MarkerArray)
+        poses = deserialize_message(serialised.pose_array_cdr(t, pos, direction, np.zeros(12)), PoseArray)
+        twists = deserialize_message(serialised.twists_cdr(t, ids, vel), MultiDOFJointTrajectory)
+        marks = deserialize_message(serialised.stick_markers_cdr(t, pos, pos + 1.0, diameter), MarkerArray)
         for h in [poses.header, twists.header, *(m.header for m in marks.markers)]:
             assert (h.stamp.sec, h.stamp.nanosec, h.frame_id) == (st.sec, st.nanosec, "map")
         assert [p.position.x for p in poses.poses] == pos[0].tolist()
@@ -123,7 +123,7 @@ def test_a_stick_message_serialised_once_per_shape_carries_each_ticks_own_stamp(
             float(d) for d in np.unique(np.round(np.maximum(diameter, 0.3), 1)))
     # serialised once per shape: poses and twists once each, the markers once per canopy grouping
     # (the odd ticks share one: every canopy full), not once per tick
-    assert len(messages._templates) == 2 + 1 + 3
+    assert len(serialised._templates) == 2 + 1 + 3
 
 
 @pytest.mark.parametrize("n", [0, 1, 3, 40])
@@ -134,7 +134,7 @@ def test_statuses_written_as_cdr_decode_as_the_messages_rclpy_makes(n):
               f"j{k:02d} {RNG.normal():.2f} m, Ü" * (k % 3), [("leader", f"j{k:02d}"), ("separation_m", RNG.normal()),
                                                          ("threshold_m", float("nan")), ("phase", "x" * (k % 5))])
              for k in range(n)]
-    writer = messages.StatusesCdr()
+    writer = serialised.StatusesCdr()
     for t in (12.34, 0.0):  # twice: the cached strings are reused at their own alignment only
         got = deserialize_message(writer.message(t, items), DiagnosticArray)
         want = DiagnosticArray(header=messages.header(t),

@@ -12,7 +12,7 @@ from std_msgs.msg import String
 from para_sim_ros.recording import schemas
 from para_sim_ros.recording.reader import RecordingError, read, topics
 from para_sim_ros.recording.writer import McapWriter, qos_yaml
-from para_sim_ros.ros import messages
+from para_sim_ros.ros import messages, serialised
 
 QOS = [{"history": 1, "depth": 10, "reliability": 1, "durability": 2}]
 
@@ -94,7 +94,7 @@ def test_schema_text_holds_each_dependency_once():
     assert "MSG: std_msgs/Header" in names and "MSG: builtin_interfaces/Time" in names
     assert all(sep == "=" * 80 for sep in (ln for ln in text.splitlines() if ln.startswith("===")))
     typestore_from("visualization_msgs/msg/MarkerArray", text)  # parses
-    data = messages.stick_markers_cdr(1.0, np.array([[1.0], [2.0], [3.0]]), np.array([[1.0], [2.0], [10.0]]),
+    data = serialised.stick_markers_cdr(1.0, np.array([[1.0], [2.0], [3.0]]), np.array([[1.0], [2.0], [10.0]]),
                                       np.array([8.0]))
     store = typestore_from("visualization_msgs/msg/MarkerArray", text)  # an independent CDR decoder
     markers = store.deserialize_cdr(data, "visualization_msgs/msg/MarkerArray").markers

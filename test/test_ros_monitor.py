@@ -39,7 +39,8 @@ def _fly(tmp, name, interval, *, late=False, monitor_args=(), **extra):
 
     The monitor gets no stick parameters at all (only `monitor_args`): it configures itself from
     the simulator's latched scenario. late: the monitor starts after the simulator is up (it
-    holds t = 0 for two subscribers: this listener and the monitor).
+    holds t = 0 for three subscribers: the monitor and this listener's two, the second made once
+    the listener hears the monitor).
     """
     cfg = write_params(tmp / f"{name}.yaml", **{**BASE, "stick.interval": interval, **extra})
     node = rclpy.create_node(f"warn_listener_{name}")
@@ -52,15 +53,20 @@ def _fly(tmp, name, interval, *, late=False, monitor_args=(), **extra):
     node.create_subscription(String, "/airdrop/scenario", scenario.append, LATCHED)
     procs = []
     try:
-        if late:
-            procs.append(NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp))
+        if late:  # it holds t = 0 for a third subscriber: this listener's second, made once it hears the monitor
+            procs.append(NodeProcess("simulator", "--ros-args", "--params-file", str(cfg),
+                                     "-p", "wait_for_subscribers:=3", log_dir=tmp))
             assert spin_until(node, lambda: scenario, 60.0), procs[0].stderr()
         mon = NodeProcess("monitor", "--ros-args", *monitor_args, log_dir=tmp)
         procs.append(mon)
-        if not late:
-            # Hear the monitor before the drop begins (discovery of its publisher, then a settle).
-            assert spin_until(node, lambda: node.count_publishers("/airdrop/interaction_warnings") > 0, 60.0)
-            spin_until(node, lambda: False, 0.5)
+        # Hear the monitor before the drop begins (discovery of its publisher, then a settle): a
+        # warning sent before this listener matched would never reach it (seen once, on a busy run).
+        assert spin_until(node, lambda: node.count_publishers("/airdrop/interaction_warnings") > 0, 60.0)
+        spin_until(node, lambda: False, 0.5)
+        if late:
+            node.create_subscription(PoseArray, "/airdrop/poses", lambda m: None, RELIABLE)
+            node.create_subscription(DiagnosticArray, "/airdrop/events", lambda m: None, RELIABLE)
+        else:
             procs.append(NodeProcess("simulator", "--ros-args", "--params-file", str(cfg), log_dir=tmp))
         sim = procs[0] if late else procs[1]
         assert spin_until(node, lambda: sim.proc.poll() is not None, 120.0), sim.stderr()
@@ -175,7 +181,7 @@ def test_after_reset_each_tick_is_evaluated_with_its_own_drops_events(ros_contex
 
     import yaml
 
-    from para_sim_ros.ros import messages
+    from para_sim_ros.ros import serialised
     from para_sim_ros.ros.monitor import Monitor
 
     mon = Monitor()
@@ -186,7 +192,7 @@ def test_after_reset_each_tick_is_evaluated_with_its_own_drops_events(ros_contex
         direction = np.array([[1.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
 
         def pose(t):
-            mon._poses(messages.pose_array_cdr(t, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
+            mon._poses(serialised.pose_array_cdr(t, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
 
         for k in range(11):  # the first drop, 0 … 0.4 s
             t = round(0.04 * k, 6)
@@ -216,7 +222,7 @@ def test_a_monitor_joining_after_the_events_history_takes_the_latched_phases(ros
 
     import yaml
 
-    from para_sim_ros.ros import messages
+    from para_sim_ros.ros import messages, serialised
     from para_sim_ros.ros.monitor import Monitor
 
     mon = Monitor()
@@ -228,7 +234,7 @@ def test_a_monitor_joining_after_the_events_history_takes_the_latched_phases(ros
         mon._events(_events_msg(50.02))
         pos = np.array([[0.0, 2.0], [0.0, 0.0], [500.0, 500.0]])
         direction = np.array([[0.0, 0.0], [0.0, 0.0], [-1.0, -1.0]])
-        mon._poses(messages.pose_array_cdr(50.02, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
+        mon._poses(serialised.pose_array_cdr(50.02, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
         assert mon.stats["evaluations"] == 1 and mon.stats["pairs_checked"] == 1
         assert set(mon.breaching) == {("j01", "j02")}  # 2 m apart, below Eq. 6
         assert mon.tracks["j01"].phase_at(49.0) == "aboard"  # before it joined: not known, never assumed
@@ -244,7 +250,7 @@ def test_a_scenario_that_does_not_validate_stops_every_all_clear(ros_context):
 
     import yaml
 
-    from para_sim_ros.ros import messages
+    from para_sim_ros.ros import serialised
     from para_sim_ros.ros.monitor import Monitor
 
     mon = Monitor()
@@ -258,7 +264,7 @@ def test_a_scenario_that_does_not_validate_stops_every_all_clear(ros_context):
 
         def tick(t):
             mon._events(_events_msg(t, [("j01", "descending", 0.0), ("j02", "descending", 0.0)] if t == 1.0 else []))
-            mon._poses(messages.pose_array_cdr(t, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
+            mon._poses(serialised.pose_array_cdr(t, pos, direction, np.zeros(2)), {"source_timestamp": _time.time_ns()})
 
         tick(1.0)
         assert mon.stats["evaluations"] == 1 and set(mon.breaching) == {("j01", "j02")}

@@ -19,7 +19,7 @@ from para_sim_ros.physics.dynamics import Phase
 from para_sim_ros.physics.engine import Event, Summary, SystemParts
 from para_sim_ros.physics.parameters import Scenario, scenario_from_text
 from para_sim_ros.physics.run import Run, Trajectory
-from para_sim_ros.physics.systems import x_axis
+from para_sim_ros.physics.systems import System, x_axis
 from para_sim_ros.recording import cdr
 from para_sim_ros.recording.reader import RecordingError, Recovery, read
 
@@ -27,8 +27,6 @@ from para_sim_ros.recording.reader import RecordingError, Recovery, read
 TOPIC = re.compile(r"^(?P<ns>(?:/[^/]+)*?)/airdrop/(?P<rest>.+)$")
 PER_JUMPER = re.compile(r"^(?P<id>[A-Za-z0-9_]+)/(?P<kind>pose|twist|phase)$")
 PHASES = {p.label: p for p in Phase}
-#: diagnostic_msgs/DiagnosticStatus WARN: the monitor's level for a pair inside Eq. 6.
-WARN = 1
 
 
 def _secs(stamp: Any) -> float:
@@ -130,7 +128,7 @@ class _Drop:
 
         jumper: the id of a per-jumper topic ("" for the stick's); msg: as the reader decoded it
         (mcap-ros2's dynamic message, no static type: a field it lacks is an AttributeError),
-        the stick's poses and twists as recording.cdr reads them (FAST).
+        the stick's poses, twists and diagnostic arrays as recording.cdr reads them (_fast).
         """
         if kind == "pose":
             q, o = msg.pose.position, msg.pose.orientation
@@ -162,7 +160,7 @@ class _Drop:
             for level, name, kv in statuses:
                 if name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
                     continue
-                if level == WARN:
+                if level == cdr.WARN:
                     if "leader" not in kv or "follower" not in kv:
                         raise ValueError("a warning without leader and follower")
                     self.warnings[(kv["leader"], kv["follower"])].append(round(t, 9))
@@ -212,12 +210,13 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
                              "cannot be known")
     n = len(next(iter(d.stick_poses.values()))) if d.stick_poses else len(d.poses)
     scenario = _scenario(d.scenario_text, n=n, path=path)
-    ids = [s.id for s in build_stick(scenario)]
+    systems = build_stick(scenario)
+    ids = [s.id for s in systems]
     if d.stick_poses:  # the stick topics are the record; the per-jumper ones (if any) repeat them
         ticks, rows, vel = _stick_arrays(ids, d.stick_poses, d.stick_twists, path)
     else:
         ticks, rows, vel = _jumper_arrays(ids, d.poses, d.twists)
-    run = _rebuild(scenario, ticks, rows, vel, d.events)
+    run = _rebuild(systems, ticks, rows, vel, d.events)
     return Playback(run, scenario, dict(d.phases), dict(d.warnings), dict(counts), ticks)
 
 
@@ -276,10 +275,9 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
     return scenario
 
 
-def _rebuild(scenario: Scenario, ticks: np.ndarray, rows: np.ndarray, vel: np.ndarray,
+def _rebuild(systems: list[System], ticks: np.ndarray, rows: np.ndarray, vel: np.ndarray,
              events: list[_Recorded]) -> Run:
     """A Run on the recorded tick grid (pose rows: position, path direction); the phase events as exact samples."""
-    systems = build_stick(scenario)
     ids = [s.id for s in systems]
     if ticks.size < 2:
         raise RecordingError(f"only {ticks.size} tick recorded: nothing to rebuild a flight from")

@@ -17,6 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+#: diagnostic_msgs/DiagnosticStatus WARN, the level byte as diagnostic_array gives it (an int).
+WARN = 1
 #: Doubles per geometry_msgs/Pose (position x, y, z; orientation x, y, z, w) and per Twist (linear, angular).
 POSE_DOUBLES, TWIST_DOUBLES = 7, 6
 
@@ -34,25 +36,21 @@ class _Cursor:
             raise ValueError(f"not a CDR {what}")
         self.order = "<" if data[1] == 0x01 else ">"
         self.uint32 = struct.Struct(self.order + "I")
-        self.body = memoryview(data)[4:]
+        self.body = bytes(data[4:])
         self.size = len(self.body)
         self.at = 0
         self.what = what
 
     def take(self, size: int, alignment: int) -> int:
         """The offset of the next `size` bytes at `alignment`; the cursor moves past them."""
-        start = (self.at + alignment - 1) // alignment * alignment
+        start = align(self.at, alignment)
         if start + size > self.size:
             raise ValueError(f"a {self.what} cut short")
         self.at = start + size
         return start
 
     def u32(self) -> int:
-        start = (self.at + 3) & ~3
-        if start + 4 > self.size:
-            raise ValueError(f"a {self.what} cut short")
-        self.at = start + 4
-        value: int = self.uint32.unpack_from(self.body, start)[0]
+        value: int = self.uint32.unpack_from(self.body, self.take(4, 4))[0]
         return value
 
     def stamp(self) -> float:
@@ -61,14 +59,7 @@ class _Cursor:
         return int(sec) + int(nanosec) * 1e-9
 
     def string(self) -> str:
-        length = self.u32()
-        end = self.at + length
-        if end > self.size:
-            raise ValueError(f"a {self.what} cut short")
-        if not length or self.body[end - 1] != 0:
-            raise ValueError(f"a {self.what} string without its terminating NUL")
-        text = str(self.body[self.at:end - 1], "utf-8")
-        self.at = end
+        text, self.at = _text(self.body, self.at, self.uint32.unpack_from, self.what)
         return text
 
     def doubles(self, n: int) -> np.ndarray:
@@ -115,12 +106,12 @@ class JointVelocities:
         c.string()  # frame_id
         start = c.at
         if (self.block and (start % 4, c.order) == self.phase
-                and bytes(c.body[start:start + len(self.block)]) == self.block):
+                and c.body[start:start + len(self.block)] == self.block):
             c.at = start + len(self.block)
             names = self.names
         else:
             names = [c.string() for _ in range(c.u32())]
-            self.block, self.phase, self.names = bytes(c.body[start:c.at]), (start % 4, c.order), names
+            self.block, self.phase, self.names = c.body[start:c.at], (start % 4, c.order), names
         velocities = np.zeros((0, TWIST_DOUBLES))
         for k in range(c.u32()):
             c.doubles(POSE_DOUBLES * c.u32())  # transforms: translation, rotation
@@ -149,14 +140,14 @@ def diagnostic_array(data: bytes) -> tuple[float, list[tuple[int, str, dict[str,
 
     The message and hardware_id of each status are read past, not kept. A key given twice keeps
     its last value (as a dict made from the decoded message would). The statuses' strings are
-    read by one plain function on the bytes (a 400-status array, 8,000 strings: ~9 ms through
-    the cursor's methods).
+    read by one plain function on the bytes, the cursor's own string reader (a 400-status array,
+    8,000 strings, 7.4 ms).
     """
     c = _Cursor(data, "DiagnosticArray")
     t = c.stamp()
     c.string()  # frame_id
     count = c.u32()
-    body, at, unpack, what = bytes(c.body), c.at, c.uint32.unpack_from, c.what
+    body, at, unpack, what = c.body, c.at, c.uint32.unpack_from, c.what
     statuses = []
     for _ in range(count):
         if at >= len(body):

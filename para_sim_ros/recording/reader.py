@@ -222,6 +222,7 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     decoders: dict[int, Any] = {}
+    wanted: dict[int, bool] = {}  # decode(topic), asked once per channel
     count: dict[int, int] = {}
     for rec in _records(p, recover, report):
         if isinstance(rec, Schema):
@@ -237,7 +238,9 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
             if schema is None:
                 raise RecordingError(f"{p}: channel {ch.topic!r:.80} refers to schema {ch.schema_id}, "
                                      "which the file does not define")
-            if decode is not None and not decode(ch.topic):
+            if rec.channel_id not in wanted:
+                wanted[rec.channel_id] = decode is None or decode(ch.topic)
+            if not wanted[rec.channel_id]:
                 if report is not None:
                     report.messages += 1
                 yield Decoded(ch.topic, schema.name, rec.log_time, rec.publish_time, rec.data, None)

@@ -41,8 +41,6 @@ from para_sim_ros.ros.status import PARAMETER as STATUS
 from para_sim_ros.ros.status import read_status
 from para_sim_ros.ros.topics import DIAGNOSTICS, EVENTS_TOPIC, RELIABLE, WARNINGS
 
-#: diagnostic_msgs/DiagnosticStatus WARN (a byte in the message, an int as recording.cdr reads it).
-WARN = 1
 #: prctl option: a signal the kernel sends the child when its parent dies (linux/prctl.h).
 PR_SET_PDEATHSIG = 1
 
@@ -98,7 +96,7 @@ class WarningPrinter(Node):
                 continue
             sep = float(kv["separation_m"])
             log = self.pairs.get(key)
-            if level == WARN:
+            if level == cdr.WARN:
                 thr = float(kv["threshold_m"])
                 if log is None or not log.open:
                     self._say(f"  t = {t:7.3f} s  WARN  {key[0]}-{key[1]}: {sep:5.2f} m < {thr:.2f} m "
@@ -112,9 +110,14 @@ class WarningPrinter(Node):
                 self._say(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m")
 
 
+def _status_file(logs: Path, name: str) -> Path:
+    """Where a node started by `live` keeps its status (ros/status.py): logs/<name>.json."""
+    return logs / f"{name}.json"
+
+
 def _status(logs: Path, name: str) -> dict[str, Any]:
-    """A node's latest status document (ros/status.py); {} if it wrote none (stopped before it started)."""
-    return read_status(logs / f"{name}.json")
+    """A node's latest status document; {} if it wrote none (stopped before it started)."""
+    return read_status(_status_file(logs, name))
 
 
 def _counts(logs: Path, name: str, key: str) -> dict[str, int]:
@@ -138,9 +141,9 @@ def _start(name: str, args: list[str], logs: Path, env: dict[str, str]) -> subpr
     It dies with this process.
     """
     exe = Path(sys.executable).parent / name
-    (logs / f"{name}.json").unlink(missing_ok=True)  # an earlier run's status is not this one's
+    _status_file(logs, name).unlink(missing_ok=True)  # an earlier run's status is not this one's
     log = (logs / f"{name}.log").open("w")
-    return subprocess.Popen([str(exe), "--ros-args", *args, "-p", f"{STATUS}:={logs / (name + '.json')}"],
+    return subprocess.Popen([str(exe), "--ros-args", *args, "-p", f"{STATUS}:={_status_file(logs, name)}"],
                             stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True,
                             preexec_fn=_die_with_parent)
 

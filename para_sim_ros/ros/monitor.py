@@ -26,7 +26,7 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import scenario_from_text
 from para_sim_ros.recording import cdr
-from para_sim_ros.ros import messages, params
+from para_sim_ros.ros import messages, params, serialised
 from para_sim_ros.ros.discovery import subscribe_raw
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
@@ -71,7 +71,7 @@ class Monitor(Node):
         super().__init__("monitor")
         self.values = params.load_own(self, "monitor")
         self.status = StatusFile(self)  # declared before the guard, which refuses other names
-        self.warnings_cdr = messages.StatusesCdr()
+        self.warnings_cdr = serialised.StatusesCdr()
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.scenario_text: str | None = None
         self.ids: list[str] = []
@@ -265,33 +265,27 @@ class Monitor(Node):
                                        verdict.threshold.tolist(), verdict.clearance.tolist(), strict=True):
                 key = (ids[i], ids[j])
                 now[key] = d
-                statuses.append((
-                    DiagnosticStatus.WARN, f"airdrop/pair/{key[0]}-{key[1]}",
-                    f"{key[0]}-{key[1]} {d:.2f} m apart, below the Eq. 6 distance {thr:.2f} m",
-                    [("leader", key[0]), ("follower", key[1]), ("separation_m", d), ("threshold_m", thr),
-                     ("clearance_m", c), ("leader_phase", ph[i]), ("follower_phase", ph[j]), ("stamp", t)]))
+                statuses.append(serialised.pair_status(
+                    DiagnosticStatus.WARN, "pair", key, f"{d:.2f} m apart, below the Eq. 6 distance {thr:.2f} m",
+                    separation_m=d, threshold_m=thr, clearance_m=c, leader_phase=ph[i], follower_phase=ph[j], stamp=t))
             for i, j, c in sorted(zip(verdict.near_i.tolist(), verdict.near_j.tolist(),
                                       verdict.near_clearance.tolist(), strict=True)):
                 self.stats["clearance_warnings"] += 1
-                statuses.append((
-                    DiagnosticStatus.WARN, f"airdrop/clearance/{ids[i]}-{ids[j]}",
-                    f"{ids[i]}-{ids[j]} parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m",
-                    [("leader", ids[i]), ("follower", ids[j]), ("clearance_m", c),
-                     ("clearance_threshold_m", float(limit)), ("leader_phase", ph[i]), ("follower_phase", ph[j]),
-                     ("stamp", t)]))
+                statuses.append(serialised.pair_status(
+                    DiagnosticStatus.WARN, "clearance", (ids[i], ids[j]),
+                    f"parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m", clearance_m=c,
+                    clearance_threshold_m=float(limit), leader_phase=ph[i], follower_phase=ph[j], stamp=t))
         for key in sorted(set(self.breaching) - set(now)):
             a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
             sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
-            statuses.append((
-                DiagnosticStatus.OK, f"airdrop/pair/{key[0]}-{key[1]}", f"{key[0]}-{key[1]} clear ({sep:.2f} m)",
-                [("leader", key[0]), ("follower", key[1]), ("separation_m", sep), ("threshold_m", float("nan")),
-                 ("leader_phase", self.tracks[key[0]].phase_at(t)),
-                 ("follower_phase", self.tracks[key[1]].phase_at(t)), ("stamp", t)]))
+            statuses.append(serialised.pair_status(
+                DiagnosticStatus.OK, "pair", key, f"clear ({sep:.2f} m)", separation_m=sep, threshold_m=float("nan"),
+                leader_phase=self.tracks[key[0]].phase_at(t), follower_phase=self.tracks[key[1]].phase_at(t), stamp=t))
             self.stats["cleared"] += 1
         self.stats["evaluations"] += 1
         self.stats["warnings"] += len(now)
         self.breaching = now
-        if statuses:  # written as CDR directly (messages.StatusesCdr: rclpy's way cost ~20 ms at 400 pairs)
+        if statuses:  # written as CDR directly (serialised.StatusesCdr: rclpy's way cost ~20 ms at 400 pairs)
             self.warn_pub.publish(self.warnings_cdr.message(t, statuses))
             self.published[self.warn_pub.topic_name] += 1
         self._publish_closest(verdict if now else None)

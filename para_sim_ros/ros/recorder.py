@@ -83,6 +83,7 @@ class Recorder(Node):
 
     def _discover(self) -> None:
         """Subscribe to matching topics not yet recorded, with QoS compatible with their publishers."""
+        known = len(self.channels)
         for topic, type_name, infos in new_topics(self, self.patterns, self.channels):
             cid = self.writer.add_channel(topic, type_name, qos=[offered(i.qos_profile) for i in infos],
                                           type_hash=type_hash(infos))
@@ -90,6 +91,7 @@ class Recorder(Node):
             subscribe_raw(self, message_class(type_name), topic, functools.partial(self._write, cid),
                           reader_qos(infos, depth=DEPTH))
             self.get_logger().info(f"recording {topic} [{type_name}]")
+        if len(self.channels) > known:  # the new ones said once per pass
             self.status.write("recording", topics=sorted(self.channels))
 
     def _write(self, channel: int, data: bytes, info: dict[str, Any]) -> None:

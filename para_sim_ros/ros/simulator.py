@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import time
 from collections import Counter, deque
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -26,12 +25,11 @@ from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.engine import Engine, Event
 from para_sim_ros.physics.parameters import PER_JUMPER_LIMIT, Scenario, scenario_text
-from para_sim_ros.physics.systems import System, aircraft_position, track_axes
-from para_sim_ros.ros import messages, params
+from para_sim_ros.physics.systems import aircraft_position, track_axes
+from para_sim_ros.ros import messages, params, serialised
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
-    AIRCRAFT_FRAME,
     CLOCK,
     CLOCK_QOS,
     DIAGNOSTICS,
@@ -76,13 +74,6 @@ FASTEST_PERIOD = 1e-4
 MATCH_SETTLE = 0.5
 
 
-def aircraft_frames(stick: Sequence[System]) -> list[tuple[str, tuple[float, float], float, float]]:
-    """One tf frame per aircraft: its name ("aircraft", or aircraft_a1, ...), t = 0 ground point, height, speed."""
-    first = {s.aircraft: s for s in reversed(stick)}
-    return [(f"{AIRCRAFT_FRAME}_{a}" if a else AIRCRAFT_FRAME, first[a].release, first[a].altitude, first[a].speed)
-            for a in dict.fromkeys(s.aircraft for s in stick)]
-
-
 class Finished(Exception):
     """Every system has landed and exit_when_landed is set."""
 
@@ -104,7 +95,7 @@ class Simulator(Node):
         stick = build_stick(self.scenario)
         self.ids = [s.id for s in stick]
         self.stick_phases = messages.StickPhases(self.ids)
-        self.planes = aircraft_frames(stick)
+        self.planes = messages.aircraft_frames(stick)
         qos = stick_qos(len(self.ids))
         self.per_jumper = per_jumper(self.values["per_jumper_topics"], len(self.ids))
         ids = self.ids if self.per_jumper else []
@@ -128,7 +119,7 @@ class Simulator(Node):
             self.tf_pub = self.create_publisher(TFMessage, TF, TF_QOS)
             self.tf_static_pub = self.create_publisher(TFMessage, TF_STATIC, TF_STATIC_QOS)
             self.tf_pubs = [self.tf_pub, self.tf_static_pub]
-            self.tf_cdr = messages.TransformsCdr(messages.FRAME, [*(p[0] for p in self.planes), *self.ids])
+            self.tf_cdr = serialised.TransformsCdr(messages.FRAME, [*(p[0] for p in self.planes), *self.ids])
         else:
             self.get_logger().warning("tf2_msgs is not installed (`make` builds it into the venv): no tf, tf_static")
         self.all_pubs = [self.poses_pub, self.twists_pub, self.phases_pub, self.markers_pub, self.events_pub,
@@ -191,7 +182,7 @@ class Simulator(Node):
     def _begin_drop(self, scenario: Scenario) -> None:
         """Everyone aboard at t = 0; announce the scenario and the phases (latched)."""
         self.scenario, self.engine = scenario, self._new_engine(scenario)
-        self.planes = aircraft_frames(self.engine.systems)  # where each is (a runtime aircraft.release moves it)
+        self.planes = messages.aircraft_frames(self.engine.systems)  # a runtime aircraft.release moves them
         self.k: int = 0  # ticks since the drop began
         self.base_k = 0
         self.base_t = 0.0  # sim time at tick base_k: ticks after it are base_t + (k - base_k) · step
@@ -229,14 +220,14 @@ class Simulator(Node):
             self.running = now - self.matched_at >= MATCH_SETTLE
             if self.running:
                 self.get_logger().info(f"drop started: {have} subscriber(s) matched on the stick's topics")
-                self.status.write("running")
         elif now - self.waiting_since > self.values["wait_timeout"]:
             self.get_logger().warning(f"starting with {have} of {want} subscribers after the wait timeout"
                                       + ("" if every else " (and a topic without any)"))
             self.running = True
-            self.status.write("running")
         else:
             self.matched_at = None
+        if self.running:  # it started at this call (a running drop returned above)
+            self.status.write("running")
         return self.running
 
     def _tick(self) -> None:
@@ -349,9 +340,9 @@ class Simulator(Node):
         e, t = self.engine, self.engine.t
         pos, vel, direction, yaw = e.position(), e.velocity(), e.path_direction(), e.track_yaw()
         self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
-        self._send(self.poses_pub, messages.pose_array_cdr(t, pos, direction, yaw))
-        self._send(self.twists_pub, messages.twists_cdr(t, self.ids, vel))
-        self._send(self.markers_pub, messages.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
+        self._send(self.poses_pub, serialised.pose_array_cdr(t, pos, direction, yaw))
+        self._send(self.twists_pub, serialised.twists_cdr(t, self.ids, vel))
+        self._send(self.markers_pub, serialised.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
         if self.tf_pubs and self._tf_due():
             sc = self.scenario
             planes = np.column_stack([aircraft_position(t=t, speed=v, heading_deg=sc.heading, release=release,

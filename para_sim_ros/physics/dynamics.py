@@ -73,6 +73,8 @@ EVENT_ITERATIONS = 40
 
 #: Every kernel here allocates nothing: compiled without reference counts (physics/jit.py).
 _jit = compiled(refcounts=False)
+#: The right-hand side, RK4 and their lookups, compiled into their callers rather than called (physics/jit.py).
+_inlined = compiled(refcounts=False, inline=True)
 # The paper's equations, compiled from their plain sources (one source of each equation); the
 # public names (added_mass, merge_at_line_stretch, density) are the stepping kernel's too.
 _filling_drag_area = _jit(canopy.filling_drag_area)
@@ -96,7 +98,7 @@ _DENSITY_TABLE: np.ndarray = np.asarray(atmosphere.density(atmosphere.MIN_ALTITU
     int((atmosphere.MAX_ALTITUDE - atmosphere.MIN_ALTITUDE) / DENSITY_STEP) + 2)), dtype=float)
 
 
-@_jit
+@_inlined
 def density(altitude_msl: float) -> float:
     """ISA density, kg/m³, at an altitude above MSL (m): atmosphere.density tabulated, linearly interpolated.
 
@@ -110,7 +112,7 @@ def density(altitude_msl: float) -> float:
     return out
 
 
-@_jit
+@_inlined
 def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, r: int) -> tuple[float, float, float, float]:
     """Wind (east, north, m/s) and its height gradient (1/s) at height z (m) in row r of the tables: linear.
 
@@ -144,7 +146,7 @@ def _axpy(s: State, h: float, k: State) -> State:
             s[5] + h * k[5], s[6] + h * k[6], s[7] + h * k[7], s[8] + h * k[8])
 
 
-@_jit
+@_inlined
 def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
         wn: np.ndarray) -> tuple[State, float, float, float]:
     """Time derivatives of one airborne jumper's state, and (F_L, F_k, (CA)s) (N, N, m²).
@@ -213,7 +215,7 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
     return d, f_l, f_k, ca_s
 
 
-@_jit
+@_inlined
 def rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray,
         wn: np.ndarray) -> tuple[State, tuple[float, float, float]]:
     """One classical RK4 step of length h (s) from s; returns the new state and the stage-1 forces."""

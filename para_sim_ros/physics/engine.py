@@ -170,7 +170,8 @@ class Engine:
             w = air.at_rows(self.wind, self.wind_index, self.p.altitude)
             self.params[:, k.P_GX] += w[0]
             self.params[:, k.P_GY] += w[1]
-        self.events: list[Event] = []
+        self._handed: list[Event] = []  # the events handed out, in order (``events``)
+        self._unbuilt = np.zeros((0, 2), dtype=np.int64)  # handed out but not yet made Events: (jumper, slot)
         self._new = np.zeros((0, 2), dtype=np.int64)
         self._rows = np.arange(n, dtype=np.int64)  # every jumper, for the view
         self._view()
@@ -219,14 +220,24 @@ class Engine:
                 self.status, self.prev, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
                 self._disc_at, self._radius, self._busy)
 
-    def adopt(self, tick: int) -> list[Event]:
+    def adopt(self, tick: int) -> None:
         """Take fine tick `tick` as the engine's time after a compiled loop stepped its arrays there.
 
-        The view is taken anew and the events up to it are handed out, as ``advance_to`` does.
+        The view is taken anew and the events up to it are handed out, as ``advance_to`` does;
+        they are made Events only when ``events`` is read (a Monte Carlo batch never reads
+        them: 40 per 10-jumper run cost 0.7 ms of Python, a tenth of the run).
         """
         self.tick = int(tick)
         self._view()
-        return self._collect()
+        self._unbuilt = np.concatenate([self._unbuilt, self._ordered_new()])
+
+    @property
+    def events(self) -> list[Event]:
+        """Every event handed out so far, in time order (then jumper, then phase)."""
+        if self._unbuilt.shape[0]:
+            self._handed.extend(self._event(int(j), int(slot)) for j, slot in self._unbuilt)
+            self._unbuilt = self._unbuilt[:0]
+        return self._handed
 
     def numerical_error(self, j: int) -> NumericalError:
         """The error of jumper j whose state went bad (strict engines raise it)."""
@@ -245,13 +256,18 @@ class Engine:
 
     def _collect(self) -> list[Event]:
         """Events up to the engine's time not yet handed out (found by the view), in time order."""
-        if not self._new.shape[0]:
-            return []
-        new = self._new[viewing.event_order(self._new[:, 0].copy(), self._new[:, 1].copy(), self._events)]
+        new = self._ordered_new()
         out = [self._event(int(j), int(slot)) for j, slot in new]
-        self._new = self._new[:0]
         self.events.extend(out)
         return out
+
+    def _ordered_new(self) -> np.ndarray:
+        """The (jumper, slot) rows found by the view and not yet handed out, in hand-out order; marks them handed."""
+        new = self._new
+        if new.shape[0]:
+            new = new[viewing.event_order(new[:, 0].copy(), new[:, 1].copy(), self._events)]
+            self._new = self._new[:0]
+        return new
 
     def _event(self, j: int, slot: int) -> Event:
         e = self._events[j, slot]

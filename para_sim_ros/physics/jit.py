@@ -33,18 +33,24 @@ Real = TypeVar("Real", float, np.ndarray)
 
 
 def compiled(*, refcounts: bool = True, errors: Literal["numpy", "python"] = "numpy",
-             parallel: bool = False) -> Callable[[Callable[P, R]], Callable[P, R]]:
+             parallel: bool = False, inline: bool = False) -> Callable[[Callable[P, R]], Callable[P, R]]:
     """A decorator compiling a function in nopython mode, cached on disk (physics/kernel_cache.py).
 
     errors: numba's error_model ("numpy": a division by zero gives inf/NaN as numpy does;
     "python": it raises). refcounts=False: no reference counting (see the module docstring).
-    parallel: numba.prange loops spread over the cores.
+    parallel: numba.prange loops spread over the cores. inline: compiled into every compiled
+    caller (numba's inline="always") instead of called: LLVM would not inline the right-hand
+    side into RK4 by itself, and each of its four calls passed the 9-float state and four
+    arrays (seven words each) on the stack, a quarter of a step's time (issue 17). Results are
+    the same to the bit (no fast-math: the same operations in the same order).
     """
     options: dict[str, object] = {"cache": True, "error_model": errors}
     if not refcounts:
         options["_nrt"] = False
     if parallel:
         options["parallel"] = True
+    if inline:
+        options["inline"] = "always"
 
     njit: Any = numba.njit  # its stubs know no _nrt option
 

@@ -29,6 +29,10 @@ def cubic(s: np.ndarray | float, hh: np.ndarray | float, pa: np.ndarray | float,
 
 
 _cubic = _kernel(cubic)
+#: The view's interpolant, compiled into the view (physics/jit.py: an inlined function takes its
+#: caller's error model, and the view's is numpy's, as its own is).
+_inlined = compiled(refcounts=False, inline=True)
+_cubic_inlined = _inlined(cubic)
 
 
 def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb: np.ndarray | float,
@@ -48,14 +52,14 @@ def hermite(t: float, ta: np.ndarray | float, pa: np.ndarray, va: np.ndarray, tb
     return np.asarray(pos, dtype=float), np.where(hh > 0.0, vel, va)
 
 
-@_kernel
+@_inlined
 def _span(t: float, ta: float, tb: float) -> tuple[float, float]:
     """(s, hh) of ``cubic`` for time t in a span from ta to tb, s; (0, 0) for an empty span."""
     h = tb - ta
     return ((t - ta) / h if h > 0.0 else 0.0), (h if h > 0.0 else 0.0)
 
 
-@_kernel
+@_inlined
 def hermite_row(t: float, ta: float, pa: np.ndarray, va: np.ndarray, a: int, tb: float, pb: np.ndarray,
                 vb: np.ndarray, b: int, pos: np.ndarray, vel: np.ndarray, j: int) -> None:
     """``hermite`` for one jumper, its ends and its output rows of (N, 3) arrays, by index.
@@ -66,7 +70,7 @@ def hermite_row(t: float, ta: float, pa: np.ndarray, va: np.ndarray, a: int, tb:
     """
     s, hh = _span(t, ta, tb)
     for c in range(3):  # both read before either is written
-        pc, vc = _cubic(s, hh, pa[a, c], va[a, c], pb[b, c], vb[b, c])
+        pc, vc = _cubic_inlined(s, hh, pa[a, c], va[a, c], pb[b, c], vb[b, c])
         pos[j, c], vel[j, c] = pc, (vc if hh > 0.0 else va[a, c])
 
 

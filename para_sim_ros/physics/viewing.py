@@ -60,10 +60,12 @@ from para_sim_ros.physics.stepping import EXIT_TOL
 _jit = compiled()
 #: The per-jumper kernels allocate nothing: no reference counts (physics/jit.py).
 _kernel = compiled(refcounts=False)
-_parts_behind = _kernel(canopy.parts_behind)
+#: The view's per-jumper helpers, compiled into it rather than called (physics/jit.py).
+_inlined = compiled(refcounts=False, inline=True)
+_parts_behind = _inlined(canopy.parts_behind)
 
 
-@_kernel
+@_inlined
 def _ground(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
             wn: np.ndarray) -> tuple[float, float, float]:
     """Ground velocity of row j of a state array: air-relative plus the wind of the jumper's table at its height."""
@@ -185,7 +187,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
     return n_new
 
 
-@_kernel
+@_inlined
 def needs_step(j: int, target: int, dt: float, ticks: np.ndarray, kphase: np.ndarray, exit_time: np.ndarray) -> bool:
     """Whether jumper j has steps to take to reach fine tick `target`.
 

@@ -2,7 +2,7 @@
 
 ``run.simulate``'s loop (and the Monte Carlo's, each run on its own sample grid) in compiled
 code: the engine's jumpers stepped to the earliest next sample of the runs still flying
-(stepping.advance_jumper), the view taken over the jumpers in the air or about to exit only
+(stepping.advance_rows), the view taken over the jumpers in the air or about to exit only
 (viewing.view_rows), each due run's sample handed to the ledger (ledger_kernel.take_sample) with its
 events since its last one, its next sample set by the sampling rule (viewing.next_sample).
 Results are those of the Python loop to the last bit (test_ledger, test_montecarlo).
@@ -19,7 +19,7 @@ from para_sim_ros.cluster.ledger_kernel import LedgerState, take_sample
 from para_sim_ros.physics.dynamics import C_CA, E_PHASE, E_TIME, E_VX, E_X, LANDED, P_EXIT_TIME
 from para_sim_ros.physics.engine import TIME_TOL, Engine
 from para_sim_ros.physics.jit import compiled
-from para_sim_ros.physics.stepping import OK, advance_jumper, largest_wind_squared
+from para_sim_ros.physics.stepping import OK, advance_rows, largest_wind_squared
 from para_sim_ros.physics.viewing import event_order, needs_step, next_sample, view_rows
 
 _jit = compiled(errors="python")
@@ -36,7 +36,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     """Fly R runs of n jumpers to the ground, each sampled on its own grid, the ledger fed at every sample.
 
     The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: the engine
-    advanced to the earliest next sample of the runs still flying (stepping.advance_jumper), the
+    advanced to the earliest next sample of the runs still flying (stepping.advance_rows), the
     view taken over the jumpers in the air or about to exit only (viewing.view_rows), each due
     run's sample handed to the ledger with its events since its last one, then its next sample
     fixed (every medium step while one of its jumpers exits, deploys, inflates or settles, else
@@ -50,6 +50,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     order = np.argsort(exit_time, kind="mergesort")
     horizon = 2.0 * coarse * dt  # jumpers that exit within this much of now are looked at
     live = np.empty(big_j, dtype=np.int64)
+    todo = np.empty(big_j, dtype=np.int64)  # the live jumpers with steps to take to this tick
     n_live, p_next = 0, 0
     seen = np.zeros((big_j, 4), dtype=np.bool_)
     new = np.empty((4 * big_j, 2), dtype=np.int64)
@@ -69,15 +70,20 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             if active[j // n]:
                 live[n_live] = j
                 n_live += 1
+        m_todo = 0
         for q in range(n_live):
             j = live[q]
             if needs_step(j, target, dt, ticks, kphase, exit_time):
-                advance_jumper(j, target, state, kphase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                               summary, events, current, status, prev, w2)
-                if status[j] != OK:
-                    bad[j // n] = True
-                    if strict:
-                        return target, j
+                todo[m_todo] = j
+                m_todo += 1
+        advance_rows(todo, m_todo, target, state, kphase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                     summary, events, current, status, prev, w2)
+        for q in range(m_todo):
+            j = todo[q]
+            if status[j] != OK:
+                bad[j // n] = True
+                if strict:
+                    return target, j
         tick = target
         count = view_rows(live[:n_live], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
                           wz, we, wn, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell, direction,

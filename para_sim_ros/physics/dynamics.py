@@ -215,8 +215,7 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
     return d, f_l, f_k, ca_s
 
 
-@_inlined
-def rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray,
+def _rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray,
         wn: np.ndarray) -> tuple[State, tuple[float, float, float]]:
     """One classical RK4 step of length h (s) from s; returns the new state and the stage-1 forces."""
     k1, f_l, f_k, ca = rhs(s, phase, p, wz, we, wn)
@@ -234,6 +233,12 @@ def rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.nd
            s[7] + c * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7]),
            s[8] + c * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8]))
     return out, (f_l, f_k, ca)
+
+
+#: One RK4 step: compiled into the stepping loop (``rk4``, once a step), called where it is rare
+#: (``rk4_called``: event location and the step to an event), so the loop holds one copy of it.
+rk4 = _inlined(_rk4)
+rk4_called = _jit(_rk4)
 
 
 @_jit
@@ -269,7 +274,7 @@ def locate(s0: State, phase: int, p: np.ndarray, h: float, g1: float, landing: b
         mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
         if not (math.isfinite(mid) and lo < mid < hi):
             mid = 0.5 * (lo + hi)
-        g_mid = _event_value(rk4(s0, phase, p, mid, wz, we, wn)[0], phase, p, landing)
+        g_mid = _event_value(rk4_called(s0, phase, p, mid, wz, we, wn)[0], phase, p, landing)
         if g_mid >= 0.0:
             hi, g_hi, true_hi = mid, g_mid, g_mid
             if side == 1:

@@ -92,12 +92,16 @@ from para_sim_ros.physics.dynamics import (
     merge_at_line_stretch,
     rhs,
     rk4,
+    rk4_called,
     wind_at,
 )
 from para_sim_ros.physics.jit import compiled
 
 #: Every kernel here but the parallel driver allocates nothing: no reference counts (physics/jit.py).
 _jit = compiled(refcounts=False)
+#: One jumper's advance, compiled into the serial drivers rather than called: each call passed
+#: fourteen arrays (seven words each) on the stack, once per jumper and sample (physics/jit.py).
+_inlined = compiled(refcounts=False, inline=True)
 
 #: Steady descent takes the coarse step only while coarse step × the jumper's fastest rate
 #: (speed relaxation 2gM/((M+m_f)v), path turning g/v near the vertical) stays below this;
@@ -223,11 +227,10 @@ def _check(s: State, p: np.ndarray, w2: float) -> int:
     return IMPLAUSIBLE if v2 > 2.0 * budget + 100.0 else OK
 
 
-@_jit
-def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
-                   params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
-                   medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
-                   current: np.ndarray, status: np.ndarray, prev: np.ndarray, w2: float) -> None:
+def _advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
+                    params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
+                    medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
+                    current: np.ndarray, status: np.ndarray, prev: np.ndarray, w2: float) -> None:
     """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
 
     Steps are never cut short for a caller: the jumper ends on its own grid, possibly past
@@ -281,7 +284,7 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
                 h_land = locate(s, ph, p, h, g_land, True, wz, we, wn) if g_land >= 0.0 else np.inf
                 landing = h_land <= h_ev
                 h_star = h_land if landing else h_ev
-                s = rk4(s, ph, p, h_star, wz, we, wn)[0]
+                s = rk4_called(s, ph, p, h_star, wz, we, wn)[0]
                 _, f_l, f_k, ca = rhs(s, ph, p, wz, we, wn)
                 _peaks(summary, current, j, (f_l, f_k, ca), t0 + h_star, False)  # the forces at the event
                 t0 = t0 + h_star
@@ -296,6 +299,10 @@ def advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ti
         state[j, i] = s[i]
     ticks[j] = tick
     phase[j] = ph
+
+
+#: Jumper j to its target, compiled into ``advance_rows``, the one loop that steps jumpers.
+_advance_jumper_inlined = _inlined(_advance_jumper)
 
 
 @_jit
@@ -314,11 +321,19 @@ def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.
                    settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                    status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, one after another (few to step: no thread start-up)."""
-    w2 = largest_wind_squared(we, wn)
-    for n in range(idx.size):
-        j = idx[n]
-        advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status, prev, w2)
+    advance_rows(idx, idx.size, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                 summary, events, current, status, prev, largest_wind_squared(we, wn))
+
+
+@_jit
+def advance_rows(rows: np.ndarray, count: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
+                 params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int,
+                 coarse: int, settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
+                 status: np.ndarray, prev: np.ndarray, w2: float) -> None:
+    """Jumpers rows[:count] to fine tick `target`, one after another (w2: ``largest_wind_squared``)."""
+    for n in range(count):
+        _advance_jumper_inlined(rows[n], target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                                summary, events, current, status, prev, w2)
 
 
 @compiled(parallel=True, errors="python")
@@ -326,13 +341,21 @@ def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: n
                      wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
                      settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                      status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
-    """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent)."""
+    """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent).
+
+    idx is cut into SHARES contiguous shares, spread over the threads, each stepped by
+    ``advance_rows`` (a separate kernel, whose error model is numpy's as the kernel's everywhere:
+    an inlined function would take this driver's Python one).
+    """
     w2 = largest_wind_squared(we, wn)
-    for n in numba.prange(idx.size):
-        j = idx[n]
-        advance_jumper(j, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                       summary, events, current, status, prev, w2)
+    shares = min(SHARES, idx.size)
+    for c in numba.prange(shares):
+        lo, hi = idx.size * c // shares, idx.size * (c + 1) // shares
+        advance_rows(idx[lo:hi], hi - lo, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+                     summary, events, current, status, prev, w2)
 
 
 #: At least this many jumpers to step in one call use the parallel driver.
 PARALLEL_FROM = 64
+#: The parallel driver's shares of the jumpers (numba spreads them over its threads).
+SHARES = 64

@@ -191,7 +191,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
 def needs_step(j: int, target: int, dt: float, ticks: np.ndarray, kphase: np.ndarray, exit_time: np.ndarray) -> bool:
     """Whether jumper j has steps to take to reach fine tick `target`.
 
-    In the air: behind it. Aboard: once its exit tick (stepping.advance_jumper's rule) is
+    In the air: behind it. Aboard: once its exit tick (stepping._advance_jumper's rule) is
     reached; before, the view places it with the aircraft, so a long stick's waiting jumpers
     cost nothing per sample. Landed: never.
     """

@@ -9,10 +9,10 @@ draws of the others as they were.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -168,10 +168,34 @@ class Draw:
     time_shift: float  # s added to every exit so the earliest is at t >= 0
 
 
-def streams(seed: int, index: int) -> dict[str, np.random.Generator]:
-    """One generator per dispersed quantity for run `index` of a study seeded `seed`."""
-    children = np.random.SeedSequence([seed, index]).spawn(len(STREAMS))
-    return {name: np.random.default_rng(ss) for name, ss in zip(STREAMS, children, strict=True)}
+class Streams(Mapping[str, np.random.Generator]):
+    """One generator per dispersed quantity for run `index` of a study seeded `seed`, made when first asked for.
+
+    Stream k is child k of SeedSequence([seed, index]) (what its spawn(len(STREAMS)) hands out:
+    the same entropy, spawn key (k,)), so a run draws what it always drew; a study that
+    disperses 6 of the 11 quantities makes 6 generators (each 5 µs, a tenth of a drop's draw).
+    """
+
+    def __init__(self, seed: int, index: int) -> None:
+        self._entropy = [seed, index]
+        self._made: dict[str, np.random.Generator] = {}
+
+    def __getitem__(self, name: str) -> np.random.Generator:
+        if name not in self._made:
+            k = STREAMS.index(name)  # ValueError for a name that is no stream: a bug, not a KeyError to mask
+            self._made[name] = np.random.default_rng(np.random.SeedSequence(self._entropy, spawn_key=(k,)))
+        return self._made[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(STREAMS)
+
+    def __len__(self) -> int:
+        return len(STREAMS)
+
+
+def streams(seed: int, index: int) -> Streams:
+    """One generator per dispersed quantity for run `index` of a study seeded `seed` (``Streams``)."""
+    return Streams(seed, index)
 
 
 def wind_values(scenario: Scenario, dispersion: Dispersion, rng: Mapping[str, np.random.Generator]) -> dict[str, Any]:
@@ -209,10 +233,34 @@ def heights(scenario: Scenario, dispersion: Dispersion) -> np.ndarray:
     return air.grid(tables, top=scenario.top, turbulence=dispersion.turbulence != "none")
 
 
-def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -> Draw:
-    """Run `index`'s stick and wind: the scenario with this run's deviations applied."""
+T = TypeVar("T")
+
+
+def _replaced(obj: T, **changes: Any) -> T:
+    """``dataclasses.replace`` for a frozen dataclass that checks nothing on construction (no __post_init__).
+
+    Its fields copied, the changes written over them: what replace() builds, without its
+    per-field introspection (20 calls a 10-jumper drop were a fifth of its draw).
+    """
+    if hasattr(obj, "__post_init__"):
+        return replace(obj, **changes)  # type: ignore[type-var]  # a dataclass, as every caller's
+    if not changes.keys() <= obj.__dict__.keys():
+        raise TypeError(f"{type(obj).__name__} has no field {sorted(changes.keys() - obj.__dict__.keys())[0]!r}")
+    new: T = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    new.__dict__.update(changes)
+    return new
+
+
+def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int,
+         base: Sequence[System] | None = None) -> Draw:
+    """Run `index`'s stick and wind: the scenario with this run's deviations applied.
+
+    base: the scenario's own stick (``build_stick(scenario)``), given by a caller that draws
+    many runs of it.
+    """
     rng = streams(seed, index)
-    base = build_stick(scenario)
+    base = build_stick(scenario) if base is None else base
     n = len(base)
     sp = dispersion.spreads
 
@@ -238,19 +286,23 @@ def draw(scenario: Scenario, dispersion: Dispersion, *, seed: int, index: int) -
     along, left = track_axes(scenario.heading)
     masses, fills, drags = dev("mass"), dev("fill_constant"), dev("drag_area")
     systems = []
+    shifted: dict[tuple[float, float], np.ndarray] = {}  # (speed, altitude): the aircraft's ground velocity
     for k, s in enumerate(base):
         chute = s.parachute
         rig = chute.canopy_mass + chute.pilot_mass
         if fills[k] or drags[k]:
-            chute = replace(chute, fill_constant=max(chute.fill_constant + fills[k], MIN_FILL_CONSTANT),
+            chute = _replaced(chute, fill_constant=max(chute.fill_constant + fills[k], MIN_FILL_CONSTANT),
                             drag_area=chute.drag_area * max(1.0 + drags[k], MIN_DRAG_FACTOR))
         release = s.release
         if nav_along[k] or nav_across[k]:
             off = nav_along[k] * along + nav_across[k] * left
             release = (release[0] + float(off[0]), release[1] + float(off[1]))
         if shift:  # every exit `shift` s later, the aircraft starting that much earlier: the same doors, same places
-            ground = air.ground_velocity(mean, speed=s.speed, along=along, z=s.altitude)
+            key = (s.speed, s.altitude)
+            if key not in shifted:
+                shifted[key] = air.ground_velocity(mean, speed=s.speed, along=along, z=s.altitude)
+            ground = shifted[key]
             release = (release[0] - ground[0] * shift, release[1] - ground[1] * shift)
-        systems.append(replace(s, mass=max(s.mass + masses[k], rig + MIN_MASS_ABOVE_RIG), parachute=chute,
+        systems.append(_replaced(s, mass=max(s.mass + masses[k], rig + MIN_MASS_ABOVE_RIG), parachute=chute,
                                exit_time=float(exits[k] + shift), release=release))
     return Draw(index, tuple(systems), mean, shift)

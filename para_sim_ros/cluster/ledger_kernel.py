@@ -18,7 +18,7 @@ from numba.typed import Dict, List
 from para_sim_ros.cluster import clearance
 from para_sim_ros.cluster.clearance import systems_clearance
 from para_sim_ros.cluster.geometry import scratch
-from para_sim_ros.cluster.neighbours import eq6, sweep
+from para_sim_ros.cluster.neighbours import eq6, sweep_into
 from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
 from para_sim_ros.physics.engine import TIME_TOL
 from para_sim_ros.physics.interpolation import hermite_between
@@ -150,6 +150,10 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
     parts = np.empty((2, 4, 3))
     rims, work = scratch()
     evals = Dict.empty(key_type=types.int64, value_type=_EVAL)
+    # the sweep's buffers, made once a sample for every run (a run has at most n jumpers in the air)
+    act, key_buf, order_buf = np.empty(n, dtype=np.int64), np.empty(n), np.empty(n, dtype=np.int64)
+    cap = 4 * n + 16
+    ii, jj, dd = np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64), np.empty(cap)
     # the events grouped by run (time order kept): each run looks only at its own
     order = np.argsort(ev_j // n, kind="mergesort")
     all_j, all_ph, all_t, all_pos, all_vel = ev_j[order], ev_ph[order], ev_t[order], ev_pos[order], ev_vel[order]
@@ -229,12 +233,10 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
         while lo[r] < hi[r] and phase[base + lo[r]] == LANDED:
             lo[r] += 1
         m = 0
-        act = np.empty(hi[r] - lo[r], dtype=np.int64)
         for q in range(lo[r], hi[r]):
             if ABOARD < phase[base + q] < LANDED:
                 act[m] = base + q
                 m += 1
-        act = act[:m]
         for u in range(m):  # report pairs
             a = act[u]
             for k in range(rep_ptr[a], rep_ptr[a + 1]):
@@ -254,8 +256,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                         if c < cl[p]:
                             cl[p], cl_t[p] = c, t
         if search != 0 and m >= 2:
-            ii, jj, dd = sweep(pos, act, reach[r])
-            for w in range(ii.size):
+            found, ii, jj, dd = sweep_into(pos, act, m, reach[r], key_buf, order_buf, ii, jj, dd)
+            for w in range(found):
                 a, b, d = ii[w], jj[w], dd[w]
                 closest[r] = min(closest[r], d)
                 key = a * big_j + b

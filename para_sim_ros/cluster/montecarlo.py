@@ -24,6 +24,7 @@ from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.pairs import stick_pairs
+from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.engine import Engine
@@ -127,7 +128,8 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
     """Runs [start, stop) of a study seeded `seed`, flown together through one Engine."""
     if threads is not None:
         set_threads(threads)
-    draws = [draw(scenario, dispersion, seed=seed, index=i) for i in range(start, stop)]
+    base = build_stick(scenario)
+    draws = [draw(scenario, dispersion, seed=seed, index=i, base=base) for i in range(start, stop)]
     r, n = len(draws), len(draws[0].systems)
     wind = air.stack([d.wind for d in draws], heights(scenario, dispersion))
     index = None if wind is None else np.repeat(np.arange(r), n)

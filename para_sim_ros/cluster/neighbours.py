@@ -35,14 +35,34 @@ def safety_distance(leader_d0: Real, follower_l0: Real) -> Real:
 eq6 = _jit(safety_distance)
 
 
+#: Up to this many jumpers the sweep sorts by insertion (stable, as the mergesort beyond it):
+#: a Monte Carlo run of 10 was sorted by np.argsort's allocations at every sample.
+INSERTION_SORT_UP_TO = 32
+
+
 @_jit
 def sweep(pos: np.ndarray, idx: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pairs of the jumpers idx within `reach` m of each other: (i, j, distance), i < j as indices.
 
     Sort-and-sweep along the axis of widest spread: each jumper is compared only with those
-    after it in that order whose coordinate is within reach.
+    after it in that order whose coordinate is within reach (``sweep_into``, its buffers made here).
     """
     m = idx.size
+    cap = 4 * m + 16
+    n, out_i, out_j, out_d = sweep_into(pos, idx, m, reach, np.empty(m), np.empty(m, np.int64),
+                                        np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap))
+    return out_i[:n], out_j[:n], out_d[:n]
+
+
+@_jit
+def sweep_into(pos: np.ndarray, idx: np.ndarray, m: int, reach: float, key: np.ndarray, order: np.ndarray,
+               out_i: np.ndarray, out_j: np.ndarray,
+               out_d: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """``sweep`` over idx[:m] into the caller's buffers: key, order (at least m); out_* grown if full.
+
+    Returns (pairs found, out_i, out_j, out_d): the out arrays are the ones given unless they
+    had to grow. A caller that sweeps at every sample makes its buffers once.
+    """
     axis, widest = 0, -1.0
     for c in range(3):
         lo, hi = np.inf, -np.inf
@@ -51,12 +71,19 @@ def sweep(pos: np.ndarray, idx: np.ndarray, reach: float) -> tuple[np.ndarray, n
             lo, hi = min(lo, v), max(hi, v)
         if m and hi - lo > widest:
             axis, widest = c, hi - lo
-    key = np.empty(m)
     for q in range(m):
         key[q] = pos[idx[q], axis]
-    order = np.argsort(key, kind="mergesort")
-    cap = 4 * m + 16
-    out_i, out_j, out_d = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap)
+    if m <= INSERTION_SORT_UP_TO:
+        for q in range(m):
+            order[q] = q
+            w = q
+            while w > 0 and _after(key[order[w - 1]], key[q]):  # equal keys keep their order (stable)
+                order[w] = order[w - 1]
+                w -= 1
+            order[w] = q
+    else:
+        order[:m] = np.argsort(key[:m], kind="mergesort")
+    cap = out_i.size
     n = 0
     r2 = reach * reach
     for u in range(m):
@@ -70,11 +97,17 @@ def sweep(pos: np.ndarray, idx: np.ndarray, reach: float) -> tuple[np.ndarray, n
             d2 = dx * dx + dy * dy + dz * dz
             if d2 <= r2:
                 if n == cap:
-                    cap *= 2
+                    cap = 2 * cap + 16
                     out_i, out_j, out_d = _grow(out_i, cap), _grow(out_j, cap), _grow(out_d, cap)
                 out_i[n], out_j[n], out_d[n] = min(a, b), max(a, b), math.sqrt(d2)
                 n += 1
-    return out_i[:n], out_j[:n], out_d[:n]
+    return n, out_i, out_j, out_d
+
+
+@_jit
+def _after(x: float, y: float) -> bool:
+    """Whether x sorts after y as numpy sorts: by value, NaN last (a failed run's jumpers are still swept)."""
+    return x > y or (math.isnan(x) and not math.isnan(y))
 
 
 @_jit

@@ -116,6 +116,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
                     n_new += 1
         phase[j] = ph
         ell[j] = state[j, ELL]
+        w_e, w_n, t1 = 0.0, 0.0, 0.0  # in the air: the wind at pos, the end of the jumper's step (s)
         if ph == ABOARD:
             pos[j, 0], pos[j, 1], pos[j, 2] = p[P_X0] + p[P_GX] * t, p[P_Y0] + p[P_GY] * t, p[P_Z0]
             vel[j, 0], vel[j, 1], vel[j, 2] = p[P_GX], p[P_GY], 0.0
@@ -125,7 +126,8 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
         else:
             for c in range(3):
                 pos[j, c] = state[j, X + c]
-            vel[j, 0], vel[j, 1], vel[j, 2] = _ground(state, j, p, wz, we, wn)
+            w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, int(p[P_WIND]))  # at the step's end: t, unless inside
+            vel[j, 0], vel[j, 1], vel[j, 2] = state[j, UX] + w_e, state[j, UX + 1] + w_n, state[j, UZ]
             t1 = summary[j, S_TLAND] if kphase[j] == LANDED else ticks[j] * dt
             if t1 > t + tol:
                 t0 = prev[j, N_STATE]
@@ -174,8 +176,9 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
         elif ph == LANDED:
             ax, ay, az = state[j, UX], state[j, UX + 1], state[j, UZ]
         else:
-            e, nn, _, _ = wind_at(pos[j, 2], wz, we, wn, int(p[P_WIND]))
-            ax, ay, az = vel[j, 0] - e, vel[j, 1] - nn, vel[j, 2]
+            if t1 > t + tol:  # interpolated inside the step: the wind at the new height
+                w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, int(p[P_WIND]))
+            ax, ay, az = vel[j, 0] - w_e, vel[j, 1] - w_n, vel[j, 2]
         norm = max(math.sqrt(ax * ax + ay * ay + az * az), 1e-300)
         direction[j, 0], direction[j, 1], direction[j, 2] = ax / norm, ay / norm, az / norm
         flying = ph == INFLATING or ph == DESCENDING

@@ -112,3 +112,33 @@ def test_a_file_that_is_not_a_sounding_is_never_quoted_and_is_read_once(tmp_path
     with pytest.raises(ConfigError, match="never a file path") as exc:  # a reader opens no path it hears
         scenario_from_text(forged, field="airdrop/scenario")
     assert "hunter2" not in str(exc.value)
+
+
+def test_the_kernels_wind_lookup_is_the_binary_searchs_interval_at_every_height():
+    """dynamics.wind_at finds z's interval from wind.buckets: the same interval as np.searchsorted everywhere.
+
+    Heights on the turbulence's uneven grid and a few far apart; z at every height, a hair
+    either side of it, and at random; values and gradients compared exactly (the same arithmetic).
+    """
+    from para_sim_ros.physics.dynamics import wind_at
+    from para_sim_ros.physics.wind import buckets
+
+    rng = np.random.default_rng(3)
+    for wz in (np.array([0.0, 2.0]), np.array([0.0, 1.0, 1.5, 40.0, 41.0, 900.0]),
+               np.unique(np.concatenate([[0.0], np.geomspace(2.0, 1000.0, 60), np.arange(0.0, 1050.0, 5.0)]))):
+        we, wn = rng.normal(size=(3, wz.size)), rng.normal(size=(3, wz.size))
+        wb = buckets(wz)
+        zs = np.concatenate([wz, np.nextafter(wz, np.inf), np.nextafter(wz, -np.inf), rng.uniform(-5.0, wz[-1] + 5, 500)])
+        for z in zs:
+            for r in range(3):
+                got = wind_at(float(z), wz, we, wn, wb, r)
+                if z <= wz[0] or z >= wz[-1]:
+                    k = 0 if z <= wz[0] else wz.size - 1
+                    assert got == (we[r, k], wn[r, k], 0.0, 0.0)
+                    continue
+                i = int(np.searchsorted(wz, z)) - 1
+                h = wz[i + 1] - wz[i]
+                f = (z - wz[i]) / h
+                assert got == (we[r, i] + f * (we[r, i + 1] - we[r, i]), wn[r, i] + f * (wn[r, i + 1] - wn[r, i]),
+                               (we[r, i + 1] - we[r, i]) / h, (wn[r, i + 1] - wn[r, i]) / h)
+    assert wind_at(float("nan"), wz, we, wn, wb, 0)[2:] == (0.0, 0.0)  # a bad state reads the edge, never past it

@@ -28,8 +28,9 @@ _next_sample = _jit(next_sample)
 
 @_jit
 def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray,
-         wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int, settle: float,
-         summary: np.ndarray, events: np.ndarray, current: np.ndarray, status: np.ndarray, prev: np.ndarray,
+         wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, dt: float, medium: int, coarse: int,
+         settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray, status: np.ndarray,
+         prev: np.ndarray,
          phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray, direction: np.ndarray,
          segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray, limit: int, strict: bool,
          n: int, next_tick: np.ndarray, active: np.ndarray, failed: np.ndarray, st: LedgerState) -> tuple[int, int]:
@@ -76,7 +77,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             if needs_step(j, target, dt, ticks, kphase, exit_time):
                 todo[m_todo] = j
                 m_todo += 1
-        advance_rows(todo, m_todo, target, state, kphase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+        advance_rows(todo, m_todo, target, state, kphase, ticks, params, wz, we, wn, wb, dt, medium, coarse, settle,
                      summary, events, current, status, prev, w2)
         for q in range(m_todo):
             j = todo[q]
@@ -86,8 +87,8 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                     return target, j
         tick = target
         count = view_rows(live[:n_live], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
-                          wz, we, wn, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell, direction,
-                          segment, disc_at, radius, busy, new)
+                          wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
+                          direction, segment, disc_at, radius, busy, new)
         for q in range(count):
             pend[n_pend] = new[q]
             n_pend += 1

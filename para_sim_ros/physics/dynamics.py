@@ -113,22 +113,30 @@ def density(altitude_msl: float) -> float:
 
 
 @_inlined
-def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, r: int) -> tuple[float, float, float, float]:
+def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray,
+            r: int) -> tuple[float, float, float, float]:
     """Wind (east, north, m/s) and its height gradient (1/s) at height z (m) in row r of the tables: linear.
 
     The tables (heights wz ascending, m; components we, wn (T, M), m/s, one row per wind
-    table) are held constant beyond their ends; an empty table is calm air. The row is an
-    index, not a slice: a compiled caller makes no array view (each one costs two atomic
-    reference counts, a third of the flight's time when it was one per jumper and sample).
+    table; wb: ``wind.buckets(wz)``, where to start looking) are held constant beyond their
+    ends; an empty table is calm air. The interval is np.searchsorted's (wz[i] < z <= wz[i+1]),
+    found from its bucket in a step or two instead of a binary search over the turbulence's
+    250 heights (a sixth of a step). The row is an index, not a slice: a compiled caller makes
+    no array view (each one costs two atomic reference counts).
     """
     k = wz.size
     if k == 0:
         return 0.0, 0.0, 0.0, 0.0
-    if z <= wz[0]:
+    if not z > wz[0]:  # NaN too: a state gone bad is caught by the step's check
         return we[r, 0], wn[r, 0], 0.0, 0.0
     if z >= wz[k - 1]:
         return we[r, k - 1], wn[r, k - 1], 0.0, 0.0
-    i = np.searchsorted(wz, z) - 1
+    nb = wb.size - 1
+    i = wb[min(int((z - wz[0]) / (wz[k - 1] - wz[0]) * nb), nb - 1)]
+    while wz[i + 1] < z:
+        i += 1
+    while wz[i] >= z:
+        i -= 1
     h = wz[i + 1] - wz[i]
     f = (z - wz[i]) / h
     de, dn = (we[r, i + 1] - we[r, i]) / h, (wn[r, i + 1] - wn[r, i]) / h
@@ -148,7 +156,7 @@ def _axpy(s: State, h: float, k: State) -> State:
 
 @_inlined
 def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
-        wn: np.ndarray) -> tuple[State, float, float, float]:
+        wn: np.ndarray, wb: np.ndarray) -> tuple[State, float, float, float]:
     """Time derivatives of one airborne jumper's state, and (F_L, F_k, (CA)s) (N, N, m²).
 
     Along the air-relative path ê = u/|u| the speed obeys Eq. 1 (deploying) or Eq. 3 with
@@ -163,7 +171,7 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
     ex, ey, ez = ux / v, uy / v, uz / v
     sin_t = ez
     rho = density(s[Z] + p[P_ELEVATION])
-    w_e, w_n, dwe, dwn = wind_at(s[Z], wz, we, wn, int(p[P_WIND]))
+    w_e, w_n, dwe, dwn = wind_at(s[Z], wz, we, wn, wb, int(p[P_WIND]))
     f_l = 0.0
     f_k = 0.0
     ca_s = 0.0
@@ -216,12 +224,12 @@ def rhs(s: State, phase: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
 
 
 def _rk4(s: State, phase: int, p: np.ndarray, h: float, wz: np.ndarray, we: np.ndarray,
-        wn: np.ndarray) -> tuple[State, tuple[float, float, float]]:
+        wn: np.ndarray, wb: np.ndarray) -> tuple[State, tuple[float, float, float]]:
     """One classical RK4 step of length h (s) from s; returns the new state and the stage-1 forces."""
-    k1, f_l, f_k, ca = rhs(s, phase, p, wz, we, wn)
-    k2 = rhs(_axpy(s, 0.5 * h, k1), phase, p, wz, we, wn)[0]
-    k3 = rhs(_axpy(s, 0.5 * h, k2), phase, p, wz, we, wn)[0]
-    k4 = rhs(_axpy(s, h, k3), phase, p, wz, we, wn)[0]
+    k1, f_l, f_k, ca = rhs(s, phase, p, wz, we, wn, wb)
+    k2 = rhs(_axpy(s, 0.5 * h, k1), phase, p, wz, we, wn, wb)[0]
+    k3 = rhs(_axpy(s, 0.5 * h, k2), phase, p, wz, we, wn, wb)[0]
+    k4 = rhs(_axpy(s, h, k3), phase, p, wz, we, wn, wb)[0]
     c = h / 6.0
     out = (s[0] + c * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]),
            s[1] + c * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]),
@@ -260,7 +268,7 @@ def _event_value(s: State, phase: int, p: np.ndarray, landing: bool) -> float:
 
 @_jit
 def locate(s0: State, phase: int, p: np.ndarray, h: float, g1: float, landing: bool,
-           wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> float:
+           wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray) -> float:
     """Step length in (0, h] at which the event function of rk4(s0, h*) is zero (Illinois method).
 
     Returns the bracket end whose true |g| is smaller, so a root approached from one side
@@ -274,7 +282,7 @@ def locate(s0: State, phase: int, p: np.ndarray, h: float, g1: float, landing: b
         mid = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
         if not (math.isfinite(mid) and lo < mid < hi):
             mid = 0.5 * (lo + hi)
-        g_mid = _event_value(rk4_called(s0, phase, p, mid, wz, we, wn)[0], phase, p, landing)
+        g_mid = _event_value(rk4_called(s0, phase, p, mid, wz, we, wn, wb)[0], phase, p, landing)
         if g_mid >= 0.0:
             hi, g_hi, true_hi = mid, g_mid, g_mid
             if side == 1:

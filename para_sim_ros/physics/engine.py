@@ -166,6 +166,7 @@ class Engine:
         if self.wind_index.shape != (n,) or np.any((self.wind_index < 0) | (self.wind_index >= self.wind[1].shape[0])):
             raise ValueError(f"wind_index: one row of the {self.wind[1].shape[0]} wind tables per jumper")
         self.params[:, k.P_WIND] = self.wind_index
+        self._wind_kernel = (*self.wind, air.buckets(self.wind[0]))  # the tables and where to look in them
         if self.wind[0].size:
             w = air.at_rows(self.wind, self.wind_index, self.p.altitude)
             self.params[:, k.P_GX] += w[0]
@@ -197,7 +198,7 @@ class Engine:
         target = max(self.tick, round(t / self.dt))
         idx, active = viewing.due(target, t, self.dt, self.ticks, self._kernel_phase, self.p.exit_time)
         driver = stepping.advance_parallel if active >= stepping.PARALLEL_FROM else stepping.advance_serial
-        driver(target, self.state, self._kernel_phase, self.ticks, self.params, *self.wind, self.dt,
+        driver(target, self.state, self._kernel_phase, self.ticks, self.params, *self._wind_kernel, self.dt,
                self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events,
                self.current, self.status, self.prev, idx)
         self.tick = target
@@ -210,12 +211,12 @@ class Engine:
     def kernel_arrays(self) -> tuple[Any, ...]:
         """The engine's state for a compiled loop that steps and views it (cluster.flight), in its order.
 
-        State, kernel phases, own ticks, parameters, line lengths, the wind tables, dt, the medium
+        State, kernel phases, own ticks, parameters, line lengths, the wind tables and their buckets, dt, the medium
         and coarse steps (ticks), the settling time, summary, event slots, current forces,
         status, each step's start; then the view's outputs (phase, position, velocity, deployed
         length, path, segment, disc distance, disc radius, busy), written in place.
         """
-        return (self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind, self.dt,
+        return (self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self._wind_kernel, self.dt,
                 self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events, self.current,
                 self.status, self.prev, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
                 self._disc_at, self._radius, self._busy)
@@ -294,9 +295,9 @@ class Engine:
         self._busy = np.empty(n, dtype=np.bool_)
         new = np.empty((4 * n, 2), dtype=np.int64)
         count = viewing.view_rows(self._rows, self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME,
-                                  self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self.wind,
-                                  self._summary, self._events, self.prev, self.current[:, k.C_CA], self._seen,
-                                  self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
+                                  self.state, self._kernel_phase, self.ticks, self.params, self.p.lines,
+                                  *self._wind_kernel, self._summary, self._events, self.prev, self.current[:, k.C_CA],
+                                  self._seen, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
                                   self._disc_at, self._radius, self._busy, new)
         self._new = np.concatenate([self._new, new[:count]]) if self._new.shape[0] else new[:count]
 

@@ -148,9 +148,9 @@ def _peaks(summary: np.ndarray, current: np.ndarray, j: int, forces: tuple[float
 
 @_jit
 def _record(events: np.ndarray, j: int, slot: int, phase: int, t: float, s: State,
-            wz: np.ndarray, we: np.ndarray, wn: np.ndarray, r: int) -> None:
+            wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, r: int) -> None:
     """Store an event: time, phase entered, position and velocity (ground) just before the transition."""
-    w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn, r)
+    w_e, w_n, _, _ = wind_at(s[Z], wz, we, wn, wb, r)
     v = math.sqrt(s[UX] ** 2 + s[UY] ** 2 + s[UZ] ** 2)
     events[j, slot, E_TIME], events[j, slot, E_PHASE] = t, phase
     events[j, slot, E_X], events[j, slot, E_Y], events[j, slot, E_Z] = s[X], s[Y], s[Z]
@@ -190,16 +190,17 @@ def _step_ticks(phase: int, t: float, tfi: float, medium: int, coarse: int, sett
 
 @_jit
 def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.ndarray, summary: np.ndarray,
-                events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray) -> tuple[int, State]:
+                events: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
+                wb: np.ndarray) -> tuple[int, State]:
     """Apply the event just reached at time t (s) to jumper j; returns the new phase and state."""
     if landing:
-        _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn, int(p[P_WIND]))
+        _record(events, j, EV_LANDED, LANDED, t, s, wz, we, wn, wb, int(p[P_WIND]))
         summary[j, S_TLAND] = t
         summary[j, S_VLAND] = events[j, EV_LANDED, E_SPEED]
         summary[j, S_XLAND], summary[j, S_YLAND] = s[X], s[Y]
         return LANDED, (s[X], s[Y], 0.0, s[UX], s[UY], s[UZ], s[VB], s[ELL], s[S])
     if phase == DEPLOYING:  # line stretch: the lines snap taut, momentum is conserved
-        _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn, int(p[P_WIND]))
+        _record(events, j, EV_STRETCH, INFLATING, t, s, wz, we, wn, wb, int(p[P_WIND]))
         v = events[j, EV_STRETCH, E_SPEED]
         m_front = p[P_JUMPER_MASS] + p[P_CANOPY_MASS]
         v_new = merge_at_line_stretch(m_front=m_front, v_w=v, m_back=p[P_PILOT_MASS], v_ys=s[VB])
@@ -208,7 +209,7 @@ def _transition(j: int, phase: int, landing: bool, t: float, s: State, p: np.nda
         return INFLATING, (s[X], s[Y], s[Z], s[UX] * f, s[UY] * f, s[UZ] * f, v_new, p[P_LENGTH], 0.0)
     # full inflation at S = S_m: steady canopy from here on
     s = (s[X], s[Y], s[Z], s[UX], s[UY], s[UZ], s[VB], s[ELL], p[P_SM])
-    _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn, int(p[P_WIND]))
+    _record(events, j, EV_INFLATED, DESCENDING, t, s, wz, we, wn, wb, int(p[P_WIND]))
     summary[j, S_TFI], summary[j, S_VFI] = t, events[j, EV_INFLATED, E_SPEED]
     return DESCENDING, s
 
@@ -228,7 +229,7 @@ def _check(s: State, p: np.ndarray, w2: float) -> int:
 
 
 def _advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
-                    params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float,
+                    params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, dt: float,
                     medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray,
                     current: np.ndarray, status: np.ndarray, prev: np.ndarray, w2: float) -> None:
     """Bring jumper j to the first point of its own step grid at or after fine tick `target`.
@@ -255,7 +256,7 @@ def _advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, t
                 te = exit_tick * dt
             s = place_at_exit(p, te)
             ph = INFLATING if p[P_INFLATE_AT_EXIT] > 0.5 else DEPLOYING
-            _record(events, j, EV_EXIT, ph, te, s, wz, we, wn, int(p[P_WIND]))
+            _record(events, j, EV_EXIT, ph, te, s, wz, we, wn, wb, int(p[P_WIND]))
             summary[j, S_EXIT] = te
             if ph == INFLATING:
                 summary[j, S_T2], summary[j, S_V2] = te, events[j, EV_EXIT, E_SPEED]
@@ -272,7 +273,7 @@ def _advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, t
         prev[j, N_STATE] = t0
         for _ in range(8):  # at most stretch, inflation, landing in one step
             h = t1 - t0
-            x1, forces = rk4(s, ph, p, h, wz, we, wn)
+            x1, forces = rk4(s, ph, p, h, wz, we, wn, wb)
             _peaks(summary, current, j, forces, t0, t0 == tick * dt)
             g_ev = event_function(x1, ph, p)
             g_land = -x1[Z]
@@ -280,15 +281,15 @@ def _advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, t
                 s = x1
                 t0 = t1
             else:
-                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn) if g_ev >= 0.0 else np.inf
-                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn) if g_land >= 0.0 else np.inf
+                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn, wb) if g_ev >= 0.0 else np.inf
+                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn, wb) if g_land >= 0.0 else np.inf
                 landing = h_land <= h_ev
                 h_star = h_land if landing else h_ev
-                s = rk4_called(s, ph, p, h_star, wz, we, wn)[0]
-                _, f_l, f_k, ca = rhs(s, ph, p, wz, we, wn)
+                s = rk4_called(s, ph, p, h_star, wz, we, wn, wb)[0]
+                _, f_l, f_k, ca = rhs(s, ph, p, wz, we, wn, wb)
                 _peaks(summary, current, j, (f_l, f_k, ca), t0 + h_star, False)  # the forces at the event
                 t0 = t0 + h_star
-                ph, s = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn)
+                ph, s = _transition(j, ph, landing, t0, s, p, summary, events, wz, we, wn, wb)
             status[j] = _check(s, p, w2)
             if ph == LANDED or status[j] != OK or t0 >= t1 - 1e-12:
                 break
@@ -317,29 +318,29 @@ def largest_wind_squared(we: np.ndarray, wn: np.ndarray) -> float:
 
 @_jit
 def advance_serial(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
-                   wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
+                   wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, dt: float, medium: int, coarse: int,
                    settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                    status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, one after another (few to step: no thread start-up)."""
-    advance_rows(idx, idx.size, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
+    advance_rows(idx, idx.size, target, state, phase, ticks, params, wz, we, wn, wb, dt, medium, coarse, settle,
                  summary, events, current, status, prev, largest_wind_squared(we, wn))
 
 
 @_jit
 def advance_rows(rows: np.ndarray, count: int, target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray,
-                 params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int,
-                 coarse: int, settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
+                 params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, dt: float,
+                 medium: int, coarse: int, settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                  status: np.ndarray, prev: np.ndarray, w2: float) -> None:
     """Jumpers rows[:count] to fine tick `target`, one after another (w2: ``largest_wind_squared``)."""
     for n in range(count):
-        _advance_jumper_inlined(rows[n], target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                                summary, events, current, status, prev, w2)
+        _advance_jumper_inlined(rows[n], target, state, phase, ticks, params, wz, we, wn, wb, dt, medium, coarse,
+                                settle, summary, events, current, status, prev, w2)
 
 
 @compiled(parallel=True, errors="python")
 def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: np.ndarray, params: np.ndarray,
-                     wz: np.ndarray, we: np.ndarray, wn: np.ndarray, dt: float, medium: int, coarse: int,
-                     settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
+                     wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, dt: float, medium: int,
+                     coarse: int, settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray,
                      status: np.ndarray, prev: np.ndarray, idx: np.ndarray) -> None:
     """Jumpers idx to fine tick `target`, spread over the cores (jumpers are independent).
 
@@ -351,8 +352,8 @@ def advance_parallel(target: int, state: np.ndarray, phase: np.ndarray, ticks: n
     shares = min(SHARES, idx.size)
     for c in numba.prange(shares):
         lo, hi = idx.size * c // shares, idx.size * (c + 1) // shares
-        advance_rows(idx[lo:hi], hi - lo, target, state, phase, ticks, params, wz, we, wn, dt, medium, coarse, settle,
-                     summary, events, current, status, prev, w2)
+        advance_rows(idx[lo:hi], hi - lo, target, state, phase, ticks, params, wz, we, wn, wb, dt, medium, coarse,
+                     settle, summary, events, current, status, prev, w2)
 
 
 #: At least this many jumpers to step in one call use the parallel driver.

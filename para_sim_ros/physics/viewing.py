@@ -67,19 +67,19 @@ _parts_behind = _inlined(canopy.parts_behind)
 
 @_inlined
 def _ground(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
-            wn: np.ndarray) -> tuple[float, float, float]:
+            wn: np.ndarray, wb: np.ndarray) -> tuple[float, float, float]:
     """Ground velocity of row j of a state array: air-relative plus the wind of the jumper's table at its height."""
-    e, n, _, _ = wind_at(x[j, X + 2], wz, we, wn, int(p[P_WIND]))
+    e, n, _, _ = wind_at(x[j, X + 2], wz, we, wn, wb, int(p[P_WIND]))
     return x[j, UX] + e, x[j, UX + 1] + n, x[j, UZ]
 
 
 @_jit
 def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray,
-              kphase: np.ndarray,
-         ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
-         summary: np.ndarray, events: np.ndarray, prev: np.ndarray, current_ca: np.ndarray, seen: np.ndarray,
-         phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray, direction: np.ndarray,
-         segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray, new: np.ndarray) -> int:
+              kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray,
+              we: np.ndarray, wn: np.ndarray, wb: np.ndarray, summary: np.ndarray, events: np.ndarray,
+              prev: np.ndarray, current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray,
+              vel: np.ndarray, ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
+              radius: np.ndarray, busy: np.ndarray, new: np.ndarray) -> int:
     """Fill the outputs of jumpers `rows` at time t (s); returns how many (jumper, slot) rows of `new` it wrote.
 
     phase (N,), pos/vel (N, 3) m and m/s over the ground, ell (N,) deployed length m, direction
@@ -88,15 +88,15 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
     events at or before t not yet marked in `seen` (which it marks). Rows are read by index
     throughout (no array views: the view runs once per jumper and sample).
     """
-    return _view(rows, t, tol, dt, horizon, settle, state, kphase, ticks, params, lines, wz, we, wn, summary, events,
-                 prev, current_ca, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy, new,
+    return _view(rows, t, tol, dt, horizon, settle, state, kphase, ticks, params, lines, wz, we, wn, wb, summary,
+                 events, prev, current_ca, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy, new,
                  np.empty(10), np.empty((10, 3)), np.empty((10, 3)))
 
 
 @_kernel
 def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray,
           kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray,
-          we: np.ndarray, wn: np.ndarray, summary: np.ndarray, events: np.ndarray, prev: np.ndarray,
+          we: np.ndarray, wn: np.ndarray, wb: np.ndarray, summary: np.ndarray, events: np.ndarray, prev: np.ndarray,
           current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray,
           ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray,
           busy: np.ndarray, new: np.ndarray, knot_t: np.ndarray, knot_p: np.ndarray, knot_v: np.ndarray) -> int:
@@ -126,7 +126,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
         else:
             for c in range(3):
                 pos[j, c] = state[j, X + c]
-            w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, int(p[P_WIND]))  # at the step's end: t, unless inside
+            w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, wb, int(p[P_WIND]))  # at the step's end: t, unless inside
             vel[j, 0], vel[j, 1], vel[j, 2] = state[j, UX] + w_e, state[j, UX + 1] + w_n, state[j, UZ]
             t1 = summary[j, S_TLAND] if kphase[j] == LANDED else ticks[j] * dt
             if t1 > t + tol:
@@ -137,7 +137,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
                     if te > t0 + tol and te <= t1 + tol:
                         inside = True
                 knot_t[0] = t0  # the step's start, the first knot
-                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2] = _ground(prev, j, p, wz, we, wn)
+                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2] = _ground(prev, j, p, wz, we, wn, wb)
                 for c in range(3):
                     knot_p[0, c] = prev[j, X + c]
                 if not inside:
@@ -156,7 +156,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
                                 knot_p[q, c], knot_v[q, c] = events[j, slot, E_X + c], events[j, slot, E_VX + c]
                         m += 1
                         if slot == EV_STRETCH:  # the merge changes the speed, not the direction
-                            e, nn, _, _ = wind_at(events[j, slot, E_Z], wz, we, wn, int(p[P_WIND]))
+                            e, nn, _, _ = wind_at(events[j, slot, E_Z], wz, we, wn, wb, int(p[P_WIND]))
                             k = summary[j, S_V2] / events[j, slot, E_SPEED]
                             knot_v[m, 0] = (knot_v[m, 0] - e) * k + e
                             knot_v[m, 1] = (knot_v[m, 1] - nn) * k + nn
@@ -177,7 +177,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
             ax, ay, az = state[j, UX], state[j, UX + 1], state[j, UZ]
         else:
             if t1 > t + tol:  # interpolated inside the step: the wind at the new height
-                w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, int(p[P_WIND]))
+                w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, wb, int(p[P_WIND]))
             ax, ay, az = vel[j, 0] - w_e, vel[j, 1] - w_n, vel[j, 2]
         norm = max(math.sqrt(ax * ax + ay * ay + az * az), 1e-300)
         direction[j, 0], direction[j, 1], direction[j, 2] = ax / norm, ay / norm, az / norm

@@ -57,6 +57,26 @@ def as_set(wind: WindTable | WindSet | None) -> WindSet:
     return wz, we, wn
 
 
+#: Buckets per height interval of a table in ``buckets`` (the turbulence's grid is finest near
+#: the ground, so a bucket there spans several heights; ``dynamics.wind_at`` steps over them).
+BUCKETS_PER_INTERVAL = 4
+
+
+def buckets(wz: np.ndarray) -> np.ndarray:
+    """Where ``dynamics.wind_at`` starts looking: (B + 1,) int64 over B uniform buckets of [wz[0], wz[-1]].
+
+    Entry b is the interval (np.searchsorted(wz, edge) - 1, clipped to the table) at bucket b's
+    lower edge; wind_at steps from there to z's own interval, so the answer is the binary
+    search's whatever the rounding of the bucket. A table of fewer than two heights needs none.
+    """
+    k = wz.size
+    if k < 2:
+        return np.zeros(1, dtype=np.int64)
+    nb = BUCKETS_PER_INTERVAL * (k - 1)
+    edges = wz[0] + (wz[-1] - wz[0]) * (np.arange(nb + 1) / nb)
+    return np.clip(np.searchsorted(wz, edges) - 1, 0, k - 2).astype(np.int64)
+
+
 def at_rows(wind: WindSet, rows: np.ndarray, z: np.ndarray) -> np.ndarray:
     """(2, n) wind (east, north), m/s, of table rows[i] at height z[i] (m): the kernel's lookup, vectorised."""
     wz, we, wn = wind

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -41,12 +42,20 @@ class PairReport:
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields (DESIGN §7 names; an unknown distance is None)."""
-        return _json_ready(asdict(self))
+        return _json_ready(self)
 
 
-def _json_ready(fields: dict[str, object]) -> dict[str, object]:
-    """Floats as JSON allows them (NaN -> None); everything else as it is."""
-    return {k: finite_or_none(v) if isinstance(v, float) else v for k, v in fields.items()}
+def _json_ready(row: Any) -> dict[str, object]:
+    """A row's fields as JSON allows them (NaN -> None); everything else as it is.
+
+    Read field by field (the rows hold numbers and ids only): dataclasses.asdict's deep copy of
+    each was a tenth of a 1,000-jumper `jump`.
+    """
+    out: dict[str, object] = {}
+    for f in fields(row):
+        v = getattr(row, f.name)
+        out[f.name] = finite_or_none(v) if isinstance(v, float) else v
+    return out
 
 
 def critical_distance(run: Run, *, leader: int, follower: int) -> tuple[float, float]:
@@ -83,7 +92,7 @@ class Breach:
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields."""
-        return _json_ready(asdict(self))
+        return _json_ready(self)
 
 
 def all_pairs(n: int) -> list[tuple[int, int]]:

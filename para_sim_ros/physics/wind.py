@@ -74,7 +74,8 @@ def buckets(wz: np.ndarray) -> np.ndarray:
         return np.zeros(1, dtype=np.int64)
     nb = BUCKETS_PER_INTERVAL * (k - 1)
     edges = wz[0] + (wz[-1] - wz[0]) * (np.arange(nb + 1) / nb)
-    return np.clip(np.searchsorted(wz, edges) - 1, 0, k - 2).astype(np.int64)
+    out: np.ndarray = np.clip(np.searchsorted(wz, edges) - 1, 0, k - 2).astype(np.int64)
+    return out
 
 
 def at_rows(wind: WindSet, rows: np.ndarray, z: np.ndarray) -> np.ndarray:

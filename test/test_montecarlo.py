@@ -122,6 +122,35 @@ def test_streams_are_per_quantity():
     assert not np.array_equal(a.mass, b.mass)
 
 
+def test_each_stream_is_the_seed_sequences_own_child_and_only_streams_are_keys():
+    """dispersion.Streams makes stream k when first asked: child k of SeedSequence([seed, index]), as spawn() gave."""
+    from para_sim_ros.cluster.dispersion import STREAMS, streams
+
+    for seed, index in ((0, 0), (9, 4), (2026, 99_999)):
+        spawned = np.random.SeedSequence([seed, index]).spawn(len(STREAMS))
+        rng = streams(seed, index)
+        for name in reversed(STREAMS):  # the order asked in changes nothing
+            want = np.random.default_rng(spawned[STREAMS.index(name)]).standard_normal(4)
+            assert np.array_equal(rng[name].standard_normal(4), want)
+        assert list(rng) == list(STREAMS) and "mass" in rng and "nope" not in rng and rng.get("nope") is None
+
+
+def test_a_drawn_system_is_what_dataclasses_replace_would_build():
+    """The draw copies frozen systems field by field (dispersion._replaced): equal to replace()'s, and refusing a field that is not one."""
+    from dataclasses import fields, replace
+
+    from para_sim_ros.cluster.dispersion import _replaced
+
+    s = build_stick(Scenario.from_values(WINDY))[1]
+    for obj, change in ((s, {"mass": 101.5, "exit_time": 0.75, "release": (3.0, -1.0)}),
+                        (s.parachute, {"fill_constant": 7.5, "drag_area": 81.0})):
+        got, want = _replaced(obj, **change), replace(obj, **change)
+        assert got == want and type(got) is type(want)
+        assert sorted(vars(got)) == sorted(f.name for f in fields(want))  # plain fields only: nothing else copied
+    with pytest.raises(TypeError, match="no field 'nope'"):
+        _replaced(s, nope=1)
+
+
 def test_a_negative_jitter_of_the_first_exit_keeps_every_door_where_it_was():
     sc = Scenario.from_values({**WINDY, "wind.profile": "constant"})
     d = parse({"exit_time": {"sigma": 0.2}})

@@ -182,7 +182,9 @@ class Streams(Mapping[str, np.random.Generator]):
 
     def __getitem__(self, name: str) -> np.random.Generator:
         if name not in self._made:
-            k = STREAMS.index(name)  # ValueError for a name that is no stream: a bug, not a KeyError to mask
+            if name not in STREAMS:
+                raise KeyError(name)
+            k = STREAMS.index(name)
             self._made[name] = np.random.default_rng(np.random.SeedSequence(self._entropy, spawn_key=(k,)))
         return self._made[name]
 
@@ -240,7 +242,9 @@ def _replaced(obj: T, **changes: Any) -> T:
     """``dataclasses.replace`` for a frozen dataclass that checks nothing on construction (no __post_init__).
 
     Its fields copied, the changes written over them: what replace() builds, without its
-    per-field introspection (20 calls a 10-jumper drop were a fifth of its draw).
+    per-field introspection (20 calls a 10-jumper drop were a fifth of its draw). For System and
+    Parachute as they are (plain fields in __dict__: test_montecarlo checks it equals replace());
+    a class with a __post_init__ goes through replace().
     """
     if hasattr(obj, "__post_init__"):
         return replace(obj, **changes)  # type: ignore[type-var]  # a dataclass, as every caller's

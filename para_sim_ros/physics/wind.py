@@ -57,9 +57,12 @@ def as_set(wind: WindTable | WindSet | None) -> WindSet:
     return wz, we, wn
 
 
-#: Buckets per height interval of a table in ``buckets`` (the turbulence's grid is finest near
-#: the ground, so a bucket there spans several heights; ``dynamics.wind_at`` steps over them).
+#: ``buckets``: at least this many buckets per height interval, and as many as the table's
+#: closest two heights need to fall in different buckets (so ``dynamics.wind_at`` takes a step
+#: or two from any bucket), up to MAX_BUCKETS_PER_INTERVAL per interval (a very uneven table is
+#: then stepped through: slower, never wrong).
 BUCKETS_PER_INTERVAL = 4
+MAX_BUCKETS_PER_INTERVAL = 64
 
 
 def buckets(wz: np.ndarray) -> np.ndarray:
@@ -72,7 +75,8 @@ def buckets(wz: np.ndarray) -> np.ndarray:
     k = wz.size
     if k < 2:
         return np.zeros(1, dtype=np.int64)
-    nb = BUCKETS_PER_INTERVAL * (k - 1)
+    span, closest = float(wz[-1] - wz[0]), float(np.min(np.diff(wz)))
+    nb = int(min(max(BUCKETS_PER_INTERVAL * (k - 1), math.ceil(span / closest)), MAX_BUCKETS_PER_INTERVAL * (k - 1)))
     edges = wz[0] + (wz[-1] - wz[0]) * (np.arange(nb + 1) / nb)
     out: np.ndarray = np.clip(np.searchsorted(wz, edges) - 1, 0, k - 2).astype(np.int64)
     return out

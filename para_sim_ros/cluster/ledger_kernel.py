@@ -162,6 +162,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
         ptr[all_j[e] // n + 1] += 1
     for r in range(due.size):
         ptr[r + 1] += ptr[r]
+    noted = 0  # spans noted at this sample (the sweep sees each pair once)
     for r in range(due.size):
         if not due[r]:
             continue
@@ -267,6 +268,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 thr = eq6(d0[lead], l0[fol])
                 if d >= thr:
                     continue
+                noted += 1
                 if key in open_:
                     _note(key, lead, fol, t, d, thr, stamp, open_, inside, r, t)
                     continue
@@ -277,18 +279,21 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 elif not first and ABOARD < prev_phase[a] < LANDED and ABOARD < prev_phase[b] < LANDED:
                     start = _crossing(prev_t[r], _dist(prev_pos, a, prev_pos, b), t, d, thr)
                 _note(key, lead, fol, t, d, thr, stamp, open_, inside, r, start)
-    # spans of the due runs not inside at this sample end where their distance crossed back
+    # spans of the due runs not inside at this sample end where their distance crossed back (none
+    # to look for when every open span was noted at this sample: a long stick's ~400 open spans
+    # were scanned at each of its ~20,000 samples)
     done = List.empty_list(types.int64)
-    for key, s in open_.items():
-        a, b = key // big_j, key % big_j
-        if s[4] == stamp or not due[a // n]:
-            continue
-        end = s[2]
-        if ABOARD < phase[a] < LANDED and ABOARD < phase[b] < LANDED:
-            end = _crossing(s[2], s[3], t, _dist(pos, a, pos, b), s[5])
-        lead, fol = (a, b) if s[6] > 0.5 else (b, a)
-        closed.append((float(lead), float(fol), s[0], end, s[1], s[5]))
-        done.append(key)
+    if noted < len(open_):
+        for key, s in open_.items():
+            a, b = key // big_j, key % big_j
+            if s[4] == stamp or not due[a // n]:
+                continue
+            end = s[2]
+            if ABOARD < phase[a] < LANDED and ABOARD < phase[b] < LANDED:
+                end = _crossing(s[2], s[3], t, _dist(pos, a, pos, b), s[5])
+            lead, fol = (a, b) if s[6] > 0.5 else (b, a)
+            closed.append((float(lead), float(fol), s[0], end, s[1], s[5]))
+            done.append(key)
     for key in done:
         open_.pop(key)
     for r in range(due.size):  # the sample is the runs' previous one from now on

@@ -35,9 +35,13 @@ def safety_distance(leader_d0: Real, follower_l0: Real) -> Real:
 eq6 = _jit(safety_distance)
 
 
-#: Up to this many jumpers the sweep sorts by insertion (stable, as the mergesort beyond it):
-#: a Monte Carlo run of 10 was sorted by np.argsort's allocations at every sample.
-INSERTION_SORT_UP_TO = 32
+#: The sweep sorts by insertion (stable, as np.argsort's mergesort) while it shifts at most
+#: SORT_SHIFTS_PER_ITEM × m + SORT_SHIFTS_SMALL times, else by the mergesort: jumpers come in
+#: exit order, which runs along the track, so a stick's order is nearly sorted already (a
+#: 1,000-jumper jump sorted ~420 keys at each of ~20,000 samples), and any run of up to 32
+#: (32·31/2 = 496 shifts) is sorted without np.argsort's allocations.
+SORT_SHIFTS_PER_ITEM = 8
+SORT_SHIFTS_SMALL = 512
 
 
 @_jit
@@ -73,16 +77,18 @@ def sweep_into(pos: np.ndarray, idx: np.ndarray, m: int, reach: float, key: np.n
             axis, widest = c, hi - lo
     for q in range(m):
         key[q] = pos[idx[q], axis]
-    if m <= INSERTION_SORT_UP_TO:
-        for q in range(m):
-            order[q] = q
-            w = q
-            while w > 0 and _after(key[order[w - 1]], key[q]):  # equal keys keep their order (stable)
-                order[w] = order[w - 1]
-                w -= 1
-            order[w] = q
-    else:
-        order[:m] = np.argsort(key[:m], kind="mergesort")
+    budget = SORT_SHIFTS_PER_ITEM * m + SORT_SHIFTS_SMALL
+    for q in range(m):
+        order[q] = q
+        w = q
+        while w > 0 and budget > 0 and _after(key[order[w - 1]], key[q]):  # equal keys keep their order
+            order[w] = order[w - 1]
+            w -= 1
+            budget -= 1
+        order[w] = q
+        if budget == 0:  # far from sorted: the mergesort (the same permutation)
+            order[:m] = np.argsort(key[:m], kind="mergesort")
+            break
     cap = out_i.size
     n = 0
     r2 = reach * reach

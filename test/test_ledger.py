@@ -163,6 +163,43 @@ def test_one_tick_search_is_the_brute_force_search():
         assert len(ni) == int(np.sum(np.linalg.norm(pos[i] - pos[j], axis=1) <= 5.0))
 
 
+def sweep_by_mergesort(pos, idx, reach):
+    """The sweep as it was before its insertion sort: np.argsort's stable mergesort, then the same scan."""
+    spread = [np.ptp(pos[idx, c]) if idx.size else 0.0 for c in range(3)]
+    key = pos[idx, int(np.argmax(spread))]
+    order = np.argsort(key, kind="mergesort")
+    out = []
+    for u in range(idx.size):
+        for w in range(u + 1, idx.size):
+            if key[order[w]] - key[order[u]] > reach:
+                break
+            a, b = idx[order[u]], idx[order[w]]
+            d2 = float(np.sum((pos[a] - pos[b]) ** 2))
+            if d2 <= reach * reach:
+                out.append((min(a, b), max(a, b), np.sqrt(d2)))
+    return out
+
+
+@pytest.mark.parametrize("layout", ["along-track", "shuffled", "ties"])
+def test_the_sweep_finds_its_pairs_in_the_mergesorts_order(layout):
+    """neighbours.sweep sorts by insertion while the order is nearly sorted, else by the mergesort: the same pairs in the same order."""
+    from para_sim_ros.cluster.neighbours import sweep
+
+    rng = np.random.default_rng(11)
+    for n in (3, 31, 33, 200, 600):
+        pos = np.column_stack([np.arange(n) * 20.0 + rng.normal(0.0, 6.0, n), rng.normal(0.0, 3.0, n),
+                               rng.uniform(0.0, 20.0, n)])
+        if layout == "ties":
+            pos[:, 0] = np.round(pos[:, 0] / 40.0) * 40.0  # whole groups at one key: the order among them must hold
+        idx = np.arange(n, dtype=np.int64)
+        if layout == "shuffled":
+            idx = rng.permutation(idx)
+        i, j, d = sweep(pos, idx, 14.0)
+        want = sweep_by_mergesort(pos, idx, 14.0)
+        assert list(zip(i.tolist(), j.tolist())) == [(a, b) for a, b, _ in want]
+        assert np.array_equal(d, np.array([x for _, _, x in want]))
+
+
 def test_a_batch_ledger_is_each_run_alone():
     # Three different sticks side by side in one ledger (runs = 3) give each stick's own answer.
     scs = [_random_scenario(np.random.default_rng(s), 6) for s in (21, 22, 23)]

@@ -196,7 +196,7 @@ def test_the_sweep_finds_its_pairs_in_the_mergesorts_order(layout):
             idx = rng.permutation(idx)
         i, j, d = sweep(pos, idx, 14.0)
         want = sweep_by_mergesort(pos, idx, 14.0)
-        assert list(zip(i.tolist(), j.tolist())) == [(a, b) for a, b, _ in want]
+        assert list(zip(i.tolist(), j.tolist(), strict=True)) == [(a, b) for a, b, _ in want]
         assert np.array_equal(d, np.array([x for _, _, x in want]))
 
 

@@ -80,3 +80,17 @@ def test_plan_bad_input_exits_2_with_one_line(args):
     r = run_cli("plan", *args)
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+
+
+def test_the_planners_solo_flights_start_in_the_scenarios_phase():
+    """fly_distinct flies each mass as `jump` would (cluster.schedule.build_stick): physics.start_phase included."""
+    from para_sim_ros.cluster.planner import fly_distinct
+    from para_sim_ros.cluster.schedule import build_stick
+
+    for phase in ("deploying", "inflating"):
+        sc = Scenario.from_values({"stick.masses": [95.0], "physics.start_phase": phase})
+        solo = fly_distinct(sc, [95.0]).run.summary
+        same = simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent, t_max=20.0).summary
+        assert solo.line_stretch_time[0] == same.line_stretch_time[0]
+        assert solo.full_inflation_time[0] == same.full_inflation_time[0]
+        assert (solo.line_stretch_time[0] == 0.0) == (phase == "inflating")

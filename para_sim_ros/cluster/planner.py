@@ -125,7 +125,8 @@ def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:
     distinct = tuple(sorted(set(float(m) for m in masses)))
     systems = [System(id=f"m{m:g}", mass=m, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
                       exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
-                      elevation=scenario.elevation, heading=scenario.heading) for m in distinct]
+                      elevation=scenario.elevation, heading=scenario.heading, start_phase=scenario.start_phase)
+               for m in distinct]
     horizon = MAX_GAP + 2.0
     run = simulate(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, t_max=horizon, wind=scenario.wind)
     return Flights(distinct, run, scenario)

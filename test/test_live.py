@@ -243,7 +243,10 @@ def test_a_run_whose_simulator_reported_no_counts_is_never_reported_checked(tmp_
     assert LiveResult(**checked).safe_to_report
     result = LiveResult(**checked, simulator_finished=False)  # killed before its status said "finished"
     assert not result.safe_to_report
-    assert "The simulator reported no counts" in summary_markdown(result, tmp_path / "stick.yaml")
+    page = summary_markdown(result, tmp_path / "stick.yaml")
+    assert "The simulator reported no counts" in page and "Ticks evaluated by the monitor: 10" in page
+    silent_monitor = summary_markdown(LiveResult(**{**checked, "coverage": {}}), tmp_path / "stick.yaml")
+    assert "The monitor reported no coverage" in silent_monitor and "Ticks evaluated" not in silent_monitor
     print_summary(result)
     out = capsys.readouterr().out
     assert "NOT CHECKED: the simulator reported no counts" in out and "no pair came within" not in out

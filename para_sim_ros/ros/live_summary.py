@@ -94,10 +94,10 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
     cov, off = result.coverage, result.offline
     if result.interrupted:
         lines.append("- **Interrupted** before every system had landed: the rest of the drop was not evaluated.")
-    if not cov:
-        lines.append("- The monitor reported no coverage (it did not exit cleanly): its warnings cannot be trusted.")
     if not result.simulator_finished:
         lines.append("- The simulator reported no counts (it did not exit cleanly): the ticks it sent are unknown.")
+    if not cov:
+        lines.append("- The monitor reported no coverage (it did not exit cleanly): its warnings cannot be trusted.")
     else:
         lines.append(f"- Ticks evaluated by the monitor: {cov['evaluated']}; **not evaluated: {cov['missed']}**"
                      + (f" (sim s {', '.join(cov['spans'])})" if cov["spans"] else "")

@@ -62,9 +62,11 @@ def test_joint_velocities_read_the_first_points_twists_and_keep_the_names_only_w
     assert t == 1.5 and names == ["j01", "j02", "j003"] and np.array_equal(got, v)
     again = read(_trajectory(1.52, ["j01", "j02", "j003"], [(v, [])]))[1]
     assert again is names  # the same block of names: the same list, not read again
-    assert read(_trajectory(1.54, ["j01", "j02", "j004"], [(v, [])]))[1] == ["j01", "j02", "j004"]
+    other = read(_trajectory(1.54, ["j01", "j02", "j004"], [(v, [])]))[1]
+    assert other == ["j01", "j02", "j004"] and other is not names  # other names: read, not the cached list
     # the same bytes after a frame of another length (another alignment) are read, not taken as the same
-    assert read(_trajectory(1.56, ["j01", "j02", "j004"], [(v, [])], frame="mapx"))[1] == ["j01", "j02", "j004"]
+    shifted = read(_trajectory(1.56, ["j01", "j02", "j004"], [(v, [])], frame="mapx"))[1]
+    assert shifted == ["j01", "j02", "j004"] and shifted is not other
     t, names, got = read(_trajectory(2.0, ["a"], []))
     assert names == ["a"] and got.shape == (0, 6)
     whole = serialised.twists_cdr(3.0, ["j01", "j02"], np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]))

@@ -81,5 +81,5 @@ def test_sigkill_leaves_every_complete_chunk_readable(tmp_path):
                 consumed = f.tell()
         except Exception:  # noqa: BLE001 - the end of an unfinished file
             pass
-    assert 0 <= out.stat().st_size - consumed < 2 * CHUNK_SIZE
+    assert consumed > 0 and out.stat().st_size - consumed < 2 * CHUNK_SIZE  # some records read; a chunk + a message
     assert sum(len(m.data) for m in msgs) > 64 * 1024

@@ -59,16 +59,23 @@ def _fast() -> dict[str, Callable[[bytes], Any]]:
             TYPES["events"]: cdr.diagnostic_array}  # events and interaction_warnings: both DiagnosticArray
 
 
-def _read(topic: str) -> bool:
-    """Whether playback reads a topic's messages: the drop's own kinds (TYPES); the rest are only counted.
+def _kind(topic: str) -> tuple[str, str, str] | None:
+    """(namespace, jumper id or "", kind) of one of the drop's own topics (a kind in TYPES); None for the rest."""
+    g = TOPIC.match(topic)
+    if g is None:
+        return None
+    rest = g.group("rest")
+    jumper = PER_JUMPER.match(rest)
+    kind = jumper.group("kind") if jumper is not None else rest
+    return (g.group("ns"), jumper.group("id") if jumper is not None else "", kind) if kind in TYPES else None
+
+
+def _wanted(topic: str) -> bool:
+    """Whether playback decodes a topic's messages: the drop's own kinds; the rest are only counted.
 
     The markers, tf, phases, clock and diagnostics of a 1,000-jumper drop were most of the decoding.
     """
-    g = TOPIC.match(topic)
-    if g is None:
-        return False
-    jumper = PER_JUMPER.match(g.group("rest"))
-    return (jumper.group("kind") if jumper is not None else g.group("rest")) in TYPES
+    return _kind(topic) is not None
 
 
 #: Fields every recorded phase event carries (DESIGN §6), parsed as finite numbers but jumper/phase.
@@ -179,22 +186,18 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
     """
     drops: dict[str, _Drop] = defaultdict(_Drop)
     counts: dict[str, int] = defaultdict(int)
-    for m in read(path, recover=recover, report=report, decode=_read, fast=_fast()):
+    for m in read(path, recover=recover, report=report, decode=_wanted, fast=_fast()):
         counts[m.topic] += 1
-        g = TOPIC.match(m.topic)
-        if g is None:
+        known = _kind(m.topic)
+        if known is None:
             continue
-        rest = g.group("rest")
-        jumper = PER_JUMPER.match(rest)
-        kind = jumper.group("kind") if jumper is not None else rest
-        expected = TYPES.get(kind)
-        if expected is None:
-            continue
+        ns, jumper_id, kind = known
+        expected = TYPES[kind]
         where = f"{path}: {m.topic} message {counts[m.topic]}"
         if m.type_name != expected:
             raise RecordingError(f"{where}: type {m.type_name!r:.60}, expected {expected}")
         try:
-            drops[g.group("ns")].add(kind, jumper.group("id") if jumper is not None else "", m.message)
+            drops[ns].add(kind, jumper_id, m.message)
         except (AttributeError, TypeError, ValueError, KeyError, OverflowError, IndexError) as exc:
             raise RecordingError(f"{where}: {exc}") from None
     spaces = sorted(ns for ns, d in drops.items() if d.scenario_text is not None) or sorted(drops)

@@ -30,10 +30,10 @@ _next_sample = _jit(next_sample)
 def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray,
          wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, dt: float, medium: int, coarse: int,
          settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray, status: np.ndarray,
-         prev: np.ndarray,
-         phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray, direction: np.ndarray,
-         segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray, limit: int, strict: bool,
-         n: int, next_tick: np.ndarray, active: np.ndarray, failed: np.ndarray, st: LedgerState) -> tuple[int, int]:
+         prev: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray,
+         direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray,
+         limit: int, strict: bool, n: int, next_tick: np.ndarray, active: np.ndarray, failed: np.ndarray,
+         st: LedgerState) -> tuple[int, int]:
     """Fly R runs of n jumpers to the ground, each sampled on its own grid, the ledger fed at every sample.
 
     The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: the engine

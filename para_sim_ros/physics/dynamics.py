@@ -131,7 +131,7 @@ def wind_at(z: float, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.nda
         return we[r, 0], wn[r, 0], 0.0, 0.0
     if z >= wz[k - 1]:
         return we[r, k - 1], wn[r, k - 1], 0.0, 0.0
-    nb = wb.size - 1
+    nb = wb.size
     i = wb[min(int((z - wz[0]) / (wz[k - 1] - wz[0]) * nb), nb - 1)]
     while wz[i + 1] < z:
         i += 1

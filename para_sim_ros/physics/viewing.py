@@ -67,10 +67,13 @@ _parts_behind = _inlined(canopy.parts_behind)
 
 @_inlined
 def _ground(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
-            wn: np.ndarray, wb: np.ndarray) -> tuple[float, float, float]:
-    """Ground velocity of row j of a state array: air-relative plus the wind of the jumper's table at its height."""
+            wn: np.ndarray, wb: np.ndarray) -> tuple[float, float, float, float, float]:
+    """Ground velocity of row j of a state array, and the wind in it (east, north), m/s.
+
+    Air-relative plus the wind of the jumper's table at its height.
+    """
     e, n, _, _ = wind_at(x[j, X + 2], wz, we, wn, wb, int(p[P_WIND]))
-    return x[j, UX] + e, x[j, UX + 1] + n, x[j, UZ]
+    return x[j, UX] + e, x[j, UX + 1] + n, x[j, UZ], e, n
 
 
 @_jit
@@ -126,8 +129,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
         else:
             for c in range(3):
                 pos[j, c] = state[j, X + c]
-            w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, wb, int(p[P_WIND]))  # at the step's end: t, unless inside
-            vel[j, 0], vel[j, 1], vel[j, 2] = state[j, UX] + w_e, state[j, UX + 1] + w_n, state[j, UZ]
+            vel[j, 0], vel[j, 1], vel[j, 2], w_e, w_n = _ground(state, j, p, wz, we, wn, wb)  # at the step's end
             t1 = summary[j, S_TLAND] if kphase[j] == LANDED else ticks[j] * dt
             if t1 > t + tol:
                 t0 = prev[j, N_STATE]
@@ -137,7 +139,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
                     if te > t0 + tol and te <= t1 + tol:
                         inside = True
                 knot_t[0] = t0  # the step's start, the first knot
-                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2] = _ground(prev, j, p, wz, we, wn, wb)
+                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2], _, _ = _ground(prev, j, p, wz, we, wn, wb)
                 for c in range(3):
                     knot_p[0, c] = prev[j, X + c]
                 if not inside:

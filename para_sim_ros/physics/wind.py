@@ -66,7 +66,7 @@ MAX_BUCKETS_PER_INTERVAL = 64
 
 
 def buckets(wz: np.ndarray) -> np.ndarray:
-    """Where ``dynamics.wind_at`` starts looking: (B + 1,) int64 over B uniform buckets of [wz[0], wz[-1]].
+    """Where ``dynamics.wind_at`` starts looking: (B,) int64, one per uniform bucket of [wz[0], wz[-1]].
 
     Entry b is the interval (np.searchsorted(wz, edge) - 1, clipped to the table) at bucket b's
     lower edge; wind_at steps from there to z's own interval, so the answer is the binary
@@ -77,7 +77,7 @@ def buckets(wz: np.ndarray) -> np.ndarray:
         return np.zeros(1, dtype=np.int64)
     span, closest = float(wz[-1] - wz[0]), float(np.min(np.diff(wz)))
     nb = int(min(max(BUCKETS_PER_INTERVAL * (k - 1), math.ceil(span / closest)), MAX_BUCKETS_PER_INTERVAL * (k - 1)))
-    edges = wz[0] + (wz[-1] - wz[0]) * (np.arange(nb + 1) / nb)
+    edges = wz[0] + span * (np.arange(nb) / nb)
     out: np.ndarray = np.clip(np.searchsorted(wz, edges) - 1, 0, k - 2).astype(np.int64)
     return out
 

@@ -192,10 +192,10 @@ def _records(p: Path, recover: bool, report: Recovery | None) -> Iterator[Schema
                 report.stopped_at, report.reason = offset, f"truncated or corrupt ({type(exc).__name__})"
 
 
-def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = False,
-         report: Recovery | None = None, decode: Callable[[str], bool] | None = None,
+def read(path: str | Path, *, recover: bool = False, report: Recovery | None = None,
+         decode: Callable[[str], bool] | None = None,
          fast: Mapping[str, Callable[[bytes], Any]] | None = None) -> Iterator[Decoded]:
-    """Every message (optionally only some topics), decoded, in file order.
+    """Every message, decoded, in file order.
 
     A file without its footer (a recorder killed by SIGKILL) or with a damaged record (CRCs
     are checked) is refused unless recover, which returns everything up to the damage and says
@@ -231,7 +231,7 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
             channels[rec.id] = rec
         else:
             ch = channels.get(rec.channel_id)
-            if ch is None or (topics is not None and ch.topic not in topics):
+            if ch is None:
                 continue
             n = count[rec.channel_id] = count.get(rec.channel_id, 0) + 1
             schema = schemas.get(ch.schema_id)
@@ -240,23 +240,20 @@ def read(path: str | Path, *, topics: set[str] | None = None, recover: bool = Fa
                                      "which the file does not define")
             if rec.channel_id not in wanted:
                 wanted[rec.channel_id] = decode is None or decode(ch.topic)
-            if not wanted[rec.channel_id]:
-                if report is not None:
-                    report.messages += 1
-                yield Decoded(ch.topic, schema.name, rec.log_time, rec.publish_time, rec.data, None)
-                continue
-            try:
-                if rec.channel_id not in decoders:
-                    own = (fast or {}).get(schema.name)
-                    decoders[rec.channel_id] = own if own is not None and ch.message_encoding == "cdr" else \
-                        factory.decoder_for(ch.message_encoding, schema)
-                decoder = decoders[rec.channel_id]
-                if decoder is None:
-                    raise ValueError(f"no decoder for {ch.message_encoding!r:.20}/{schema.encoding!r:.20}")
-                message = decoder(rec.data)
-            except Exception as exc:  # noqa: BLE001 - a foreign or damaged message, named for the user
-                raise RecordingError(f"{p}: message {n} on {ch.topic!r:.80} does not decode as "
-                                     f"{schema.name!r:.60} ({type(exc).__name__})") from None
+            message = None  # a topic not decoded: counted, not read
+            if wanted[rec.channel_id]:
+                try:
+                    if rec.channel_id not in decoders:
+                        own = (fast or {}).get(schema.name)
+                        decoders[rec.channel_id] = own if own is not None and ch.message_encoding == "cdr" else \
+                            factory.decoder_for(ch.message_encoding, schema)
+                    decoder = decoders[rec.channel_id]
+                    if decoder is None:
+                        raise ValueError(f"no decoder for {ch.message_encoding!r:.20}/{schema.encoding!r:.20}")
+                    message = decoder(rec.data)
+                except Exception as exc:  # noqa: BLE001 - a foreign or damaged message, named for the user
+                    raise RecordingError(f"{p}: message {n} on {ch.topic!r:.80} does not decode as "
+                                         f"{schema.name!r:.60} ({type(exc).__name__})") from None
             if report is not None:
                 report.messages += 1
             yield Decoded(ch.topic, schema.name, rec.log_time, rec.publish_time, rec.data, message)

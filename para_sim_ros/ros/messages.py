@@ -67,11 +67,14 @@ def twist_stamped(t: float, velocity: Vector) -> TwistStamped:
     return msg
 
 
+def value_text(value: object) -> str:
+    """A DiagnosticStatus value as text: floats with 3 decimals (the live and serialised statuses alike)."""
+    return f"{value:.3f}" if isinstance(value, float) else str(value)
 
 
 def key_values(**items: object) -> list[KeyValue]:
-    """DiagnosticStatus key-values, floats with 3 decimals."""
-    return [KeyValue(key=k, value=f"{v:.3f}" if isinstance(v, float) else str(v)) for k, v in items.items()]
+    """DiagnosticStatus key-values (``value_text``)."""
+    return [KeyValue(key=k, value=value_text(v)) for k, v in items.items()]
 
 
 #: The hardware_id of every DiagnosticStatus the nodes publish.
@@ -125,15 +128,6 @@ def closest_breach(data: Sequence[float]) -> Float64MultiArray:
     """The monitor's deepest breach of a tick: CLOSEST_BREACH_FIELDS as a labelled 1-D array."""
     dim = MultiArrayDimension(label=",".join(CLOSEST_BREACH_FIELDS), size=len(data), stride=len(data))
     return Float64MultiArray(layout=MultiArrayLayout(dim=[dim], data_offset=0), data=[float(x) for x in data])
-
-
-# -- whole-stick messages, serialised by numpy -------------------------------------------------
-# rclpy converts a message to CDR element by element in Python: a 1,000-pose PoseArray took
-# 58 ms to serialise, more than a 10 Hz tick leaves. A stick message is therefore serialised by
-# rclpy with one sentinel element in its big sequence, and numpy's bytes of all the elements
-# are spliced in its place. The elements here are all doubles (Pose 56 bytes, Twist 48, Point
-# 24: multiples of 8), so every later field keeps its CDR alignment and the result is exactly
-# what rclpy would have written (test_messages deserialises every kind).
 
 
 def aircraft_frames(stick: Sequence[System]) -> list[tuple[str, tuple[float, float], float, float]]:

@@ -21,7 +21,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
 from para_sim_ros.recording.cdr import align
-from para_sim_ros.ros.messages import FRAME, HARDWARE_ID, header, path_quaternions, stamp
+from para_sim_ros.ros.messages import FRAME, HARDWARE_ID, header, path_quaternions, stamp, value_text
 
 #: One DiagnosticStatus as StatusesCdr writes it: level, name, message, [(key, value)].
 Status = tuple[bytes, str, str, list[tuple[str, object]]]
@@ -51,20 +51,12 @@ class StatusesCdr:
         self.buf = bytearray()
         self.cached: dict[tuple[str, int], bytes] = {}
 
-    def _string(self, text: str) -> None:
-        raw = text.encode()
-        buf = self.buf
-        buf += _PADS[-len(buf) % 4]
-        buf += _U32.pack(len(raw) + 1)
-        buf += raw
-        buf += b"\x00"
-
     def _constant(self, text: str) -> None:
         key = (text, len(self.buf) % 4)
         data = self.cached.get(key)
         if data is None:
             start = len(self.buf)
-            self._string(text)
+            _put_string(self.buf, text)
             data = self.cached[key] = bytes(self.buf[start:])
             return
         self.buf += data
@@ -77,13 +69,13 @@ class StatusesCdr:
         self.buf += _PADS[-len(self.buf) % 4] + _U32.pack(len(statuses))
         for level, name, text, values in statuses:
             self.buf += level
-            self._string(name)
-            self._string(text)
+            _put_string(self.buf, name)
+            _put_string(self.buf, text)
             self._constant(HARDWARE_ID)
             self.buf += _PADS[-len(self.buf) % 4] + _U32.pack(len(values))
             for key, value in values:
                 self._constant(key)
-                self._string(f"{value:.3f}" if isinstance(value, float) else str(value))
+                _put_string(self.buf, value_text(value))
         return bytes(self.buf)
 
 
@@ -92,6 +84,19 @@ _PADS = (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00")
 
 
 _U32 = struct.Struct("<I")
+
+
+def _put_string(buf: bytearray, text: str) -> None:
+    """A CDR string onto a little-endian message buffer: its length aligned to 4, the bytes, a NUL.
+
+    Alignment counts from after the 4-byte encapsulation, which the buffer holds, so the
+    buffer's own length gives it.
+    """
+    raw = text.encode()
+    buf += _PADS[-len(buf) % 4]
+    buf += _U32.pack(len(raw) + 1)
+    buf += raw
+    buf += b"\x00"
 
 
 #: Distinct, improbable doubles marking the sentinel element of sequence k.
@@ -265,27 +270,20 @@ class TransformsCdr:
 
     def __init__(self, parent: str, children: Sequence[str]) -> None:
         buf = bytearray(b"\x00\x01\x00\x00")  # little-endian CDR
-        body: list[int] = [0]  # offset from after the encapsulation
 
         def put(data: bytes, alignment: int) -> int:
-            pad = align(body[0], alignment) - body[0]
-            buf.extend(b"\x00" * pad)
-            at = 4 + body[0] + pad
+            body = len(buf) - 4  # alignment counts from after the encapsulation
+            buf.extend(b"\x00" * (align(body, alignment) - body))
+            at = len(buf)
             buf.extend(data)
-            body[0] += pad + len(data)
             return at
-
-        def string(text: str) -> None:
-            raw = text.encode() + b"\x00"
-            put(len(raw).to_bytes(4, "little"), 4)
-            put(raw, 1)
 
         put(len(children).to_bytes(4, "little"), 4)
         stamps, doubles = [], []
         for child in children:
             stamps.append(put(b"\x00" * 8, 4))  # int32 sec, uint32 nanosec
-            string(parent)
-            string(child)
+            _put_string(buf, parent)
+            _put_string(buf, child)
             doubles.append(put(b"\x00" * 56, 8))  # translation x, y, z; rotation x, y, z, w
         self.template = np.frombuffer(bytes(buf), dtype=np.uint8)
         self.stamp_at = np.asarray(stamps, dtype=np.int64)[:, None] + np.arange(8)

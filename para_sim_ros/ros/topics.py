@@ -29,7 +29,7 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 #: /clock: reliable, keep last 1,000 ticks. A use_sim_time node's best-effort reader (rclpy's and
 #: rclcpp's ClockQoS) matches a reliable writer; the recorder, which reads as reliably as every
 #: writer offers, then keeps every tick's clock (best effort lost 10 of 9,061 at 1,000 jumpers, 50 Hz).
-CLOCK_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = STICK
 #: The per-tick phase events: what the monitor evaluates each tick with and how it knows which
 #: ticks exist, so they must survive a stalled reader: reliable, keep last 10,000 (100 s at
 #: 100 Hz; keep-all would block the simulator behind a stopped monitor instead). Transient

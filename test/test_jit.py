@@ -57,3 +57,29 @@ def test_set_threads_clamps_to_one_and_to_the_number_numba_started_with():
 
 def test_float_tuple_is_numbas_tuple_of_floats():
     assert float_tuple(3) == numba.types.UniTuple(numba.types.float64, 3)
+
+
+def test_numbas_blas_check_finds_the_preloaded_extension_and_scipy_linalg_still_imports_whole(tmp_path):
+    """A fresh process: a kernel loads without scipy.linalg's 40 modules; np.dot compiles (BLAS found); later
+    ``import scipy.linalg`` works as always."""
+    import subprocess
+    import sys
+
+    code = """
+import sys
+import numba
+import numpy as np
+from para_sim_ros.physics import jit
+assert 'scipy.linalg.cython_blas' in sys.modules, 'not preloaded'
+@numba.njit
+def dot(a, b):
+    return np.dot(a, b)
+print(dot(np.arange(3.0), np.arange(3.0)), 'scipy.linalg' in sys.modules)
+import scipy.linalg
+print(float(scipy.linalg.solve(np.diag([2.0, 4.0]), np.array([2.0, 8.0]))[1]))
+assert not jit.preload_blas_check()  # once is enough: never twice
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["5.0", "False", "2.0"]

@@ -146,6 +146,21 @@ def test_streamed_and_replayed_ledgers_agree():
         assert np.isfinite(a.clearance) and np.isnan(b.clearance)  # a trajectory without parts has none
 
 
+@pytest.mark.parametrize("seed", [12, 13])
+def test_the_compiled_flight_is_the_python_loop_to_the_bit(seed):
+    # The compiled flight (cluster.flight: the view's parts kept between a jumper's steps, the
+    # reach bounded before its square root) and run.simulate's loop with the ledger as an
+    # observer (the engine's parts taken anew at every sample): every number the same.
+    sc = _random_scenario(np.random.default_rng(seed), 60)
+    stick = build_stick(sc)
+    _, compiled_ = fly_stick(stick, dt=sc.dt, dt_descent=sc.dt_descent, wind=sc.wind)
+    _, python_ = fly_stick(stick, dt=sc.dt, dt_descent=sc.dt_descent, wind=sc.wind, trajectory=True)
+    assert compiled_.breaches() == python_.breaches()
+    got, want = [r.as_dict() for r in compiled_.reports()], [r.as_dict() for r in python_.reports()]
+    assert got == want
+    assert all(r["clearance"] is not None for r in got)  # the parts were used
+
+
 def test_one_tick_search_is_the_brute_force_search():
     rng = np.random.default_rng(3)
     for n in (2, 10, 200, 1000):

@@ -32,8 +32,8 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
          settle: float, summary: np.ndarray, events: np.ndarray, current: np.ndarray, status: np.ndarray,
          prev: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray,
          direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray,
-         limit: int, strict: bool, n: int, next_tick: np.ndarray, active: np.ndarray, failed: np.ndarray,
-         st: LedgerState) -> tuple[int, int]:
+         parts_key: np.ndarray, limit: int, strict: bool, n: int, next_tick: np.ndarray, active: np.ndarray,
+         failed: np.ndarray, st: LedgerState) -> tuple[int, int]:
     """Fly R runs of n jumpers to the ground, each sampled on its own grid, the ledger fed at every sample.
 
     The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: the engine
@@ -88,7 +88,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
         tick = target
         count = view_rows(live[:n_live], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
                           wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
-                          direction, segment, disc_at, radius, busy, new)
+                          direction, segment, disc_at, radius, busy, parts_key, new)
         for q in range(count):
             pend[n_pend] = new[q]
             n_pend += 1

@@ -90,6 +90,8 @@ class Ledger:
         order = np.argsort(members, kind="stable")
         self.rep_idx = (order % max(len(rep), 1)).astype(np.int64)
         self.rep_ptr = np.searchsorted(members[order], np.arange(big_j + 1)).astype(np.int64)
+        # the stable sort puts a jumper's pairs as leader (rep_a) first: they end at rep_own
+        self.rep_own = (self.rep_ptr[:-1] + np.bincount(self.rep_a, minlength=big_j)[:big_j]).astype(np.int64)
         p = len(rep)
         self.t2, self.crit, self.crit_cl = np.full(p, np.nan), np.full(p, np.nan), np.full(p, np.nan)
         self.crit_thr = np.asarray(safety_distance(self.d0[self.rep_a], self.l0[self.rep_b]), dtype=float)

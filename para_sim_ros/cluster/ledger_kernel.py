@@ -28,6 +28,8 @@ _jit = compiled(errors="python")
 #: The per-pair helpers allocate nothing: no reference counts (physics/jit.py).
 _kernel = compiled(refcounts=False, errors="python")
 _reach = _kernel(clearance.reach)
+#: segment + radius times this is at least clearance.reach (√(segment² + radius²)) however it rounds.
+_REACH_BOUND = 1.0 + 1e-9
 
 #: Open span record: (start s, min distance m, last evaluation time s, distance then m, stamp,
 #: Eq. 6 threshold m, 1 if the lower index is the leader).
@@ -44,10 +46,10 @@ class LedgerState(NamedTuple):
     prev_vel, prev_phase (its run's previous sample). Per run: reach (its largest Eq. 6 distance,
     m), lo, hi (the window of slots that may be in the air), prev_t (s), inside (any span),
     closest (m). Per report pair: rep_a, rep_b (global indices), rep_ptr, rep_idx (the pairs of
-    each jumper), t2, crit, crit_thr, crit_cl, swapped, dmin, tmin, cl, cl_t, cl_range (the
-    clearance over the descent is followed only while it may be below this, m; inf: always,
-    a formation's cross-stick pairs: their Eq. 6 distance). search: 0 none, 1
-    every pair, 2 the pairs in allowed; open, closed: the spans.
+    each jumper, those it is rep_a of first, up to rep_own), t2, crit, crit_thr, crit_cl,
+    swapped, dmin, tmin, cl, cl_t, cl_range (the clearance over the descent is followed only
+    while it may be below this, m; inf: always, a formation's cross-stick pairs: their Eq. 6
+    distance). search: 0 none, 1 every pair, 2 the pairs in allowed; open, closed: the spans.
     """
 
     d0: np.ndarray
@@ -66,6 +68,7 @@ class LedgerState(NamedTuple):
     rep_a: np.ndarray
     rep_b: np.ndarray
     rep_ptr: np.ndarray
+    rep_own: np.ndarray
     rep_idx: np.ndarray
     t2: np.ndarray
     crit: np.ndarray
@@ -139,7 +142,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
     d0, l0, deployed, reach, search, allowed = st.d0, st.l0, st.deployed, st.reach, st.search, st.allowed
     exit_t, lo, hi, prev_t, prev_pos, prev_vel, prev_phase = (st.exit_t, st.lo, st.hi, st.prev_t, st.prev_pos,
                                                               st.prev_vel, st.prev_phase)
-    rep_a, rep_b, rep_ptr, rep_idx = st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx
+    rep_a, rep_b, rep_ptr, rep_own, rep_idx = st.rep_a, st.rep_b, st.rep_ptr, st.rep_own, st.rep_idx
     t2, crit, crit_thr, crit_cl, swapped = st.t2, st.crit, st.crit_thr, st.crit_cl, st.swapped
     dmin, tmin, cl, cl_t, open_, closed, inside, closest = (st.dmin, st.tmin, st.cl, st.cl_t, st.open, st.closed,
                                                             st.inside, st.closest)
@@ -238,19 +241,24 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
             if ABOARD < phase[base + q] < LANDED:
                 act[m] = base + q
                 m += 1
-        for u in range(m):  # report pairs
+        for u in range(m):  # report pairs, each from its rep_a
             a = act[u]
-            for k in range(rep_ptr[a], rep_ptr[a + 1]):
+            for k in range(rep_ptr[a], rep_own[a]):
                 p = rep_idx[k]
                 b = rep_b[p]
-                if rep_a[p] != a or not (ABOARD < phase[b] < LANDED):
+                if not (ABOARD < phase[b] < LANDED):
                     continue
                 d = _dist(pos, a, pos, b)
                 closest[r] = min(closest[r], d)
                 if d < dmin[p]:
                     dmin[p], tmin[p] = d, t
                 if has_parts:
-                    if d - _reach(segment[a], radius[a]) - _reach(segment[b], radius[b]) < min(cl[p], cl_range[p]):
+                    below = min(cl[p], cl_range[p])
+                    # segment + radius bounds the reach (a square root) from above, with room for rounding:
+                    # a pair it puts out of reach is out of reach (most pairs, most samples)
+                    if d - _REACH_BOUND * (segment[a] + radius[a]) - _REACH_BOUND * (segment[b] + radius[b]) >= below:
+                        continue
+                    if d - _reach(segment[a], radius[a]) - _reach(segment[b], radius[b]) < below:
                         c = systems_clearance(pos[a], direction[a], segment[a], disc_at[a], radius[a], pos[b],
                                               direction[b], segment[b], disc_at[b], radius[b], cl[p], parts, rims,
                                               work)

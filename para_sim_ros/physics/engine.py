@@ -214,12 +214,13 @@ class Engine:
         State, kernel phases, own ticks, parameters, line lengths, the wind tables and their buckets, dt, the medium
         and coarse steps (ticks), the settling time, summary, event slots, current forces,
         status, each step's start; then the view's outputs (phase, position, velocity, deployed
-        length, path, segment, disc distance, disc radius, busy), written in place.
+        length, path, segment, disc distance, disc radius, busy, the tick and phase the parts are of),
+        written in place.
         """
         return (self.state, self._kernel_phase, self.ticks, self.params, self.p.lines, *self._wind_kernel, self.dt,
                 self.medium_ticks, self.coarse_ticks, SETTLE_TIME, self._summary, self._events, self.current,
                 self.status, self.prev, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
-                self._disc_at, self._radius, self._busy)
+                self._disc_at, self._radius, self._busy, self._parts_key)
 
     def adopt(self, tick: int) -> None:
         """Take fine tick `tick` as the engine's time after a compiled loop stepped its arrays there.
@@ -293,12 +294,13 @@ class Engine:
         self._pos, self._vel, self._dir = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
         self._ell, self._segment, self._disc_at, self._radius = (np.empty(n) for _ in range(4))
         self._busy = np.empty(n, dtype=np.bool_)
+        self._parts_key = np.full(n, -1, dtype=np.int64)  # fresh arrays: every jumper's parts computed
         new = np.empty((4 * n, 2), dtype=np.int64)
         count = viewing.view_rows(self._rows, self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME,
                                   self.state, self._kernel_phase, self.ticks, self.params, self.p.lines,
                                   *self._wind_kernel, self._summary, self._events, self.prev, self.current[:, k.C_CA],
                                   self._seen, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
-                                  self._disc_at, self._radius, self._busy, new)
+                                  self._disc_at, self._radius, self._busy, self._parts_key, new)
         self._new = np.concatenate([self._new, new[:count]]) if self._new.shape[0] else new[:count]
 
     def velocity(self) -> np.ndarray:

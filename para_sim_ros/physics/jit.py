@@ -15,7 +15,11 @@ refuses to compile one that does, so the flag cannot leak or free memory behind 
 
 from __future__ import annotations
 
+import importlib.machinery
+import importlib.util
+import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Literal, ParamSpec, TypeVar, cast
 
 import numba
@@ -23,6 +27,45 @@ import numpy as np
 
 from para_sim_ros.physics import kernel_cache
 
+
+def preload_blas_check() -> bool:
+    """Load scipy's ``cython_blas`` extension on its own, before numba's CPU target asks for it; True if loaded.
+
+    When the first kernel is loaded numba imports its array functions (numba/np/arraymath.py),
+    which check that a BLAS exists by importing ``scipy.linalg.cython_blas``; Python then runs
+    ``scipy/linalg/__init__.py`` first, which imports every one of scipy.linalg's modules:
+    0.26 s, a tenth of a 1,000-jumper ``para-sim jump`` (issue 17), for a check our kernels do
+    not need (none calls BLAS). The extension module itself loads in milliseconds; registered
+    under its own name, numba's import finds it and scipy.linalg is imported only by code that
+    uses it (a later ``import scipy.linalg`` runs as it always does). Where anything differs
+    from that layout it does nothing and numba checks as before.
+    """
+    name = "scipy.linalg.cython_blas"
+    if name in sys.modules or "scipy.linalg" in sys.modules:
+        return False
+    try:
+        scipy = importlib.util.find_spec("scipy")
+        if scipy is None or not scipy.submodule_search_locations:
+            return False
+        folder = Path(next(iter(scipy.submodule_search_locations))) / "linalg"
+        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+            spec = importlib.util.spec_from_file_location(name, folder / f"cython_blas{suffix}")
+            if spec is None or spec.loader is None or not (folder / f"cython_blas{suffix}").is_file():
+                continue
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except Exception:
+                del sys.modules[name]
+                return False
+            return True
+    except (ImportError, OSError, ValueError):
+        return False
+    return False
+
+
+preload_blas_check()
 kernel_cache.refresh()  # before any kernel is loaded from numba's cache: every compiled module imports this one
 
 P = ParamSpec("P")

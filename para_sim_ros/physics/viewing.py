@@ -82,18 +82,20 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
               we: np.ndarray, wn: np.ndarray, wb: np.ndarray, summary: np.ndarray, events: np.ndarray,
               prev: np.ndarray, current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray,
               vel: np.ndarray, ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
-              radius: np.ndarray, busy: np.ndarray, new: np.ndarray) -> int:
+              radius: np.ndarray, busy: np.ndarray, parts_key: np.ndarray, new: np.ndarray) -> int:
     """Fill the outputs of jumpers `rows` at time t (s); returns how many (jumper, slot) rows of `new` it wrote.
 
     phase (N,), pos/vel (N, 3) m and m/s over the ground, ell (N,) deployed length m, direction
     (N, 3) unit air-relative path (the track aboard, the touchdown path landed), segment/disc_at/
     radius (N,) m (canopy.trailing_parts), busy (N,) within `horizon` s; `new` (4N, 2) gets the
-    events at or before t not yet marked in `seen` (which it marks). Rows are read by index
-    throughout (no array views: the view runs once per jumper and sample).
+    events at or before t not yet marked in `seen` (which it marks). parts_key (N,) int64, -1
+    to start with: the (own tick, phase) at which each jumper's segment, disc_at and radius
+    were last computed (they change only with a step or a phase, but while deploying). Rows
+    are read by index throughout (no array view: the view runs once per jumper and sample).
     """
     return _view(rows, t, tol, dt, horizon, settle, state, kphase, ticks, params, lines, wz, we, wn, wb, summary,
-                 events, prev, current_ca, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy, new,
-                 np.empty(10), np.empty((10, 3)), np.empty((10, 3)))
+                 events, prev, current_ca, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy,
+                 parts_key, new, np.empty(10), np.empty((10, 3)), np.empty((10, 3)))
 
 
 @_kernel
@@ -102,8 +104,15 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
           we: np.ndarray, wn: np.ndarray, wb: np.ndarray, summary: np.ndarray, events: np.ndarray, prev: np.ndarray,
           current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray,
           ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray,
-          busy: np.ndarray, new: np.ndarray, knot_t: np.ndarray, knot_p: np.ndarray, knot_v: np.ndarray) -> int:
-    """``view_rows`` with its knot buffers given (10,), (10, 3), (10, 3): it allocates nothing, counts no references."""
+          busy: np.ndarray, parts_key: np.ndarray, new: np.ndarray, knot_t: np.ndarray, knot_p: np.ndarray,
+          knot_v: np.ndarray) -> int:
+    """``view_rows`` with its knot buffers given (10,), (10, 3), (10, 3): it allocates nothing, counts no references.
+
+    Two passes over the rows, the positions then the paths and parts: each jumper's chain of
+    dependent arithmetic (divisions and square roots) is shorter, so the processor overlaps
+    more jumpers. Between the passes a jumper's direction row holds its wind (east, north)
+    and whether its position was interpolated inside its step.
+    """
     n_new = 0
     for row in range(rows.size):
         j = rows[row]
@@ -172,23 +181,32 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
                         if knot_t[q] <= t + tol:
                             i = q
                     hermite_row(t, knot_t[i], knot_p, knot_v, i, knot_t[i + 1], knot_p, knot_v, i + 1, pos, vel, j)
-        # the air-relative path and the parts along it
+        direction[j, 0], direction[j, 1], direction[j, 2] = w_e, w_n, (1.0 if t1 > t + tol else 0.0)
+    for row in range(rows.size):  # the air-relative path and the parts along it
+        j = rows[row]
+        p = params[j]
+        ph = phase[j]
         if ph == ABOARD:
             ax, ay, az = p[P_UX0], p[P_UY0], 0.0
         elif ph == LANDED:
             ax, ay, az = state[j, UX], state[j, UX + 1], state[j, UZ]
         else:
-            if t1 > t + tol:  # interpolated inside the step: the wind at the new height
+            w_e, w_n = direction[j, 0], direction[j, 1]
+            if direction[j, 2] > 0.0:  # interpolated inside the step: the wind at the new height
                 w_e, w_n, _, _ = wind_at(pos[j, 2], wz, we, wn, wb, int(p[P_WIND]))
             ax, ay, az = vel[j, 0] - w_e, vel[j, 1] - w_n, vel[j, 2]
         norm = max(math.sqrt(ax * ax + ay * ay + az * az), 1e-300)
         direction[j, 0], direction[j, 1], direction[j, 2] = ax / norm, ay / norm, az / norm
+        busy[j] = (ph == DEPLOYING or ph == INFLATING or (ph == DESCENDING and t < summary[j, S_TFI] + settle)
+                   or (ph == ABOARD and p[P_EXIT_TIME] <= t + horizon))
+        key = ticks[j] * (LANDED + 1) + ph
+        if ph != DEPLOYING and parts_key[j] == key:
+            continue  # the same opening (the drag area at its step's end), no line paying out
+        parts_key[j] = key
         flying = ph == INFLATING or ph == DESCENDING
         opened = math.sqrt(min(max(current_ca[j] / p[P_CA0], 0.0), 1.0)) if flying else np.nan
         segment[j], disc_at[j], radius[j] = _parts_behind(opened, ell[j] if ph == DEPLOYING else 0.0, lines[j],
                                                           p[P_LENGTH], 0.5 * p[P_DP_RATIO] * p[P_D0])
-        busy[j] = (ph == DEPLOYING or ph == INFLATING or (ph == DESCENDING and t < summary[j, S_TFI] + settle)
-                   or (ph == ABOARD and p[P_EXIT_TIME] <= t + horizon))
     return n_new
 
 

@@ -39,6 +39,7 @@ from para_sim_ros.ros.topics import (
     LATCHED,
     MARKERS,
     PHASES,
+    PHASES_QOS,
     POSES,
     RELEASE_FRAME,
     RELIABLE,
@@ -101,10 +102,10 @@ class Simulator(Node):
         ids = self.ids if self.per_jumper else []
         self.pose_pubs = [self.create_publisher(PoseStamped, f"airdrop/{i}/pose", qos) for i in ids]
         self.twist_pubs = [self.create_publisher(TwistStamped, f"airdrop/{i}/twist", qos) for i in ids]
-        self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", LATCHED) for i in ids]
+        self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", PHASES_QOS) for i in ids]
         self.poses_pub = self.create_publisher(PoseArray, POSES, STICK)
         self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, STICK)
-        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, LATCHED)
+        self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, PHASES_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS, RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)

@@ -26,6 +26,13 @@ def stick_qos(n_jumpers: int) -> QoSProfile:
 #: whatever the stick's size (at 1,000 jumpers a PoseArray is 56 kB: 56 MB of history).
 STICK = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: The phase topics (airdrop/phases, airdrop/<id>/phase): latched as LATCHED is, for a late joiner,
+#: but keeping the last 100 for a reader that fell behind. With a history of one, a reliable writer
+#: forgets a message the moment it publishes the next, so one that did not reach a loaded reader in
+#: that time is lost: the recorder lost one airdrop/phases message of a 1,000-jumper drop at 50 Hz
+#: (bench_live). A late joiner's own depth (1: the monitor) still leaves it the newest.
+PHASES_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: /clock: reliable, keep last 1,000 ticks. A use_sim_time node's best-effort reader (rclpy's and
 #: rclcpp's ClockQoS) matches a reliable writer; the recorder, which reads as reliably as every
 #: writer offers, then keeps every tick's clock (best effort lost 10 of 9,061 at 1,000 jumpers, 50 Hz).

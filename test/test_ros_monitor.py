@@ -229,8 +229,14 @@ def test_a_monitor_joining_after_the_events_history_takes_the_latched_phases(ros
     try:
         scenario = {"/**": {"ros__parameters": {"stick.masses": [90.0, 90.0], "stick.interval": 0.4}}}
         mon._scenario(String(data=yaml.safe_dump(scenario)))
-        mon._joined(DiagnosticArray(header=messages.header(50.0), status=[messages.status(
-            DiagnosticStatus.OK, "airdrop/phases", "phase per jumper", j01="descending", j02="descending")]))
+        def phases(t: float, state: str) -> DiagnosticArray:
+            return DiagnosticArray(header=messages.header(t), status=[messages.status(
+                DiagnosticStatus.OK, "airdrop/phases", "phase per jumper", j01=state, j02=state)])
+
+        # the topic's history, oldest first, then a stale one late: the newest is kept
+        for t, state in ((10.0, "aboard"), (50.0, "descending"), (20.0, "aboard")):
+            mon._joined(phases(t, state))
+        assert mon.joined is not None and mon.joined[0] == 50.0
         mon._events(_events_msg(50.02))
         pos = np.array([[0.0, 2.0], [0.0, 0.0], [500.0, 500.0]])
         direction = np.array([[0.0, 0.0], [0.0, 0.0], [-1.0, -1.0]])
@@ -238,6 +244,8 @@ def test_a_monitor_joining_after_the_events_history_takes_the_latched_phases(ros
         assert mon.stats["evaluations"] == 1 and mon.stats["pairs_checked"] == 1
         assert set(mon.breaching) == {("j01", "j02")}  # 2 m apart, below Eq. 6
         assert mon.tracks["j01"].phase_at(49.0) == "aboard"  # before it joined: not known, never assumed
+        mon._joined(phases(60.0, "landed"))  # after its first evaluation the events say every change
+        assert mon.joined[0] == 50.0
     finally:
         mon.destroy_node()
 

@@ -91,7 +91,7 @@ class Monitor(Node):
         self.create_subscription(String, SCENARIO, self._scenario, LATCHED)
         self.create_subscription(DiagnosticArray, EVENTS_TOPIC, self._events, EVENTS)
         self.create_subscription(DiagnosticArray, PHASES, self._joined, LATCHED)
-        self.joined: tuple[float, dict[str, str]] | None = None  # the first phases heard of this drop
+        self.joined: tuple[float, dict[str, str]] | None = None  # the phases this monitor joined the drop with
         subscribe_raw(self, PoseArray, POSES, self._poses,
                       QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.warn_pub = self.create_publisher(DiagnosticArray, WARNINGS, RELIABLE)
@@ -161,9 +161,17 @@ class Monitor(Node):
         self._flush()  # ticks that waited for these events
 
     def _joined(self, msg: DiagnosticArray) -> None:
-        """The stick's phases latched when this monitor joined (only the first of a drop is kept)."""
-        if self.joined is None and msg.status:
-            self.joined = (messages.seconds(msg.header.stamp), {v.key: v.value for v in msg.status[0].values})
+        """The stick's phases latched when this monitor joined: the newest heard before its first evaluation.
+
+        The topic keeps its last messages for a late reader (topics.PHASES_QOS), so a monitor
+        joining mid-drop may hear several, oldest first; it keeps the newest. Once it evaluates,
+        the events say every change and later phases are not read.
+        """
+        if not msg.status or self.stats["evaluations"]:
+            return
+        stamp = messages.seconds(msg.header.stamp)
+        if self.joined is None or stamp > self.joined[0]:
+            self.joined = (stamp, {v.key: v.value for v in msg.status[0].values})
             self._seed_joined()
 
     def _seed_joined(self) -> None:

@@ -161,6 +161,60 @@ def test_the_compiled_flight_is_the_python_loop_to_the_bit(seed):
     assert all(r["clearance"] is not None for r in got)  # the parts were used
 
 
+def _drifting_stick(seed: int, n: int) -> tuple[list, tuple, np.ndarray]:
+    # A stick whose canopies meet again in steady descent: every other jumper flies in a wind of
+    # its own (a crossing wind on two heights), so settled pairs drift into each other's Eq. 6
+    # distance long after opening and out again: the compiled flight's sleepers must wake for them.
+    rng = np.random.default_rng(seed)
+    sc = _random_scenario(rng, n)
+    heading = np.radians(sc.heading)  # from north, clockwise: the track (east, north) is (sin, cos)
+    back = -rng.uniform(2.0, 5.0)  # m/s along the track: back towards the jumper who left before
+    heights = np.array([0.0, 1000.0])
+    east = np.array([[0.0, 0.0], [back * np.sin(heading)] * 2])
+    north = np.array([[0.0, 0.0], [back * np.cos(heading)] * 2])
+    return build_stick(sc), (heights, east, north), (np.arange(n) % 2).astype(np.int64)
+
+
+@pytest.mark.parametrize("seed", [31, 32, 33])
+def test_sleepers_wake_for_canopies_that_meet_in_steady_descent(seed):
+    from para_sim_ros.cluster.flight import fly
+    from para_sim_ros.physics.engine import Engine
+
+    stick, wind, rows = _drifting_stick(seed, 40)
+    want = PairTracker(stick)
+    simulate(stick, trajectory=False, observers=[want], wind=wind, wind_index=rows)
+    got = PairTracker(stick)
+    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0)
+    late = [b for b in want.breaches() if b.start > 25.0]
+    assert late  # pairs that met again long after every canopy had opened
+    assert got.breaches() == want.breaches()
+    assert [r.as_dict() for r in got.reports()] == [r.as_dict() for r in want.reports()]
+
+
+def test_sleepers_wake_for_a_report_pair_that_passes_closer_than_it_ever_was():
+    # Two doors 20 m apart, 0.8 s between exits: neighbours never come within Eq. 6, but every
+    # other jumper drifts back along the track and passes its leader 20 m abeam, far closer than
+    # at any earlier sample: only the report pair's closest approach can wake them (the search
+    # for Eq. 6 pairs never sees them).
+    from para_sim_ros.cluster.flight import fly
+    from para_sim_ros.physics.engine import Engine
+
+    sc = Scenario.from_values({"stick.masses": [90.0] * 12, "stick.queues": 2, "stick.exit_width": 20.0,
+                               "stick.interval": 0.8, "aircraft.speed": 100.0, "aircraft.altitude": 400.0,
+                               "aircraft.heading": 0.0})
+    stick = build_stick(sc)
+    wind = (np.array([0.0, 1000.0]), np.zeros((2, 2)), np.array([[0.0, 0.0], [-4.0, -4.0]]))
+    rows = (np.arange(12) % 2).astype(np.int64)
+    want = PairTracker(stick)
+    simulate(stick, trajectory=False, observers=[want], wind=wind, wind_index=rows)
+    got = PairTracker(stick)
+    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0)
+    assert not want.breaches()
+    assert any(r.min_distance < 25.0 and r.min_distance_time > 15.0 for r in want.reports())
+    assert got.breaches() == want.breaches()
+    assert [r.as_dict() for r in got.reports()] == [r.as_dict() for r in want.reports()]
+
+
 def test_one_tick_search_is_the_brute_force_search():
     rng = np.random.default_rng(3)
     for n in (2, 10, 200, 1000):

@@ -10,12 +10,14 @@ Results are those of the Python loop to the last bit (test_ledger, test_montecar
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
 
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.ledger_kernel import LedgerState, take_sample
+from para_sim_ros.cluster.sleepers import bounds, fall_asleep, reach_bound, recover_previous, wake
 from para_sim_ros.physics.dynamics import C_CA, E_PHASE, E_TIME, E_VX, E_X, LANDED, P_EXIT_TIME
 from para_sim_ros.physics.engine import TIME_TOL, Engine
 from para_sim_ros.physics.jit import compiled
@@ -24,6 +26,8 @@ from para_sim_ros.physics.viewing import event_order, needs_step, next_sample, v
 
 _jit = compiled(errors="python")
 _next_sample = _jit(next_sample)
+#: Fine ticks between choices of each run's sweep axis for its sleepers (sleepers.widest_axis): 1 s at 1 ms.
+AXIS_TICKS = 1000
 
 
 @_jit
@@ -61,6 +65,19 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     bad = np.zeros(runs, dtype=np.bool_)
     run_busy = np.zeros(runs, dtype=np.bool_)
     due = np.zeros(runs, dtype=np.bool_)
+    # the sleepers (cluster/sleepers.py): only where every coarse step starts on a sample of every run
+    sleeping = coarse > medium and coarse % medium == 0
+    asleep, near = st.asleep, st.near
+    probe = np.zeros((big_j, 3))
+    rho, rho_tick, fresh = np.zeros(big_j), np.full(big_j, -1, dtype=np.int64), np.zeros(big_j, dtype=np.bool_)
+    cap = reach_bound(params, lines)
+    rows, woken = np.empty(big_j, dtype=np.int64), np.empty(big_j, dtype=np.int64)  # the awake; the woken now
+    fresh_list = np.empty(big_j, dtype=np.int64)
+    run_sleepers, run_widest, axes = np.zeros(runs, dtype=np.int64), np.zeros(runs), np.full(runs, -1, dtype=np.int64)
+    was_phase, was_pos, was_vel = np.empty(big_j, dtype=np.int64), np.empty((big_j, 3)), np.empty((big_j, 3))
+    was_ell, was_dir, was_busy = np.empty(big_j), np.empty((big_j, 3)), np.empty(big_j, dtype=np.bool_)
+    was_seg, was_disc, was_rad = np.empty(big_j), np.empty(big_j), np.empty(big_j)
+    was_key, was_new = np.full(big_j, -1, dtype=np.int64), np.empty((4 * big_j, 2), dtype=np.int64)
     target, tick = 0, 0
     stamp = 0.0
     while True:
@@ -86,17 +103,52 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 if strict:
                     return target, j
         tick = target
-        count = view_rows(live[:n_live], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
-                          wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
-                          direction, segment, disc_at, radius, busy, parts_key, new)
-        for q in range(count):
-            pend[n_pend] = new[q]
-            n_pend += 1
         # the runs' samples at this tick
         any_due = False
         for r in range(runs):
             due[r] = active[r] and next_tick[r] == tick
             any_due = any_due or due[r]
+        # a sleeper of a run sampled now wakes where its bound no longer holds, else its bound is taken
+        n_woken, n_fresh = 0, 0
+        if tick % AXIS_TICKS == 0:
+            axes[:] = -1  # each run's sweep axis chosen anew now and then (the stick turns with the wind)
+        if sleeping and any_due:
+            n_fresh, n_woken = bounds(n, due, live[:n_live], asleep, dt, coarse, kphase, status, ticks, prev, state,
+                                      params, wz, we, wn, wb, rho, rho_tick, probe, fresh, run_sleepers, run_widest,
+                                      fresh_list, woken)
+        m_rows = 0
+        for q in range(n_live):
+            if not asleep[live[q]]:
+                rows[m_rows] = live[q]
+                m_rows += 1
+        count = view_rows(rows[:m_rows], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
+                          wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
+                          direction, segment, disc_at, radius, busy, parts_key, new)
+        for q in range(count):
+            pend[n_pend] = new[q]
+            n_pend += 1
+        if sleeping and any_due:
+            more = wake(t, TIME_TOL, n, due, live[:n_live], rows[:m_rows], fresh_list[:n_fresh], asleep, rho, fresh,
+                        run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend, st.prev_t,
+                        st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl, st.cl_range, probe,
+                        axes, woken[n_woken:])
+            if more:
+                count = view_rows(woken[n_woken:n_woken + more], t, TIME_TOL, dt, coarse * dt, settle, state, kphase,
+                                  ticks, params, lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen,
+                                  phase, pos, vel, ell, direction, segment, disc_at, radius, busy, parts_key, new)
+                for q in range(count):
+                    pend[n_pend] = new[q]
+                    n_pend += 1
+            n_woken += more
+            for q in range(n_woken):  # the ledger's previous sample of each, taken anew
+                j = woken[q]
+                t_was = st.prev_t[j // n]
+                if math.isnan(t_was):
+                    continue
+                view_rows(woken[q:q + 1], t_was, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params,
+                          lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, was_phase, was_pos,
+                          was_vel, was_ell, was_dir, was_seg, was_disc, was_rad, was_busy, was_key, was_new)
+                recover_previous(j, was_pos, was_vel, was_phase, st.prev_pos, st.prev_vel, st.prev_phase)
         if any_due:
             keep, m = 0, 0
             take = np.empty(n_pend, dtype=np.int64)
@@ -121,7 +173,10 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                     ev_pos[q, c], ev_vel[q, c] = e[E_X + c], e[E_VX + c]
             stamp += 1.0
             take_sample(t, stamp, n, due, pos, vel, phase, True, direction, segment, disc_at, radius, ev_j, ev_ph, ev_t,
-                    ev_pos, ev_vel, st)
+                        ev_pos, ev_vel, st)
+            if sleeping:
+                fall_asleep(stamp, n, due, live[:n_live], dt, coarse, kphase, ticks, prev, status, phase, busy, near,
+                            st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, asleep, rho_tick)
         # retire the jumpers that have landed (their view is final) and those of finished runs
         run_busy[:] = False
         keep = 0

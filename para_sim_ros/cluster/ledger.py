@@ -106,6 +106,8 @@ class Ledger:
         self.prev_phase = np.zeros(big_j, dtype=np.int64)
         self.inside = np.zeros(runs, dtype=np.bool_)
         self.closest = np.full(runs, np.inf)
+        self.asleep = np.zeros(big_j, dtype=np.bool_)  # the compiled flight's sleepers (cluster/sleepers.py)
+        self.near = np.full(big_j, -1.0)
         self.stamp = 0.0
         self.state = LedgerState(**{name: getattr(self, name) for name in LedgerState._fields})
         self._take: Callable[..., None] | None = None

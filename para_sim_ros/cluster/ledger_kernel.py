@@ -50,6 +50,9 @@ class LedgerState(NamedTuple):
     swapped, dmin, tmin, cl, cl_t, cl_range (the clearance over the descent is followed only
     while it may be below this, m; inf: always, a formation's cross-stick pairs: their Eq. 6
     distance). search: 0 none, 1 every pair, 2 the pairs in allowed; open, closed: the spans.
+    asleep (J,): jumpers the compiled flight does not look at this sample (cluster/sleepers.py:
+    left out of the report pairs and the search); near (J,): the stamp of the last sample at
+    which each was in a pair within its run's reach.
     """
 
     d0: np.ndarray
@@ -84,6 +87,8 @@ class LedgerState(NamedTuple):
     closed: List
     inside: np.ndarray
     closest: np.ndarray
+    asleep: np.ndarray
+    near: np.ndarray
 
 
 @_kernel
@@ -146,7 +151,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
     t2, crit, crit_thr, crit_cl, swapped = st.t2, st.crit, st.crit_thr, st.crit_cl, st.swapped
     dmin, tmin, cl, cl_t, open_, closed, inside, closest = (st.dmin, st.tmin, st.cl, st.cl_t, st.open, st.closed,
                                                             st.inside, st.closest)
-    cl_range = st.cl_range
+    cl_range, asleep, near = st.cl_range, st.asleep, st.near
     big_j = pos.shape[0]
     at = np.empty((1, 3))  # a jumper's position between samples (row 0)
     here = at[0]
@@ -238,7 +243,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
             lo[r] += 1
         m = 0
         for q in range(lo[r], hi[r]):
-            if ABOARD < phase[base + q] < LANDED:
+            if ABOARD < phase[base + q] < LANDED and not asleep[base + q]:
                 act[m] = base + q
                 m += 1
         for u in range(m):  # report pairs, each from its rep_a
@@ -246,7 +251,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
             for k in range(rep_ptr[a], rep_own[a]):
                 p = rep_idx[k]
                 b = rep_b[p]
-                if not (ABOARD < phase[b] < LANDED):
+                if asleep[b] or not (ABOARD < phase[b] < LANDED):
                     continue
                 d = _dist(pos, a, pos, b)
                 closest[r] = min(closest[r], d)
@@ -268,6 +273,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
             found, ii, jj, dd = sweep_into(pos, act, m, reach[r], key_buf, order_buf, ii, jj, dd)
             for w in range(found):
                 a, b, d = ii[w], jj[w], dd[w]
+                near[a], near[b] = stamp, stamp
                 closest[r] = min(closest[r], d)
                 key = a * big_j + b
                 if search == 2 and key not in allowed:
@@ -310,6 +316,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
         prev_t[r] = t
         for q in range(lo[r], hi[r]):
             o = r * n + q
+            if asleep[o]:
+                continue  # not looked at: its previous sample is taken when it wakes (cluster/sleepers.py)
             prev_phase[o] = phase[o]
             for c in range(3):
                 prev_pos[o, c] = pos[o, c]

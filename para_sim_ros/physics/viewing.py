@@ -66,7 +66,7 @@ _parts_behind = _inlined(canopy.parts_behind)
 
 
 @_inlined
-def _ground(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
+def ground_velocity(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np.ndarray,
             wn: np.ndarray, wb: np.ndarray) -> tuple[float, float, float, float, float]:
     """Ground velocity of row j of a state array, and the wind in it (east, north), m/s.
 
@@ -138,7 +138,8 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
         else:
             for c in range(3):
                 pos[j, c] = state[j, X + c]
-            vel[j, 0], vel[j, 1], vel[j, 2], w_e, w_n = _ground(state, j, p, wz, we, wn, wb)  # at the step's end
+            # at the step's end
+            vel[j, 0], vel[j, 1], vel[j, 2], w_e, w_n = ground_velocity(state, j, p, wz, we, wn, wb)
             t1 = summary[j, S_TLAND] if kphase[j] == LANDED else ticks[j] * dt
             if t1 > t + tol:
                 t0 = prev[j, N_STATE]
@@ -148,7 +149,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
                     if te > t0 + tol and te <= t1 + tol:
                         inside = True
                 knot_t[0] = t0  # the step's start, the first knot
-                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2], _, _ = _ground(prev, j, p, wz, we, wn, wb)
+                knot_v[0, 0], knot_v[0, 1], knot_v[0, 2], _, _ = ground_velocity(prev, j, p, wz, we, wn, wb)
                 for c in range(3):
                     knot_p[0, c] = prev[j, X + c]
                 if not inside:

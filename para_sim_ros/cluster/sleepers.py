@@ -1,0 +1,365 @@
+"""Settled jumpers far from everyone, not looked at every sample: the compiled flight's sleepers (issue 17).
+
+A long stick spends most of its samples on jumpers in steady descent, tens of metres from
+anyone, whose view and pair arithmetic change nothing: at 1,000 jumpers the flight viewed ~600
+of them at each of ~20,000 samples. A jumper *sleeps* (is neither viewed nor given to the
+ledger) while a bound proves that looking at it could change no result; the results are those of
+flying with every jumper looked at, to the bit (test_ledger flies both ways).
+
+The bound. Within a step from (p0, v0) at t0 to (p1, v1) at t1 (ground velocities, h = t1 − t0)
+the view's cubic Hermite p(s) − p0 = (s³ − 2s² + s)·h·v0 + (3s² − 2s³)·(p1 − p0) + (s³ − s²)·h·v1,
+and on s ∈ [0, 1] |s³ − 2s² + s| ≤ 4/27, 0 ≤ 3s² − 2s³ ≤ 1, |s³ − s²| ≤ 4/27: every point of the
+step lies within ρ = |p1 − p0| + (4/27)·h·(|v0| + |v1|) of its start p0 (``step_bound``; ~3 m for
+a 0.5 s step at 5 m/s). A sleeper is measured by its step's start and ρ: two canopies descending
+side by side stay as far apart as their steps' starts say, however long they sleep.
+
+Asleep only (``fall_asleep``): descending past its settling time in the view and the kernel (no
+event left in its step but its landing, which wakes it), its current step the coarse one, no
+pair of it within the run's largest Eq. 6 distance at its last sample (so no span of it open),
+its report partners past line stretch (their critical instant taken). Woken (``wake``), at a
+sample of its run, when:
+
+- its state leaves what the bound covers: a step that is not the coarse one, its landing, a bad state;
+- a pair of it may come within the run's largest Eq. 6 distance: a sweep over every airborne
+  jumper at its exact position or its step's start, out to that distance plus twice the largest ρ;
+- a report pair of it may come closer than its closest approach so far, or its parts within
+  reach of its smallest clearance so far (the largest parts a canopy can have: ``reach_bound``);
+- a jumper of its run exits between two samples (the ledger then measures every airborne jumper
+  at that instant from both samples).
+
+Woken at a sample, a jumper is viewed there, and its previous sample's position and velocity,
+which the ledger reads (a span's start, an exit instant), are taken anew (``recover_previous``):
+the coarse step starts on a sample of every run (the coarse step is a multiple of the medium one,
+and every run samples every multiple of the coarse step), so its step then was the step it is in
+now, or ended exactly there.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from para_sim_ros.cluster import clearance
+from para_sim_ros.cluster.neighbours import SORT_SHIFTS_PER_ITEM, SORT_SHIFTS_SMALL
+from para_sim_ros.physics.dynamics import (
+    ABOARD,
+    DESCENDING,
+    E_TIME,
+    EV_EXIT,
+    LANDED,
+    N_STATE,
+    P_D0,
+    P_DP_RATIO,
+    P_LENGTH,
+    X,
+)
+from para_sim_ros.physics.jit import compiled
+from para_sim_ros.physics.stepping import OK
+from para_sim_ros.physics.viewing import ground_velocity
+
+_jit = compiled(errors="python")
+_kernel = compiled(refcounts=False, errors="python")
+#: numpy's error model, as the view's ground velocity it compiles in has (physics/jit.py).
+_numpy = compiled(refcounts=False)
+_reach = _kernel(clearance.reach)
+
+#: Relative and absolute room (m) added to every bound: rounding never makes a bound too small.
+ROOM_REL, ROOM_ABS = 1e-9, 1e-6
+#: max |s³ − 2s² + s| and max |s³ − s²| over s ∈ [0, 1] (at s = 1/3 and 2/3): the cubic's reach from its start.
+HERMITE_TANGENT = 4.0 / 27.0
+
+
+@_jit
+def reach_bound(params: np.ndarray, lines: np.ndarray) -> np.ndarray:
+    """(J,) m: the farthest any part of each system can be from its jumper (canopy.parts_behind at its largest).
+
+    The segment lies between the lines' length and the deployed length, the disc radius at most
+    the projected radius; clearance.reach of those, with room for rounding.
+    """
+    out = np.empty(params.shape[0])
+    for j in range(params.shape[0]):
+        segment = max(lines[j], params[j, P_LENGTH])
+        radius = 0.5 * params[j, P_DP_RATIO] * params[j, P_D0]
+        out[j] = math.sqrt(segment * segment + radius * radius) * (1.0 + ROOM_REL) + ROOM_ABS
+    return out
+
+
+@_numpy
+def _gap(a: np.ndarray, i: int, c0: int, b: np.ndarray, k: int) -> float:
+    """|a[i, c0:c0+3] − b[k, 0:3]|, m (rows by index: no array view)."""
+    dx, dy, dz = a[i, c0] - b[k, 0], a[i, c0 + 1] - b[k, 1], a[i, c0 + 2] - b[k, 2]
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@_numpy
+def step_bound(j: int, dt: float, state: np.ndarray, prev: np.ndarray, ticks: np.ndarray, params: np.ndarray,
+               wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray) -> float:
+    """ρ, m: how far jumper j can be from its current step's start at any time inside the step (module docstring)."""
+    h = float(ticks[j] * dt - prev[j, N_STATE])
+    p = params[j]
+    a0, a1, a2, _, _ = ground_velocity(prev, j, p, wz, we, wn, wb)
+    b0, b1, b2, _, _ = ground_velocity(state, j, p, wz, we, wn, wb)
+    dx, dy, dz = state[j, X] - prev[j, X], state[j, X + 1] - prev[j, X + 1], state[j, X + 2] - prev[j, X + 2]
+    span = math.sqrt(dx * dx + dy * dy + dz * dz) + HERMITE_TANGENT * h * (
+        math.sqrt(a0 * a0 + a1 * a1 + a2 * a2) + math.sqrt(b0 * b0 + b1 * b1 + b2 * b2))
+    return span * (1.0 + ROOM_REL) + ROOM_ABS
+
+
+@_jit
+def coarse_step(j: int, dt: float, coarse: int, prev: np.ndarray, ticks: np.ndarray) -> bool:
+    """Whether jumper j's current step is the coarse step (the only one a sleeper may take)."""
+    return bool(ticks[j] - round(prev[j, N_STATE] / dt) == coarse)
+
+
+@_jit
+def _wake_both(a: int, b: int, asleep: np.ndarray, out: np.ndarray, m_out: int) -> int:
+    """Mark a and b awake (those asleep), listed in out; returns the count in out."""
+    for s in (a, b):
+        if asleep[s]:
+            asleep[s] = False
+            out[m_out] = s
+            m_out += 1
+    return m_out
+
+
+@_jit
+def _wake_all(idx: np.ndarray, asleep: np.ndarray, out: np.ndarray, m_out: int) -> int:
+    """Mark every sleeper of idx awake, listed in out; returns the count in out."""
+    for q in range(idx.size):
+        if asleep[idx[q]]:
+            asleep[idx[q]] = False
+            out[m_out] = idx[q]
+            m_out += 1
+    return m_out
+
+
+@_jit
+def _wake_pair(a: int, b: int, probe: np.ndarray, rho: np.ndarray, asleep: np.ndarray, far: float,
+               out: np.ndarray, m_out: int) -> int:
+    """Wake a and b if asleep and their pair may be within far (m) of each other; returns the count in out."""
+    if _gap(probe, a, 0, probe, b) - rho[a] - rho[b] < far:
+        m_out = _wake_both(a, b, asleep, out, m_out)
+    return m_out
+
+
+@_jit
+def widest_axis(probe: np.ndarray, idx: np.ndarray) -> int:
+    """The axis (0-2) along which the probes of idx spread widest: the sweep's, for fewest pairs."""
+    axis, widest = 0, -1.0
+    for c in range(3):
+        lo, hi = np.inf, -np.inf
+        for q in range(idx.size):
+            v = probe[idx[q], c]
+            lo, hi = min(lo, v), max(hi, v)
+        if hi - lo > widest:
+            axis, widest = c, hi - lo
+    return axis
+
+
+@_jit
+def _sweep_active(probe: np.ndarray, idx: np.ndarray, axis: int, rho: np.ndarray, asleep: np.ndarray,
+                  fresh: np.ndarray, far: float, radius: float, out: np.ndarray, m_out: int) -> int:
+    """Wake every sleeper of idx that may be within far of another jumper (each at its probe, within its rho).
+
+    Swept along axis out to radius (far plus the two largest bounds; any axis finds every pair,
+    the widest fewest). A pair of two sleepers neither of them fresh is as it was at its last
+    look, so only the pairs of an awake or fresh jumper are looked at: each from its forward
+    scan, a quiet sleeper also from behind. Returns the count in out.
+    """
+    m = idx.size
+    key, order = np.empty(m), np.empty(m, dtype=np.int64)
+    for q in range(m):
+        key[q] = probe[idx[q], axis]
+    budget = SORT_SHIFTS_PER_ITEM * m + SORT_SHIFTS_SMALL  # the stick comes nearly sorted (neighbours.sweep_into)
+    for q in range(m):
+        w = q
+        while w > 0 and budget > 0 and key[order[w - 1]] > key[q]:
+            order[w] = order[w - 1]
+            w -= 1
+            budget -= 1
+        order[w] = q
+        if budget == 0:
+            order[:] = np.argsort(key, kind="mergesort")
+            break
+    for u in range(m):
+        a = idx[order[u]]
+        if asleep[a] and not fresh[a]:
+            continue
+        ka = key[order[u]]
+        for w in range(u + 1, m):
+            if key[order[w]] - ka > radius:
+                break
+            b = idx[order[w]]
+            if asleep[a] or asleep[b]:
+                m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
+        for w in range(u - 1, -1, -1):
+            if ka - key[order[w]] > radius:
+                break
+            b = idx[order[w]]
+            if asleep[b] and not fresh[b]:
+                m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
+    return m_out
+
+
+@_jit
+def bounds(n: int, due: np.ndarray, live: np.ndarray, asleep: np.ndarray, dt: float, coarse: int,
+           kphase: np.ndarray, status: np.ndarray, ticks: np.ndarray, prev: np.ndarray, state: np.ndarray,
+           params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, rho: np.ndarray,
+           rho_tick: np.ndarray, probe: np.ndarray, fresh: np.ndarray, sleepers: np.ndarray, widest: np.ndarray,
+           fresh_out: np.ndarray, woken_out: np.ndarray) -> tuple[int, int]:
+    """Each sleeper of a run sampled now: woken if its state left what its bound covers, its bound anew if it stepped.
+
+    A sleeper that took no step since its last sample is as it was (its phase and status change
+    only with a step). One that did is woken if it landed, went bad or took other than the
+    coarse step; else its bound (step_bound) and probe (its step's start) are taken, and it is
+    *fresh*. Per run: sleepers (count) and widest (largest bound). Returns (fresh, woken) counts,
+    in fresh_out and woken_out; woken jumpers are marked awake.
+    """
+    sleepers[:] = 0
+    widest[:] = 0.0
+    m_fresh, m_woken = 0, 0
+    for q in range(live.size):
+        j = live[q]
+        r = j // n
+        if not asleep[j] or not due[r]:
+            continue
+        fresh[j] = rho_tick[j] != ticks[j]
+        if fresh[j]:
+            if kphase[j] != DESCENDING or status[j] != OK or not coarse_step(j, dt, coarse, prev, ticks):
+                asleep[j] = False
+                woken_out[m_woken] = j
+                m_woken += 1
+                continue
+            rho[j] = step_bound(j, dt, state, prev, ticks, params, wz, we, wn, wb)
+            rho_tick[j] = ticks[j]
+            for c in range(3):
+                probe[j, c] = prev[j, X + c]
+            fresh_out[m_fresh] = j
+            m_fresh += 1
+        sleepers[r] += 1
+        widest[r] = max(widest[r], rho[j])
+    return m_fresh, m_woken
+
+
+@_jit
+def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake: np.ndarray, fresh_list: np.ndarray,
+         asleep: np.ndarray, rho: np.ndarray, fresh: np.ndarray, sleepers: np.ndarray, widest: np.ndarray,
+         cap: np.ndarray, pos: np.ndarray, phase: np.ndarray, segment: np.ndarray, radius: np.ndarray,
+         events: np.ndarray, pend: np.ndarray, n_pend: int, prev_t: np.ndarray, reach: np.ndarray,
+         rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray, dmin: np.ndarray,
+         cl: np.ndarray, cl_range: np.ndarray, probe: np.ndarray, axes: np.ndarray, out: np.ndarray) -> int:
+    """Wake the sleepers of the due runs that the sample may concern (module docstring); returns how many, in out.
+
+    live: the jumpers of every run in the air or about to exit; awake: those awake, viewed at t
+    (pos, phase, segment, radius); fresh_list: the sleepers whose bound is new (``bounds``: with
+    rho, probe, fresh, sleepers and widest); a pair of two sleepers neither of them fresh is as
+    it was at its last look, so only the pairs of the awake and the fresh are looked at. cap:
+    reach_bound; pend: the events (jumper, slot) not yet handed to the ledger; reach, prev_t,
+    rep_*, dmin, cl, cl_range: the ledger's; axes (R,): each run's sweep axis, −1 to choose it
+    (widest_axis). Woken jumpers are marked awake.
+    """
+    runs = due.size
+    for q in range(awake.size):
+        j = awake[q]
+        rho[j] = 0.0
+        for c in range(3):
+            probe[j, c] = pos[j, c]
+    m_out = 0
+    # an exit between two samples: the ledger measures every airborne jumper of the run then
+    every = np.zeros(runs, dtype=np.bool_)
+    for q in range(n_pend):
+        j, slot = pend[q, 0], pend[q, 1]
+        r = j // n
+        if (due[r] and sleepers[r] and slot == EV_EXIT and not math.isnan(prev_t[r])
+                and events[j, slot, E_TIME] < t - tol):
+            every[r] = True
+    # a report pair of an awake or fresh jumper: its closest approach or its clearance
+    for lst in (awake, fresh_list):
+        for q in range(lst.size):
+            s = lst[q]
+            if not sleepers[s // n]:
+                continue
+            for k in range(rep_ptr[s], rep_ptr[s + 1]):
+                pr = rep_idx[k]
+                o = rep_a[pr] + rep_b[pr] - s
+                if not (asleep[s] or asleep[o]) or not ABOARD < phase[o] < LANDED or not ABOARD < phase[s] < LANDED:
+                    continue
+                low = _gap(probe, s, 0, probe, o) - rho[s] - rho[o] - ROOM_ABS
+                parts_s = cap[s] if asleep[s] else _reach(segment[s], radius[s])
+                parts_o = cap[o] if asleep[o] else _reach(segment[o], radius[o])
+                if low < dmin[pr] or low - parts_s - parts_o < min(cl[pr], cl_range[pr]):
+                    m_out = _wake_both(s, o, asleep, out, m_out)
+    # every live jumper of the runs with sleepers (the aboard too: a pair more is never one too few),
+    # grouped by run in exit order, for the sweep
+    if runs == 1:
+        if not sleepers[0]:
+            return m_out
+        if every[0]:
+            return _wake_all(live, asleep, out, m_out)
+        if axes[0] < 0:
+            axes[0] = widest_axis(probe, live)
+        far = reach[0] * (1.0 + ROOM_REL) + ROOM_ABS
+        return _sweep_active(probe, live, axes[0], rho, asleep, fresh, far, far + 2.0 * widest[0], out, m_out)
+    count = np.zeros(runs, dtype=np.int64)
+    for q in range(live.size):
+        j = live[q]
+        if sleepers[j // n]:
+            count[j // n] += 1
+    start = np.zeros(runs + 1, dtype=np.int64)
+    for r in range(runs):
+        start[r + 1] = start[r] + count[r]
+    idx = np.empty(max(start[runs], 1), dtype=np.int64)
+    fill = start[:runs].copy()
+    for q in range(live.size):
+        j = live[q]
+        r = j // n
+        if sleepers[r]:
+            idx[fill[r]] = j
+            fill[r] += 1
+    for r in range(runs):
+        if not sleepers[r]:
+            continue
+        a0, m = start[r], start[r + 1] - start[r]
+        if every[r]:
+            m_out = _wake_all(idx[a0:a0 + m], asleep, out, m_out)
+            continue
+        if axes[r] < 0:
+            axes[r] = widest_axis(probe, idx[a0:a0 + m])
+        far = reach[r] * (1.0 + ROOM_REL) + ROOM_ABS
+        m_out = _sweep_active(probe, idx[a0:a0 + m], axes[r], rho, asleep, fresh, far, far + 2.0 * widest[r], out,
+                              m_out)
+    return m_out
+
+
+@_jit
+def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: float, coarse: int, kphase: np.ndarray,
+                ticks: np.ndarray, prev: np.ndarray, status: np.ndarray, phase: np.ndarray, busy: np.ndarray,
+                near: np.ndarray, rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray,
+                asleep: np.ndarray, rho_tick: np.ndarray) -> None:
+    """Put to sleep the jumpers of the runs just sampled that may sleep (module docstring)."""
+    for q in range(live.size):
+        j = live[q]
+        if asleep[j] or not due[j // n]:
+            continue
+        if not (phase[j] == DESCENDING and kphase[j] == DESCENDING and not busy[j] and status[j] == OK
+                and near[j] != stamp and coarse_step(j, dt, coarse, prev, ticks)):
+            continue
+        ok = True
+        for k in range(rep_ptr[j], rep_ptr[j + 1]):
+            pr = rep_idx[k]
+            o = rep_a[pr] + rep_b[pr] - j
+            ok = ok and (phase[o] == DESCENDING or phase[o] == LANDED)
+        if ok:
+            asleep[j] = True
+            rho_tick[j] = -1  # its bound taken at its next sample
+
+
+@_kernel
+def recover_previous(j: int, src_pos: np.ndarray, src_vel: np.ndarray, src_phase: np.ndarray,
+                     prev_pos: np.ndarray, prev_vel: np.ndarray, prev_phase: np.ndarray) -> None:
+    """The ledger's previous sample of jumper j from a view taken at that sample's time."""
+    for c in range(3):
+        prev_pos[j, c] = src_pos[j, c]
+        prev_vel[j, c] = src_vel[j, c]
+    prev_phase[j] = src_phase[j]

@@ -184,7 +184,7 @@ def test_sleepers_wake_for_canopies_that_meet_in_steady_descent(seed):
     want = PairTracker(stick)
     simulate(stick, trajectory=False, observers=[want], wind=wind, wind_index=rows)
     got = PairTracker(stick)
-    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0)
+    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0, sleep_from=1)
     late = [b for b in want.breaches() if b.start > 25.0]
     assert late  # pairs that met again long after every canopy had opened
     assert got.breaches() == want.breaches()
@@ -208,11 +208,36 @@ def test_sleepers_wake_for_a_report_pair_that_passes_closer_than_it_ever_was():
     want = PairTracker(stick)
     simulate(stick, trajectory=False, observers=[want], wind=wind, wind_index=rows)
     got = PairTracker(stick)
-    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0)
+    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0, sleep_from=1)
     assert not want.breaches()
     assert any(r.min_distance < 25.0 and r.min_distance_time > 15.0 for r in want.reports())
     assert got.breaches() == want.breaches()
     assert [r.as_dict() for r in got.reports()] == [r.as_dict() for r in want.reports()]
+
+
+def test_a_batch_flies_the_same_with_and_without_sleepers():
+    # Three drifting sticks side by side in one engine and ledger (runs = 3, each run's sleepers
+    # swept on their own): every number the same as with every jumper looked at.
+    from para_sim_ros.cluster.flight import fly
+    from para_sim_ros.physics.engine import Engine
+
+    sticks, east, north, rows = [], [], [], []
+    for q, seed in enumerate((31, 32, 33)):
+        stick, (heights, e, nn), r = _drifting_stick(seed, 20)
+        sticks += stick
+        east += list(e)
+        north += list(nn)
+        rows += list(r + 2 * q)
+    wind = (heights, np.array(east), np.array(north))
+    report = np.array([(q * 20 + k, q * 20 + k + 1) for q in range(3) for k in range(19)])
+    flown = []
+    for sleep_from in (1, 10**9):
+        led = Ledger(sticks, runs=3, report=report)
+        fly(led, Engine(sticks, wind=wind, wind_index=np.array(rows)), t_max=36_000.0, sleep_from=sleep_from)
+        flown.append((led.spans(), led.crit.copy(), led.dmin.copy(), led.tmin.copy(), led.cl.copy(), led.cl_t.copy()))
+    assert flown[0][0] == flown[1][0] and any(s.start > 25.0 for s in flown[1][0])
+    for a, b in zip(flown[0][1:], flown[1][1:], strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
 
 
 def test_one_tick_search_is_the_brute_force_search():

@@ -28,6 +28,11 @@ _jit = compiled(errors="python")
 _next_sample = _jit(next_sample)
 #: Fine ticks between choices of each run's sweep axis for its sleepers (sleepers.widest_axis): 1 s at 1 ms.
 AXIS_TICKS = 1000
+#: Runs of at least this many jumpers have sleepers. A long stick keeps hundreds in the air on the
+#: medium grid, where sleeping pays; a Monte Carlo batch of 10-jumper sticks samples on the coarse
+#: grid once its canopies are open, where every step is new at every sample: sleepers there took
+#: the in-process batch from 2,174 to 1,224 jumper-jumps/s.
+SLEEP_FROM = 50
 
 
 @_jit
@@ -37,7 +42,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
          prev: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray, ell: np.ndarray,
          direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray, busy: np.ndarray,
          parts_key: np.ndarray, limit: int, strict: bool, n: int, next_tick: np.ndarray, active: np.ndarray,
-         failed: np.ndarray, st: LedgerState) -> tuple[int, int]:
+         failed: np.ndarray, st: LedgerState, sleepers: bool) -> tuple[int, int]:
     """Fly R runs of n jumpers to the ground, each sampled on its own grid, the ledger fed at every sample.
 
     The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: the engine
@@ -66,7 +71,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     run_busy = np.zeros(runs, dtype=np.bool_)
     due = np.zeros(runs, dtype=np.bool_)
     # the sleepers (cluster/sleepers.py): only where every coarse step starts on a sample of every run
-    sleeping = coarse > medium and coarse % medium == 0
+    sleeping = sleepers and coarse > medium and coarse % medium == 0
     asleep, near = st.asleep, st.near
     probe = np.zeros((big_j, 3))
     rho, rho_tick, fresh = np.zeros(big_j), np.full(big_j, -1, dtype=np.int64), np.zeros(big_j, dtype=np.bool_)
@@ -216,20 +221,24 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     return tick, -1
 
 
-def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True) -> np.ndarray:
+def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True,
+        sleep_from: int = SLEEP_FROM) -> np.ndarray:
     """Fly the engine's R runs to the ground (or t_max, s) with the ledger fed at every sample.
 
     The engine holds the ledger's systems (R runs of N); each run is sampled on its own grid,
     so a run's results do not depend on the batch it flies in. Afterwards the engine is at the
     last sample, its events collected. Returns (R,) whether each run failed (a state that
     stopped being finite or plausible: with strict the engine's NumericalError is raised instead).
+    sleep_from: runs of at least this many jumpers have sleepers (cluster/sleepers.py; the
+    results are the same either way).
     """
     limit = round(t_max / engine.dt)
     next_tick = np.zeros(ledger.runs, dtype=np.int64)
     active = np.ones(ledger.runs, dtype=np.bool_)
     failed = np.zeros(ledger.runs, dtype=np.bool_)
     kernel: Callable[..., tuple[int, int]] = _fly  # the engine's arrays come as one tuple
-    tick, bad = kernel(*engine.kernel_arrays(), limit, strict, ledger.n, next_tick, active, failed, ledger.state)
+    tick, bad = kernel(*engine.kernel_arrays(), limit, strict, ledger.n, next_tick, active, failed, ledger.state,
+                       ledger.n >= sleep_from)
     engine.adopt(tick)
     if bad >= 0:
         raise engine.numerical_error(int(bad))

@@ -17,8 +17,8 @@ import numpy as np
 
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.ledger_kernel import LedgerState, take_sample
-from para_sim_ros.cluster.sleepers import bounds, fall_asleep, reach_bound, recover_previous, wake
-from para_sim_ros.physics.dynamics import C_CA, E_PHASE, E_TIME, E_VX, E_X, LANDED, P_EXIT_TIME
+from para_sim_ros.cluster.sleepers import bounds, fall_asleep, reach_bound, recover_previous, step_end_sample, wake
+from para_sim_ros.physics.dynamics import C_CA, E_PHASE, E_TIME, E_VX, E_X, LANDED, N_STATE, P_EXIT_TIME
 from para_sim_ros.physics.engine import TIME_TOL, Engine
 from para_sim_ros.physics.jit import compiled
 from para_sim_ros.physics.stepping import OK, advance_rows, largest_wind_squared
@@ -99,6 +99,10 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             if needs_step(j, target, dt, ticks, kphase, exit_time):
                 todo[m_todo] = j
                 m_todo += 1
+        if sleeping:
+            for q in range(m_todo):
+                if asleep[todo[q]]:  # its step ends at its run's last sample: keep that sample for the ledger
+                    step_end_sample(todo[q], state, params, wz, we, wn, wb, st.prev_pos, st.prev_vel, st.prev_phase)
         advance_rows(todo, m_todo, target, state, kphase, ticks, params, wz, we, wn, wb, dt, medium, coarse, settle,
                      summary, events, current, status, prev, w2)
         for q in range(m_todo):
@@ -106,6 +110,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             if status[j] != OK:
                 bad[j // n] = True
                 if strict:
+                    asleep[:] = False
                     return target, j
         tick = target
         # the runs' samples at this tick
@@ -148,8 +153,8 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             for q in range(n_woken):  # the ledger's previous sample of each, taken anew
                 j = woken[q]
                 t_was = st.prev_t[j // n]
-                if math.isnan(t_was):
-                    continue
+                if math.isnan(t_was) or prev[j, N_STATE] > t_was + TIME_TOL:
+                    continue  # stepped since that sample, which was kept before its step (step_end_sample)
                 view_rows(woken[q:q + 1], t_was, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params,
                           lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, was_phase, was_pos,
                           was_vel, was_ell, was_dir, was_seg, was_disc, was_rad, was_busy, was_key, was_new)
@@ -218,6 +223,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
         for r in range(runs):
             if active[r]:
                 target = min(target, next_tick[r])
+    asleep[:] = False  # the ledger looks at every jumper again after the flight
     return tick, -1
 
 

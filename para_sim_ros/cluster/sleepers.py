@@ -28,10 +28,12 @@ sample of its run, when:
   at that instant from both samples).
 
 Woken at a sample, a jumper is viewed there, and its previous sample's position and velocity,
-which the ledger reads (a span's start, an exit instant), are taken anew (``recover_previous``):
-the coarse step starts on a sample of every run (the coarse step is a multiple of the medium one,
-and every run samples every multiple of the coarse step), so its step then was the step it is in
-now, or ended exactly there.
+which the ledger reads (a span's start, an exit instant), are the ledger's again. A sleeper's
+coarse step ends on a sample of every run (the coarse step is a multiple of the medium one, and
+every run samples every multiple of the coarse step), so that sample is either inside the step
+it is in now (``recover_previous``: a view at that time) or the end of the step it took since,
+kept just before it stepped (``step_end_sample``: it may have taken several shorter steps since).
+Flags are cleared when the flight ends.
 """
 
 from __future__ import annotations
@@ -353,6 +355,22 @@ def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: flo
         if ok:
             asleep[j] = True
             rho_tick[j] = -1  # its bound taken at its next sample
+
+
+@_numpy
+def step_end_sample(j: int, state: np.ndarray, params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray,
+                    wb: np.ndarray, prev_pos: np.ndarray, prev_vel: np.ndarray, prev_phase: np.ndarray) -> None:
+    """The ledger's previous sample of sleeper j from the end of its step, which is that sample's time.
+
+    Taken just before the sleeper steps on: the view at a step's end is its state and ground
+    velocity there. A step shorter than the coarse one (refused where the relaxation is fast)
+    can take several in one advance, after which the step it is in no longer holds that sample.
+    """
+    u0, u1, u2, _, _ = ground_velocity(state, j, params[j], wz, we, wn, wb)
+    for c in range(3):
+        prev_pos[j, c] = state[j, X + c]
+    prev_vel[j, 0], prev_vel[j, 1], prev_vel[j, 2] = u0, u1, u2
+    prev_phase[j] = DESCENDING
 
 
 @_kernel

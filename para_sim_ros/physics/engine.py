@@ -9,6 +9,7 @@ trajectories when a caller asks for them).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -37,9 +38,13 @@ class NumericalError(RuntimeError):
 
 
 def finite_or_none(value: float) -> float | None:
-    """A float for JSON: NaN and inf (an event that has not happened) become None."""
+    """A float for JSON: NaN and inf (an event that has not happened) become None.
+
+    math.isfinite, not numpy's ufunc on a scalar (20 times slower: 45,000 calls, 40 ms of a
+    1,000-jumper `jump`).
+    """
     f = float(value)
-    return f if np.isfinite(f) else None
+    return f if math.isfinite(f) else None
 
 
 @dataclass

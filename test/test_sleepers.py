@@ -1,0 +1,89 @@
+"""cluster/sleepers.py: the compiled flight's sleepers change no result (flown with and without them, to the bit).
+
+The ledger's own tests (test_ledger.py) fly sticks whose canopies part once open; these fly
+sticks whose settled canopies meet again, which is when a sleeper must wake.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_ledger import _random_scenario
+
+from para_sim_ros.cluster.flight import fly
+from para_sim_ros.cluster.ledger import Ledger
+from para_sim_ros.cluster.pairs import PairTracker
+from para_sim_ros.cluster.schedule import build_stick
+from para_sim_ros.physics.engine import Engine
+from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.run import simulate
+
+
+def _drifting_stick(seed: int, n: int) -> tuple[list, tuple, np.ndarray]:
+    # A stick whose canopies meet again in steady descent: every other jumper flies in a wind of
+    # its own (a crossing wind on two heights), so settled pairs drift into each other's Eq. 6
+    # distance long after opening and out again: the compiled flight's sleepers must wake for them.
+    rng = np.random.default_rng(seed)
+    sc = _random_scenario(rng, n)
+    heading = np.radians(sc.heading)  # from north, clockwise: the track (east, north) is (sin, cos)
+    back = -rng.uniform(2.0, 5.0)  # m/s along the track: back towards the jumper who left before
+    heights = np.array([0.0, 1000.0])
+    east = np.array([[0.0, 0.0], [back * np.sin(heading)] * 2])
+    north = np.array([[0.0, 0.0], [back * np.cos(heading)] * 2])
+    return build_stick(sc), (heights, east, north), (np.arange(n) % 2).astype(np.int64)
+
+
+@pytest.mark.parametrize("seed", [31, 32, 33])
+def test_sleepers_wake_for_canopies_that_meet_in_steady_descent(seed):
+    stick, wind, rows = _drifting_stick(seed, 40)
+    want = PairTracker(stick)
+    simulate(stick, trajectory=False, observers=[want], wind=wind, wind_index=rows)
+    got = PairTracker(stick)
+    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0, sleep_from=1)
+    late = [b for b in want.breaches() if b.start > 25.0]
+    assert late  # pairs that met again long after every canopy had opened
+    assert got.breaches() == want.breaches()
+    assert [r.as_dict() for r in got.reports()] == [r.as_dict() for r in want.reports()]
+
+
+def test_sleepers_wake_for_a_report_pair_that_passes_closer_than_it_ever_was():
+    # Two doors 20 m apart, 0.8 s between exits: neighbours never come within Eq. 6, but every
+    # other jumper drifts back along the track and passes its leader 20 m abeam, far closer than
+    # at any earlier sample: only the report pair's closest approach can wake them (the search
+    # for Eq. 6 pairs never sees them).
+    sc = Scenario.from_values({"stick.masses": [90.0] * 12, "stick.queues": 2, "stick.exit_width": 20.0,
+                               "stick.interval": 0.8, "aircraft.speed": 100.0, "aircraft.altitude": 400.0,
+                               "aircraft.heading": 0.0})
+    stick = build_stick(sc)
+    wind = (np.array([0.0, 1000.0]), np.zeros((2, 2)), np.array([[0.0, 0.0], [-4.0, -4.0]]))
+    rows = (np.arange(12) % 2).astype(np.int64)
+    want = PairTracker(stick)
+    simulate(stick, trajectory=False, observers=[want], wind=wind, wind_index=rows)
+    got = PairTracker(stick)
+    fly(got.ledger, Engine(stick, wind=wind, wind_index=rows), t_max=36_000.0, sleep_from=1)
+    assert not want.breaches()
+    assert any(r.min_distance < 25.0 and r.min_distance_time > 15.0 for r in want.reports())
+    assert got.breaches() == want.breaches()
+    assert [r.as_dict() for r in got.reports()] == [r.as_dict() for r in want.reports()]
+
+
+def test_a_batch_flies_the_same_with_and_without_sleepers():
+    # Three drifting sticks side by side in one engine and ledger (runs = 3, each run's sleepers
+    # swept on their own): every number the same as with every jumper looked at.
+    sticks, east, north, rows = [], [], [], []
+    for q, seed in enumerate((31, 32, 33)):
+        stick, (heights, e, nn), r = _drifting_stick(seed, 20)
+        sticks += stick
+        east += list(e)
+        north += list(nn)
+        rows += list(r + 2 * q)
+    wind = (heights, np.array(east), np.array(north))
+    report = np.array([(q * 20 + k, q * 20 + k + 1) for q in range(3) for k in range(19)])
+    flown = []
+    for sleep_from in (1, 10**9):
+        led = Ledger(sticks, runs=3, report=report)
+        fly(led, Engine(sticks, wind=wind, wind_index=np.array(rows)), t_max=36_000.0, sleep_from=sleep_from)
+        flown.append((led.spans(), led.crit.copy(), led.dmin.copy(), led.tmin.copy(), led.cl.copy(), led.cl_t.copy()))
+    assert flown[0][0] == flown[1][0] and any(s.start > 25.0 for s in flown[1][0])
+    for a, b in zip(flown[0][1:], flown[1][1:], strict=True):
+        assert np.array_equal(a, b, equal_nan=True)

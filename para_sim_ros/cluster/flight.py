@@ -33,6 +33,8 @@ AXIS_TICKS = 1000
 #: grid once its canopies are open, where every step is new at every sample: sleepers there took
 #: the in-process batch from 2,174 to 1,224 jumper-jumps/s.
 SLEEP_FROM = 50
+#: A tick after every flight (no sleeper's step ends before it).
+NO_TICK = 1 << 62
 
 
 @_jit
@@ -45,13 +47,15 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
          failed: np.ndarray, st: LedgerState, sleepers: bool) -> tuple[int, int]:
     """Fly R runs of n jumpers to the ground, each sampled on its own grid, the ledger fed at every sample.
 
-    The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: the engine
-    advanced to the earliest next sample of the runs still flying (stepping.advance_rows), the
-    view taken over the jumpers in the air or about to exit only (viewing.view_rows), each due
-    run's sample handed to the ledger with its events since its last one, then its next sample
-    fixed (every medium step while one of its jumpers exits, deploys, inflates or settles, else
-    every coarse step). Returns (final tick, first jumper whose state went bad, or -1: strict
-    stops there).
+    The loop of ``run.simulate`` and of the Monte Carlo's batches in compiled code: at the
+    earliest next sample of the runs still flying, the jumpers of the runs sampled then (only
+    those: a step never depends on when it is taken) are advanced to it (stepping.advance_rows)
+    and those of them awake are viewed (viewing.view_rows), each such run's sample handed to the
+    ledger with its events since its last one, then its next sample fixed (every medium step
+    while one of its jumpers exits, deploys, inflates or settles, else every coarse step).
+    Each run keeps its jumpers in the air or about to exit, and those of them awake: a step
+    costs the awake, but where a sleeper's step may end before the sample (cluster/sleepers.py).
+    Returns (final tick, first jumper whose state went bad, or -1: strict stops there).
     """
     big_j = state.shape[0]
     runs = next_tick.size
@@ -59,16 +63,19 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     exit_time = params[:, P_EXIT_TIME]
     order = np.argsort(exit_time, kind="mergesort")
     horizon = 2.0 * coarse * dt  # jumpers that exit within this much of now are looked at
-    live = np.empty(big_j, dtype=np.int64)
-    todo = np.empty(big_j, dtype=np.int64)  # the live jumpers with steps to take to this tick
-    n_live, p_next = 0, 0
+    # each run's jumpers in the air or about to exit (lv), and those of them awake (aw), in exit order
+    lv, aw = np.empty((runs, n), dtype=np.int64), np.empty((runs, n), dtype=np.int64)
+    n_lv, n_aw = np.zeros(runs, dtype=np.int64), np.zeros(runs, dtype=np.int64)
+    p_next = 0
+    todo = np.empty(big_j, dtype=np.int64)  # the jumpers with steps to take to this tick
+    rows = np.empty(big_j, dtype=np.int64)  # the awake of the runs sampled now
+    flat = np.empty(big_j, dtype=np.int64)  # the live of the runs sampled now (for the sleepers)
     seen = np.zeros((big_j, 4), dtype=np.bool_)
     new = np.empty((4 * big_j, 2), dtype=np.int64)
     pend = np.empty((4 * big_j, 2), dtype=np.int64)
     n_pend = 0
     landed = np.zeros(runs, dtype=np.int64)
     bad = np.zeros(runs, dtype=np.bool_)
-    run_busy = np.zeros(runs, dtype=np.bool_)
     due = np.zeros(runs, dtype=np.bool_)
     # the sleepers (cluster/sleepers.py): only where every coarse step starts on a sample of every run
     sleeping = sleepers and coarse > medium and coarse % medium == 0
@@ -76,9 +83,12 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     probe = np.zeros((big_j, 3))
     rho, rho_tick, fresh = np.zeros(big_j), np.full(big_j, -1, dtype=np.int64), np.zeros(big_j, dtype=np.bool_)
     cap = reach_bound(params, lines)
-    rows, woken = np.empty(big_j, dtype=np.int64), np.empty(big_j, dtype=np.int64)  # the awake; the woken now
+    woken = np.empty(big_j, dtype=np.int64)  # the woken now
     fresh_list = np.empty(big_j, dtype=np.int64)
     run_sleepers, run_widest, axes = np.zeros(runs, dtype=np.int64), np.zeros(runs), np.full(runs, -1, dtype=np.int64)
+    # per run: its sleepers looked at again at its next sample (one stepped, or fell asleep), and a
+    # tick no sleeper's step ends before (its sleepers need no step to a sample up to it)
+    recheck, sleep_min = np.zeros(runs, dtype=np.bool_), np.full(runs, NO_TICK, dtype=np.int64)
     was_phase, was_pos, was_vel = np.empty(big_j, dtype=np.int64), np.empty((big_j, 3)), np.empty((big_j, 3))
     was_ell, was_dir, was_busy = np.empty(big_j), np.empty((big_j, 3)), np.empty(big_j, dtype=np.bool_)
     was_seg, was_disc, was_rad = np.empty(big_j), np.empty(big_j), np.empty(big_j)
@@ -87,22 +97,31 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     stamp = 0.0
     while True:
         t = target * dt
+        tick = target
         while p_next < big_j and exit_time[order[p_next]] <= t + horizon:
             j = order[p_next]
             p_next += 1
-            if active[j // n]:
-                live[n_live] = j
-                n_live += 1
+            r = j // n
+            if active[r]:
+                lv[r, n_lv[r]], aw[r, n_aw[r]] = j, j
+                n_lv[r] += 1
+                n_aw[r] += 1
+        # the runs sampled now; their jumpers with steps to take (a sleeper only where its step may end before)
         m_todo = 0
-        for q in range(n_live):
-            j = live[q]
-            if needs_step(j, target, dt, ticks, kphase, exit_time):
-                todo[m_todo] = j
-                m_todo += 1
-        if sleeping:
-            for q in range(m_todo):
-                if asleep[todo[q]]:  # its step ends at its run's last sample: keep that sample for the ledger
-                    step_end_sample(todo[q], state, params, wz, we, wn, wb, st.prev_pos, st.prev_vel, st.prev_phase)
+        for r in range(runs):
+            due[r] = active[r] and next_tick[r] == tick
+            if not due[r]:
+                continue
+            every = sleep_min[r] < tick
+            src = lv if every else aw
+            for q in range(n_lv[r] if every else n_aw[r]):
+                j = src[r, q]
+                if needs_step(j, target, dt, ticks, kphase, exit_time):
+                    todo[m_todo] = j
+                    m_todo += 1
+                    if asleep[j]:  # its step ends at its run's last sample: keep that sample for the ledger
+                        recheck[r] = True
+                        step_end_sample(j, state, params, wz, we, wn, wb, st.prev_pos, st.prev_vel, st.prev_phase)
         advance_rows(todo, m_todo, target, state, kphase, ticks, params, wz, we, wn, wb, dt, medium, coarse, settle,
                      summary, events, current, status, prev, w2)
         for q in range(m_todo):
@@ -112,36 +131,48 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 if strict:
                     asleep[:] = False
                     return target, j
-        tick = target
-        # the runs' samples at this tick
-        any_due = False
-        for r in range(runs):
-            due[r] = active[r] and next_tick[r] == tick
-            any_due = any_due or due[r]
         # a sleeper of a run sampled now wakes where its bound no longer holds, else its bound is taken
         n_woken, n_fresh = 0, 0
         if tick % AXIS_TICKS == 0:
             axes[:] = -1  # each run's sweep axis chosen anew now and then (the stick turns with the wind)
-        if sleeping and any_due:
-            n_fresh, n_woken = bounds(n, due, live[:n_live], asleep, dt, coarse, kphase, status, ticks, prev, state,
-                                      params, wz, we, wn, wb, rho, rho_tick, probe, fresh, run_sleepers, run_widest,
-                                      fresh_list, woken)
+        if sleeping:
+            m_flat = 0
+            for r in range(runs):
+                if due[r] and recheck[r]:
+                    recheck[r] = False
+                    run_sleepers[r], run_widest[r], sleep_min[r] = 0, 0.0, NO_TICK
+                    flat[m_flat:m_flat + n_lv[r]] = lv[r, :n_lv[r]]
+                    m_flat += n_lv[r]
+            if m_flat:
+                n_fresh, n_woken = bounds(n, due, flat[:m_flat], asleep, dt, coarse, kphase, status, ticks, prev,
+                                          state, params, wz, we, wn, wb, rho, rho_tick, probe, fresh, run_sleepers,
+                                          run_widest, sleep_min, fresh_list, woken)
+                _add_awake(woken[:n_woken], n, aw, n_aw)
         m_rows = 0
-        for q in range(n_live):
-            if not asleep[live[q]]:
-                rows[m_rows] = live[q]
-                m_rows += 1
+        for r in range(runs):
+            if due[r]:
+                rows[m_rows:m_rows + n_aw[r]] = aw[r, :n_aw[r]]
+                m_rows += n_aw[r]
         count = view_rows(rows[:m_rows], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
                           wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
                           direction, segment, disc_at, radius, busy, parts_key, new)
         for q in range(count):
             pend[n_pend] = new[q]
             n_pend += 1
-        if sleeping and any_due:
-            more = wake(t, TIME_TOL, n, due, live[:n_live], rows[:m_rows], fresh_list[:n_fresh], asleep, rho, fresh,
-                        run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend, st.prev_t,
-                        st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl, st.cl_range, probe,
-                        axes, woken[n_woken:])
+        if sleeping:
+            m_flat = 0
+            for r in range(runs):
+                if due[r] and run_sleepers[r]:
+                    flat[m_flat:m_flat + n_lv[r]] = lv[r, :n_lv[r]]
+                    m_flat += n_lv[r]
+            more = 0
+            if m_flat:
+                more = wake(t, TIME_TOL, n, due, flat[:m_flat], rows[:m_rows], fresh_list[:n_fresh], asleep, rho,
+                            fresh, run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend,
+                            st.prev_t, st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
+                            st.cl_range, probe, axes, woken[n_woken:])
+            for q in range(n_fresh):
+                fresh[fresh_list[q]] = False  # its bound is looked at: a sleeper as it was from now on
             if more:
                 count = view_rows(woken[n_woken:n_woken + more], t, TIME_TOL, dt, coarse * dt, settle, state, kphase,
                                   ticks, params, lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen,
@@ -149,6 +180,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 for q in range(count):
                     pend[n_pend] = new[q]
                     n_pend += 1
+                _add_awake(woken[n_woken:n_woken + more], n, aw, n_aw)
             n_woken += more
             for q in range(n_woken):  # the ledger's previous sample of each, taken anew
                 j = woken[q]
@@ -159,72 +191,89 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                           lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, was_phase, was_pos,
                           was_vel, was_ell, was_dir, was_seg, was_disc, was_rad, was_busy, was_key, was_new)
                 recover_previous(j, was_pos, was_vel, was_phase, st.prev_pos, st.prev_vel, st.prev_phase)
-        if any_due:
-            keep, m = 0, 0
-            take = np.empty(n_pend, dtype=np.int64)
-            for q in range(n_pend):
-                if due[pend[q, 0] // n]:
-                    take[m] = q
-                    m += 1
-            js, slots = pend[take[:m], 0].copy(), pend[take[:m], 1].copy()
-            for q in range(n_pend):
-                if not due[pend[q, 0] // n]:
-                    pend[keep] = pend[q]
-                    keep += 1
-            n_pend = keep
-            o = event_order(js, slots, events)
-            js, slots = js[o], slots[o]
-            ev_j, ev_ph = js.copy(), np.empty(m, dtype=np.int64)
-            ev_t, ev_pos, ev_vel = np.empty(m), np.empty((m, 3)), np.empty((m, 3))
-            for q in range(m):
-                e = events[js[q], slots[q]]
-                ev_ph[q], ev_t[q] = int(e[E_PHASE]), e[E_TIME]
-                for c in range(3):
-                    ev_pos[q, c], ev_vel[q, c] = e[E_X + c], e[E_VX + c]
-            stamp += 1.0
-            take_sample(t, stamp, n, due, pos, vel, phase, True, direction, segment, disc_at, radius, ev_j, ev_ph, ev_t,
-                        ev_pos, ev_vel, st)
-            if sleeping:
-                fall_asleep(stamp, n, due, live[:n_live], dt, coarse, kphase, ticks, prev, status, phase, busy, near,
-                            st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, asleep, rho_tick)
-        # retire the jumpers that have landed (their view is final) and those of finished runs
-        run_busy[:] = False
-        keep = 0
-        for q in range(n_live):
-            j = live[q]
-            r = j // n
-            if phase[j] == LANDED:
-                landed[r] += 1
-                continue
-            run_busy[r] = run_busy[r] or busy[j]
-            live[keep] = j
-            keep += 1
-        n_live = keep
+        keep, m = 0, 0
+        take = np.empty(n_pend, dtype=np.int64)
+        for q in range(n_pend):
+            if due[pend[q, 0] // n]:
+                take[m] = q
+                m += 1
+        js, slots = pend[take[:m], 0].copy(), pend[take[:m], 1].copy()
+        for q in range(n_pend):
+            if not due[pend[q, 0] // n]:
+                pend[keep] = pend[q]
+                keep += 1
+        n_pend = keep
+        o = event_order(js, slots, events)
+        js, slots = js[o], slots[o]
+        ev_j, ev_ph = js.copy(), np.empty(m, dtype=np.int64)
+        ev_t, ev_pos, ev_vel = np.empty(m), np.empty((m, 3)), np.empty((m, 3))
+        for q in range(m):
+            e = events[js[q], slots[q]]
+            ev_ph[q], ev_t[q] = int(e[E_PHASE]), e[E_TIME]
+            for c in range(3):
+                ev_pos[q, c], ev_vel[q, c] = e[E_X + c], e[E_VX + c]
+        stamp += 1.0
+        take_sample(t, stamp, n, due, pos, vel, phase, True, direction, segment, disc_at, radius, ev_j, ev_ph, ev_t,
+                    ev_pos, ev_vel, st)
+        if sleeping:
+            m_rows = 0
+            for r in range(runs):
+                if due[r]:
+                    rows[m_rows:m_rows + n_aw[r]] = aw[r, :n_aw[r]]
+                    m_rows += n_aw[r]
+            fall_asleep(stamp, n, due, rows[:m_rows], dt, coarse, kphase, ticks, prev, status, phase, busy, near,
+                        st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, asleep, rho_tick)
+        # the runs sampled: those landed (their view is final) leave, those fallen asleep leave the awake;
+        # each run finished or its next sample fixed
         any_active = False
         for r in range(runs):
             if due[r]:
+                run_busy, keep, gone = False, 0, 0
+                for q in range(n_aw[r]):
+                    j = aw[r, q]
+                    if phase[j] == LANDED:
+                        gone += 1
+                    elif asleep[j]:
+                        recheck[r] = True
+                        sleep_min[r] = min(sleep_min[r], ticks[j])
+                    else:
+                        run_busy = run_busy or busy[j]
+                        aw[r, keep] = j
+                        keep += 1
+                n_aw[r] = keep
+                if gone:
+                    landed[r] += gone
+                    keep = 0
+                    for q in range(n_lv[r]):
+                        j = lv[r, q]
+                        if asleep[j] or phase[j] != LANDED:
+                            lv[r, keep] = j
+                            keep += 1
+                    n_lv[r] = keep
                 fin = landed[r] == n or bad[r] or tick >= limit
                 failed[r] = failed[r] or (fin and bad[r])
                 if fin:
                     active[r] = False
                 else:
-                    next_tick[r] = _next_sample(tick, run_busy[r], medium, coarse, limit)
+                    next_tick[r] = _next_sample(tick, run_busy, medium, coarse, limit)
             any_active = any_active or active[r]
         if not any_active:
             break
-        if any_due:  # a finished run's jumpers are no longer stepped
-            keep = 0
-            for q in range(n_live):
-                if active[live[q] // n]:
-                    live[keep] = live[q]
-                    keep += 1
-            n_live = keep
         target = limit
         for r in range(runs):
             if active[r]:
                 target = min(target, next_tick[r])
     asleep[:] = False  # the ledger looks at every jumper again after the flight
     return tick, -1
+
+
+@_jit
+def _add_awake(idx: np.ndarray, n: int, aw: np.ndarray, n_aw: np.ndarray) -> None:
+    """Append the jumpers idx (just woken) to their runs' awake."""
+    for q in range(idx.size):
+        j = idx[q]
+        aw[j // n, n_aw[j // n]] = j
+        n_aw[j // n] += 1
 
 
 def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True,

@@ -209,17 +209,17 @@ def bounds(n: int, due: np.ndarray, live: np.ndarray, asleep: np.ndarray, dt: fl
            kphase: np.ndarray, status: np.ndarray, ticks: np.ndarray, prev: np.ndarray, state: np.ndarray,
            params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, rho: np.ndarray,
            rho_tick: np.ndarray, probe: np.ndarray, fresh: np.ndarray, sleepers: np.ndarray, widest: np.ndarray,
-           fresh_out: np.ndarray, woken_out: np.ndarray) -> tuple[int, int]:
+           sleep_min: np.ndarray, fresh_out: np.ndarray, woken_out: np.ndarray) -> tuple[int, int]:
     """Each sleeper of a run sampled now: woken if its state left what its bound covers, its bound anew if it stepped.
 
     A sleeper that took no step since its last sample is as it was (its phase and status change
     only with a step). One that did is woken if it landed, went bad or took other than the
     coarse step; else its bound (step_bound) and probe (its step's start) are taken, and it is
-    *fresh*. Per run: sleepers (count) and widest (largest bound). Returns (fresh, woken) counts,
-    in fresh_out and woken_out; woken jumpers are marked awake.
+    *fresh*. Per run, added to what the caller set (zero, zero and a tick past the flight for the
+    runs in live): sleepers (count), widest (largest bound) and sleep_min (earliest step end of a
+    sleeper, fine tick). Returns (fresh, woken) counts, in fresh_out and woken_out; woken jumpers
+    are marked awake.
     """
-    sleepers[:] = 0
-    widest[:] = 0.0
     m_fresh, m_woken = 0, 0
     for q in range(live.size):
         j = live[q]
@@ -241,6 +241,7 @@ def bounds(n: int, due: np.ndarray, live: np.ndarray, asleep: np.ndarray, dt: fl
             m_fresh += 1
         sleepers[r] += 1
         widest[r] = max(widest[r], rho[j])
+        sleep_min[r] = min(sleep_min[r], ticks[j])
     return m_fresh, m_woken
 
 

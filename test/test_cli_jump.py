@@ -26,6 +26,9 @@ def test_jump_json_has_the_design_fields(config_dir):
     assert j1["peak_opening_force"] > j1["peak_snatch_force"] > 0
     assert out["breaches"] and {b["leader"] for b in out["breaches"]} == {"j01"}
     assert all(b["min_distance"] < b["threshold"] and b["start"] < b["end"] for b in out["breaches"])
+    # a record a line (cli.common.json_text): each jumper's line parses alone to that jumper
+    lines = [ln.strip().rstrip(",") for ln in r.stdout.splitlines() if ln.strip().startswith('{"id": ')]
+    assert [json.loads(ln) for ln in lines] == out["jumpers"]
 
 
 def test_jump_table_and_plot(tmp_path, config_dir):

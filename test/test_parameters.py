@@ -4,6 +4,7 @@ import math
 
 import pytest
 
+from para_sim_ros.physics import config_text
 from para_sim_ros.physics.parameters import SPECS, ConfigError, Scenario, load_yaml, parse_override
 
 
@@ -89,6 +90,41 @@ def test_malformed_yaml_is_a_config_error(tmp_path):
     flat.write_text("aircraft: {speed: 3}\n")
     with pytest.raises(ConfigError, match="ros__parameters"):
         load_yaml(flat)
+
+
+def _read_both(text):
+    """parse_yaml with libyaml and with PyYAML's Python loader: the value or the error's text, each."""
+    out = []
+    for lib in (True, False):
+        saved, config_text.LIBYAML = config_text.LIBYAML, lib
+        try:
+            out.append(config_text.parse_yaml(text, field="f"))
+        except ConfigError as exc:
+            out.append(f"error: {exc}")
+        finally:
+            config_text.LIBYAML = saved
+    return out
+
+
+def test_libyaml_reads_what_the_python_loader_reads_and_refuses_what_it_refuses():
+    assert config_text.LIBYAML  # PyYAML's wheels carry libyaml: the fast reader is the one used
+    doc = ("a: 1e-3\nb: on\nc: 0x10\nd: [1, 2.5, .5e3, -1E+2, 5e2]\ne: ~\nf: 'x'\ng: {h: [true, no]}\n"
+           "i: -12\nj: .inf\n")
+    lib, py = _read_both(doc)
+    assert lib == py == {"a": 0.001, "b": True, "c": 16, "d": [1, 2.5, 500.0, -100.0, 500.0], "e": None, "f": "x",
+                         "g": {"h": [True, False]}, "i": -12, "j": math.inf}
+    assert _read_both("") == [None, None]
+    for text, needle in [("a: &x 1\nb: *x\n", "aliases (*name) are not accepted (line 2)"),
+                         ("a: " + "[" * 64 + "]" * 64, "nested deeper than 64 levels"),  # 65 levels with a
+                         ("a: " + "[" * 5000 + "]" * 5000, "nested deeper than 64 levels"),  # libyaml's own limit
+                         ("a: 1\n---\nb: 2\n", "at line 2"), ("{a: 1", "not valid YAML at line")]:
+        lib, py = _read_both(text)
+        assert needle in lib and needle in py, (text[:20], lib, py)
+    lib, py = _read_both("- " * 63 + "x")  # 63 sequences and the scalar: 64 levels, read
+    depth, v = 0, lib
+    while isinstance(v, list):
+        depth, v = depth + 1, v[0]
+    assert lib == py and depth == 63 and v == "x"
 
 
 @pytest.mark.parametrize(("name", "value"), [("physics.dt", 1e-7), ("publish_rate_hz", 1e-300)])

@@ -6,11 +6,11 @@ The command line's parser is in cli/main.py (cli/plan.py: plan, montecarlo).
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 import numpy as np
 
+from para_sim_ros.cli.common import json_text
 from para_sim_ros.cluster.jump import jump_result
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
@@ -111,7 +111,7 @@ def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
 
         curves = [(f"{s.id} {s.mass:g} kg", run, k) for k, s in enumerate(run.systems)]
         velocity_and_trajectory(curves, args.plot, title="para-sim jump", t_end=args.plot_seconds)
-    print(json.dumps(result, indent=2) if args.json else format_jump(result))
+    print(json_text(result) if args.json else format_jump(result))
     return 0
 
 
@@ -121,7 +121,7 @@ def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
 
     c = compute_carp(scenario, dz_length=args.dz_length, dz_width=args.dz_width)
     if args.json:
-        print(json.dumps(c.as_dict(), indent=2))
+        print(json_text(c.as_dict()))
         return 0
     print(f"release (first exit) at E {c.release[0]:.1f} m, N {c.release[1]:.1f} m from the target")
     print(f"forward throw {c.forward_throw:.1f} m along the track; wind drift E {c.drift[0]:.1f} m, "

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from pathlib import Path
 
+from para_sim_ros.cli.common import json_text
 from para_sim_ros.errors import DISAGREE, ConfigError
 from para_sim_ros.physics.parameters import Scenario
 
@@ -72,7 +72,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         print(f"para-sim: --recover: {recovery.describe()}", file=sys.stderr)
     code = 0 if agree else DISAGREE
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json_text(result))
         return code
     print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
     for p in result["pairs"]:

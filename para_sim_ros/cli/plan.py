@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import os
 import signal
 import sys
 from typing import Any
 
-from para_sim_ros.cli.common import check_seed
+from para_sim_ros.cli.common import check_seed, json_text
 from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario, check_value
 
@@ -72,7 +71,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         result["min_clearance"] = args.min_clearance
     result["baselines"] = [describe(b) for b in baselines]
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json_text(result))
         return 0
     goal = (f"clearance at line stretch >= {args.min_clearance:g} m" if args.objective == "clearance"
             else f"margin {args.margin:g} × Eq. 6 safety distance")
@@ -137,7 +136,7 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
         print(f"para-sim: {exc}: the plan is not checked (exit {DISAGREE})", file=sys.stderr)
         return DISAGREE
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json_text(result))
         return 0
     print(f"target P(closer than {args.margin:g} × Eq. 6) <= {args.probability:g} per adjacent pair; priced on "
           f"{args.runs} runs (seed {args.seed}), checked on {args.runs} new runs (seed {args.seed + 1})")
@@ -196,7 +195,7 @@ def _plan_formation(args: argparse.Namespace) -> int:
         return DISAGREE
     out = {"goal": goal, **result.as_dict()}
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(json_text(out))
         return 0
     print(f"{goal}; {len(scenario.formation)} aircraft, {scenario.systems} jumpers; searching "
           f"formation.pattern.{args.formation} in [0, {args.max:g}] m")
@@ -260,7 +259,7 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     result = write(study, scenario, out, ids=[s.id for s in stick], safety=safety, table_format=args.table,
                    drop_zone=dz, pairs=within, aircraft=aircraft_pairs(stick))
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(json_text(result))
     else:
         print(format_summary(result))
         if study.batch < args.batch:

@@ -45,20 +45,53 @@ class _Loader(yaml.SafeLoader):
             self.depth -= 1
 
 
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    __import__("re").compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."))
+#: rcl's plain-scalar double: `1e-3`, `5E+2` (YAML 1.1 wants a dot).
+_RCL_FLOAT = __import__("re").compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _RCL_FLOAT, list("-+0123456789."))
+
+#: libyaml's safe loader where PyYAML has it (its wheels do): a 1,000-jumper stick's file in 6 ms, not 45.
+LIBYAML: bool = bool(getattr(yaml, "__with_libyaml__", False))
+
+
+class _CLoader(yaml.CSafeLoader if LIBYAML else yaml.SafeLoader):  # type: ignore[misc]  # either base is a loader
+    """libyaml's safe loader with rcl's plain-scalar double (as _Loader); aliases and depth screened first."""
+
+
+_CLoader.add_implicit_resolver("tag:yaml.org,2002:float", _RCL_FLOAT, list("-+0123456789."))
+
+
+def _screen(text: str) -> None:
+    """Refuse aliases and nesting past MAX_YAML_DEPTH from libyaml's events, before anything is composed.
+
+    _Loader's rules, counted as it counts (every node one level: a scalar in a mapping is one
+    deeper than the mapping).
+    """
+    depth = 0
+    for ev in yaml.parse(text, Loader=yaml.CSafeLoader):
+        if isinstance(ev, yaml.AliasEvent):
+            line = f" (line {ev.start_mark.line + 1})" if ev.start_mark is not None else ""
+            raise yaml.YAMLError(f"YAML aliases (*name) are not accepted{line}")
+        if isinstance(ev, yaml.CollectionStartEvent | yaml.ScalarEvent) and depth + 1 > MAX_YAML_DEPTH:
+            raise yaml.YAMLError(f"nested deeper than {MAX_YAML_DEPTH} levels")
+        if isinstance(ev, yaml.CollectionStartEvent):
+            depth += 1
+        elif isinstance(ev, yaml.CollectionEndEvent):
+            depth -= 1
 
 
 def parse_yaml(text: str, *, field: str) -> Any:
     """A YAML document read as the nodes read it (see _Loader); raises ConfigError naming `field`."""
     try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        if not LIBYAML:
+            return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        _screen(text)
+        return yaml.load(text, Loader=_CLoader)  # noqa: S506 - a CSafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         what = getattr(exc, "problem", None) or str(exc)
+        if "maximum nesting depth" in what:  # libyaml's own limit (1,000 levels), met while scanning ahead
+            what = f"nested deeper than {MAX_YAML_DEPTH} levels"
         raise ConfigError(field, f"not valid YAML{where}: {what}") from None
     except (ValueError, RecursionError) as exc:  # a 5,000-digit integer; pathological nesting
         raise ConfigError(field, f"not a readable YAML value ({type(exc).__name__}: {exc})") from None

@@ -83,3 +83,22 @@ assert not jit.preload_blas_check()  # once is enough: never twice
                          cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["5.0", "False", "2.0"]
+
+
+def test_the_kernel_cache_hashes_every_module_that_compiles_a_kernel():
+    """numba keys a cached kernel to its own file only: a module whose functions a kernel compiles in (a
+    ``compiled(...)`` decorator, or a function handed to one) must be in kernel_cache.SOURCES, or an edit to
+    it loads stale machine code (cluster/sleepers.py was missing: found in session 13)."""
+    import re
+    from pathlib import Path
+
+    from para_sim_ros.physics import kernel_cache
+
+    here = Path(kernel_cache.__file__).resolve().parent
+    package = here.parent
+    hashed = {(here / name).resolve() for name in kernel_cache.SOURCES}
+    assert all(p.is_file() for p in hashed)
+    compiles = {p.resolve() for p in package.rglob("*.py")
+                if re.search(r"\bcompiled\(", p.read_text()) and p.name != "kernel_cache.py"}
+    assert compiles - hashed == set(), sorted(str(p.relative_to(package)) for p in compiles - hashed)
+    assert len(compiles) >= 10  # the search finds the kernels' modules (jit.py itself among them)

@@ -87,3 +87,71 @@ def test_a_batch_flies_the_same_with_and_without_sleepers():
     assert flown[0][0] == flown[1][0] and any(s.start > 25.0 for s in flown[1][0])
     for a, b in zip(flown[0][1:], flown[1][1:], strict=True):
         assert np.array_equal(a, b, equal_nan=True)
+
+
+def _sweep_round(state, rng, far):
+    """One sample's wake() over R = 1 run of jumpers on a line (probes, bounds, asleep and fresh as given)."""
+    from para_sim_ros.cluster.sleepers import wake
+    from para_sim_ros.physics.dynamics import DESCENDING
+
+    big_j = state["probe"].shape[0]
+    asleep, fresh = state["asleep"], state["fresh"]
+    awake = np.flatnonzero(~asleep)
+    fresh_list = np.flatnonzero(fresh & asleep)
+    out = np.empty(big_j, dtype=np.int64)
+    count = wake(1.0, 1e-12, big_j, np.ones(1, dtype=np.bool_), np.arange(big_j), awake, fresh_list, asleep,
+                 state["rho"], fresh, np.array([int(asleep.sum())]), np.array([state["rho"][asleep].max()]),
+                 np.zeros(big_j), state["pos"], np.full(big_j, DESCENDING), np.zeros(big_j), np.zeros(big_j),
+                 np.zeros((big_j, 4, 12)), np.empty((0, 2), dtype=np.int64), 0, np.zeros(1), np.array([far]),
+                 np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64), np.zeros(big_j + 1, dtype=np.int64),
+                 np.empty(0, dtype=np.int64), np.empty(0), np.empty(0), np.empty(0), state["probe"], state["axes"],
+                 state["sl_key"], state["sl_idx"], state["sl_count"], state["sl_axis"], out)
+    fresh[fresh_list] = False  # as the flight does once the sweep has looked at them
+    return out[:count], awake, fresh_list
+
+
+def test_the_sweep_wakes_every_sleeper_an_awake_or_fresh_jumper_may_reach_with_or_without_its_index():
+    # wake()'s guarantee, checked pair by pair over 80 samples of 300 jumpers on a line: a sleeper
+    # with a pair of an awake or a fresh jumper that may be within far (each at its probe, within
+    # its bound) is woken. The awake move 3-5 m a sample through the sleepers, some fall asleep,
+    # some sleepers step: the index (sleepers.py: _sweep_known) carries the sleepers between full
+    # sweeps while few are fresh, and most wakes are its.
+    rng = np.random.default_rng(7)
+    big_j, far = 300, 14.0
+    pos = np.zeros((big_j, 3))
+    pos[:, 0] = np.sort(rng.uniform(0.0, 20_000.0, big_j))
+    pos[:, 1] = rng.uniform(-5.0, 5.0, big_j)
+    state = {"pos": pos, "probe": pos.copy(), "rho": rng.uniform(0.5, 3.0, big_j),
+             "asleep": rng.random(big_j) < 0.9, "fresh": np.ones(big_j, dtype=np.bool_),
+             "axes": np.zeros(1, dtype=np.int64), "sl_key": np.empty(big_j), "sl_idx": np.empty(big_j, dtype=np.int64),
+             "sl_count": np.zeros(1, dtype=np.int64), "sl_axis": np.full(1, -1, dtype=np.int64)}
+    by_index = 0  # wakes at samples the index served (it grew by exactly the fresh: no full sweep)
+    for _ in range(80):
+        before = state["asleep"].copy()
+        looked = ~before | (state["fresh"] & before)
+        probe0 = np.where(before[:, None], state["probe"], state["pos"])  # the awake where they are
+        rho0 = np.where(before, state["rho"], 0.0)
+        count_was = int(state["sl_count"][0])
+        woken, _, fresh_list = _sweep_round(state, rng, far)
+        assert set(woken.tolist()) == set(np.flatnonzero(before & ~state["asleep"]).tolist())
+        if int(state["sl_count"][0]) == count_was + fresh_list.size:
+            by_index += woken.size
+        gap = np.linalg.norm(probe0[:, None, :] - probe0[None, :, :], axis=2) - rho0[:, None] - rho0[None, :]
+        near = (gap < far) & (looked[:, None] | looked[None, :]) & (before[:, None] | before[None, :])
+        np.fill_diagonal(near, False)
+        a, b = np.nonzero(near)
+        assert not state["asleep"][a].any() and not state["asleep"][b].any()
+        # the next sample: the awake move on, a few fall asleep (fresh at their next sample), a few
+        # sleepers step (fresh: a new probe and bound)
+        awake = np.flatnonzero(~state["asleep"])
+        state["pos"][awake, 0] += rng.uniform(3.0, 5.0, awake.size)
+        falls = awake[rng.random(awake.size) < 0.02]
+        state["asleep"][falls] = True
+        state["probe"][falls] = state["pos"][falls]
+        state["rho"][falls] = rng.uniform(0.5, 3.0, falls.size)
+        state["fresh"][falls] = True
+        steps = np.flatnonzero(state["asleep"] & (rng.random(big_j) < 0.005))
+        state["probe"][steps, 0] += rng.uniform(-2.0, 2.0, steps.size)
+        state["fresh"][steps] = True
+        state["pos"][state["asleep"]] = state["probe"][state["asleep"]]
+    assert by_index > 100, by_index  # 398 with this seed

@@ -86,6 +86,9 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     woken = np.empty(big_j, dtype=np.int64)  # the woken now
     fresh_list = np.empty(big_j, dtype=np.int64)
     run_sleepers, run_widest, axes = np.zeros(runs, dtype=np.int64), np.zeros(runs), np.full(runs, -1, dtype=np.int64)
+    # each run's index of its sleepers for the sweep: keys and jumpers from r·n on, their count, its axis
+    sl_key, sl_idx = np.empty(big_j), np.empty(big_j, dtype=np.int64)
+    sl_count, sl_axis = np.zeros(runs, dtype=np.int64), np.full(runs, -1, dtype=np.int64)
     # per run: its sleepers looked at again at its next sample (one stepped, or fell asleep), and a
     # tick no sleeper's step ends before (its sleepers need no step to a sample up to it)
     recheck, sleep_min = np.zeros(runs, dtype=np.bool_), np.full(runs, NO_TICK, dtype=np.int64)
@@ -170,7 +173,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 more = wake(t, TIME_TOL, n, due, flat[:m_flat], rows[:m_rows], fresh_list[:n_fresh], asleep, rho,
                             fresh, run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend,
                             st.prev_t, st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
-                            st.cl_range, probe, axes, woken[n_woken:])
+                            st.cl_range, probe, axes, sl_key, sl_idx, sl_count, sl_axis, woken[n_woken:])
             for q in range(n_fresh):
                 fresh[fresh_list[q]] = False  # its bound is looked at: a sleeper as it was from now on
             if more:

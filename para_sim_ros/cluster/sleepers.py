@@ -68,6 +68,8 @@ _reach = _kernel(clearance.reach)
 
 #: Relative and absolute room (m) added to every bound: rounding never makes a bound too small.
 ROOM_REL, ROOM_ABS = 1e-9, 1e-6
+#: A run's fresh sleepers go into its sweep index while at most one in this many of it is fresh, else it is made anew.
+FRESH_SHARE = 8
 #: max |s³ − 2s² + s| and max |s³ − s²| over s ∈ [0, 1] (at s = 1/3 and 2/3): the cubic's reach from its start.
 HERMITE_TANGENT = 4.0 / 27.0
 
@@ -161,13 +163,15 @@ def widest_axis(probe: np.ndarray, idx: np.ndarray) -> int:
 
 @_jit
 def _sweep_active(probe: np.ndarray, idx: np.ndarray, axis: int, rho: np.ndarray, asleep: np.ndarray,
-                  fresh: np.ndarray, far: float, radius: float, out: np.ndarray, m_out: int) -> int:
+                  fresh: np.ndarray, far: float, radius: float, out: np.ndarray, m_out: int, sl_key: np.ndarray,
+                  sl_idx: np.ndarray) -> tuple[int, int]:
     """Wake every sleeper of idx that may be within far of another jumper (each at its probe, within its rho).
 
     Swept along axis out to radius (far plus the two largest bounds; any axis finds every pair,
     the widest fewest). A pair of two sleepers neither of them fresh is as it was at its last
     look, so only the pairs of an awake or fresh jumper are looked at: each from its forward
-    scan, a quiet sleeper also from behind. Returns the count in out.
+    scan, a quiet sleeper also from behind. The sleepers left, in key order, go to sl_key and
+    sl_idx (the run's index: ``_sweep_known``). Returns (the count in out, the sleepers indexed).
     """
     m = idx.size
     key, order = np.empty(m), np.empty(m, dtype=np.int64)
@@ -200,6 +204,34 @@ def _sweep_active(probe: np.ndarray, idx: np.ndarray, axis: int, rho: np.ndarray
                 break
             b = idx[order[w]]
             if asleep[b] and not fresh[b]:
+                m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
+    count = 0
+    for u in range(m):
+        if asleep[idx[order[u]]]:
+            sl_key[count], sl_idx[count] = key[order[u]], idx[order[u]]
+            count += 1
+    return m_out, count
+
+
+@_jit
+def _sweep_known(probe: np.ndarray, awake: np.ndarray, axis: int, sl_key: np.ndarray, sl_idx: np.ndarray,
+                 rho: np.ndarray, asleep: np.ndarray, far: float, radius: float, out: np.ndarray, m_out: int) -> int:
+    """``_sweep_active`` against a run's index: each jumper of `awake` (its awake, or its fresh sleepers) in turn.
+
+    The index (sl_key, sl_idx in key order along axis: the sleepers of the last full sweep and
+    the fresh added since) holds every sleeper of the run, each at its probe's key: one that
+    fell asleep since is fresh at its next sample, and goes in then. Only pairs of a jumper of
+    `awake` and a sleeper are looked at (two quiet sleepers are as they were); those woken
+    since are passed over. Returns the count in out.
+    """
+    for q in range(awake.size):
+        a = awake[q]
+        ka = probe[a, axis]
+        for w in range(np.searchsorted(sl_key, ka - radius), sl_key.size):
+            if sl_key[w] - ka > radius:
+                break
+            b = sl_idx[w]
+            if b != a and asleep[b]:
                 m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
     return m_out
 
@@ -251,7 +283,8 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
          cap: np.ndarray, pos: np.ndarray, phase: np.ndarray, segment: np.ndarray, radius: np.ndarray,
          events: np.ndarray, pend: np.ndarray, n_pend: int, prev_t: np.ndarray, reach: np.ndarray,
          rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray, dmin: np.ndarray,
-         cl: np.ndarray, cl_range: np.ndarray, probe: np.ndarray, axes: np.ndarray, out: np.ndarray) -> int:
+         cl: np.ndarray, cl_range: np.ndarray, probe: np.ndarray, axes: np.ndarray, sl_key: np.ndarray,
+         sl_idx: np.ndarray, sl_count: np.ndarray, sl_axis: np.ndarray, out: np.ndarray) -> int:
     """Wake the sleepers of the due runs that the sample may concern (module docstring); returns how many, in out.
 
     live: the jumpers of every run in the air or about to exit; awake: those awake, viewed at t
@@ -260,7 +293,8 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
     it was at its last look, so only the pairs of the awake and the fresh are looked at. cap:
     reach_bound; pend: the events (jumper, slot) not yet handed to the ledger; reach, prev_t,
     rep_*, dmin, cl, cl_range: the ledger's; axes (R,): each run's sweep axis, −1 to choose it
-    (widest_axis). Woken jumpers are marked awake.
+    (widest_axis). Per run, its index of sleepers (``_sweep_known``): sl_key, sl_idx (J,), run
+    r's sl_count[r] from r·n on, swept along sl_axis[r] (−1: none). Woken jumpers are marked awake.
     """
     runs = due.size
     for q in range(awake.size):
@@ -300,26 +334,11 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
             return m_out
         if every[0]:
             return _wake_all(live, asleep, out, m_out)
-        if axes[0] < 0:
-            axes[0] = widest_axis(probe, live)
-        far = reach[0] * (1.0 + ROOM_REL) + ROOM_ABS
-        return _sweep_active(probe, live, axes[0], rho, asleep, fresh, far, far + 2.0 * widest[0], out, m_out)
-    count = np.zeros(runs, dtype=np.int64)
-    for q in range(live.size):
-        j = live[q]
-        if sleepers[j // n]:
-            count[j // n] += 1
-    start = np.zeros(runs + 1, dtype=np.int64)
-    for r in range(runs):
-        start[r + 1] = start[r] + count[r]
-    idx = np.empty(max(start[runs], 1), dtype=np.int64)
-    fill = start[:runs].copy()
-    for q in range(live.size):
-        j = live[q]
-        r = j // n
-        if sleepers[r]:
-            idx[fill[r]] = j
-            fill[r] += 1
+        return _sweep_run(0, n, live, awake, fresh_list, probe, rho, asleep, fresh, reach[0], widest[0], axes,
+                          sl_key, sl_idx, sl_count, sl_axis, out, m_out)
+    idx, start = _by_run(live, n, sleepers)
+    aw, aw_start = _by_run(awake, n, sleepers)
+    fr, fr_start = _by_run(fresh_list, n, sleepers)
     for r in range(runs):
         if not sleepers[r]:
             continue
@@ -327,11 +346,69 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
         if every[r]:
             m_out = _wake_all(idx[a0:a0 + m], asleep, out, m_out)
             continue
-        if axes[r] < 0:
-            axes[r] = widest_axis(probe, idx[a0:a0 + m])
-        far = reach[r] * (1.0 + ROOM_REL) + ROOM_ABS
-        m_out = _sweep_active(probe, idx[a0:a0 + m], axes[r], rho, asleep, fresh, far, far + 2.0 * widest[r], out,
-                              m_out)
+        m_out = _sweep_run(r, n, idx[a0:a0 + m], aw[aw_start[r]:aw_start[r + 1]], fr[fr_start[r]:fr_start[r + 1]],
+                           probe, rho, asleep, fresh, reach[r], widest[r], axes, sl_key, sl_idx, sl_count, sl_axis,
+                           out, m_out)
+    return m_out
+
+
+@_jit
+def _by_run(lst: np.ndarray, n: int, sleepers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The jumpers of lst of the runs with sleepers, grouped by run (order kept), and where each run's start."""
+    runs = sleepers.size
+    count = np.zeros(runs, dtype=np.int64)
+    for q in range(lst.size):
+        if sleepers[lst[q] // n]:
+            count[lst[q] // n] += 1
+    start = np.zeros(runs + 1, dtype=np.int64)
+    for r in range(runs):
+        start[r + 1] = start[r] + count[r]
+    out = np.empty(max(start[runs], 1), dtype=np.int64)
+    fill = start[:runs].copy()
+    for q in range(lst.size):
+        r = lst[q] // n
+        if sleepers[r]:
+            out[fill[r]] = lst[q]
+            fill[r] += 1
+    return out, start
+
+
+@_jit
+def _sweep_run(r: int, n: int, live: np.ndarray, awake: np.ndarray, fresh_r: np.ndarray, probe: np.ndarray,
+               rho: np.ndarray, asleep: np.ndarray, fresh: np.ndarray, reach: float, widest: float, axes: np.ndarray,
+               sl_key: np.ndarray, sl_idx: np.ndarray, sl_count: np.ndarray, sl_axis: np.ndarray, out: np.ndarray,
+               m_out: int) -> int:
+    """Run r's sweep (live, awake, fresh_r: its own): against its index, else every jumper of it anew.
+
+    Where its index is along its axis and few of its sleepers are fresh (one that fell asleep,
+    not the coarse step's end, where all step), the fresh go into the index at their new keys
+    (an old entry stays: a sleeper twice is looked at twice), then the awake and the fresh are
+    swept against it (``_sweep_known``); else ``_sweep_active`` over every jumper of the run,
+    which makes the index anew.
+    """
+    far = reach * (1.0 + ROOM_REL) + ROOM_ABS
+    radius = far + 2.0 * widest
+    lo, count = r * n, sl_count[r]
+    axis = axes[r]
+    if axis >= 0 and sl_axis[r] == axis and fresh_r.size * FRESH_SHARE <= count and count + fresh_r.size <= n:
+        keys, idx = sl_key[lo:lo + n], sl_idx[lo:lo + n]
+        for q in range(fresh_r.size):
+            f = fresh_r[q]
+            k = probe[f, axis]
+            w = count
+            while w > 0 and keys[w - 1] > k:
+                keys[w], idx[w] = keys[w - 1], idx[w - 1]
+                w -= 1
+            keys[w], idx[w] = k, f
+            count += 1
+        sl_count[r] = count
+        m_out = _sweep_known(probe, awake, axis, keys[:count], idx[:count], rho, asleep, far, radius, out, m_out)
+        return _sweep_known(probe, fresh_r, axis, keys[:count], idx[:count], rho, asleep, far, radius, out, m_out)
+    if axis < 0:
+        axes[r] = axis = widest_axis(probe, live)
+    m_out, sl_count[r] = _sweep_active(probe, live, axis, rho, asleep, fresh, far, radius, out, m_out,
+                                       sl_key[lo:lo + n], sl_idx[lo:lo + n])
+    sl_axis[r] = axis
     return m_out
 
 

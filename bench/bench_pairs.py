@@ -34,12 +34,16 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
 
-def stick_yaml(n: int, folder: Path) -> Path:
-    """A params file of the two-queue stick of n 95 kg systems (config/two_queue_stick.yaml otherwise)."""
+def stick_yaml(n: int, folder: Path, *, interval: float = 0.4) -> Path:
+    """A params file of the two-queue stick of n 95 kg systems, `interval` s apart (config/two_queue_stick.yaml
+    otherwise)."""
     text = (ROOT / "config" / "two_queue_stick.yaml").read_text()
     masses = ", ".join(["95.0"] * n)
     text = text.replace("masses: [90.0, 120.0, 70.0, 145.0, 90.0, 90.0]", f"masses: [{masses}]")
-    path = folder / f"stick_{n}.yaml"
+    if interval != 0.4:
+        text = text.replace("interval: 0.4 ", f"interval: {interval!r} ")
+        assert f"interval: {interval!r} " in text
+    path = folder / f"stick_{n}_{interval:g}.yaml"
     path.write_text(text)
     return path
 
@@ -112,6 +116,10 @@ def main() -> None:
             row(f"para-sim jump, {n:,} jumpers at 0.4 s, two queues: wall ({info['breaches']:,} spans)", wall, "s",
                 target)
             row(f"  Engine.run alone, the same {n:,} jumpers", engine_alone(n), "s")
+        # 0.37 s is no multiple of the 20 ms sample: every exit falls between two samples
+        wall, info = jump_wall(stick_yaml(1000, folder, interval=0.37))
+        row(f"para-sim jump, 1,000 jumpers at 0.37 s (exits between samples): wall ({info['breaches']:,} spans)", wall,
+            "s", "(the 2 s is for 0.4 s)")
     ev = monitor_evaluation()
     row(f"monitor evaluation per tick, ~{ev['airborne_mean']:.0f} jumpers in the air: p50", ev["p50_ms"], "ms")
     row(f"monitor evaluation per tick, ~{ev['airborne_mean']:.0f} jumpers in the air: p95", ev["p95_ms"], "ms",

@@ -104,7 +104,8 @@ def _sweep_round(state, rng, far):
                  np.zeros(big_j), state["pos"], np.full(big_j, DESCENDING), np.zeros(big_j), np.zeros(big_j),
                  np.zeros((big_j, 4, 12)), np.empty((0, 2), dtype=np.int64), 0, np.zeros(1), np.array([far]),
                  np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64), np.zeros(big_j + 1, dtype=np.int64),
-                 np.empty(0, dtype=np.int64), np.empty(0), np.empty(0), np.empty(0), state["probe"], state["axes"],
+                 np.empty(0, dtype=np.int64), np.empty(0), np.empty(0), np.empty(0), np.zeros(1), state["probe"],
+                 state["axes"],
                  state["sl_key"], state["sl_idx"], state["sl_count"], state["sl_axis"], out)
     fresh[fresh_list] = False  # as the flight does once the sweep has looked at them
     return out[:count], awake, fresh_list
@@ -155,3 +156,20 @@ def test_the_sweep_wakes_every_sleeper_an_awake_or_fresh_jumper_may_reach_with_o
         state["fresh"][steps] = True
         state["pos"][state["asleep"]] = state["probe"][state["asleep"]]
     assert by_index > 100, by_index  # 398 with this seed
+
+
+def test_sleepers_only_in_long_runs_that_report_few_pairs():
+    # flight.sleepy: a 60-jumper stick reporting its neighbours sleeps; the same stick following
+    # every pair (a formation's cross-stick pairs, 59 partners a jumper) does not, nor a short stick
+    from para_sim_ros.cluster.flight import SLEEP_FROM, SLEEP_PARTNERS, sleepy
+
+    sc = Scenario.from_values({"stick.masses": [90.0] * 60})
+    stick = build_stick(sc)
+    every = np.array([(a, b) for a in range(60) for b in range(a + 1, 60)])
+    assert SLEEP_FROM <= 60 and SLEEP_PARTNERS < 59
+    assert sleepy(PairTracker(stick).ledger)
+    assert not sleepy(Ledger(stick, report=every))
+    assert not sleepy(PairTracker(stick[:SLEEP_FROM - 1]).ledger)
+    assert sleepy(PairTracker(stick[:SLEEP_FROM - 1]).ledger, sleep_from=1)
+    two = Ledger(stick + stick, runs=2, report=np.array([(k, k + 1) for r in (0, 60) for k in range(r, r + 59)]))
+    assert sleepy(two)

@@ -33,6 +33,11 @@ AXIS_TICKS = 1000
 #: grid once its canopies are open, where every step is new at every sample: sleepers there took
 #: the in-process batch from 2,174 to 1,224 jumper-jumps/s.
 SLEEP_FROM = 50
+#: ... and whose jumpers have at most this many report partners each on average. A sleeper's report
+#: pairs are looked at every sample it could wake at: a formation follows every cross-stick pair
+#: (a nine-ship's jumper has 144 partners), and its Monte Carlo flew at 1,021 jumper-jumps/s with
+#: sleepers, 2,244 without (its jump: 0.68 s either way); a stick reports its neighbours (2 at most).
+SLEEP_PARTNERS = 4
 #: A tick after every flight (no sleeper's step ends before it).
 NO_TICK = 1 << 62
 
@@ -92,6 +97,10 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     # per run: its sleepers looked at again at its next sample (one stepped, or fell asleep), and a
     # tick no sleeper's step ends before (its sleepers need no step to a sample up to it)
     recheck, sleep_min = np.zeros(runs, dtype=np.bool_), np.full(runs, NO_TICK, dtype=np.int64)
+    # per run: its next sample on the medium grid (its jumpers may fall asleep), its sleepers all woken
+    # at its next sample (on the coarse grid, where every sleeper's step is new at every sample)
+    medium_next, wake_all = np.zeros(runs, dtype=np.bool_), np.zeros(runs, dtype=np.bool_)
+    retry = np.zeros(big_j, dtype=np.int64)  # per jumper: no sleep before this tick (sleepers.fall_asleep)
     was_phase, was_pos, was_vel = np.empty(big_j, dtype=np.int64), np.empty((big_j, 3)), np.empty((big_j, 3))
     was_ell, was_dir, was_busy = np.empty(big_j), np.empty((big_j, 3)), np.empty(big_j, dtype=np.bool_)
     was_seg, was_disc, was_rad = np.empty(big_j), np.empty(big_j), np.empty(big_j)
@@ -149,7 +158,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             if m_flat:
                 n_fresh, n_woken = bounds(n, due, flat[:m_flat], asleep, dt, coarse, kphase, status, ticks, prev,
                                           state, params, wz, we, wn, wb, rho, rho_tick, probe, fresh, run_sleepers,
-                                          run_widest, sleep_min, fresh_list, woken)
+                                          run_widest, sleep_min, wake_all, fresh_list, woken)
                 _add_awake(woken[:n_woken], n, aw, n_aw)
         m_rows = 0
         for r in range(runs):
@@ -173,7 +182,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 more = wake(t, TIME_TOL, n, due, flat[:m_flat], rows[:m_rows], fresh_list[:n_fresh], asleep, rho,
                             fresh, run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend,
                             st.prev_t, st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
-                            st.cl_range, probe, axes, sl_key, sl_idx, sl_count, sl_axis, woken[n_woken:])
+                            st.cl_range, st.closest, probe, axes, sl_key, sl_idx, sl_count, sl_axis, woken[n_woken:])
             for q in range(n_fresh):
                 fresh[fresh_list[q]] = False  # its bound is looked at: a sleeper as it was from now on
             if more:
@@ -221,11 +230,18 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
         if sleeping:
             m_rows = 0
             for r in range(runs):
+                medium_next[r] = False
                 if due[r]:
-                    rows[m_rows:m_rows + n_aw[r]] = aw[r, :n_aw[r]]
-                    m_rows += n_aw[r]
-            fall_asleep(stamp, n, due, rows[:m_rows], dt, coarse, kphase, ticks, prev, status, phase, busy, near,
-                        st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, asleep, rho_tick)
+                    for q in range(n_aw[r]):
+                        j = aw[r, q]
+                        rows[m_rows] = j
+                        m_rows += 1
+                        medium_next[r] = medium_next[r] or (busy[j] and phase[j] != LANDED)
+            # only where the run samples next on the medium grid: on the coarse one every sleeper's step
+            # is new at every sample, and its bookkeeping outweighs the view it saves
+            fall_asleep(stamp, n, medium_next, rows[:m_rows], dt, coarse, kphase, ticks, prev, status, phase, busy,
+                        near, pos, vel, probe, rho, cap, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
+                        st.cl_range, tick, retry, asleep, rho_tick)
         # the runs sampled: those landed (their view is final) leave, those fallen asleep leave the awake;
         # each run finished or its next sample fixed
         any_active = False
@@ -254,6 +270,8 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                             keep += 1
                     n_lv[r] = keep
                 fin = landed[r] == n or bad[r] or tick >= limit
+                wake_all[r] = sleeping and not run_busy and run_sleepers[r] > 0
+                recheck[r] = recheck[r] or wake_all[r]
                 failed[r] = failed[r] or (fin and bad[r])
                 if fin:
                     active[r] = False
@@ -279,6 +297,11 @@ def _add_awake(idx: np.ndarray, n: int, aw: np.ndarray, n_aw: np.ndarray) -> Non
         n_aw[j // n] += 1
 
 
+def sleepy(ledger: Ledger, *, sleep_from: int = SLEEP_FROM) -> bool:
+    """Whether the ledger's runs fly with sleepers: at least sleep_from jumpers, at most SLEEP_PARTNERS each."""
+    return ledger.n >= sleep_from and 2 * ledger.rep_a.size <= SLEEP_PARTNERS * ledger.runs * ledger.n
+
+
 def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True,
         sleep_from: int = SLEEP_FROM) -> np.ndarray:
     """Fly the engine's R runs to the ground (or t_max, s) with the ledger fed at every sample.
@@ -288,7 +311,7 @@ def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True,
     last sample, its events collected. Returns (R,) whether each run failed (a state that
     stopped being finite or plausible: with strict the engine's NumericalError is raised instead).
     sleep_from: runs of at least this many jumpers have sleepers (cluster/sleepers.py; the
-    results are the same either way).
+    results are the same either way), if they report few pairs (SLEEP_PARTNERS).
     """
     limit = round(t_max / engine.dt)
     next_tick = np.zeros(ledger.runs, dtype=np.int64)
@@ -296,7 +319,7 @@ def fly(ledger: Ledger, engine: Engine, *, t_max: float, strict: bool = True,
     failed = np.zeros(ledger.runs, dtype=np.bool_)
     kernel: Callable[..., tuple[int, int]] = _fly  # the engine's arrays come as one tuple
     tick, bad = kernel(*engine.kernel_arrays(), limit, strict, ledger.n, next_tick, active, failed, ledger.state,
-                       ledger.n >= sleep_from)
+                       sleepy(ledger, sleep_from=sleep_from))
     engine.adopt(tick)
     if bad >= 0:
         raise engine.numerical_error(int(bad))

@@ -51,7 +51,7 @@ class LedgerState(NamedTuple):
     while it may be below this, m; inf: always, a formation's cross-stick pairs: their Eq. 6
     distance). search: 0 none, 1 every pair, 2 the pairs in allowed; open, closed: the spans.
     asleep (J,): jumpers the compiled flight does not look at this sample (cluster/sleepers.py:
-    left out of the report pairs and the search); near (J,): the stamp of the last sample at
+    left out of the report pairs, the search and the exit instants); near (J,): the stamp of the last sample at
     which each was in a pair within its run's reach.
     """
 
@@ -190,8 +190,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 continue  # the sample itself is the exit instant
             for q in range(lo[r], hi[r]):
                 o = base + q
-                if o == j:
-                    continue
+                if o == j or asleep[o]:
+                    continue  # a sleeper there could change nothing (cluster/sleepers.py: _wake_for_exits)
                 ph = _phase_at(o, te, prev_phase, ev_j, ev_t, ev_ph)
                 if not (ABOARD < ph < LANDED):
                     continue

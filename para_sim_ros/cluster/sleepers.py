@@ -24,8 +24,10 @@ sample of its run, when:
   jumper at its exact position or its step's start, out to that distance plus twice the largest ρ;
 - a report pair of it may come closer than its closest approach so far, or its parts within
   reach of its smallest clearance so far (the largest parts a canopy can have: ``reach_bound``);
-- a jumper of its run exits between two samples (the ledger then measures every airborne jumper
-  at that instant from both samples).
+- a jumper of its run exits between two samples, and it may be within the run's reach of the
+  exit or nearer than the run's closest approach so far, or (a report pair of the one who left)
+  nearer than that pair's (the ledger measures every airborne jumper at that instant from both
+  samples, and passes over a sleeper: it could change nothing there).
 
 Woken at a sample, a jumper is viewed there, and its previous sample's position and velocity,
 which the ledger reads (a span's start, an exit instant), are the ledger's again. A sleeper's
@@ -48,6 +50,7 @@ from para_sim_ros.physics.dynamics import (
     ABOARD,
     DESCENDING,
     E_TIME,
+    E_X,
     EV_EXIT,
     LANDED,
     N_STATE,
@@ -70,6 +73,10 @@ _reach = _kernel(clearance.reach)
 ROOM_REL, ROOM_ABS = 1e-9, 1e-6
 #: A run's fresh sleepers go into its sweep index while at most one in this many of it is fresh, else it is made anew.
 FRESH_SHARE = 8
+#: A jumper about to sleep takes its bound at its next sample as this many coarse steps at its
+#: speed (a straight step's |p1 − p0| + (4/27)·h·(|v0| + |v1|) is 1.3 of them, and room): only who
+#: sleeps depends on it, never a result.
+SLEEP_REACH = 1.5
 #: max |s³ − 2s² + s| and max |s³ − s²| over s ∈ [0, 1] (at s = 1/3 and 2/3): the cubic's reach from its start.
 HERMITE_TANGENT = 4.0 / 27.0
 
@@ -123,17 +130,6 @@ def _wake_both(a: int, b: int, asleep: np.ndarray, out: np.ndarray, m_out: int) 
         if asleep[s]:
             asleep[s] = False
             out[m_out] = s
-            m_out += 1
-    return m_out
-
-
-@_jit
-def _wake_all(idx: np.ndarray, asleep: np.ndarray, out: np.ndarray, m_out: int) -> int:
-    """Mark every sleeper of idx awake, listed in out; returns the count in out."""
-    for q in range(idx.size):
-        if asleep[idx[q]]:
-            asleep[idx[q]] = False
-            out[m_out] = idx[q]
             m_out += 1
     return m_out
 
@@ -241,7 +237,8 @@ def bounds(n: int, due: np.ndarray, live: np.ndarray, asleep: np.ndarray, dt: fl
            kphase: np.ndarray, status: np.ndarray, ticks: np.ndarray, prev: np.ndarray, state: np.ndarray,
            params: np.ndarray, wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray, rho: np.ndarray,
            rho_tick: np.ndarray, probe: np.ndarray, fresh: np.ndarray, sleepers: np.ndarray, widest: np.ndarray,
-           sleep_min: np.ndarray, fresh_out: np.ndarray, woken_out: np.ndarray) -> tuple[int, int]:
+           sleep_min: np.ndarray, wake_all: np.ndarray, fresh_out: np.ndarray,
+           woken_out: np.ndarray) -> tuple[int, int]:
     """Each sleeper of a run sampled now: woken if its state left what its bound covers, its bound anew if it stepped.
 
     A sleeper that took no step since its last sample is as it was (its phase and status change
@@ -249,8 +246,9 @@ def bounds(n: int, due: np.ndarray, live: np.ndarray, asleep: np.ndarray, dt: fl
     coarse step; else its bound (step_bound) and probe (its step's start) are taken, and it is
     *fresh*. Per run, added to what the caller set (zero, zero and a tick past the flight for the
     runs in live): sleepers (count), widest (largest bound) and sleep_min (earliest step end of a
-    sleeper, fine tick). Returns (fresh, woken) counts, in fresh_out and woken_out; woken jumpers
-    are marked awake.
+    sleeper, fine tick). Every sleeper of a run with wake_all (R,) is woken: its run samples on
+    the coarse grid now, where every step is new at every sample. Returns (fresh, woken) counts,
+    in fresh_out and woken_out; woken jumpers are marked awake.
     """
     m_fresh, m_woken = 0, 0
     for q in range(live.size):
@@ -259,8 +257,8 @@ def bounds(n: int, due: np.ndarray, live: np.ndarray, asleep: np.ndarray, dt: fl
         if not asleep[j] or not due[r]:
             continue
         fresh[j] = rho_tick[j] != ticks[j]
-        if fresh[j]:
-            if kphase[j] != DESCENDING or status[j] != OK or not coarse_step(j, dt, coarse, prev, ticks):
+        if wake_all[r] or fresh[j]:
+            if wake_all[r] or kphase[j] != DESCENDING or status[j] != OK or not coarse_step(j, dt, coarse, prev, ticks):
                 asleep[j] = False
                 woken_out[m_woken] = j
                 m_woken += 1
@@ -283,8 +281,8 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
          cap: np.ndarray, pos: np.ndarray, phase: np.ndarray, segment: np.ndarray, radius: np.ndarray,
          events: np.ndarray, pend: np.ndarray, n_pend: int, prev_t: np.ndarray, reach: np.ndarray,
          rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray, dmin: np.ndarray,
-         cl: np.ndarray, cl_range: np.ndarray, probe: np.ndarray, axes: np.ndarray, sl_key: np.ndarray,
-         sl_idx: np.ndarray, sl_count: np.ndarray, sl_axis: np.ndarray, out: np.ndarray) -> int:
+         cl: np.ndarray, cl_range: np.ndarray, closest: np.ndarray, probe: np.ndarray, axes: np.ndarray,
+         sl_key: np.ndarray, sl_idx: np.ndarray, sl_count: np.ndarray, sl_axis: np.ndarray, out: np.ndarray) -> int:
     """Wake the sleepers of the due runs that the sample may concern (module docstring); returns how many, in out.
 
     live: the jumpers of every run in the air or about to exit; awake: those awake, viewed at t
@@ -292,7 +290,7 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
     rho, probe, fresh, sleepers and widest); a pair of two sleepers neither of them fresh is as
     it was at its last look, so only the pairs of the awake and the fresh are looked at. cap:
     reach_bound; pend: the events (jumper, slot) not yet handed to the ledger; reach, prev_t,
-    rep_*, dmin, cl, cl_range: the ledger's; axes (R,): each run's sweep axis, −1 to choose it
+    rep_*, dmin, cl, cl_range, closest: the ledger's; axes (R,): each run's sweep axis, −1 to choose it
     (widest_axis). Per run, its index of sleepers (``_sweep_known``): sl_key, sl_idx (J,), run
     r's sl_count[r] from r·n on, swept along sl_axis[r] (−1: none). Woken jumpers are marked awake.
     """
@@ -304,13 +302,17 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
             probe[j, c] = pos[j, c]
     m_out = 0
     # an exit between two samples: the ledger measures every airborne jumper of the run then
-    every = np.zeros(runs, dtype=np.bool_)
+    exits, n_exits = np.empty(max(n_pend, 1), dtype=np.int64), 0
     for q in range(n_pend):
         j, slot = pend[q, 0], pend[q, 1]
         r = j // n
         if (due[r] and sleepers[r] and slot == EV_EXIT and not math.isnan(prev_t[r])
                 and events[j, slot, E_TIME] < t - tol):
-            every[r] = True
+            exits[n_exits] = j
+            n_exits += 1
+    if n_exits:
+        m_out = _wake_for_exits(exits[:n_exits], n, live, asleep, probe, rho, events, reach, closest, rep_a, rep_b,
+                                rep_ptr, rep_idx, dmin, out, m_out)
     # a report pair of an awake or fresh jumper: its closest approach or its clearance
     for lst in (awake, fresh_list):
         for q in range(lst.size):
@@ -332,8 +334,6 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
     if runs == 1:
         if not sleepers[0]:
             return m_out
-        if every[0]:
-            return _wake_all(live, asleep, out, m_out)
         return _sweep_run(0, n, live, awake, fresh_list, probe, rho, asleep, fresh, reach[0], widest[0], axes,
                           sl_key, sl_idx, sl_count, sl_axis, out, m_out)
     idx, start = _by_run(live, n, sleepers)
@@ -343,12 +343,39 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
         if not sleepers[r]:
             continue
         a0, m = start[r], start[r + 1] - start[r]
-        if every[r]:
-            m_out = _wake_all(idx[a0:a0 + m], asleep, out, m_out)
-            continue
         m_out = _sweep_run(r, n, idx[a0:a0 + m], aw[aw_start[r]:aw_start[r + 1]], fr[fr_start[r]:fr_start[r + 1]],
                            probe, rho, asleep, fresh, reach[r], widest[r], axes, sl_key, sl_idx, sl_count, sl_axis,
                            out, m_out)
+    return m_out
+
+
+@_jit
+def _wake_for_exits(exits: np.ndarray, n: int, live: np.ndarray, asleep: np.ndarray, probe: np.ndarray,
+                    rho: np.ndarray, events: np.ndarray, reach: np.ndarray, closest: np.ndarray, rep_a: np.ndarray,
+                    rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray, dmin: np.ndarray, out: np.ndarray,
+                    m_out: int) -> int:
+    """Wake the sleepers an exit between two samples may concern; returns the count in out.
+
+    The ledger measures every airborne jumper of the run at that instant (inside each sleeper's
+    step, so within its bound of its probe) against the one who left: a sleeper matters only
+    where it may be within the run's reach or nearer than the run's closest approach so far, or,
+    for a report pair of the one who left, nearer than that pair's closest approach. The ledger
+    passes over the others (ledger_kernel.take_sample): they would change nothing.
+    """
+    for e in range(exits.size):
+        j = exits[e]
+        r = j // n
+        at = events[j]
+        bound = max(reach[r] * (1.0 + ROOM_REL) + ROOM_ABS, closest[r])
+        for k in range(rep_ptr[j], rep_ptr[j + 1]):
+            pr = rep_idx[k]
+            o = rep_a[pr] + rep_b[pr] - j
+            if asleep[o] and _gap(at, EV_EXIT, E_X, probe, o) - rho[o] - ROOM_ABS < max(bound, dmin[pr]):
+                m_out = _wake_both(o, o, asleep, out, m_out)
+        for q in range(live.size):
+            o = live[q]
+            if o // n == r and asleep[o] and _gap(at, EV_EXIT, E_X, probe, o) - rho[o] - ROOM_ABS < bound:
+                m_out = _wake_both(o, o, asleep, out, m_out)
     return m_out
 
 
@@ -415,21 +442,47 @@ def _sweep_run(r: int, n: int, live: np.ndarray, awake: np.ndarray, fresh_r: np.
 @_jit
 def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: float, coarse: int, kphase: np.ndarray,
                 ticks: np.ndarray, prev: np.ndarray, status: np.ndarray, phase: np.ndarray, busy: np.ndarray,
-                near: np.ndarray, rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray,
+                near: np.ndarray, pos: np.ndarray, vel: np.ndarray, probe: np.ndarray, rho: np.ndarray,
+                cap: np.ndarray, rep_a: np.ndarray, rep_b: np.ndarray, rep_ptr: np.ndarray, rep_idx: np.ndarray,
+                dmin: np.ndarray, cl: np.ndarray, cl_range: np.ndarray, tick: int, retry: np.ndarray,
                 asleep: np.ndarray, rho_tick: np.ndarray) -> None:
-    """Put to sleep the jumpers of the runs just sampled that may sleep (module docstring)."""
+    """Put to sleep the jumpers of the runs just sampled that may sleep (module docstring).
+
+    Not one that a report pair would wake at its next sample (``wake``'s test, its bound
+    estimated as SLEEP_REACH coarse steps at its speed now): a pair at its closest approach so
+    far, or whose clearance bound (the largest parts each) is within its smallest clearance,
+    would wake it there, and it would fall asleep again, at every sample (a stick's neighbours
+    37 m apart: sleeping made a 300-jumper stick's flight five times slower). One kept awake so is
+    not asked again for a coarse step (retry, fine ticks: its neighbours stay where they are).
+    Which jumpers sleep changes no result: ``wake`` decides.
+    """
+    h = coarse * dt
     for q in range(live.size):
         j = live[q]
-        if asleep[j] or not due[j // n]:
+        if asleep[j] or not due[j // n] or tick < retry[j]:
             continue
         if not (phase[j] == DESCENDING and kphase[j] == DESCENDING and not busy[j] and status[j] == OK
                 and near[j] != stamp and coarse_step(j, dt, coarse, prev, ticks)):
             continue
+        r_j = SLEEP_REACH * h * math.sqrt(vel[j, 0] ** 2 + vel[j, 1] ** 2 + vel[j, 2] ** 2)
         ok = True
         for k in range(rep_ptr[j], rep_ptr[j + 1]):
             pr = rep_idx[k]
             o = rep_a[pr] + rep_b[pr] - j
-            ok = ok and (phase[o] == DESCENDING or phase[o] == LANDED)
+            if not (phase[o] == DESCENDING or phase[o] == LANDED):
+                ok = False
+                break
+            if phase[o] == LANDED:
+                continue
+            if asleep[o]:
+                low = _gap(pos, j, 0, probe, o) - r_j - rho[o]
+            else:
+                low = _gap(pos, j, 0, pos, o) - r_j - SLEEP_REACH * h * math.sqrt(
+                    vel[o, 0] ** 2 + vel[o, 1] ** 2 + vel[o, 2] ** 2)
+            if low < dmin[pr] or low - cap[j] - cap[o] < min(cl[pr], cl_range[pr]):
+                ok = False
+                retry[j] = tick + coarse
+                break
         if ok:
             asleep[j] = True
             rho_tick[j] = -1  # its bound taken at its next sample

@@ -100,6 +100,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     # per run: its next sample on the medium grid (its jumpers may fall asleep), its sleepers all woken
     # at its next sample (on the coarse grid, where every sleeper's step is new at every sample)
     medium_next, wake_all = np.zeros(runs, dtype=np.bool_), np.zeros(runs, dtype=np.bool_)
+    pick = np.zeros(runs, dtype=np.bool_)  # the runs whose lists are gathered (_gather)
     retry = np.zeros(big_j, dtype=np.int64)  # per jumper: no sleep before this tick (sleepers.fall_asleep)
     was_phase, was_pos, was_vel = np.empty(big_j, dtype=np.int64), np.empty((big_j, 3)), np.empty((big_j, 3))
     was_ell, was_dir, was_busy = np.empty(big_j), np.empty((big_j, 3)), np.empty(big_j, dtype=np.bool_)
@@ -148,23 +149,18 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
         if tick % AXIS_TICKS == 0:
             axes[:] = -1  # each run's sweep axis chosen anew now and then (the stick turns with the wind)
         if sleeping:
-            m_flat = 0
             for r in range(runs):
-                if due[r] and recheck[r]:
+                pick[r] = due[r] and recheck[r]
+                if pick[r]:
                     recheck[r] = False
                     run_sleepers[r], run_widest[r], sleep_min[r] = 0, 0.0, NO_TICK
-                    flat[m_flat:m_flat + n_lv[r]] = lv[r, :n_lv[r]]
-                    m_flat += n_lv[r]
+            m_flat = _gather(lv, n_lv, pick, flat)
             if m_flat:
                 n_fresh, n_woken = bounds(n, due, flat[:m_flat], asleep, dt, coarse, kphase, status, ticks, prev,
                                           state, params, wz, we, wn, wb, rho, rho_tick, probe, fresh, run_sleepers,
                                           run_widest, sleep_min, wake_all, fresh_list, woken)
                 _add_awake(woken[:n_woken], n, aw, n_aw)
-        m_rows = 0
-        for r in range(runs):
-            if due[r]:
-                rows[m_rows:m_rows + n_aw[r]] = aw[r, :n_aw[r]]
-                m_rows += n_aw[r]
+        m_rows = _gather(aw, n_aw, due, rows)
         count = view_rows(rows[:m_rows], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
                           wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
                           direction, segment, disc_at, radius, busy, parts_key, new)
@@ -172,11 +168,9 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             pend[n_pend] = new[q]
             n_pend += 1
         if sleeping:
-            m_flat = 0
             for r in range(runs):
-                if due[r] and run_sleepers[r]:
-                    flat[m_flat:m_flat + n_lv[r]] = lv[r, :n_lv[r]]
-                    m_flat += n_lv[r]
+                pick[r] = due[r] and run_sleepers[r] > 0
+            m_flat = _gather(lv, n_lv, pick, flat)
             more = 0
             if m_flat:
                 more = wake(t, TIME_TOL, n, due, flat[:m_flat], rows[:m_rows], fresh_list[:n_fresh], asleep, rho,
@@ -203,18 +197,10 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                           lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, was_phase, was_pos,
                           was_vel, was_ell, was_dir, was_seg, was_disc, was_rad, was_busy, was_key, was_new)
                 recover_previous(j, was_pos, was_vel, was_phase, st.prev_pos, st.prev_vel, st.prev_phase)
-        keep, m = 0, 0
-        take = np.empty(n_pend, dtype=np.int64)
-        for q in range(n_pend):
-            if due[pend[q, 0] // n]:
-                take[m] = q
-                m += 1
-        js, slots = pend[take[:m], 0].copy(), pend[take[:m], 1].copy()
-        for q in range(n_pend):
-            if not due[pend[q, 0] // n]:
-                pend[keep] = pend[q]
-                keep += 1
-        n_pend = keep
+        # the events of this sample (only the runs sampled now were viewed), in the ledger's order
+        m = n_pend
+        js, slots = pend[:m, 0].copy(), pend[:m, 1].copy()
+        n_pend = 0
         o = event_order(js, slots, events)
         js, slots = js[o], slots[o]
         ev_j, ev_ph = js.copy(), np.empty(m, dtype=np.int64)
@@ -227,18 +213,18 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
         stamp += 1.0
         take_sample(t, stamp, n, due, pos, vel, phase, True, direction, segment, disc_at, radius, ev_j, ev_ph, ev_t,
                     ev_pos, ev_vel, st)
+        # each run sampled: whether its next sample is on the medium grid (one of its awake in the air is busy;
+        # a sleeper never is)
+        for r in range(runs):
+            medium_next[r] = False
+            if due[r]:
+                for q in range(n_aw[r]):
+                    j = aw[r, q]
+                    medium_next[r] = medium_next[r] or (busy[j] and phase[j] != LANDED)
         if sleeping:
-            m_rows = 0
-            for r in range(runs):
-                medium_next[r] = False
-                if due[r]:
-                    for q in range(n_aw[r]):
-                        j = aw[r, q]
-                        rows[m_rows] = j
-                        m_rows += 1
-                        medium_next[r] = medium_next[r] or (busy[j] and phase[j] != LANDED)
             # only where the run samples next on the medium grid: on the coarse one every sleeper's step
             # is new at every sample, and its bookkeeping outweighs the view it saves
+            m_rows = _gather(aw, n_aw, due, rows)
             fall_asleep(stamp, n, medium_next, rows[:m_rows], dt, coarse, kphase, ticks, prev, status, phase, busy,
                         near, pos, vel, probe, rho, cap, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
                         st.cl_range, tick, retry, asleep, rho_tick)
@@ -247,7 +233,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
         any_active = False
         for r in range(runs):
             if due[r]:
-                run_busy, keep, gone = False, 0, 0
+                keep, gone = 0, 0
                 for q in range(n_aw[r]):
                     j = aw[r, q]
                     if phase[j] == LANDED:
@@ -256,7 +242,6 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                         recheck[r] = True
                         sleep_min[r] = min(sleep_min[r], ticks[j])
                     else:
-                        run_busy = run_busy or busy[j]
                         aw[r, keep] = j
                         keep += 1
                 n_aw[r] = keep
@@ -270,13 +255,13 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                             keep += 1
                     n_lv[r] = keep
                 fin = landed[r] == n or bad[r] or tick >= limit
-                wake_all[r] = sleeping and not run_busy and run_sleepers[r] > 0
+                wake_all[r] = sleeping and not medium_next[r] and run_sleepers[r] > 0
                 recheck[r] = recheck[r] or wake_all[r]
                 failed[r] = failed[r] or (fin and bad[r])
                 if fin:
                     active[r] = False
                 else:
-                    next_tick[r] = _next_sample(tick, run_busy, medium, coarse, limit)
+                    next_tick[r] = _next_sample(tick, medium_next[r], medium, coarse, limit)
             any_active = any_active or active[r]
         if not any_active:
             break
@@ -286,6 +271,17 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 target = min(target, next_tick[r])
     asleep[:] = False  # the ledger looks at every jumper again after the flight
     return tick, -1
+
+
+@_jit
+def _gather(lists: np.ndarray, counts: np.ndarray, take: np.ndarray, out: np.ndarray) -> int:
+    """The lists (R, n) of the runs `take` (R,) one after another into out, each counts[r] long; returns how many."""
+    m = 0
+    for r in range(take.size):
+        if take[r]:
+            out[m:m + counts[r]] = lists[r, :counts[r]]
+            m += counts[r]
+    return m
 
 
 @_jit

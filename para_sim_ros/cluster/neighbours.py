@@ -77,18 +77,7 @@ def sweep_into(pos: np.ndarray, idx: np.ndarray, m: int, reach: float, key: np.n
             axis, widest = c, hi - lo
     for q in range(m):
         key[q] = pos[idx[q], axis]
-    budget = SORT_SHIFTS_PER_ITEM * m + SORT_SHIFTS_SMALL
-    for q in range(m):
-        order[q] = q
-        w = q
-        while w > 0 and budget > 0 and _after(key[order[w - 1]], key[q]):  # equal keys keep their order
-            order[w] = order[w - 1]
-            w -= 1
-            budget -= 1
-        order[w] = q
-        if budget == 0:  # far from sorted: the mergesort (the same permutation)
-            order[:m] = np.argsort(key[:m], kind="mergesort")
-            break
+    sort_order(key, m, order)
     cap = out_i.size
     n = 0
     r2 = reach * reach
@@ -108,6 +97,27 @@ def sweep_into(pos: np.ndarray, idx: np.ndarray, m: int, reach: float, key: np.n
                 out_i[n], out_j[n], out_d[n] = min(a, b), max(a, b), math.sqrt(d2)
                 n += 1
     return n, out_i, out_j, out_d
+
+
+@_jit
+def sort_order(key: np.ndarray, m: int, order: np.ndarray) -> None:
+    """order[:m]: the permutation that sorts key[:m] as np.argsort(kind="mergesort") does (stable, NaN last).
+
+    By insertion while the keys come nearly sorted (a stick in exit order, along its track), at
+    most SORT_SHIFTS_PER_ITEM × m + SORT_SHIFTS_SMALL shifts; else by the mergesort itself.
+    """
+    budget = SORT_SHIFTS_PER_ITEM * m + SORT_SHIFTS_SMALL
+    for q in range(m):
+        order[q] = q
+        w = q
+        while w > 0 and budget > 0 and _after(key[order[w - 1]], key[q]):  # equal keys keep their order
+            order[w] = order[w - 1]
+            w -= 1
+            budget -= 1
+        order[w] = q
+        if budget == 0:  # far from sorted: the mergesort (the same permutation)
+            order[:m] = np.argsort(key[:m], kind="mergesort")
+            break
 
 
 @_jit

@@ -21,7 +21,8 @@ sample of its run, when:
 
 - its state leaves what the bound covers: a step that is not the coarse one, its landing, a bad state;
 - a pair of it may come within the run's largest Eq. 6 distance: a sweep over every airborne
-  jumper at its exact position or its step's start, out to that distance plus twice the largest ρ;
+  jumper at its exact position or its step's start, out to that distance plus twice the largest ρ
+  (cluster/sleep_sweep.py);
 - a report pair of it may come closer than its closest approach so far, or its parts within
   reach of its smallest clearance so far (the largest parts a canopy can have: ``reach_bound``);
 - a jumper of its run exits between two samples, and it may be within the run's reach of the
@@ -45,7 +46,7 @@ import math
 import numpy as np
 
 from para_sim_ros.cluster import clearance
-from para_sim_ros.cluster.neighbours import SORT_SHIFTS_PER_ITEM, SORT_SHIFTS_SMALL
+from para_sim_ros.cluster.sleep_sweep import ROOM_ABS, ROOM_REL, by_run, gap, sweep_run, wake_both
 from para_sim_ros.physics.dynamics import (
     ABOARD,
     DESCENDING,
@@ -69,10 +70,6 @@ _kernel = compiled(refcounts=False, errors="python")
 _numpy = compiled(refcounts=False)
 _reach = _kernel(clearance.reach)
 
-#: Relative and absolute room (m) added to every bound: rounding never makes a bound too small.
-ROOM_REL, ROOM_ABS = 1e-9, 1e-6
-#: A run's fresh sleepers go into its sweep index while at most one in this many of it is fresh, else it is made anew.
-FRESH_SHARE = 8
 #: A jumper about to sleep takes its bound at its next sample as this many coarse steps at its
 #: speed (a straight step's |p1 − p0| + (4/27)·h·(|v0| + |v1|) is 1.3 of them, and room): only who
 #: sleeps depends on it, never a result.
@@ -97,13 +94,6 @@ def reach_bound(params: np.ndarray, lines: np.ndarray) -> np.ndarray:
 
 
 @_numpy
-def _gap(a: np.ndarray, i: int, c0: int, b: np.ndarray, k: int) -> float:
-    """|a[i, c0:c0+3] − b[k, 0:3]|, m (rows by index: no array view)."""
-    dx, dy, dz = a[i, c0] - b[k, 0], a[i, c0 + 1] - b[k, 1], a[i, c0 + 2] - b[k, 2]
-    return math.sqrt(dx * dx + dy * dy + dz * dz)
-
-
-@_numpy
 def step_bound(j: int, dt: float, state: np.ndarray, prev: np.ndarray, ticks: np.ndarray, params: np.ndarray,
                wz: np.ndarray, we: np.ndarray, wn: np.ndarray, wb: np.ndarray) -> float:
     """ρ, m: how far jumper j can be from its current step's start at any time inside the step (module docstring)."""
@@ -121,115 +111,6 @@ def step_bound(j: int, dt: float, state: np.ndarray, prev: np.ndarray, ticks: np
 def coarse_step(j: int, dt: float, coarse: int, prev: np.ndarray, ticks: np.ndarray) -> bool:
     """Whether jumper j's current step is the coarse step (the only one a sleeper may take)."""
     return bool(ticks[j] - round(prev[j, N_STATE] / dt) == coarse)
-
-
-@_jit
-def _wake_both(a: int, b: int, asleep: np.ndarray, out: np.ndarray, m_out: int) -> int:
-    """Mark a and b awake (those asleep), listed in out; returns the count in out."""
-    for s in (a, b):
-        if asleep[s]:
-            asleep[s] = False
-            out[m_out] = s
-            m_out += 1
-    return m_out
-
-
-@_jit
-def _wake_pair(a: int, b: int, probe: np.ndarray, rho: np.ndarray, asleep: np.ndarray, far: float,
-               out: np.ndarray, m_out: int) -> int:
-    """Wake a and b if asleep and their pair may be within far (m) of each other; returns the count in out."""
-    if _gap(probe, a, 0, probe, b) - rho[a] - rho[b] < far:
-        m_out = _wake_both(a, b, asleep, out, m_out)
-    return m_out
-
-
-@_jit
-def widest_axis(probe: np.ndarray, idx: np.ndarray) -> int:
-    """The axis (0-2) along which the probes of idx spread widest: the sweep's, for fewest pairs."""
-    axis, widest = 0, -1.0
-    for c in range(3):
-        lo, hi = np.inf, -np.inf
-        for q in range(idx.size):
-            v = probe[idx[q], c]
-            lo, hi = min(lo, v), max(hi, v)
-        if hi - lo > widest:
-            axis, widest = c, hi - lo
-    return axis
-
-
-@_jit
-def _sweep_active(probe: np.ndarray, idx: np.ndarray, axis: int, rho: np.ndarray, asleep: np.ndarray,
-                  fresh: np.ndarray, far: float, radius: float, out: np.ndarray, m_out: int, sl_key: np.ndarray,
-                  sl_idx: np.ndarray) -> tuple[int, int]:
-    """Wake every sleeper of idx that may be within far of another jumper (each at its probe, within its rho).
-
-    Swept along axis out to radius (far plus the two largest bounds; any axis finds every pair,
-    the widest fewest). A pair of two sleepers neither of them fresh is as it was at its last
-    look, so only the pairs of an awake or fresh jumper are looked at: each from its forward
-    scan, a quiet sleeper also from behind. The sleepers left, in key order, go to sl_key and
-    sl_idx (the run's index: ``_sweep_known``). Returns (the count in out, the sleepers indexed).
-    """
-    m = idx.size
-    key, order = np.empty(m), np.empty(m, dtype=np.int64)
-    for q in range(m):
-        key[q] = probe[idx[q], axis]
-    budget = SORT_SHIFTS_PER_ITEM * m + SORT_SHIFTS_SMALL  # the stick comes nearly sorted (neighbours.sweep_into)
-    for q in range(m):
-        w = q
-        while w > 0 and budget > 0 and key[order[w - 1]] > key[q]:
-            order[w] = order[w - 1]
-            w -= 1
-            budget -= 1
-        order[w] = q
-        if budget == 0:
-            order[:] = np.argsort(key, kind="mergesort")
-            break
-    for u in range(m):
-        a = idx[order[u]]
-        if asleep[a] and not fresh[a]:
-            continue
-        ka = key[order[u]]
-        for w in range(u + 1, m):
-            if key[order[w]] - ka > radius:
-                break
-            b = idx[order[w]]
-            if asleep[a] or asleep[b]:
-                m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
-        for w in range(u - 1, -1, -1):
-            if ka - key[order[w]] > radius:
-                break
-            b = idx[order[w]]
-            if asleep[b] and not fresh[b]:
-                m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
-    count = 0
-    for u in range(m):
-        if asleep[idx[order[u]]]:
-            sl_key[count], sl_idx[count] = key[order[u]], idx[order[u]]
-            count += 1
-    return m_out, count
-
-
-@_jit
-def _sweep_known(probe: np.ndarray, awake: np.ndarray, axis: int, sl_key: np.ndarray, sl_idx: np.ndarray,
-                 rho: np.ndarray, asleep: np.ndarray, far: float, radius: float, out: np.ndarray, m_out: int) -> int:
-    """``_sweep_active`` against a run's index: each jumper of `awake` (its awake, or its fresh sleepers) in turn.
-
-    The index (sl_key, sl_idx in key order along axis: the sleepers of the last full sweep and
-    the fresh added since) holds every sleeper of the run, each at its probe's key: one that
-    fell asleep since is fresh at its next sample, and goes in then. Only pairs of a jumper of
-    `awake` and a sleeper are looked at (two quiet sleepers are as they were); those woken
-    since are passed over. Returns the count in out.
-    """
-    for q in range(awake.size):
-        a = awake[q]
-        ka = probe[a, axis]
-        for w in range(np.searchsorted(sl_key, ka - radius), sl_key.size):
-            if sl_key[w] - ka > radius:
-                break
-            b = sl_idx[w]
-            if b != a and asleep[b]:
-                m_out = _wake_pair(a, b, probe, rho, asleep, far, out, m_out)
-    return m_out
 
 
 @_jit
@@ -324,26 +205,26 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
                 o = rep_a[pr] + rep_b[pr] - s
                 if not (asleep[s] or asleep[o]) or not ABOARD < phase[o] < LANDED or not ABOARD < phase[s] < LANDED:
                     continue
-                low = _gap(probe, s, 0, probe, o) - rho[s] - rho[o] - ROOM_ABS
+                low = gap(probe, s, 0, probe, o) - rho[s] - rho[o] - ROOM_ABS
                 parts_s = cap[s] if asleep[s] else _reach(segment[s], radius[s])
                 parts_o = cap[o] if asleep[o] else _reach(segment[o], radius[o])
                 if low < dmin[pr] or low - parts_s - parts_o < min(cl[pr], cl_range[pr]):
-                    m_out = _wake_both(s, o, asleep, out, m_out)
+                    m_out = wake_both(s, o, asleep, out, m_out)
     # every live jumper of the runs with sleepers (the aboard too: a pair more is never one too few),
     # grouped by run in exit order, for the sweep
     if runs == 1:
         if not sleepers[0]:
             return m_out
-        return _sweep_run(0, n, live, awake, fresh_list, probe, rho, asleep, fresh, reach[0], widest[0], axes,
+        return sweep_run(0, n, live, awake, fresh_list, probe, rho, asleep, fresh, reach[0], widest[0], axes,
                           sl_key, sl_idx, sl_count, sl_axis, out, m_out)
-    idx, start = _by_run(live, n, sleepers)
-    aw, aw_start = _by_run(awake, n, sleepers)
-    fr, fr_start = _by_run(fresh_list, n, sleepers)
+    idx, start = by_run(live, n, sleepers)
+    aw, aw_start = by_run(awake, n, sleepers)
+    fr, fr_start = by_run(fresh_list, n, sleepers)
     for r in range(runs):
         if not sleepers[r]:
             continue
         a0, m = start[r], start[r + 1] - start[r]
-        m_out = _sweep_run(r, n, idx[a0:a0 + m], aw[aw_start[r]:aw_start[r + 1]], fr[fr_start[r]:fr_start[r + 1]],
+        m_out = sweep_run(r, n, idx[a0:a0 + m], aw[aw_start[r]:aw_start[r + 1]], fr[fr_start[r]:fr_start[r + 1]],
                            probe, rho, asleep, fresh, reach[r], widest[r], axes, sl_key, sl_idx, sl_count, sl_axis,
                            out, m_out)
     return m_out
@@ -370,72 +251,12 @@ def _wake_for_exits(exits: np.ndarray, n: int, live: np.ndarray, asleep: np.ndar
         for k in range(rep_ptr[j], rep_ptr[j + 1]):
             pr = rep_idx[k]
             o = rep_a[pr] + rep_b[pr] - j
-            if asleep[o] and _gap(at, EV_EXIT, E_X, probe, o) - rho[o] - ROOM_ABS < max(bound, dmin[pr]):
-                m_out = _wake_both(o, o, asleep, out, m_out)
+            if asleep[o] and gap(at, EV_EXIT, E_X, probe, o) - rho[o] - ROOM_ABS < max(bound, dmin[pr]):
+                m_out = wake_both(o, o, asleep, out, m_out)
         for q in range(live.size):
             o = live[q]
-            if o // n == r and asleep[o] and _gap(at, EV_EXIT, E_X, probe, o) - rho[o] - ROOM_ABS < bound:
-                m_out = _wake_both(o, o, asleep, out, m_out)
-    return m_out
-
-
-@_jit
-def _by_run(lst: np.ndarray, n: int, sleepers: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The jumpers of lst of the runs with sleepers, grouped by run (order kept), and where each run's start."""
-    runs = sleepers.size
-    count = np.zeros(runs, dtype=np.int64)
-    for q in range(lst.size):
-        if sleepers[lst[q] // n]:
-            count[lst[q] // n] += 1
-    start = np.zeros(runs + 1, dtype=np.int64)
-    for r in range(runs):
-        start[r + 1] = start[r] + count[r]
-    out = np.empty(max(start[runs], 1), dtype=np.int64)
-    fill = start[:runs].copy()
-    for q in range(lst.size):
-        r = lst[q] // n
-        if sleepers[r]:
-            out[fill[r]] = lst[q]
-            fill[r] += 1
-    return out, start
-
-
-@_jit
-def _sweep_run(r: int, n: int, live: np.ndarray, awake: np.ndarray, fresh_r: np.ndarray, probe: np.ndarray,
-               rho: np.ndarray, asleep: np.ndarray, fresh: np.ndarray, reach: float, widest: float, axes: np.ndarray,
-               sl_key: np.ndarray, sl_idx: np.ndarray, sl_count: np.ndarray, sl_axis: np.ndarray, out: np.ndarray,
-               m_out: int) -> int:
-    """Run r's sweep (live, awake, fresh_r: its own): against its index, else every jumper of it anew.
-
-    Where its index is along its axis and few of its sleepers are fresh (one that fell asleep,
-    not the coarse step's end, where all step), the fresh go into the index at their new keys
-    (an old entry stays: a sleeper twice is looked at twice), then the awake and the fresh are
-    swept against it (``_sweep_known``); else ``_sweep_active`` over every jumper of the run,
-    which makes the index anew.
-    """
-    far = reach * (1.0 + ROOM_REL) + ROOM_ABS
-    radius = far + 2.0 * widest
-    lo, count = r * n, sl_count[r]
-    axis = axes[r]
-    if axis >= 0 and sl_axis[r] == axis and fresh_r.size * FRESH_SHARE <= count and count + fresh_r.size <= n:
-        keys, idx = sl_key[lo:lo + n], sl_idx[lo:lo + n]
-        for q in range(fresh_r.size):
-            f = fresh_r[q]
-            k = probe[f, axis]
-            w = count
-            while w > 0 and keys[w - 1] > k:
-                keys[w], idx[w] = keys[w - 1], idx[w - 1]
-                w -= 1
-            keys[w], idx[w] = k, f
-            count += 1
-        sl_count[r] = count
-        m_out = _sweep_known(probe, awake, axis, keys[:count], idx[:count], rho, asleep, far, radius, out, m_out)
-        return _sweep_known(probe, fresh_r, axis, keys[:count], idx[:count], rho, asleep, far, radius, out, m_out)
-    if axis < 0:
-        axes[r] = axis = widest_axis(probe, live)
-    m_out, sl_count[r] = _sweep_active(probe, live, axis, rho, asleep, fresh, far, radius, out, m_out,
-                                       sl_key[lo:lo + n], sl_idx[lo:lo + n])
-    sl_axis[r] = axis
+            if o // n == r and asleep[o] and gap(at, EV_EXIT, E_X, probe, o) - rho[o] - ROOM_ABS < bound:
+                m_out = wake_both(o, o, asleep, out, m_out)
     return m_out
 
 
@@ -464,7 +285,7 @@ def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: flo
         if not (phase[j] == DESCENDING and kphase[j] == DESCENDING and not busy[j] and status[j] == OK
                 and near[j] != stamp and coarse_step(j, dt, coarse, prev, ticks)):
             continue
-        r_j = SLEEP_REACH * h * math.sqrt(vel[j, 0] ** 2 + vel[j, 1] ** 2 + vel[j, 2] ** 2)
+        r_j = _bound_to_come(vel, j, h)
         ok = True
         for k in range(rep_ptr[j], rep_ptr[j + 1]):
             pr = rep_idx[k]
@@ -475,10 +296,9 @@ def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: flo
             if phase[o] == LANDED:
                 continue
             if asleep[o]:
-                low = _gap(pos, j, 0, probe, o) - r_j - rho[o]
+                low = gap(pos, j, 0, probe, o) - r_j - rho[o]
             else:
-                low = _gap(pos, j, 0, pos, o) - r_j - SLEEP_REACH * h * math.sqrt(
-                    vel[o, 0] ** 2 + vel[o, 1] ** 2 + vel[o, 2] ** 2)
+                low = gap(pos, j, 0, pos, o) - r_j - _bound_to_come(vel, o, h)
             if low < dmin[pr] or low - cap[j] - cap[o] < min(cl[pr], cl_range[pr]):
                 ok = False
                 retry[j] = tick + coarse
@@ -486,6 +306,12 @@ def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: flo
         if ok:
             asleep[j] = True
             rho_tick[j] = -1  # its bound taken at its next sample
+
+
+@_kernel
+def _bound_to_come(vel: np.ndarray, j: int, h: float) -> float:
+    """SLEEP_REACH coarse steps (h, s) at jumper j's ground speed now, m: its bound at its next sample, guessed."""
+    return SLEEP_REACH * h * math.sqrt(vel[j, 0] ** 2 + vel[j, 1] ** 2 + vel[j, 2] ** 2)
 
 
 @_numpy

@@ -15,7 +15,7 @@ from pathlib import Path
 SOURCES = ("jit.py", "atmosphere.py", "canopy.py", "deployment.py", "inflation.py", "dynamics.py", "engine.py",
            "stepping.py", "turbulence.py", "viewing.py", "interpolation.py", "../cluster/geometry.py",
            "../cluster/clearance.py", "../cluster/neighbours.py", "../cluster/ledger_kernel.py",
-           "../cluster/sleepers.py", "../cluster/flight.py")
+           "../cluster/sleep_sweep.py", "../cluster/sleepers.py", "../cluster/flight.py")
 #: The folders whose numba caches hold such kernels (the pair ledger's flight inlines the engine's).
 CACHES = (".", "../cluster")
 

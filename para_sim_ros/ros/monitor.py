@@ -28,6 +28,7 @@ from para_sim_ros.physics.parameters import scenario_from_text
 from para_sim_ros.recording import cdr
 from para_sim_ros.ros import messages, params, serialised
 from para_sim_ros.ros.discovery import subscribe_raw
+from para_sim_ros.ros.missed_ticks import MissedTicks
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
@@ -84,8 +85,7 @@ class Monitor(Node):
         # evaluated only with the events of its own drop, whichever topic shows the restart first.
         self.pose_drop = self.event_drop = 0
         self.last_sent = float("nan")  # send time (wall s) of the newest tick evaluated
-        self.announced: deque[float] = deque()  # ticks the simulator announced (events) not yet accounted for
-        self.missed_spans: list[list[float]] = []  # [first, last] sim s of ticks never evaluated
+        self.coverage = MissedTicks()  # the ticks the simulator announced (events), and those never evaluated
         self.latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)  # send → evaluated, s
         self.warn_latencies: deque[float] = deque(maxlen=LATENCY_WINDOW)  # send → warning published, s
         self.create_subscription(String, SCENARIO, self._scenario, LATCHED)
@@ -148,7 +148,7 @@ class Monitor(Node):
         if restarted(stamp, self.events_through):  # the simulator began a new drop
             self._new_drop()
         if stamp > self.events_through + 1e-9:
-            self.announced.append(stamp)
+            self.coverage.announce(stamp)
         self.events_through = max(self.events_through, stamp)
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
@@ -231,20 +231,7 @@ class Monitor(Node):
 
     def _account(self, t: float | None) -> None:
         """Announced ticks before t (all, if None) that were not evaluated are missed: never an all-clear."""
-        while self.announced and (t is None or self.announced[0] < t - 1e-9):
-            tick = self.announced.popleft()
-            self.stats["missed_ticks"] += 1
-            if self._missing:
-                self.missed_spans[-1][1] = tick
-            else:
-                self.missed_spans.append([tick, tick])
-            self._missing = True
-        if t is not None:
-            if self.announced and abs(self.announced[0] - t) <= 1e-9:
-                self.announced.popleft()
-            self._missing = False
-
-    _missing = False  # the last tick accounted for was missed (consecutive misses make one span)
+        self.stats["missed_ticks"] += self.coverage.account(t)
 
     def _evaluate(self, tick: Tick) -> None:
         """All pairs of airborne jumpers at the tick: WARN each breach, OK each cleared one."""
@@ -343,7 +330,7 @@ class Monitor(Node):
         stale = self.values["monitor.stale_after_s"]
         if missed or not self.ids:
             level = DiagnosticStatus.ERROR
-            msg = (f"{missed} tick(s) NOT evaluated ({self.spans_text()} s): no all-clear for them" if missed
+            msg = (f"{missed} tick(s) NOT evaluated ({self.coverage.spans_text()} s): no all-clear for them" if missed
                    else f"no valid scenario on {self.resolve_topic_name(SCENARIO)}: nothing can be evaluated"
                    + (f" ({self.scenario_error})" if self.scenario_error else ""))
         elif self.breaching or self.stats["late_ticks"] or lag > stale:
@@ -357,17 +344,9 @@ class Monitor(Node):
                              breaching_now=len(self.breaching), last_stamp=t, backlog_s=backlog, lag_s=lag,
                              queued_ticks=len(self.pending), latency_p50_ms=p50, latency_p95_ms=p95,
                              warning_latency_p50_ms=w50, warning_latency_p95_ms=w95,
-                             missed_spans=self.spans_text(), **self.stats)
+                             missed_spans=self.coverage.spans_text(), **self.stats)
         self.diag_pub.publish(DiagnosticArray(header=messages.header(t), status=[st]))
         self.published[self.diag_pub.topic_name] += 1
-
-    def spans(self) -> list[str]:
-        """The missed ticks as 't0-t1' spans in sim s."""
-        return [f"{a:.3f}-{b:.3f}" for a, b in self.missed_spans]
-
-    def spans_text(self) -> str:
-        """The missed spans comma-separated ('' if none)."""
-        return ",".join(self.spans())
 
     def close(self) -> None:
         """Account for the ticks never evaluated; log and report (status file) its counts, coverage, latency."""
@@ -380,12 +359,12 @@ class Monitor(Node):
         w50, w95 = self.latency_ms(self.warn_latencies)
         self.get_logger().info(counts_line("published", self.published))
         self.get_logger().info(f"coverage evaluated={self.stats['evaluations']} missed={self.stats['missed_ticks']} "
-                               f"late={self.stats['late_ticks']} spans={self.spans_text() or '-'}")
+                               f"late={self.stats['late_ticks']} spans={self.coverage.spans_text() or '-'}")
         self.get_logger().info(f"latency p50={p50:.1f} p95={p95:.1f} warning_p50={w50:.1f} warning_p95={w95:.1f} ms")
         self.status.write("finished", published=dict(self.published),
                           coverage={"evaluated": self.stats["evaluations"], "missed": self.stats["missed_ticks"],
                                     "late": self.stats["late_ticks"],
-                                    "spans": self.spans()},
+                                    "spans": self.coverage.spans()},
                           latency_ms={"p50": p50, "p95": p95, "warning_p50": w50, "warning_p95": w95})
 
 

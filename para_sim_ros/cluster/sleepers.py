@@ -172,7 +172,7 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
     it was at its last look, so only the pairs of the awake and the fresh are looked at. cap:
     reach_bound; pend: the events (jumper, slot) not yet handed to the ledger; reach, prev_t,
     rep_*, dmin, cl, cl_range, closest: the ledger's; axes (R,): each run's sweep axis, −1 to choose it
-    (widest_axis). Per run, its index of sleepers (``_sweep_known``): sl_key, sl_idx (J,), run
+    (widest_axis). Per run, its index of sleepers (sleep_sweep.sweep_run): sl_key, sl_idx (J,), run
     r's sl_count[r] from r·n on, swept along sl_axis[r] (−1: none). Woken jumpers are marked awake.
     """
     runs = due.size

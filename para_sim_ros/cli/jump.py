@@ -36,7 +36,11 @@ def format_jump(result: dict[str, Any]) -> str:
             ("peak_snatch_force", "F_L kN", 7, 2), ("peak_opening_force", "F_k kN", 7, 2),
             ("landing_time", "land s", 7, 1), ("landing_speed", "vl m/s", 7, 2),
             ("landing_x", "x m", 7, 1), ("landing_y", "y m", 6, 2)]
-    lines = ["  ".join(h.rjust(w) for _, h, w, _ in cols)]
+    from para_sim_ros.cluster.criteria import PRIMARY, headline
+
+    lines = [headline(result["verdict"])]
+    lines += [f"  also {headline(v)}" for name, v in result["criteria"].items() if name != PRIMARY]
+    lines += ["", "  ".join(h.rjust(w) for _, h, w, _ in cols)]
     for j in result["jumpers"]:
         row = []
         for key, _, w, prec in cols:
@@ -49,9 +53,12 @@ def format_jump(result: dict[str, Any]) -> str:
         lines.append("")
         pc = [("leader", "leader", 6, 0), ("follower", "follower", 8, 0), ("critical_time", "t2 s", 6, 3),
               ("critical_distance", "crit m", 7, 2), ("safety_distance", "Eq.6 m", 7, 2), ("safe", "safe", 5, 0),
-              ("min_distance", "min m", 7, 2), ("min_distance_time", "at s", 6, 2),
+              ("deployed_min_distance", "dep m", 7, 2), ("min_distance", "min m", 7, 2),
+              ("min_distance_time", "at s", 6, 2),
               ("critical_clearance", "clear@t2", 8, 2), ("clearance", "clear m", 7, 2),
               ("clearance_time", "at s", 6, 2)]
+        lines.append("adjacent pairs: crit m = critical_distance at t2, safe by it; dep m = deployed_separation "
+                     "(closest from t2 on); min m = any_moment_separation; clear m = near_contact (parts)")
         lines.append("  ".join(h.rjust(w) for _, h, w, _ in pc))
         for p in result["pairs"]:
             lines.append("  ".join(_fmt(p[k], w, prec) for k, _, w, prec in pc))
@@ -70,7 +77,7 @@ def format_jump(result: dict[str, Any]) -> str:
                     f"({c['leader_phase']}/{c['follower_phase']}), Eq. 6 {c['safety_distance']:.2f} m")
             lines.append(f"  {r['aircraft'][0]}-{r['aircraft'][1]}: {near}; {r['breaching_pairs']} pair(s) breach")
     if result.get("breaches"):
-        lines += ["", "closer than Eq. 6 (all pairs):"]
+        lines += ["", "closer than Eq. 6 at any moment, exit included (all pairs; any_moment_separation):"]
         for b in result["breaches"]:
             lines.append(f"  {b['leader']}-{b['follower']}: {b['start']:.3f}-{b['end']:.3f} s, "
                          f"closest {b['min_distance']:.2f} m < {b['threshold']:.2f} m")

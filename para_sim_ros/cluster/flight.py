@@ -175,7 +175,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             if m_flat:
                 more = wake(t, TIME_TOL, n, due, flat[:m_flat], rows[:m_rows], fresh_list[:n_fresh], asleep, rho,
                             fresh, run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend,
-                            st.prev_t, st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
+                            st.prev_t, st.reach, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dsep, st.cl,
                             st.cl_range, st.closest, probe, axes, sl_key, sl_idx, sl_count, sl_axis, woken[n_woken:])
             for q in range(n_fresh):
                 fresh[fresh_list[q]] = False  # its bound is looked at: a sleeper as it was from now on
@@ -226,7 +226,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             # is new at every sample, and its bookkeeping outweighs the view it saves
             m_rows = _gather(aw, n_aw, due, rows)
             fall_asleep(stamp, n, medium_next, rows[:m_rows], dt, coarse, kphase, ticks, prev, status, phase, busy,
-                        near, pos, vel, probe, rho, cap, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dmin, st.cl,
+                        near, pos, vel, probe, rho, cap, st.rep_a, st.rep_b, st.rep_ptr, st.rep_idx, st.dsep, st.cl,
                         st.cl_range, tick, retry, asleep, rho_tick)
         # the runs sampled: those landed (their view is final) leave, those fallen asleep leave the awake;
         # each run finished or its next sample fixed

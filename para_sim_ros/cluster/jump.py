@@ -20,9 +20,13 @@ JUMPER_FIELDS = ("exit_time", "line_stretch_time", "line_stretch_speed", "full_i
 def jump_result(scenario: Scenario, *, trajectory: bool = False) -> tuple[dict[str, Any], Any]:
     """Simulate the scenario's stick; the DESIGN §7 JSON object and the Run (trajectory if asked).
 
+    It opens with the verdict by the paper's criterion and every criterion's (cluster.criteria),
+    judged over the adjacent pairs of each stick; each pair says which criteria it fails.
+
     With a formation the object also has ``formation``: each aircraft as flown and, per pair of
     aircraft, the closest cross-stick pair and its breaches (cluster.crossings).
     """
+    from para_sim_ros.cluster.criteria import verdict, verdicts, with_criteria
     from para_sim_ros.cluster.crossings import aircraft_pairs, formation_block, split_reports
     from para_sim_ros.cluster.pairs import fly_stick
     from para_sim_ros.cluster.schedule import build_stick
@@ -34,8 +38,9 @@ def jump_result(scenario: Scenario, *, trajectory: bool = False) -> tuple[dict[s
     within, cross = split_reports(run.systems, tracker.reports())
     # Every pair, not only adjacent ones: each span spent closer than its Eq. 6 distance.
     spans = tracker.breaches()
-    result: dict[str, Any] = {"jumpers": jumpers, "pairs": [p.as_dict() for p in within],
-                              "breaches": [b.as_dict() for b in spans]}
+    pairs = with_criteria([p.as_dict() for p in within])
+    result: dict[str, Any] = {"verdict": verdict(pairs), "criteria": verdicts(pairs), "jumpers": jumpers,
+                              "pairs": pairs, "breaches": [b.as_dict() for b in spans]}
     if scenario.formation:
         result["formation"] = {**formation_block(scenario, run.systems),
                                "aircraft_pairs": aircraft_pairs(run.systems, cross, spans, s)}

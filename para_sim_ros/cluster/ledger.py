@@ -97,6 +97,7 @@ class Ledger:
         self.crit_thr = np.asarray(safety_distance(self.d0[self.rep_a], self.l0[self.rep_b]), dtype=float)
         self.swapped = np.zeros(p, dtype=np.bool_)
         self.dmin, self.tmin = np.full(p, np.inf), np.full(p, np.nan)
+        self.dsep, self.dsep_t = np.full(p, np.inf), np.full(p, np.nan)
         self.cl, self.cl_t = np.full(p, np.inf), np.full(p, np.nan)
         self.cl_range = np.full(p, np.inf) if clearance_range is None else np.asarray(clearance_range, dtype=float)
         self.exit_t = np.full(big_j, np.nan)
@@ -152,6 +153,15 @@ class Ledger:
         tmin = np.where(np.isfinite(self.dmin), self.tmin, np.nan)
         crit_closer = np.isfinite(self.crit) & ~(self.crit >= dmin)
         return np.where(crit_closer, self.crit, dmin), np.where(crit_closer, self.t2, tmin)
+
+    def deployed_minimum(self) -> tuple[np.ndarray, np.ndarray]:
+        """(P,) each report pair's closest approach from its critical instant on (m; NaN before it) and its time (s).
+
+        The deployed separation (criteria.DEPLOYED_SEPARATION): the moments before the later
+        system's line stretch, when its lines are not yet out, are left out.
+        """
+        ok = np.isfinite(self.dsep)
+        return np.where(ok, self.dsep, np.nan), np.where(ok, self.dsep_t, np.nan)
 
     def clearance(self) -> np.ndarray:
         """(P,) nearest distance between each report pair's parts over the descent, m (NaN: never both up)."""

@@ -47,7 +47,8 @@ class LedgerState(NamedTuple):
     m), lo, hi (the window of slots that may be in the air), prev_t (s), inside (any span),
     closest (m). Per report pair: rep_a, rep_b (global indices), rep_ptr, rep_idx (the pairs of
     each jumper, those it is rep_a of first, up to rep_own), t2, crit, crit_thr, crit_cl,
-    swapped, dmin, tmin, cl, cl_t, cl_range (the clearance over the descent is followed only
+    swapped, dmin, tmin, dsep, dsep_t (the closest approach from the pair's critical instant on: the
+    deployed separation, criteria.DEPLOYED_SEPARATION), cl, cl_t, cl_range (the clearance over the descent is followed only
     while it may be below this, m; inf: always, a formation's cross-stick pairs: their Eq. 6
     distance). search: 0 none, 1 every pair, 2 the pairs in allowed; open, closed: the spans.
     asleep (J,): jumpers the compiled flight does not look at this sample (cluster/sleepers.py:
@@ -80,6 +81,8 @@ class LedgerState(NamedTuple):
     swapped: np.ndarray
     dmin: np.ndarray
     tmin: np.ndarray
+    dsep: np.ndarray
+    dsep_t: np.ndarray
     cl: np.ndarray
     cl_t: np.ndarray
     cl_range: np.ndarray
@@ -151,7 +154,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
     t2, crit, crit_thr, crit_cl, swapped = st.t2, st.crit, st.crit_thr, st.crit_cl, st.swapped
     dmin, tmin, cl, cl_t, open_, closed, inside, closest = (st.dmin, st.tmin, st.cl, st.cl_t, st.open, st.closed,
                                                             st.inside, st.closest)
-    cl_range, asleep, near = st.cl_range, st.asleep, st.near
+    cl_range, asleep, near, dsep, dsep_t = st.cl_range, st.asleep, st.near, st.dsep, st.dsep_t
     big_j = pos.shape[0]
     at = np.empty((1, 3))  # a jumper's position between samples (row 0)
     here = at[0]
@@ -230,6 +233,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                                     ev_pos, ev_vel, here)
                 crit[p] = _dist(at, 0, ev_pos, e)
                 t2[p] = ev_t[e]
+                if crit[p] < dsep[p]:
+                    dsep[p], dsep_t[p] = crit[p], ev_t[e]
                 crit_thr[p] = eq6(d0[o], l0[f])
                 swapped[p] = o == rep_b[p]
                 if has_parts:
@@ -257,6 +262,8 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
                 closest[r] = min(closest[r], d)
                 if d < dmin[p]:
                     dmin[p], tmin[p] = d, t
+                if t >= t2[p] and d < dsep[p]:  # from the critical instant on (NaN before it: never)
+                    dsep[p], dsep_t[p] = d, t
                 if has_parts:
                     below = min(cl[p], cl_range[p])
                     # segment + radius bounds the reach (a square root) from above, with room for rounding:

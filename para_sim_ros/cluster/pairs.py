@@ -39,6 +39,8 @@ class PairReport:
     clearance: float = float("nan")           # m, nearest parts over the shared descent (cluster.clearance)
     clearance_time: float = float("nan")      # s
     critical_clearance: float = float("nan")  # m, nearest parts at the follower's line stretch
+    deployed_min_distance: float = float("nan")  # m, closest from the follower's line stretch on (criteria)
+    deployed_min_time: float = float("nan")      # s
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready fields (DESIGN §7 names; an unknown distance is None)."""
@@ -180,12 +182,14 @@ class PairTracker:
         """One PairReport per report pair (critical distance at line stretch, minimum over the descent)."""
         lg = self.ledger
         dmin, tmin = lg.minimum()
+        dsep, dsep_t = lg.deployed_minimum()
         cl = lg.clearance()
         return [PairReport(leader=self.systems[a].id, follower=self.systems[b].id, critical_time=float(lg.t2[c]),
                            critical_distance=float(lg.crit[c]), safety_distance=float(lg.crit_thr[c]),
                            safe=bool(lg.crit[c] >= lg.crit_thr[c]), min_distance=float(dmin[c]),
                            min_distance_time=float(tmin[c]), clearance=float(cl[c]), clearance_time=float(lg.cl_t[c]),
-                           critical_clearance=float(lg.crit_cl[c]))
+                           critical_clearance=float(lg.crit_cl[c]), deployed_min_distance=float(dsep[c]),
+                           deployed_min_time=float(dsep_t[c]))
                 for c, (a, b) in enumerate(zip(lg.rep_a.tolist(), lg.rep_b.tolist(), strict=True))]
 
     def breaches(self) -> list[Breach]:

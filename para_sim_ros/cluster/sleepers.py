@@ -171,7 +171,9 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
     rho, probe, fresh, sleepers and widest); a pair of two sleepers neither of them fresh is as
     it was at its last look, so only the pairs of the awake and the fresh are looked at. cap:
     reach_bound; pend: the events (jumper, slot) not yet handed to the ledger; reach, prev_t,
-    rep_*, dmin, cl, cl_range, closest: the ledger's; axes (R,): each run's sweep axis, −1 to choose it
+    rep_*, dmin, cl, cl_range, closest: the ledger's (dmin: its closest approach from each pair's
+    critical instant on, LedgerState.dsep, never below the closest over the whole descent, so a
+    wake for either is a wake for both); axes (R,): each run's sweep axis, −1 to choose it
     (widest_axis). Per run, its index of sleepers (sleep_sweep.sweep_run): sl_key, sl_idx (J,), run
     r's sl_count[r] from r·n on, swept along sl_axis[r] (−1: none). Woken jumpers are marked awake.
     """
@@ -275,7 +277,7 @@ def fall_asleep(stamp: float, n: int, due: np.ndarray, live: np.ndarray, dt: flo
     would wake it there, and it would fall asleep again, at every sample (a stick's neighbours
     37 m apart: sleeping made a 300-jumper stick's flight five times slower). One kept awake so is
     not asked again for a coarse step (retry, fine ticks: its neighbours stay where they are).
-    Which jumpers sleep changes no result: ``wake`` decides.
+    Which jumpers sleep changes no result: ``wake`` decides. dmin: as ``wake``'s.
     """
     h = coarse * dt
     for q in range(live.size):

@@ -173,6 +173,29 @@ def probability_figure(labels: Sequence[str], p: Sequence[float], ci: Sequence[t
     return save(fig, path)
 
 
+def grouped_probability_figure(labels: Sequence[str],
+                               series: Sequence[tuple[str, Sequence[float], Sequence[tuple[float, float]]]],
+                               path: str | Path, *, title: str, ylabel: str) -> Path:
+    """Probabilities per pair, one bar per series (a criterion) side by side, each with its 95 % interval."""
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(labels) * max(1, len(series)) * 0.45 + 2.0), 4.4))
+    x = np.arange(len(labels))
+    width = 0.8 / max(1, len(series))
+    top = 1e-3
+    for k, (name, p, ci) in enumerate(series):
+        pv = np.asarray(p, dtype=float)
+        lo = np.maximum(pv - np.array([c[0] for c in ci]), 0.0)
+        hi = np.maximum(np.array([c[1] for c in ci]) - pv, 0.0)
+        at = x - 0.4 + width * (k + 0.5)
+        ax.bar(at, pv, width=width * 0.95, alpha=0.75, label=name)
+        ax.errorbar(at, pv, yerr=[lo, hi], fmt="none", ecolor="black", capsize=2, lw=0.8)
+        top = max(top, float(np.max(pv + hi, initial=0.0)))
+    ax.set_xticks(x, labels, rotation=45 if len(labels) > 8 else 0)
+    ax.set(ylabel=ylabel, ylim=(0.0, min(1.05, top * 1.2)))
+    ax.legend(fontsize=7, loc="upper right")
+    _finish(ax, title)
+    return save(fig, path)
+
+
 def footprint_figure(points: Sequence[tuple[str, np.ndarray, np.ndarray]],
                      ellipses: Sequence[Sequence[tuple[np.ndarray, dict[str, float], str]]], path: str | Path, *,
                      title: str, drop_zone: tuple[float, float, float] | None = None) -> Path:

@@ -44,18 +44,21 @@ class Playback:
     warnings: dict[tuple[str, str], list[float]]  # WARN stamps per (leader, follower)
     counts: dict[str, int]
     ticks: np.ndarray
+    parts_recorded: bool = False  # the parts as the engine had them (airdrop/deployment), else at their largest
 
 
 #: The message type each recorded topic must carry (rosbag2 names), by its name under <ns>/airdrop/.
 TYPES = {"pose": "geometry_msgs/msg/PoseStamped", "twist": "geometry_msgs/msg/TwistStamped",
          "phase": "std_msgs/msg/String", "poses": "geometry_msgs/msg/PoseArray",
          "twists": "trajectory_msgs/msg/MultiDOFJointTrajectory", "events": "diagnostic_msgs/msg/DiagnosticArray",
-         "interaction_warnings": "diagnostic_msgs/msg/DiagnosticArray", "scenario": "std_msgs/msg/String"}
+         "interaction_warnings": "diagnostic_msgs/msg/DiagnosticArray", "scenario": "std_msgs/msg/String",
+         "deployment": "sensor_msgs/msg/JointState"}
 #: The stick's bulk messages are read from their CDR by numpy and a plain loop: mcap-ros2's decoder took
 #: ~10 ms a 1,000-pose message (measured on a 1,000-jumper drop at 50 Hz).
 def _fast() -> dict[str, Callable[[bytes], Any]]:
     """The decoders of the stick's bulk messages (recording/cdr.py) for one recording."""
     return {TYPES["poses"]: cdr.pose_array, TYPES["twists"]: cdr.JointVelocities(),
+            TYPES["deployment"]: cdr.JointPositions(),
             TYPES["events"]: cdr.diagnostic_array}  # events and interaction_warnings: both DiagnosticArray
 
 
@@ -103,7 +106,7 @@ class _Recorded:
     path_angle: float
 
 
-def _event(kv: dict[str, str]) -> _Recorded:
+def recorded_event(kv: dict[str, str]) -> _Recorded:
     """One recorded phase event, checked: jumper and phase names and finite numbers."""
     for key in ("jumper", "phase", *EVENT_NUMBERS):
         if key not in kv:
@@ -116,6 +119,13 @@ def _event(kv: dict[str, str]) -> _Recorded:
                      num["speed"], num["path_angle"])
 
 
+def as_event(e: _Recorded, k: int) -> Event:
+    """A recorded event as the engine's Event of jumper index k (the monitor builds its own the same way)."""
+    # recorded before version 2: the path lies in the x-z plane
+    velocity = e.velocity or (e.speed * float(np.cos(e.path_angle)), 0.0, e.speed * float(np.sin(e.path_angle)))
+    return Event(k, e.phase, e.time, e.position, velocity, e.speed, e.path_angle)
+
+
 @dataclass
 class _Drop:
     """What a recording holds of one namespace's drop, as read (one per namespace seen)."""
@@ -124,6 +134,7 @@ class _Drop:
     twists: dict[str, dict[float, np.ndarray]] = field(default_factory=lambda: defaultdict(dict))
     stick_poses: dict[float, np.ndarray] = field(default_factory=dict)
     stick_twists: dict[float, tuple[list[str], np.ndarray]] = field(default_factory=dict)
+    stick_parts: dict[float, tuple[list[str], np.ndarray]] = field(default_factory=dict)
     phases: dict[str, list[str]] = field(default_factory=lambda: defaultdict(list))
     events: list[_Recorded] = field(default_factory=list)
     warnings: dict[tuple[str, str], list[float]] = field(default_factory=lambda: defaultdict(list))
@@ -155,17 +166,22 @@ class _Drop:
         elif kind == "twists":
             t, names, velocities = msg
             self.stick_twists[round(t, 9)] = (names, velocities[:, :3])
+        elif kind == "deployment":
+            t, names, position = msg
+            if not np.all(np.isfinite(position)):
+                raise ValueError("a trailing length or canopy radius that is not a finite number")
+            self.stick_parts[round(t, 9)] = (names, position)
         elif kind == "phase":
             if msg.data not in PHASES:
                 raise ValueError(f"phase {msg.data!r:.20} is not one of {', '.join(PHASES)}")
             self.phases[jumper].append(msg.data)
         elif kind == "events":
             self.has_events = True
-            self.events += [_event(kv) for _, _, kv in msg[1]]
+            self.events += [recorded_event(kv) for _, _, kv in msg[1]]
         elif kind == "interaction_warnings":
             t, statuses = msg
             for level, name, kv in statuses:
-                if name.startswith("airdrop/clearance/"):  # the clearance threshold's, not Eq. 6's
+                if not name.startswith("airdrop/pair/"):  # the clearance's and the critical distance's: not per tick
                     continue
                 if level == cdr.WARN:
                     if "leader" not in kv or "follower" not in kv:
@@ -219,8 +235,9 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
         ticks, rows, vel = _stick_arrays(ids, d.stick_poses, d.stick_twists, path)
     else:
         ticks, rows, vel = _jumper_arrays(ids, d.poses, d.twists)
-    run = _rebuild(systems, ticks, rows, vel, d.events)
-    return Playback(run, scenario, dict(d.phases), dict(d.warnings), dict(counts), ticks)
+    drawn = _recorded_parts(ids, ticks, d.stick_parts, path) if d.stick_parts else None
+    run = _rebuild(systems, ticks, rows, vel, d.events, drawn)
+    return Playback(run, scenario, dict(d.phases), dict(d.warnings), dict(counts), ticks, drawn is not None)
 
 
 def _stick_arrays(ids: list[str], stick_poses: dict[float, np.ndarray],
@@ -243,6 +260,30 @@ def _stick_arrays(ids: list[str], stick_poses: dict[float, np.ndarray],
         if t in at:
             vel[at[t]] = v
     return ticks, pose_rows, vel
+
+
+def _recorded_parts(ids: list[str], ticks: np.ndarray, stick_parts: dict[float, tuple[list[str], np.ndarray]],
+                    path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """airdrop/deployment on the pose ticks: (trailing length, canopy radius), each ticks × n, m.
+
+    Every pose tick must have its deployment (a recording that lost one cannot draw the parts
+    as they were, and is refused rather than drawn otherwise at that tick).
+    """
+    names = serialised_names(ids)
+    segment, radius = np.zeros((ticks.size, len(ids))), np.zeros((ticks.size, len(ids)))
+    for i, t in enumerate(ticks.tolist()):
+        got = stick_parts.get(t)
+        if got is None:
+            raise RecordingError(f"{path}: airdrop/deployment has no message at t = {t:g} s, a tick of the poses")
+        if got[0] != names or got[1].size != 2 * len(ids):
+            raise RecordingError(f"{path}: airdrop/deployment at t = {t:g} s does not list the scenario's systems")
+        segment[i], radius[i] = got[1][:len(ids)], got[1][len(ids):]
+    return segment, radius
+
+
+def serialised_names(ids: list[str]) -> list[str]:
+    """airdrop/deployment's joint names for these jumpers (ros/serialised.deployment_names, without rclpy)."""
+    return [f"{i}/trailing" for i in ids] + [f"{i}/canopy" for i in ids]
 
 
 def _jumper_arrays(ids: list[str], poses: dict[str, dict[float, np.ndarray]],
@@ -279,8 +320,12 @@ def _scenario(text: str | None, *, n: int, path: str | Path) -> Scenario:
 
 
 def _rebuild(systems: list[System], ticks: np.ndarray, rows: np.ndarray, vel: np.ndarray,
-             events: list[_Recorded]) -> Run:
-    """A Run on the recorded tick grid (pose rows: position, path direction); the phase events as exact samples."""
+             events: list[_Recorded], drawn: tuple[np.ndarray, np.ndarray] | None = None) -> Run:
+    """A Run on the recorded tick grid (pose rows: position, path direction); the phase events as exact samples.
+
+    drawn: the recorded trailing lengths and canopy radii (airdrop/deployment), ticks × n each;
+    None (a recording made before it was published) draws the parts at their largest.
+    """
     ids = [s.id for s in systems]
     if ticks.size < 2:
         raise RecordingError(f"only {ticks.size} tick recorded: nothing to rebuild a flight from")
@@ -295,10 +340,9 @@ def _rebuild(systems: list[System], ticks: np.ndarray, rows: np.ndarray, vel: np
     for e in events:
         if e.jumper not in ids:
             raise RecordingError(f"an event names jumper {e.jumper!r:.20}, not one of the recorded {len(ids)}")
-        k, ph, t, speed, angle = ids.index(e.jumper), e.phase, e.time, e.speed, e.path_angle
-        # recorded before version 2: the path lies in the x-z plane
-        velocity = e.velocity or (speed * float(np.cos(angle)), 0.0, speed * float(np.sin(angle)))
-        ev_objs.append(Event(k, ph, t, e.position, velocity, speed, angle))
+        ev = as_event(e, ids.index(e.jumper))
+        k, ph, t, speed = ev.jumper, ev.phase, ev.time, ev.speed
+        ev_objs.append(ev)
         if ph in field:
             getattr(summary, field[ph])[k] = t
         if ph == Phase.LANDED:
@@ -308,7 +352,8 @@ def _rebuild(systems: list[System], ticks: np.ndarray, rows: np.ndarray, vel: np
     for ev in sorted(ev_objs, key=lambda e: e.time):
         phase[ticks >= ev.time - 1e-9, ev.jumper] = int(ev.phase)
     speed = np.linalg.norm(vel, axis=2)
-    parts = _parts(systems, ticks, pos, direction, phase, ev_objs)
+    parts = (_parts(systems, ticks, pos, direction, phase, ev_objs) if drawn is None
+             else _as_recorded(systems, pos, direction, phase, *drawn))
     traj = Trajectory(t=ticks, x=pos[:, :, 0], y=pos[:, :, 1], z=pos[:, :, 2], vx=vel[:, :, 0], vy=vel[:, :, 1],
                       vz=vel[:, :, 2], speed=speed, phase=phase, canopy_drag_area=np.zeros((n, m)),
                       events=tuple(ev_objs), parts=parts)
@@ -326,6 +371,23 @@ def _parts(systems: list, ticks: np.ndarray, pos: np.ndarray, direction: np.ndar
     segment, disc_at, radius = observed_parts(parachutes=[s.parachute for s in systems], phase=phase, t=ticks,
                                               stretch=stretch)
     return SystemParts(pos, direction, segment, disc_at, radius)
+
+
+def _as_recorded(systems: list[System], pos: np.ndarray, direction: np.ndarray, phase: np.ndarray,
+                 segment: np.ndarray, radius: np.ndarray) -> SystemParts:
+    """The parts as the engine had them at every tick (recorded_parts)."""
+    return recorded_parts(np.array([s.parachute.system_length for s in systems], dtype=float), pos, direction, phase,
+                          segment, radius)
+
+
+def recorded_parts(lines: np.ndarray, pos: np.ndarray, direction: np.ndarray, phase: np.ndarray,
+                   segment: np.ndarray, radius: np.ndarray) -> SystemParts:
+    """The parts from airdrop/deployment: its trailing length and radius, the disc the lines L0 behind once stretched.
+
+    One tick (n,) or every tick (ticks, n); the monitor and `analyze` both draw them so.
+    """
+    stretched = (phase == Phase.INFLATING) | (phase == Phase.DESCENDING)
+    return SystemParts(pos, direction, segment, np.where(stretched, lines, 0.0), radius)
 
 
 def tick_breaches(pb: Playback) -> dict[tuple[str, str], list[float]]:

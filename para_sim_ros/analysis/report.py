@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from para_sim_ros.analysis.playback import Playback, tick_breaches
+from para_sim_ros.cluster import criteria
 from para_sim_ros.cluster.pairs import pair_reports, separations
 from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.physics.dynamics import PHASE_LABELS, Phase
@@ -26,7 +27,7 @@ def summarize(pb: Playback) -> dict[str, Any]:
     run, s = pb.run, pb.run.summary
     jumpers = [{"id": sys_.id, "mass": sys_.mass, "phases": pb.phases.get(sys_.id, []), **s.row(k, JUMPER_FIELDS)}
                for k, sys_ in enumerate(run.systems)]
-    pairs = [p.as_dict() for p in pair_reports(run)]
+    pairs = criteria.with_criteria([p.as_dict() for p in pair_reports(run)])
     offline = tick_breaches(pb)
     monitor = {k: sorted(v) for k, v in pb.warnings.items()}
     compare = []
@@ -35,7 +36,9 @@ def summarize(pb: Playback) -> dict[str, Any]:
         compare.append({"leader": key[0], "follower": key[1], "offline_ticks": len(a), "monitor_ticks": len(b),
                         "first": finite_or_none(min(a | b)), "last": finite_or_none(max(a | b)), "agree": a == b,
                         "only_offline": len(a - b), "only_monitor": len(b - a)})
-    return {"jumpers": jumpers, "pairs": pairs, "warnings": compare,
+    return {"verdict": criteria.verdict(pairs), "criteria": criteria.verdicts(pairs),
+            "parts": "recorded" if pb.parts_recorded else "drawn at their largest",
+            "jumpers": jumpers, "pairs": pairs, "warnings": compare,
             "breaching_pairs_offline": [list(k) for k in sorted(offline)],
             "breaching_pairs_monitor": [list(k) for k in sorted(monitor)],
             "topics": dict(sorted(pb.counts.items())), "ticks": int(pb.ticks.size)}
@@ -121,10 +124,13 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
 
 def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
     """analysis.md: pairs against Eq. 6 and the monitor's warnings against the offline breaches."""
-    lines = [f"# Analysis of {source}", "", f"{result['ticks']} recorded ticks; topics: "
+    lines = [f"# Analysis of {source}", "", f"**{criteria.headline(result['verdict'])}**", "",
+             *criteria.table(result["criteria"]), "",
+             f"{result['ticks']} recorded ticks; topics: "
              + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
-             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | min m | at s | clearance m |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "## Adjacent pairs", "",
+             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | from t2 m | min m | at s | clearance m |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     def num(value: float | None, digits: int) -> str:
         """A number, or '-' where the recording has none (a follower that never left, a pair never airborne)."""
         return "-" if value is None else f"{value:.{digits}f}"
@@ -133,10 +139,15 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
         safe = "-" if p["safe"] is None else "yes" if p["safe"] else "**no**"
         lines.append(f"| {p['leader']} | {p['follower']} | {num(p['critical_time'], 3)} | "
                      f"{num(p['critical_distance'], 2)} | {num(p['safety_distance'], 2)} | {safe} | "
-                     f"{num(p['min_distance'], 2)} | {num(p['min_distance_time'], 2)} | {num(p.get('clearance'), 2)} |")
-    lines += ["", "Clearance: the nearest parts (jumper, lines, canopy disc) over the recording, the "
-              "deploying segment drawn at its full length (the paid-out length is not recorded), the fill "
-              "from the line-stretch event.", "", "## Monitor warnings vs offline breaches (all pairs)", "",
+                     f"{num(p['deployed_min_distance'], 2)} | {num(p['min_distance'], 2)} | {num(p['min_distance_time'], 2)} | {num(p.get('clearance'), 2)} |")
+    drawn = ("as the simulator had them (`airdrop/deployment`: the trailing length and the canopy radius)"
+             if result["parts"] == "recorded" else "at their largest (a recording without `airdrop/deployment`: "
+             "the deploying segment at its full length, the fill from the line-stretch event)")
+    lines += ["", "critical m: the critical distance at the follower's line stretch (`critical_distance`); from t2 m: "
+              "the closest from then on (`deployed_separation`); min m: the closest at any moment, exit included "
+              "(`any_moment_separation`); clearance m: the nearest parts (jumper, lines, canopy disc) over the "
+              f"recording (`near_contact`), the parts {drawn}.", "",
+              "## Monitor warnings vs offline breaches (all pairs, any moment: `any_moment_separation`)", "",
               "| pair | offline ticks | monitor ticks | first s | last s | agree |", "|---|---|---|---|---|---|"]
     for w in result["warnings"]:
         lines.append(f"| {w['leader']}-{w['follower']} | {w['offline_ticks']} | {w['monitor_ticks']} | "

@@ -74,6 +74,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.json:
         print(json_text(result))
         return code
+    from para_sim_ros.cluster.criteria import headline
+
+    print(headline(result["verdict"]))
     print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
     for p in result["pairs"]:
         crit = p["critical_distance"]

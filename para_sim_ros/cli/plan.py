@@ -31,6 +31,7 @@ def _masses(text: str) -> list[float]:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """`para-sim plan`: an order and gaps keeping adjacent pairs beyond margin × Eq. 6."""
+    from para_sim_ros.cluster.criteria import headline, verdict, with_criteria
     from para_sim_ros.cluster.pairs import fly_stick
     from para_sim_ros.cluster.planner import plan, stick_for
 
@@ -58,11 +59,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     def describe(schedule):  # noqa: ANN001, ANN202 - local
         _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent,
                                wind=scenario.wind)
-        pairs = [p.as_dict() for p in tracker.reports()]
+        pairs = with_criteria([p.as_dict() for p in tracker.reports()])
         worst = min(pairs, key=(lambda p: p["critical_clearance"]) if args.objective == "clearance"
                     else (lambda p: p["critical_distance"] / p["safety_distance"]), default=None)
-        return {"name": schedule.name, "order": list(schedule.order), "exit_times": list(schedule.exit_times),
-                "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}
+        return {"name": schedule.name, "verdict": verdict(pairs), "order": list(schedule.order),
+                "exit_times": list(schedule.exit_times), "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}
 
     result = describe(planned)
     result["margin"] = args.margin
@@ -75,6 +76,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         return 0
     goal = (f"clearance at line stretch >= {args.min_clearance:g} m" if args.objective == "clearance"
             else f"margin {args.margin:g} × Eq. 6 safety distance")
+    print(f"the planned schedule: {headline(result['verdict'])}")
     print(f"{goal}; speed {scenario.speed:g} m/s, altitude "
           f"{scenario.altitude:g} m, {scenario.queues} queue(s), door minimum {args.min_interval:g} s\n")
     print(f"{'schedule':<40} {'last exit s':>11} {'worst pair':>11} {'crit m':>7} {'needed m':>8} {'clear m':>7}"
@@ -110,6 +112,8 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
     need = args.margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
 
+    key = "p_critical_below_eq6" if args.criterion == "critical_distance" else "p_breach"
+
     def check(s) -> dict[str, Any]:  # noqa: ANN001 - a Schedule
         sc = Scenario.from_values({**scenario.values, "stick.masses": list(s.order),
                                    "stick.exit_times": list(s.exit_times)})
@@ -118,11 +122,13 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
             raise KeyboardInterrupt if study.interrupted else StudyLost(f"the plan's check {study.lost}")
         ids = [f"j{k + 1:02d}" for k in range(len(s.order))]
         mc = summarize(study, ids=ids, safety=[need] * (len(ids) - 1), margin=args.margin)
-        worst = max((p["p_breach"] or 0.0 for p in mc["pairs"]), default=0.0)
+        worst = max((p[key] or 0.0 for p in mc["pairs"]), default=0.0)
         return {"name": s.name, "order": list(s.order), "exit_times": list(s.exit_times),
                 "meets_target": worst <= args.probability,
                 "last_exit_time": s.last_exit_time, "check_runs": mc["runs"], "check_seed": args.seed + 1,
-                "pairs": [{k: p[k] for k in ("leader", "follower", "p_breach", "p_breach_ci95")} for p in mc["pairs"]],
+                "criterion": args.criterion, "worst_p": worst,
+                "pairs": [{k: p[k] for k in ("leader", "follower", "p_breach", "p_breach_ci95", "p_critical_below_eq6",
+                                             "p_critical_below_eq6_ci95")} for p in mc["pairs"]],
                 "p_any_breach": mc["p_any_breach"], "p_any_breach_ci95": mc["p_any_breach_ci95"]}
 
     distinct = sorted(set(masses))
@@ -138,14 +144,18 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     if args.json:
         print(json_text(result))
         return 0
-    print(f"target P(closer than {args.margin:g} × Eq. 6) <= {args.probability:g} per adjacent pair; priced on "
+    what = ("critical distance below" if args.criterion == "critical_distance" else "closer at any moment than")
+    first = result["planned"]
+    print(f"{'MEETS' if first['meets_target'] else 'MISSES'} the target by {args.criterion}: the planned schedule's "
+          f"worst P({what} {args.margin:g} × Eq. 6) = {first['worst_p']:.4f} against <= {args.probability:g}")
+    print(f"target P({what} {args.margin:g} × Eq. 6) <= {args.probability:g} per adjacent pair; priced on "
           f"{args.runs} runs (seed {args.seed}), checked on {args.runs} new runs (seed {args.seed + 1})")
-    for key in ("planned", "deterministic"):
-        item = result[key]
+    for name in ("planned", "deterministic"):
+        item = result[name]
         gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
-        worst = max(item["pairs"], key=lambda p: p["p_breach"] or 0.0, default=None)
-        w = f"{worst['leader']}-{worst['follower']} P {worst['p_breach']:.4f} [{worst['p_breach_ci95'][0]:.4f}, " \
-            f"{worst['p_breach_ci95'][1]:.4f}]" if worst else "-"
+        worst = max(item["pairs"], key=lambda p: p[key] or 0.0, default=None)
+        w = f"{worst['leader']}-{worst['follower']} P {worst[key]:.4f} [{worst[key + '_ci95'][0]:.4f}, " \
+            f"{worst[key + '_ci95'][1]:.4f}]" if worst else "-"
         flag = "" if item["meets_target"] else f"  ABOVE THE TARGET {args.probability:g} in its own check"
         print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
               f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}{flag}")

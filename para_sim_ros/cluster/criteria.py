@@ -35,6 +35,10 @@ ANY_MOMENT = "any_moment_separation"
 NEAR_CONTACT = "near_contact"
 #: The criterion a verdict is given by unless another is asked for: the paper's.
 PRIMARY = CRITICAL_DISTANCE
+#: Decimals of a metre the verdict states its numbers to: a verdict is the same statement from a
+#: recording on its ticks and from `jump` on the engine's samples (their critical distances agree
+#: to the millimetre); the pairs carry every value at full precision.
+VERDICT_DECIMALS = 2
 #: The parts' clearance at or below which a pair is in near contact, m: 0 (contact), the
 #: monitor's default `monitor.clearance_threshold` (physics/registry.py).
 CONTACT_MARGIN = 0.0
@@ -71,6 +75,12 @@ CRITERIA: dict[str, Criterion] = {c.name: c for c in (
 def _number(v: Any) -> float | None:
     """A finite float, or None (a value the pair never had: a follower that never stretched its lines)."""
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+
+def _rounded(v: Any) -> float | None:
+    """A verdict's number: to VERDICT_DECIMALS m, None if it has none."""
+    x = _number(v)
+    return None if x is None else round(x, VERDICT_DECIMALS)
 
 
 def judge(pair: Mapping[str, Any], criterion: str, *, margin: float = CONTACT_MARGIN) -> bool | None:
@@ -118,8 +128,8 @@ def verdict(pairs: Sequence[Mapping[str, Any]], *, criterion: str = PRIMARY,
             "pairs": len(pairs), "judged": len(pairs) - open_, "failing": len(failing),
             "failing_pairs": [[p["leader"], p["follower"]] for p in failing],
             "worst": None if worst is None else {
-                "leader": worst["leader"], "follower": worst["follower"], "value": _number(worst.get(c.value)),
-                "threshold": margin if c.threshold is None else _number(worst.get(c.threshold))},
+                "leader": worst["leader"], "follower": worst["follower"], "value": _rounded(worst.get(c.value)),
+                "threshold": _rounded(margin if c.threshold is None else worst.get(c.threshold))},
             "margin": margin if c.threshold is None else None}
 
 

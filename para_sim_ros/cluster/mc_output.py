@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from para_sim_ros.cluster import criteria
 from para_sim_ros.cluster.montecarlo import Study, widest_halfwidth, wilson
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
@@ -65,18 +66,22 @@ def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety
                                title=f"critical distance at line stretch, {int(ok.sum())} runs", xlabel="m",
                                lines=[(s, f"Eq. 6 S = {s:.2f} m") for s in sorted(set(np.round(safety, 2)))])
         cross = result.get("aircraft_pairs", [])
-        probs = [p["p_breach"] or 0.0 for p in result["pairs"] + cross] + [result["p_any_breach"] or 0.0]
-        cis = [tuple(p["p_breach_ci95"]) for p in result["pairs"] + cross] + [tuple(result["p_any_breach_ci95"])]
-        plots.probability_figure(labels + [f"{a}×{b}" for a, b in (p["aircraft"] for p in cross)] + ["any"], probs,
-                                 cis, tmp / "p_breach.png", ylabel="probability",
-                                 title="P(closer than Eq. 6) per adjacent pair" + (", per pair of aircraft (a×b)"
-                                                                                   if cross else ""))
+        series = [(f"{name}: {label}", [p[key] or 0.0 for p in result["pairs"]],
+                   [tuple(p[f"{key}_ci95"]) for p in result["pairs"]]) for name, key, label in PROBABILITIES]
+        plots.grouped_probability_figure(labels, series, tmp / "p_breach.png", ylabel="probability over the runs",
+                                         title="P(a pair fails each criterion), 95 % Wilson intervals")
+        if cross:
+            plots.probability_figure([f"{a}×{b}" for a, b in (p["aircraft"] for p in cross)],
+                                     [p["p_breach"] or 0.0 for p in cross], [tuple(p["p_breach_ci95"]) for p in cross],
+                                     tmp / "p_cross.png", ylabel="probability",
+                                     title="P(a cross-stick pair closer than Eq. 6) per pair of aircraft (a×b)")
         ells = [[(np.array(j["mean"]), j[f"ellipse_{lev}"], style) for lev, style in (("50", ":"), ("95", "-"))]
                 if "ellipse_95" in j else [] for j in result["landing"]]
         dz = (drop_zone[0], drop_zone[1], scenario.heading) if drop_zone is not None else None
         plots.footprint_figure([(jid, b.landing_x[ok, k], b.landing_y[ok, k]) for k, jid in enumerate(ids)], ells,
                                tmp / "footprint.png", title="landing points, 50 % and 95 % ellipses", drop_zone=dz)
-        result["files"] = sorted([name, "montecarlo.json", "critical_distance.png", "p_breach.png", "footprint.png"])
+        result["files"] = sorted([name, "montecarlo.json", "critical_distance.png", "p_breach.png", "footprint.png",
+                                  *(["p_cross.png"] if cross else [])])
         (tmp / "montecarlo.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
         check_outputs(out)
         for f in tmp.iterdir():
@@ -88,7 +93,26 @@ def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety
 
 
 #: Every file a study writes into its --out.
-OUTPUTS = ("montecarlo.json", "runs.parquet", "runs.csv", "critical_distance.png", "p_breach.png", "footprint.png")
+OUTPUTS = ("montecarlo.json", "runs.parquet", "runs.csv", "critical_distance.png", "p_breach.png", "p_cross.png",
+           "footprint.png")
+#: The per-pair probabilities of the study, one per criterion (cluster.criteria), the paper's first:
+#: (criterion, montecarlo.json key, what it counts).
+PROBABILITIES = ((criteria.CRITICAL_DISTANCE, "p_critical_below_eq6", "critical distance < Eq. 6"),
+                 (criteria.DEPLOYED_SEPARATION, "p_deployed_below_eq6", "below Eq. 6 from line stretch on"),
+                 (criteria.ANY_MOMENT, "p_breach", "below Eq. 6 at any moment"),
+                 (criteria.NEAR_CONTACT, "p_contact", "parts in contact"))
+
+
+def verdict_line(result: Document) -> str:
+    """The study's verdict by the paper's criterion: the pair most likely to fail it, and P(any pair fails it)."""
+    v = result["verdict"]
+    if v["worst_pair"] is None:
+        return f"{v['criterion']} (the paper's criterion): no run to judge"
+    lo, hi = v["p_worst_ci95"]
+    alo, ahi = v["p_any_pair_ci95"]
+    return (f"by {v['criterion']} (the paper's criterion): worst pair {v['worst_pair'][0]}-{v['worst_pair'][1]} "
+            f"P(critical distance < Eq. 6) = {v['p_worst']:.4f} [{lo:.4f}, {hi:.4f}]; P(any adjacent pair) = "
+            f"{v['p_any_pair']:.4f} [{alo:.4f}, {ahi:.4f}] over {result['runs']} runs")
 
 
 def check_outputs(out: Path) -> None:
@@ -108,19 +132,23 @@ def format_summary(result: Document) -> str:
              + ("" if result.get("valid", True) else
                 f", NOT VALID: more than {100 * MAX_FAILED_FRACTION:g} % of the runs failed")
              + f" in {result['seconds']:.1f} s"]
-    lines.append(f"{'pair':<9} {'Eq.6 m':>7} {'P(breach)':>10} {'95 % interval':>17} {'P(crit<S)':>10} "
-                 f"{'crit 5/50/95 % m':>20}")
+    lines.append(verdict_line(result))
+    lines.append(f"{'pair':<9} {'Eq.6 m':>7} {'P(crit<S)':>10} {'95 % interval':>17} {'P(dep<S)':>9} "
+                 f"{'P(any<S)':>9} {'P(contact)':>10} {'crit 5/50/95 % m':>20}")
     def num(v: object, fmt: str) -> str:  # a probability of no run (every run failed) is shown as "-"
         return "-" if v is None else format(v, fmt)
 
     for p in result["pairs"]:
         q = p["critical_distance"]
         qs = "/".join("-" if q[k] is None else f"{q[k]:.1f}" for k in ("5", "50", "95"))
-        lo, hi = p["p_breach_ci95"]
-        lines.append(f"{p['leader']}-{p['follower']:<5} {p['safety_distance']:7.2f} {num(p['p_breach'], '10.4f'):>10} "
-                     f"[{lo:.4f}, {hi:.4f}] {num(p['p_critical_below_eq6'], '10.4f'):>10} {qs:>20}")
+        lo, hi = p["p_critical_below_eq6_ci95"]
+        lines.append(f"{p['leader']}-{p['follower']:<5} {p['safety_distance']:7.2f} "
+                     f"{num(p['p_critical_below_eq6'], '10.4f'):>10} [{lo:.4f}, {hi:.4f}] "
+                     f"{num(p['p_deployed_below_eq6'], '9.4f'):>9} {num(p['p_breach'], '9.4f'):>9} "
+                     f"{num(p['p_contact'], '10.4f'):>10} {qs:>20}")
     lo, hi = result["p_any_breach_ci95"]
-    lines.append(f"P(any pair closer than Eq. 6) = {num(result['p_any_breach'], '.4f')} [{lo:.4f}, {hi:.4f}]")
+    lines.append(f"P(any pair closer than Eq. 6 at any moment, exit included) = {num(result['p_any_breach'], '.4f')} "
+                 f"[{lo:.4f}, {hi:.4f}]")
     for q in result.get("aircraft_pairs", []):
         lo, hi = q["p_breach_ci95"]
         lines.append(f"  across aircraft {q['aircraft'][0]} and {q['aircraft'][1]}: P(a pair closer than Eq. 6) = "
@@ -171,17 +199,29 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
     with np.errstate(invalid="ignore"):
         below = b.dmin < margin * b.threshold
     rows = []
+        below_deployed = b.dsep < margin * b.threshold
+    contact = b.clearance <= criteria.CONTACT_MARGIN
     for c, (i, j) in enumerate(pairs):
         k = int(below[ok, c].sum())
         kc = int((b.crit[ok, c] < safety[c]).sum())
+        kd, kn = int(below_deployed[ok, c].sum()), int(contact[ok, c].sum())
         rows.append({"leader": ids[i], "follower": ids[j], "safety_distance": float(safety[c]),
                       "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),
                       "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
                       "critical_distance": _quantiles(b.crit[ok, c]), "min_distance": _quantiles(b.dmin[ok, c]),
                       "clearance": _quantiles(b.clearance[ok, c]),
-                      "p_contact": float(np.mean(b.clearance[ok, c] <= 0.0)) if n else None,
+                      "p_deployed_below_eq6": kd / n if n else None, "p_deployed_below_eq6_ci95": list(wilson(kd, n)),
+                      "p_contact": kn / n if n else None, "p_contact_ci95": list(wilson(kn, n)),
                       "order_swapped_runs": int(b.swapped[ok, c].sum())})
     k_any = int(b.any_breach[ok].sum())
+    with np.errstate(invalid="ignore"):
+        k_crit = int((b.crit[ok] < np.asarray(safety, dtype=float)[None, :]).any(axis=1).sum()) if rows else 0
+    worst = max(rows, key=lambda r: r["p_critical_below_eq6"] or 0.0, default=None)
+    verdict = {"criterion": criteria.CRITICAL_DISTANCE,
+               "worst_pair": None if worst is None or not n else [worst["leader"], worst["follower"]],
+               "p_worst": None if worst is None else worst["p_critical_below_eq6"],
+               "p_worst_ci95": [0.0, 1.0] if worst is None else worst["p_critical_below_eq6_ci95"],
+               "p_any_pair": k_crit / n if n else None, "p_any_pair_ci95": list(wilson(k_crit, n))}
     cross = []
     for q, key in enumerate(aircraft):
         kq = int(b.cross_breach[ok, q].sum())
@@ -203,7 +243,7 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
             "valid": failed <= MAX_FAILED_FRACTION * max(b.size, 1),
             "stopped_early": study.stopped_early, "interrupted": study.interrupted, "lost": study.lost,
             "seconds": study.seconds, "workers": study.workers, "batch": study.batch,
-            "pairs": rows, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
+            "verdict": verdict, "pairs": rows, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
             **({"aircraft_pairs": cross} if aircraft else {}),
             "widest_halfwidth": widest_halfwidth(b) if n else None, "landing": landing}
 

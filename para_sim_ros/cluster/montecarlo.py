@@ -74,7 +74,8 @@ class Batch:
 
     crit (R, P): critical distance at the line stretch of whichever of the pair left later
     (never to a jumper aboard), m; crit_time (R, P), s from the run's first nominal exit; dmin
-    (R, P): the adjacent pair's closest approach, m (crit included); clearance (R, P): the
+    (R, P): the adjacent pair's closest approach, m (crit included); dsep (R, P): its closest
+    approach from the critical instant on (criteria.DEPLOYED_SEPARATION), m; clearance (R, P): the
     nearest distance between their parts, m; breach (R, P): dmin below the pair's Eq. 6
     distance (leader: the one that left first); threshold (R, P): that Eq. 6 distance, m;
     swapped (R, P): the pair left in the other order (exit jitter); any_breach (R,): any pair
@@ -92,6 +93,7 @@ class Batch:
     crit: np.ndarray
     crit_time: np.ndarray
     dmin: np.ndarray
+    dsep: np.ndarray
     clearance: np.ndarray
     breach: np.ndarray
     threshold: np.ndarray
@@ -148,7 +150,8 @@ def fly_batch(scenario: Scenario, dispersion: Dispersion, *, seed: int, start: i
     with np.errstate(invalid="ignore"):
         breach = dmin < threshold
     return Batch(start=start, crit=pairs.crit.reshape(per_pair), crit_time=pairs.t2.reshape(per_pair) - shift[:, None],
-                 dmin=dmin, clearance=pairs.clearance().reshape(per_pair), breach=breach, threshold=threshold,
+                 dmin=dmin, dsep=pairs.deployed_minimum()[0].reshape(per_pair),
+                 clearance=pairs.clearance().reshape(per_pair), breach=breach, threshold=threshold,
                  swapped=pairs.swapped.reshape(per_pair), any_breach=pairs.any_breach(),
                  closest=pairs.closest_approach(), landing_x=s.landing_x.reshape(shape).copy(),
                  landing_y=s.landing_y.reshape(shape).copy(),

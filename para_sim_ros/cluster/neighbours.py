@@ -178,6 +178,24 @@ class TickPairs:
     near_clearance: np.ndarray
 
 
+def near_contacts(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
+                  radius: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pairs (i < j) of n systems whose parts (as given: the engine's, or as recorded) come within `limit` m.
+
+    (i, j, clearance m): the sweep over the pairs whose parts could reach (their balls), then
+    each pair's exact clearance (cluster.clearance), bounded by the limit.
+    """
+    pos = np.ascontiguousarray(position, dtype=float)
+    reach = clearance.reach(segment, radius)
+    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+    keep = nd - reach[ni] - reach[nj] <= limit
+    ni, nj = ni[keep], nj[keep]
+    near = clearance.pair_clearances(position=pos, direction=direction, segment=segment, disc_at=disc_at,
+                                     radius=radius, i=ni, j=nj, bound=np.nextafter(limit, np.inf))
+    within = near <= limit
+    return ni[within], nj[within], near[within]
+
+
 def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Sequence[Parachute],
                   phase: np.ndarray, t: float, stretch: Mapping[int, tuple[float, float]],
                   limit: float) -> TickPairs:
@@ -197,7 +215,7 @@ def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Se
     drawn = {"position": pos, "direction": direction, "segment": segment[0], "disc_at": disc_at[0],
              "radius": radius[0]}
     reach = clearance.reach(segment[0], radius[0])
-    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)  # limit < 0: none
     keep = nd - reach[ni] - reach[nj] <= limit
     ni, nj = ni[keep], nj[keep]
     breach_cl = clearance.pair_clearances(**drawn, i=ii, j=jj)

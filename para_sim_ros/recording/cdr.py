@@ -19,6 +19,8 @@ import numpy as np
 
 #: diagnostic_msgs/DiagnosticStatus WARN, the level byte as diagnostic_array gives it (an int).
 WARN = 1
+#: ... and ERROR (the paper's criterion failed: the monitor's airdrop/critical/<pair>).
+ERROR = 2
 #: Doubles per geometry_msgs/Pose (position x, y, z; orientation x, y, z, w) and per Twist (linear, angular).
 POSE_DOUBLES, TWIST_DOUBLES = 7, 6
 
@@ -67,9 +69,9 @@ class _Cursor:
         offset = self.take(8 * n, 8) if n else self.at
         return np.frombuffer(self.body, f"{self.order}f8", count=n, offset=offset).astype(float)
 
-    def end(self) -> None:
-        """Nothing but CDR's final padding (to 4 bytes) may follow the last field."""
-        if self.size - self.at > 3:
+    def end(self, slack: int = 0) -> None:
+        """Nothing but CDR's final padding (to 4 bytes, and `slack` bytes more) may follow the last field."""
+        if self.size - self.at > 3 + slack:
             raise ValueError(f"a {self.what} with {self.size - self.at} bytes left over")
 
 
@@ -122,6 +124,43 @@ class JointVelocities:
                 velocities = v
         c.end()
         return t, names, velocities
+
+
+#: Bytes past a JointState's last field that rclpy's own serialize_message leaves (8, uninitialised:
+#: seen for every JointState, the empty one too); the simulator's messages are made from such a template.
+JOINT_STATE_SLACK = 8
+
+
+class JointPositions:
+    """Reads sensor_msgs/msg/JointState: (stamp s, joint names, positions); velocity and effort read through.
+
+    airdrop/deployment's names are the same strings tick after tick: kept as JointVelocities
+    keeps the twists' (the same bytes at the same alignment are the same names).
+    """
+
+    def __init__(self) -> None:
+        self.block = b""
+        self.phase = (0, "<")
+        self.names: list[str] = []
+
+    def __call__(self, data: bytes) -> tuple[float, list[str], np.ndarray]:
+        """One message's stamp, names and positions."""
+        c = _Cursor(data, "JointState")
+        t = c.stamp()
+        c.string()  # frame_id
+        start = c.at
+        if (self.block and (start % 4, c.order) == self.phase
+                and c.body[start:start + len(self.block)] == self.block):
+            c.at = start + len(self.block)
+            names = self.names
+        else:
+            names = [c.string() for _ in range(c.u32())]
+            self.block, self.phase, self.names = c.body[start:c.at], (start % 4, c.order), names
+        position = c.doubles(c.u32())
+        c.doubles(c.u32())  # velocity
+        c.doubles(c.u32())  # effort
+        c.end(slack=JOINT_STATE_SLACK)
+        return t, names, position
 
 
 def _text(body: bytes, at: int, unpack: Callable[[bytes, int], tuple[int]], what: str) -> tuple[str, int]:

@@ -23,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from para_sim_ros.cluster.criteria import DEPLOYED_SEPARATION
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.fileio import atomic_write_text
 from para_sim_ros.recording import cdr
@@ -48,11 +49,14 @@ PR_SET_PDEATHSIG = 1
 class WarningPrinter(Node):
     """Prints each breach when it starts and when it clears."""
 
-    def __init__(self, pairs: dict[tuple[str, str], PairLog]) -> None:
+    def __init__(self, pairs: dict[tuple[str, str], PairLog],
+                 critical: dict[tuple[str, str], dict[str, float]] | None = None,
+                 contacts: dict[tuple[str, str], float] | None = None) -> None:
         super().__init__("live_console")
         self.pairs = pairs
+        self.critical = {} if critical is None else critical  # the paper's criterion per pair, as the monitor judged it
         self.window_start, self.in_window, self.held = time.monotonic(), 0, 0  # console lines per wall second
-        self.contacts: dict[tuple[str, str], float] = {}  # closest parts per pair at or below the threshold
+        self.contacts = {} if contacts is None else contacts  # closest parts per pair at or below the threshold
         self.monitor_accounted = -1  # ticks the monitor evaluated or counted missed, from its latest health status
         # raw, read by recording.cdr: rclpy's conversion of a 400-pair array cost ~13 ms, at 50 Hz most of a core
         self.create_subscription(DiagnosticArray, "/airdrop/interaction_warnings", self._on, RELIABLE, raw=True)
@@ -87,6 +91,14 @@ class WarningPrinter(Node):
             return
         for level, name, kv in statuses:
             key = (kv["leader"], kv["follower"])
+            if name.startswith("airdrop/critical/"):  # the paper's criterion, once per pair at line stretch
+                row = {"distance": float(kv["critical_distance_m"]), "threshold": float(kv["threshold_m"]),
+                       "time": float(kv["critical_time_s"])}
+                self.critical[key] = row
+                verdict = "UNSAFE (below Eq. 6)" if level == cdr.ERROR else "safe"
+                self._say(f"  t = {t:7.3f} s  CRITICAL  {key[0]}-{key[1]}: {row['distance']:5.2f} m at line "
+                          f"stretch vs Eq. 6 {row['threshold']:.2f} m: {verdict}")
+                continue
             if name.startswith("airdrop/clearance/"):  # parts within monitor.clearance_threshold
                 if key not in self.contacts:
                     self.contacts[key] = float(kv["clearance_m"])
@@ -100,11 +112,15 @@ class WarningPrinter(Node):
                 thr = float(kv["threshold_m"])
                 if log is None or not log.open:
                     self._say(f"  t = {t:7.3f} s  WARN  {key[0]}-{key[1]}: {sep:5.2f} m < {thr:.2f} m "
-                              f"({kv['leader_phase']} / {kv['follower_phase']})")
+                              f"({kv['leader_phase']} / {kv['follower_phase']}"
+                              f"{'' if kv.get('criterion') == DEPLOYED_SEPARATION else ': before line stretch'})")
                 if log is None:
                     log = self.pairs[key] = PairLog(first=t, last=t, closest=sep, threshold=thr)
                 log.open, log.last, log.closest = True, t, min(log.closest, sep)
                 log.warnings += 1
+                if kv.get("criterion") == DEPLOYED_SEPARATION:
+                    log.deployed += 1
+                    log.closest_deployed = min(log.closest_deployed, sep)
             elif log is not None and log.open:
                 log.open = False
                 self._say(f"  t = {t:7.3f} s  clear {key[0]}-{key[1]}: {sep:5.2f} m")
@@ -238,7 +254,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs, env)
         procs["monitor"] = _start("monitor", params, logs, env)
         rclpy.init(domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
-        node = WarningPrinter(result.pairs)
+        node = WarningPrinter(result.pairs, result.critical, result.contacts)
         _await_listeners(node, procs, logs)
         if foxglove_port is not None:
             procs["viewer"] = _start("viewer", ["-p", f"port:={foxglove_port}"], logs, env)
@@ -289,6 +305,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         c = monitor["coverage"]
         result.coverage = Coverage(evaluated=int(c["evaluated"]), missed=int(c["missed"]), late=int(c["late"]),
                                    spans=[str(x) for x in c["spans"]])
+        result.judged = {k: monitor[k] for k in ("verdict", "criteria", "pairs") if k in monitor}
     result.simulator_finished = _status(logs, "simulator").get("state") == "finished"
     ticks = result.published.get("/airdrop/events")
     if result.coverage and ticks is not None:

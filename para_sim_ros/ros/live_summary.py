@@ -8,7 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TypedDict
+from typing import Any, TypedDict
+
+from para_sim_ros.cluster import criteria
 
 #: Warning lines `live` prints per wall second at most (a 1,000-jumper stick makes hundreds).
 CONSOLE_LINES = 40
@@ -46,6 +48,8 @@ class PairLog:
     threshold: float
     warnings: int = 0
     open: bool = True
+    deployed: int = 0  # of the warnings, those with both systems' lines out (criteria.DEPLOYED_SEPARATION)
+    closest_deployed: float = float("inf")
 
 
 @dataclass
@@ -60,6 +64,9 @@ class LiveResult:
     codes: dict[str, int] = field(default_factory=dict)
     coverage: Coverage = field(default_factory=Coverage)  # the monitor's: evaluated, missed, late, spans
     offline: Offline = field(default_factory=Offline)  # the recording recomputed: agree, pairs
+    critical: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)  # heard live, per pair
+    contacts: dict[tuple[str, str], float] = field(default_factory=dict)  # closest parts at or below the threshold
+    judged: dict[str, Any] = field(default_factory=dict)  # the monitor's verdict, criteria and pairs at exit
     interrupted: bool = False
     simulator_finished: bool = True  # it reported its counts at exit (the ticks it announced are known)
 
@@ -75,17 +82,33 @@ class LiveResult:
 
 def summary_markdown(result: LiveResult, config: Path) -> str:
     """summary.md: per-pair warnings and the published-vs-recorded message counts."""
-    lines = [f"# Live airdrop: {config.name}", "", f"Recording: `{result.recording.name}`", "",
-             "## Interaction warnings (monitor, Eq. 6)", ""]
+    lines = [f"# Live airdrop: {config.name}", ""]
+    if result.judged.get("verdict"):
+        ordered = {name: result.judged["criteria"][name] for name in criteria.CRITERIA
+                   if name in result.judged.get("criteria", {})}
+        lines += [f"**{criteria.headline(result.judged['verdict'])}** (the monitor, live)", "",
+                  *criteria.table(ordered), ""]
+    else:
+        lines += ["**NOT JUDGED**: the monitor reported no verdict (it did not exit cleanly).", ""]
+    lines += [f"Recording: `{result.recording.name}`", "", "## Warnings by kind", "", *kinds_table(result), ""]
+    if result.critical:
+        lines += ["## Critical distance at the follower's line stretch (`critical_distance`, live)", "",
+                  "| pair | t2 s | critical m | Eq. 6 m | verdict |", "|---|---|---|---|---|"]
+        for (a, b), c in sorted(result.critical.items(), key=lambda kv: kv[1]["time"]):
+            ok = "safe" if c["distance"] >= c["threshold"] else "**unsafe**"
+            lines.append(f"| {a}-{b} | {c['time']:.3f} | {c['distance']:.2f} | {c['threshold']:.2f} | {ok} |")
+        lines.append("")
+    lines += ["## Inside Eq. 6 at any moment (monitor, every pair, every tick: `any_moment_separation`)", ""]
     if result.pairs:
         worst = sorted(result.pairs.items(), key=lambda kv: (kv[1].closest, kv[0]))[:PAGE_PAIRS]
         if len(result.pairs) > len(worst):
             lines += [f"{len(result.pairs):,} pairs came within their Eq. 6 distance; the {len(worst)} closest "
                       f"are below, every one in [`{PAIRS_TABLE}`]({PAIRS_TABLE}).", ""]
-        lines += ["| pair | first s | last s | closest m | threshold m | warnings |", "|---|---|---|---|---|---|"]
+        lines += ["| pair | first s | last s | closest m | threshold m | warnings | of them with lines out |",
+                  "|---|---|---|---|---|---|---|"]
         for (a, b), p in worst:
             lines.append(f"| {a}-{b} | {p.first:.3f} | {p.last:.3f} | {p.closest:.2f} | {p.threshold:.2f} "
-                         f"| {p.warnings} |")
+                         f"| {p.warnings} | {p.deployed} |")
     elif result.safe_to_report:
         lines.append("No pair came within its Eq. 6 safety distance.")
     else:
@@ -118,6 +141,30 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
     return "\n".join(lines) + "\n"
 
 
+def kinds_table(result: LiveResult) -> list[str]:
+    """The monitor's warnings counted apart by kind: one row per criterion (pairs, and ticks where per tick)."""
+    unsafe = sum(1 for c in result.critical.values() if c["distance"] < c["threshold"])
+    deployed = [p for p in result.pairs.values() if p.deployed]
+    judged = result.judged.get("criteria", {})
+
+    def failing(name: str) -> str:
+        v = judged.get(name)
+        return "-" if v is None else f"{v['failing']} of {v['pairs']}"
+
+    return ["| kind (criterion) | level | adjacent pairs failing (the monitor's ledger) | live warnings |",
+            "|---|---|---|---|",
+            f"| critical distance at line stretch (`{criteria.CRITICAL_DISTANCE}`) | ERROR | "
+            f"{failing(criteria.CRITICAL_DISTANCE)} | {unsafe} of {len(result.critical)} pairs judged live |",
+            f"| inside Eq. 6 with both lines out (`{criteria.DEPLOYED_SEPARATION}`) | WARN | "
+            f"{failing(criteria.DEPLOYED_SEPARATION)} | {sum(p.deployed for p in deployed)} ticks, {len(deployed)} "
+            "pairs (the line-stretch instant itself is in the row above) |",
+            f"| inside Eq. 6 at any moment, exit included (`{criteria.ANY_MOMENT}`) | WARN | "
+            f"{failing(criteria.ANY_MOMENT)} | {sum(p.warnings for p in result.pairs.values())} ticks, "
+            f"{len(result.pairs)} pairs (every pair, not only adjacent) |",
+            f"| parts in near contact (`{criteria.NEAR_CONTACT}`) | WARN | {failing(criteria.NEAR_CONTACT)} | "
+            f"{len(result.contacts)} pairs |"]
+
+
 def pairs_csv(result: LiveResult) -> str:
     """Every pair the monitor warned of, one CSV row each (closest first): what summary.md leaves out."""
     rows = ["leader,follower,first_s,last_s,closest_m,threshold_m,warnings"]
@@ -128,6 +175,8 @@ def pairs_csv(result: LiveResult) -> str:
 
 def print_summary(result: LiveResult) -> None:
     """The per-pair summary at the end of a live run (an all-clear only for a fully checked run)."""
+    if result.judged.get("verdict"):
+        print(criteria.headline(result.judged["verdict"]))
     if not result.pairs and result.safe_to_report:
         print("no pair came within its Eq. 6 safety distance")
     cov, off = result.coverage, result.offline

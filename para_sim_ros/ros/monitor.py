@@ -19,9 +19,13 @@ from geometry_msgs.msg import PoseArray
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from para_sim_ros.cluster.neighbours import evaluate_tick
+from para_sim_ros.analysis.playback import as_event, recorded_event
+from para_sim_ros.cluster import criteria
+from para_sim_ros.cluster.neighbours import evaluate_tick, near_contacts
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import scenario_from_text
@@ -29,10 +33,12 @@ from para_sim_ros.recording import cdr
 from para_sim_ros.ros import messages, params, serialised
 from para_sim_ros.ros.discovery import subscribe_raw
 from para_sim_ros.ros.missed_ticks import MissedTicks
+from para_sim_ros.ros.pair_feed import PairFeed
 from para_sim_ros.ros.spin import counts_line, spin
 from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
     CLOSEST_BREACH,
+    DEPLOYMENT,
     DIAGNOSTICS,
     EVENTS,
     EVENTS_TOPIC,
@@ -41,10 +47,15 @@ from para_sim_ros.ros.topics import (
     POSES,
     RELIABLE,
     SCENARIO,
+    TWISTS,
     WARNINGS,
 )
 from para_sim_ros.ros.tracks import AIRBORNE, PHASE_CODES, Tick, Track
 
+#: The phases past line stretch (lines out: the deployed separation's moments).
+STRETCHED = ("inflating", "descending")
+#: Phase labels by code.
+LABELS = {code: label for label, code in PHASE_CODES.items()}
 #: Pose arrays the monitor's subscription keeps while it is busy (reliable keep-last: the
 #: simulator's own history is the other half of what a stalled monitor can still get).
 POSE_DEPTH = 1000
@@ -78,6 +89,9 @@ class Monitor(Node):
         self.ids: list[str] = []
         self.tracks: dict[str, Track] = {}
         self.events: dict[str, list[tuple[float, str, float | None]]] = {}  # heard before the scenario, too
+        self.recorded: list[Any] = []  # this drop's events as analysis.playback reads them (for the pair feed)
+        self.feed: PairFeed | None = None  # the adjacent pairs judged by the ledger (ros/pair_feed.py)
+        self.twists_cdr, self.deployment_cdr = cdr.JointVelocities(), cdr.JointPositions()
         self.pending: deque[Tick] = deque()
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
         self.last_pose = -np.inf
@@ -94,6 +108,10 @@ class Monitor(Node):
         self.joined: tuple[float, dict[str, str]] | None = None  # the phases this monitor joined the drop with
         subscribe_raw(self, PoseArray, POSES, self._poses,
                       QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
+        subscribe_raw(self, MultiDOFJointTrajectory, TWISTS, self._twists,
+                      QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
+        subscribe_raw(self, JointState, DEPLOYMENT, self._deployment,
+                      QoSProfile(depth=POSE_DEPTH, reliability=ReliabilityPolicy.RELIABLE))
         self.warn_pub = self.create_publisher(DiagnosticArray, WARNINGS, RELIABLE)
         self.closest_pub = self.create_publisher(Float64MultiArray, CLOSEST_BREACH, RELIABLE)
         self.diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS, RELIABLE)
@@ -102,7 +120,8 @@ class Monitor(Node):
         self.evaluated = -np.inf
         self.published: Counter[str] = Counter()
         self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "missed_ticks": 0,
-                      "late_ticks": 0, "clearance_warnings": 0}
+                      "late_ticks": 0, "clearance_warnings": 0, "deployed_warnings": 0, "critical_unsafe": 0,
+                      "critical_safe": 0, "rejected_messages": 0}
         self.scenario_error = ""
         self.health_timer = self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
         self.get_logger().info(f"waiting for the stick on {self.resolve_topic_name(SCENARIO)}")
@@ -123,7 +142,7 @@ class Monitor(Node):
             # Never check against the previous stick: from now on nothing is evaluated (ERROR on
             # diagnostics, every tick counted as missed) until a scenario that validates arrives.
             self.scenario_text, self.scenario_error = msg.data, str(exc)
-            self.ids, self.tracks, self.breaching = [], {}, {}
+            self.ids, self.tracks, self.breaching, self.feed = [], {}, {}, None
             self.pending.clear()
             self.get_logger().error(f"the scenario does not validate, nothing is evaluated until one does: {exc}")
             return
@@ -132,6 +151,9 @@ class Monitor(Node):
         self.scenario_text, self.scenario_error = msg.data, ""
         self.ids = [s.id for s in stick]
         self.tracks = {s.id: Track(parachute=s.parachute) for s in stick}
+        self.feed = PairFeed(stick)
+        index = {j: k for k, j in enumerate(self.ids)}
+        self.feed.add_events([as_event(r, index[r.jumper]) for r in self.recorded if r.jumper in index])
         for jid, evs in self.events.items():
             for ev in evs:
                 if jid in self.tracks:
@@ -150,15 +172,51 @@ class Monitor(Node):
         if stamp > self.events_through + 1e-9:
             self.coverage.announce(stamp)
         self.events_through = max(self.events_through, stamp)
+        index = {j: k for k, j in enumerate(self.ids)}
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
-            if "jumper" not in kv or "time_s" not in kv or "phase" not in kv:
+            try:
+                rec = recorded_event(kv)  # every field checked, as `analyze` reads the recording
+            except (ValueError, TypeError) as exc:
+                self._reject(EVENTS_TOPIC, exc)
                 continue
-            ev = (float(kv["time_s"]), kv["phase"], float(kv["speed"]) if "speed" in kv else None)
-            self.events.setdefault(kv["jumper"], []).append(ev)
-            if kv["jumper"] in self.tracks:
-                self.tracks[kv["jumper"]].add(*ev)
+            ev = (rec.time, rec.phase.label, rec.speed)
+            self.events.setdefault(rec.jumper, []).append(ev)
+            self.recorded.append(rec)
+            if rec.jumper in self.tracks:
+                self.tracks[rec.jumper].add(*ev)
+            if self.feed is not None and rec.jumper in index:
+                self.feed.add_events([as_event(rec, index[rec.jumper])])
         self._flush()  # ticks that waited for these events
+
+    def _reject(self, topic: str, exc: Exception) -> None:
+        """A message (or a status of one) the monitor cannot use: counted and logged, never its death."""
+        self.stats["rejected_messages"] += 1
+        self.get_logger().error(f"{self.resolve_topic_name(topic)}: a message it cannot use ({exc})",
+                                throttle_duration_sec=5.0)
+
+    def _twists(self, data: bytes, _info: dict[str, Any]) -> None:
+        """A tick's velocities (airdrop/twists, CDR read by numpy), for the pair feed."""
+        try:
+            t, _names, v = self.twists_cdr(data)
+        except ValueError as exc:
+            self._reject(TWISTS, exc)
+            return
+        if self.feed is not None:
+            self.feed.add_twists(t, np.ascontiguousarray(v[:, :3]))
+            self._feed()
+
+    def _deployment(self, data: bytes, _info: dict[str, Any]) -> None:
+        """A tick's trailing lengths and canopy radii (airdrop/deployment), for the pair feed."""
+        try:
+            t, _names, position = self.deployment_cdr(data)
+        except ValueError as exc:
+            self._reject(DEPLOYMENT, exc)
+            return
+        if self.feed is not None and position.size == 2 * len(self.ids) and np.all(np.isfinite(position)):
+            n = len(self.ids)
+            self.feed.add_deployment(t, position[:n], position[n:])
+            self._feed()
 
     def _joined(self, msg: DiagnosticArray) -> None:
         """The stick's phases latched when this monitor joined: the newest heard before its first evaluation.
@@ -189,6 +247,9 @@ class Monitor(Node):
         self.events_through, self.evaluated = -np.inf, -np.inf
         self.breaching = {}
         self.events = {}
+        self.recorded = []
+        if self.feed is not None:
+            self.feed = PairFeed(self.feed.systems)
         self.joined = None  # a new drop starts with everyone aboard and its events all heard
         for jid, tr in self.tracks.items():
             self.tracks[jid] = Track(parachute=tr.parachute)
@@ -229,14 +290,16 @@ class Monitor(Node):
                 continue
             self._evaluate(tick)
 
-    def _account(self, t: float | None) -> None:
-        """Announced ticks before t (all, if None) that were not evaluated are missed: never an all-clear."""
-        self.stats["missed_ticks"] += self.coverage.account(t)
+    def _account(self, t: float | None) -> int:
+        """Announced ticks before t (all, if None) that were not evaluated are missed: never an all-clear; how many."""
+        missed = self.coverage.account(t)
+        self.stats["missed_ticks"] += missed
+        return missed
 
     def _evaluate(self, tick: Tick) -> None:
         """All pairs of airborne jumpers at the tick: WARN each breach, OK each cleared one."""
         t = tick.t
-        self._account(t)
+        after_gap = self._account(t) > 0
         if time.time() - tick.sent > self.values["monitor.stale_after_s"]:
             self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after it was sent
         self.evaluated, self.last_sent = t, tick.sent
@@ -251,25 +314,23 @@ class Monitor(Node):
                 self.last_positions[j] = p
             ph = [phases[k] for k in air]
             tracks = [self.tracks[j] for j in ids]
-            limit = self.values["monitor.clearance_threshold"]
             verdict = evaluate_tick(position=pos, direction=directions, parachutes=[tr.parachute for tr in tracks],
-                                    phase=np.array([PHASE_CODES[p] for p in ph]), t=t, limit=limit,
+                                    phase=np.array([PHASE_CODES[p] for p in ph]), t=t, limit=-1.0,
                                     stretch={k: tr.stretch for k, tr in enumerate(tracks) if tr.stretch is not None})
             self.stats["pairs_checked"] += air.size * (air.size - 1) // 2
             for i, j, d, thr, c in zip(verdict.i.tolist(), verdict.j.tolist(), verdict.distance.tolist(),
                                        verdict.threshold.tolist(), verdict.clearance.tolist(), strict=True):
                 key = (ids[i], ids[j])
                 now[key] = d
+                # lines out: both past line stretch (the deployed separation); before it the raw one only
+                deployed = ph[i] in STRETCHED and ph[j] in STRETCHED
+                self.stats["deployed_warnings"] += deployed
+                when = "lines out" if deployed else "before line stretch"
                 statuses.append(serialised.pair_status(
-                    DiagnosticStatus.WARN, "pair", key, f"{d:.2f} m apart, below the Eq. 6 distance {thr:.2f} m",
-                    separation_m=d, threshold_m=thr, clearance_m=c, leader_phase=ph[i], follower_phase=ph[j], stamp=t))
-            for i, j, c in sorted(zip(verdict.near_i.tolist(), verdict.near_j.tolist(),
-                                      verdict.near_clearance.tolist(), strict=True)):
-                self.stats["clearance_warnings"] += 1
-                statuses.append(serialised.pair_status(
-                    DiagnosticStatus.WARN, "clearance", (ids[i], ids[j]),
-                    f"parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m", clearance_m=c,
-                    clearance_threshold_m=float(limit), leader_phase=ph[i], follower_phase=ph[j], stamp=t))
+                    DiagnosticStatus.WARN, "pair", key,
+                    f"{d:.2f} m apart, below the Eq. 6 distance {thr:.2f} m ({when})",
+                    separation_m=d, threshold_m=thr, clearance_m=c, leader_phase=ph[i], follower_phase=ph[j], stamp=t,
+                    criterion=criteria.DEPLOYED_SEPARATION if deployed else criteria.ANY_MOMENT))
         for key in sorted(set(self.breaching) - set(now)):
             a, b = self.last_positions.get(key[0]), self.last_positions.get(key[1])
             sep = float(np.linalg.norm(a - b)) if a is not None and b is not None else float("nan")
@@ -284,10 +345,66 @@ class Monitor(Node):
             self.warn_pub.publish(self.warnings_cdr.message(t, statuses))
             self.published[self.warn_pub.topic_name] += 1
         self._publish_closest(verdict if now else None)
+        if self.feed is not None:
+            self.feed.add_tick(t, tick.position, tick.direction, np.array([PHASE_CODES[p] for p in phases]),
+                               after_gap=after_gap)
+            self._feed()
         latency = max(0.0, time.time() - tick.sent)
         self.latencies.append(latency)
         if now:
             self.warn_latencies.append(latency)
+
+    def _feed(self) -> None:
+        """Hand whole ticks to the pair ledger; publish each pair's critical distance, and the parts in near contact.
+
+        The paper's criterion live (`airdrop/critical/<leader>-<follower>`, once per pair, at the
+        follower's line stretch): ERROR if the critical distance is below Eq. 6, OK if not. Near
+        contact (`airdrop/clearance/<leader>-<follower>`, WARN) from the parts as the simulator had
+        them (airdrop/deployment), at each fed tick.
+        """
+        assert self.feed is not None
+        feed = self.feed
+        judged, fed = feed.feed()
+        limit = float(self.values["monitor.clearance_threshold"])
+        for t, sample in fed:
+            statuses = []
+            if limit >= 0.0:
+                air = np.flatnonzero((sample.phase > PHASE_CODES["aboard"]) & (sample.phase < PHASE_CODES["landed"]))
+                if air.size >= 2:
+                    pt = sample.parts
+                    assert pt is not None
+                    ni, nj, nc = near_contacts(position=pt.position[air], direction=pt.direction[air],
+                                               segment=pt.segment[air], disc_at=pt.disc_at[air],
+                                               radius=pt.radius[air], limit=limit)
+                    for i, j, c in sorted(zip(air[ni].tolist(), air[nj].tolist(), nc.tolist(), strict=True)):
+                        self.stats["clearance_warnings"] += 1
+                        statuses.append(serialised.pair_status(
+                            DiagnosticStatus.WARN, "clearance", (self.ids[i], self.ids[j]),
+                            f"parts {c:.2f} m apart, at or below the clearance threshold {limit:g} m", clearance_m=c,
+                            clearance_threshold_m=limit, leader_phase=LABELS[int(sample.phase[i])],
+                            follower_phase=LABELS[int(sample.phase[j])], stamp=t,
+                            criterion=criteria.NEAR_CONTACT))
+            now, judged = [c for c in judged if feed.tracker.ledger.t2[c] <= t], [
+                c for c in judged if feed.tracker.ledger.t2[c] > t]
+            for c in now:  # at the sample that holds the pair's critical instant
+                row = feed.critical(c)
+                if row["unjudged"]:
+                    self.get_logger().error(f"{row['leader']}-{row['follower']}: the critical distance is not judged: "
+                                            "ticks around the follower's line stretch were missed")
+                    continue
+                self.stats["critical_unsafe" if row["unsafe"] else "critical_safe"] += 1
+                cmp = "below" if row["unsafe"] else "not below"
+                statuses.append(serialised.pair_status(
+                    DiagnosticStatus.ERROR if row["unsafe"] else DiagnosticStatus.OK, "critical",
+                    (row["leader"], row["follower"]),
+                    f"critical distance {row['critical_distance']:.2f} m at the follower's line stretch "
+                    f"(t2 = {row['critical_time']:.3f} s), {cmp} the Eq. 6 distance {row['safety_distance']:.2f} m",
+                    critical_distance_m=row["critical_distance"], threshold_m=row["safety_distance"],
+                    critical_time_s=row["critical_time"], critical_clearance_m=row["critical_clearance"], stamp=t,
+                    criterion=criteria.CRITICAL_DISTANCE))
+            if statuses:
+                self.warn_pub.publish(self.warnings_cdr.message(t, statuses))
+                self.published[self.warn_pub.topic_name] += 1
 
     def _publish_closest(self, verdict: Any) -> None:
         """The tick's deepest breach (smallest separation / Eq. 6 distance): a number a plot can draw.
@@ -357,6 +474,10 @@ class Monitor(Node):
             pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)
+        pairs = self.feed.pairs() if self.feed is not None else []
+        judged = {"verdict": criteria.verdict(pairs), "criteria": criteria.verdicts(pairs), "pairs": pairs,
+                  "fed_ticks": self.feed.fed if self.feed else 0, "unfed_ticks": self.feed.dropped if self.feed else 0}
+        self.get_logger().info(criteria.headline(judged["verdict"]))
         self.get_logger().info(counts_line("published", self.published))
         self.get_logger().info(f"coverage evaluated={self.stats['evaluations']} missed={self.stats['missed_ticks']} "
                                f"late={self.stats['late_ticks']} spans={self.coverage.spans_text() or '-'}")
@@ -365,7 +486,7 @@ class Monitor(Node):
                           coverage={"evaluated": self.stats["evaluations"], "missed": self.stats["missed_ticks"],
                                     "late": self.stats["late_ticks"],
                                     "spans": self.coverage.spans()},
-                          latency_ms={"p50": p50, "p95": p95, "warning_p50": w50, "warning_p95": w95})
+                          latency_ms={"p50": p50, "p95": p95, "warning_p50": w50, "warning_p95": w95}, **judged)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, Twist, Vector3
+from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
@@ -211,6 +212,27 @@ def twists_cdr(t: float, ids: Sequence[str], velocity: np.ndarray) -> bytes:
     names = list(ids)
     return splice(*_twice(t, ("twists", tuple(names)), lambda h, m: MultiDOFJointTrajectory(
         header=h, joint_names=names, points=[MultiDOFJointTrajectoryPoint(velocities=[twist] * m)]), 1), [rows])
+
+
+def deployment_names(ids: Sequence[str]) -> list[str]:
+    """The joints of airdrop/deployment: `<id>/trailing` for every jumper, then `<id>/canopy`."""
+    return [f"{i}/trailing" for i in ids] + [f"{i}/canopy" for i in ids]
+
+
+def deployment_cdr(t: float, ids: Sequence[str], segment: np.ndarray, radius: np.ndarray) -> bytes:
+    """sensor_msgs/JointState of the systems' deployment: what the clearance needs beyond a pose.
+
+    Two prismatic "joints" a jumper (deployment_names): `<id>/trailing`, the length of the
+    system trailing behind the jumper along its path (the paid-out lines and bag while
+    deploying; the lines and the canopy's unopened part once stretched), m; `<id>/canopy`, the
+    canopy disc's projected radius (0 before line stretch), m. Engine.parts()'s segment and
+    radius as they are; the disc sits the lines' L0 behind the jumper once stretched.
+    """
+    mark = _sentinel(0, 1)[0]
+    names = deployment_names(ids)
+    rows = np.concatenate([np.asarray(segment, float), np.asarray(radius, float)])[:, None]
+    return splice(*_twice(t, ("deployment", tuple(names)), lambda h, m: JointState(
+        header=h, name=names, position=[mark] * m), 1), [rows])
 
 
 def _marker(h: Header, ns: str, mid: int, kind: int, color: tuple[float, float, float, float]) -> Marker:

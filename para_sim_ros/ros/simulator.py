@@ -16,6 +16,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
@@ -32,6 +33,7 @@ from para_sim_ros.ros.status import StatusFile
 from para_sim_ros.ros.topics import (
     CLOCK,
     CLOCK_QOS,
+    DEPLOYMENT,
     DIAGNOSTICS,
     DROP_ZONE_FRAME,
     EVENTS,
@@ -105,6 +107,7 @@ class Simulator(Node):
         self.phase_pubs = [self.create_publisher(String, f"airdrop/{i}/phase", PHASES_QOS) for i in ids]
         self.poses_pub = self.create_publisher(PoseArray, POSES, STICK)
         self.twists_pub = self.create_publisher(MultiDOFJointTrajectory, TWISTS, STICK)
+        self.deployment_pub = self.create_publisher(JointState, DEPLOYMENT, STICK)
         self.phases_pub = self.create_publisher(DiagnosticArray, PHASES, PHASES_QOS)
         self.markers_pub = self.create_publisher(MarkerArray, MARKERS, RELIABLE)
         self.clock_pub = self.create_publisher(ClockMsg, CLOCK, CLOCK_QOS)
@@ -123,8 +126,8 @@ class Simulator(Node):
             self.tf_cdr = serialised.TransformsCdr(messages.FRAME, [*(p[0] for p in self.planes), *self.ids])
         else:
             self.get_logger().warning("tf2_msgs is not installed (`make` builds it into the venv): no tf, tf_static")
-        self.all_pubs = [self.poses_pub, self.twists_pub, self.phases_pub, self.markers_pub, self.events_pub,
-                         self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs, *self.pose_pubs,
+        self.all_pubs = [self.poses_pub, self.twists_pub, self.deployment_pub, self.phases_pub, self.markers_pub,
+                         self.events_pub, self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs, *self.pose_pubs,
                          *self.twist_pubs, *self.phase_pubs]
         # Deep enough that a burst of reset requests is answered, every one (depth 10 dropped 39 of 50).
         self.create_service(Trigger, "~/reset", self._reset, qos_profile=QoSProfile(depth=RESET_QUEUE))
@@ -343,6 +346,8 @@ class Simulator(Node):
         self._publish_phases()  # before the poses, so a monitor sees each pose with its phase
         self._send(self.poses_pub, serialised.pose_array_cdr(t, pos, direction, yaw))
         self._send(self.twists_pub, serialised.twists_cdr(t, self.ids, vel))
+        parts = e.parts()
+        self._send(self.deployment_pub, serialised.deployment_cdr(t, self.ids, parts.segment, parts.radius))
         self._send(self.markers_pub, serialised.stick_markers_cdr(t, pos, e.canopy_position(), e.canopy_diameter()))
         if self.tf_pubs and self._tf_due():
             sc = self.scenario

@@ -46,6 +46,10 @@ EVENTS = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE, durabi
 #: one graph must not share /clock; a use_sim_time node under a namespace remaps /clock to it.
 POSES, TWISTS, PHASES, MARKERS = "airdrop/poses", "airdrop/twists", "airdrop/phases", "airdrop/markers"
 EVENTS_TOPIC, SCENARIO, CLOCK, DIAGNOSTICS = "airdrop/events", "airdrop/scenario", "clock", "diagnostics"
+#: Each system's trailing length and canopy radius a tick (sensor_msgs/JointState, QoS STICK): with
+#: the poses, the parts as the engine has them, so the monitor and `analyze` measure the clearance
+#: `jump` does (serialised.deployment_cdr).
+DEPLOYMENT = "airdrop/deployment"
 #: The monitor's per-pair warnings (DiagnosticArray: WARN per breaching pair, OK when it clears).
 WARNINGS = "airdrop/interaction_warnings"
 #: The monitor's deepest breach each tick as numbers (std_msgs/Float64MultiArray), for plots.

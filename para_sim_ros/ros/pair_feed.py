@@ -1,0 +1,125 @@
+"""The monitor's pair ledger: each evaluated tick handed to the ledger `jump` and `analyze` use, once it is whole.
+
+Plain bookkeeping (no DDS): a tick's poses, its phases and the phase events up to it come
+through the monitor's evaluation; its twists (velocities) and its deployment (trailing length,
+canopy radius) on topics of their own. A tick is fed to cluster.pairs.PairTracker — the one
+ledger — in time order once all three are in, as `analyze`'s replay of the recording feeds it
+(the same samples, the same events as analysis.playback builds them, the same parts), so the
+live critical distance, closest approaches and clearances are `analyze`'s by construction.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from para_sim_ros.analysis.playback import recorded_parts
+from para_sim_ros.cluster import criteria
+from para_sim_ros.cluster.pairs import PairTracker, stick_pairs
+from para_sim_ros.physics.engine import Event
+from para_sim_ros.physics.run import Sample
+from para_sim_ros.physics.systems import System
+
+#: Evaluated ticks kept waiting for their twists and deployment; past it the oldest is dropped, never
+#: fed half (counted: a simulator that stopped publishing them).
+MOST_WAITING = 2000
+
+
+class PairFeed:
+    """The adjacent pairs of one drop's stick, judged by the ledger as the ticks come."""
+
+    def __init__(self, systems: Sequence[System]) -> None:
+        self.systems = list(systems)
+        self.ids = [s.id for s in self.systems]
+        self.tracker = PairTracker(self.systems, report_pairs=stick_pairs(self.systems), breach_pairs=[])
+        self.lines = np.array([s.parachute.system_length for s in self.systems], dtype=float)
+        self.waiting: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray, bool]] = deque()
+        self.twists: dict[float, np.ndarray] = {}
+        self.parts: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self.events: list[Event] = []  # not yet fed
+        self.judged: set[int] = set()  # report pairs whose critical distance was handed out
+        self.gaps: list[tuple[float, float]] = []  # (previous fed tick, tick) with announced ticks missed between
+        self.fed = self.dropped = 0
+        self.last_fed = -np.inf
+
+    def add_events(self, events: Sequence[Event]) -> None:
+        """Phase events as they arrive (message order)."""
+        self.events.extend(events)
+
+    def add_tick(self, t: float, position: np.ndarray, direction: np.ndarray, phase: np.ndarray, *,
+                 after_gap: bool = False) -> None:
+        """An evaluated tick: positions and path directions (n, 3), phase codes (n,) at it.
+
+        after_gap: announced ticks before it were never evaluated (missed): what happened between
+        the previous sample and this one is not known, and a critical instant there is not judged.
+        """
+        self.waiting.append((t, position, direction, np.asarray(phase, dtype=np.int64), after_gap))
+
+    def add_twists(self, t: float, velocity: np.ndarray) -> None:
+        """A tick's velocities over the ground (n, 3), m/s."""
+        if len(velocity) == len(self.ids):
+            self.twists[round(t, 9)] = velocity
+
+    def add_deployment(self, t: float, segment: np.ndarray, radius: np.ndarray) -> None:
+        """A tick's trailing lengths and canopy radii (n,), m."""
+        if len(segment) == len(self.ids) == len(radius):
+            self.parts[round(t, 9)] = (segment, radius)
+
+    def feed(self) -> tuple[list[int], list[tuple[float, Sample]]]:
+        """Feed every whole tick in order: (the report pairs whose critical distance is now known, the samples fed)."""
+        lg = self.tracker.ledger
+        before = np.isfinite(lg.t2)
+        fed: list[tuple[float, Sample]] = []
+        while self.waiting:
+            t, pos, direction, phase, after_gap = self.waiting[0]
+            key = round(t, 9)
+            if key not in self.twists or key not in self.parts:
+                if len(self.waiting) <= MOST_WAITING:
+                    break
+                self.waiting.popleft()
+                self.dropped += 1
+                continue
+            self.waiting.popleft()
+            if after_gap or self.fed == 0 and t > 0.0:  # (a drop joined late: its start unseen)
+                self.gaps.append((self.last_fed, t))
+            vel, (segment, radius) = self.twists.pop(key), self.parts.pop(key)
+            due = [e for e in self.events if e.time <= t]
+            self.events = [e for e in self.events if e.time > t]
+            due.sort(key=lambda e: e.time)  # as the replay orders them (stable)
+            parts = recorded_parts(self.lines, pos, direction, phase, segment, radius)
+            sample = Sample(t, pos, vel, phase, tuple(due), parts)
+            self.tracker.update(sample)
+            fed.append((t, sample))
+            self.fed += 1
+            self.last_fed = key
+        for kept in (self.twists, self.parts):  # of ticks the monitor never evaluated (missed): never fed
+            for old in [k for k in kept if k <= self.last_fed]:
+                kept.pop(old)
+        new = np.flatnonzero(np.isfinite(lg.t2) & ~before).tolist()
+        self.judged.update(new)
+        return new, fed
+
+    def critical(self, c: int) -> dict[str, Any]:
+        """Report pair c at its critical instant: leader, follower, time s, distance m, Eq. 6 m, clearance m."""
+        lg = self.tracker.ledger
+        return {"leader": self.ids[int(lg.rep_a[c])], "follower": self.ids[int(lg.rep_b[c])],
+                "critical_time": float(lg.t2[c]), "critical_distance": float(lg.crit[c]),
+                "safety_distance": float(lg.crit_thr[c]), "critical_clearance": float(lg.crit_cl[c]),
+                "unsafe": bool(lg.crit[c] < lg.crit_thr[c]), "unjudged": self._in_gap(float(lg.t2[c]))}
+
+    def _in_gap(self, t: float) -> bool:
+        """Whether sim time t falls where ticks were missed (its samples around it are not consecutive)."""
+        return any(a - 1e-9 <= t <= b + 1e-9 for a, b in self.gaps)
+
+    def pairs(self) -> list[dict[str, Any]]:
+        """Every adjacent pair as `jump` and `analyze` report it, with the criteria each fails."""
+        rows = [p.as_dict() for p in self.tracker.reports()]
+        if self.gaps:  # a critical instant among missed ticks was measured across them: not judged
+            for row in rows:
+                t2 = row["critical_time"]
+                if isinstance(t2, float) and self._in_gap(t2):
+                    row.update(critical_distance=None, critical_clearance=None, safe=False, unjudged=True)
+        return criteria.with_criteria(rows)

@@ -177,7 +177,7 @@ def grouped_probability_figure(labels: Sequence[str],
                                series: Sequence[tuple[str, Sequence[float], Sequence[tuple[float, float]]]],
                                path: str | Path, *, title: str, ylabel: str) -> Path:
     """Probabilities per pair, one bar per series (a criterion) side by side, each with its 95 % interval."""
-    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(labels) * max(1, len(series)) * 0.45 + 2.0), 4.4))
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.9 * len(labels) * max(1, len(series)) * 0.45 + 2.0), 5.0))
     x = np.arange(len(labels))
     width = 0.8 / max(1, len(series))
     top = 1e-3
@@ -191,8 +191,9 @@ def grouped_probability_figure(labels: Sequence[str],
         top = max(top, float(np.max(pv + hi, initial=0.0)))
     ax.set_xticks(x, labels, rotation=45 if len(labels) > 8 else 0)
     ax.set(ylabel=ylabel, ylim=(0.0, min(1.05, top * 1.2)))
-    ax.legend(fontsize=7, loc="upper right")
-    _finish(ax, title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, frameon=False)
+    ax.set_title(title)
     return save(fig, path)
 
 

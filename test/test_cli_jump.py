@@ -9,7 +9,8 @@ JUMPER_KEYS = {"id", "mass", "exit_time", "line_stretch_time", "line_stretch_spe
                "full_inflation_speed", "peak_snatch_force", "peak_opening_force", "landing_time",
                "landing_speed", "landing_x", "landing_y"}
 PAIR_KEYS = {"leader", "follower", "critical_time", "critical_distance", "safety_distance", "safe",
-             "min_distance", "min_distance_time", "clearance", "clearance_time", "critical_clearance"}  # DESIGN §8
+             "min_distance", "min_distance_time", "clearance", "clearance_time", "critical_clearance",  # DESIGN §8
+             "deployed_min_distance", "deployed_min_time", "fails"}  # the criteria (cluster/criteria.py)
 
 
 def test_jump_json_has_the_design_fields(config_dir):
@@ -19,6 +20,8 @@ def test_jump_json_has_the_design_fields(config_dir):
     out = json.loads(r.stdout)
     assert [set(j) for j in out["jumpers"]] == [JUMPER_KEYS] * 2
     assert [set(p) for p in out["pairs"]] == [PAIR_KEYS]
+    assert list(out)[:2] == ["verdict", "criteria"] and out["verdict"] == out["criteria"]["critical_distance"]
+    assert set(out["pairs"][0]["fails"]) == set(out["criteria"])
     j1, j2 = out["jumpers"]
     assert j2["exit_time"] == pytest.approx(0.4)
     assert j1["landing_y"] == pytest.approx(1.25) and j2["landing_y"] == pytest.approx(-1.25)

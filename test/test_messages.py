@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -42,6 +43,28 @@ def test_twists_carry_the_ids_and_velocities_in_exit_order(n):
     got = np.array([[v.linear.x, v.linear.y, v.linear.z] for v in msg.points[0].velocities]).reshape(-1, 3)
     assert np.array_equal(got, velocity.T)
     assert all(v.angular.x == v.angular.y == v.angular.z == 0.0 for v in msg.points[0].velocities)
+
+
+@pytest.mark.parametrize("n", [0, 1, 3, 250])
+def test_deployment_carries_each_systems_trailing_length_then_canopy_radius_as_rclpy_writes_it(n):
+    from rosbags.typesys import Stores, get_typestore
+
+    from para_sim_ros.recording import cdr
+
+    ids = [f"j{k:03d}" for k in range(n)]
+    segment, radius = RNG.uniform(0.0, 14.0, n), RNG.uniform(0.0, 5.0, n)
+    data = serialised.deployment_cdr(7.25, ids, segment, radius)
+    msg = deserialize_message(data, JointState)
+    assert list(msg.name) == [f"{i}/trailing" for i in ids] + [f"{i}/canopy" for i in ids]
+    assert np.array_equal(np.array(msg.position), np.concatenate([segment, radius]))
+    assert not msg.velocity and not msg.effort and (msg.header.stamp.sec, msg.header.stamp.nanosec) == (7, 250000000)
+    # as long as rclpy's own bytes less the 8 it leaves past the last field (its padding bytes are
+    # uninitialised: not compared); a strict reader takes them as they are
+    assert len(serialize_message(msg)) - len(data) == cdr.JOINT_STATE_SLACK
+    store = get_typestore(Stores.ROS2_JAZZY)
+    assert np.array_equal(store.deserialize_cdr(data, "sensor_msgs/msg/JointState").position, msg.position)
+    t, names, position = cdr.JointPositions()(data)
+    assert t == 7.25 and names == list(msg.name) and np.array_equal(position, msg.position)
 
 
 def test_markers_group_canopies_by_size_and_keep_every_point():

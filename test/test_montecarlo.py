@@ -228,6 +228,9 @@ def test_cli_writes_json_table_and_figures(tmp_path):
     assert list(result["pairs"][0]["p_breach_ci95"]) == pytest.approx(list(wilson(k, 40)))
     for f in ("critical_distance.png", "p_breach.png", "footprint.png"):
         assert (out / f).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for key in ("p_critical_below_eq6", "p_deployed_below_eq6", "p_breach", "p_contact"):
+        p = result["pairs"][0]
+        assert 0.0 <= p[key] <= 1.0 and p[f"{key}_ci95"][0] <= p[key] <= p[f"{key}_ci95"][1], key
     r = run_cli("montecarlo", "--config", str(cfg), "--runs", "5", "--workers", "0", "--out", str(tmp_path / "csv"),
                 "--table", "csv")
     assert r.returncode == 0, r.stderr
@@ -386,3 +389,33 @@ def test_the_largest_stick_with_the_largest_batch_is_cut_to_fit_and_changes_noth
     for k in ("seconds", "batch"):
         a.pop(k), b.pop(k)
     assert a == b
+
+
+def test_the_shipped_study_reports_every_criterions_probability_and_judges_by_the_papers(tmp_path, config_dir):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "mc"
+    r = run_cli("montecarlo", "--config", str(config_dir / "montecarlo_stick.yaml"), "--runs", "60", "--seed", "3",
+                "--workers", "0", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    result = json.loads((out / "montecarlo.json").read_text())
+    rows = pq.read_table(out / "runs.parquet").to_pydict()
+    first = r.stdout.splitlines()[1]
+    assert first.startswith("by critical_distance (the paper's criterion): worst pair"), r.stdout
+    v = result["verdict"]
+    assert v["criterion"] == "critical_distance"
+    crit = {p["leader"] + "-" + p["follower"]: p["p_critical_below_eq6"] for p in result["pairs"]}
+    assert v["p_worst"] == max(crit.values()) and "-".join(v["worst_pair"]) in crit
+    for p in result["pairs"]:
+        tag = f"{p['leader']}_{p['follower']}"
+        below = [c < p["safety_distance"] for c in rows[f"crit_{tag}"]]
+        assert p["p_critical_below_eq6"] == pytest.approx(sum(below) / 60)
+        # the raw criterion: every run of this 0.4 s stick is inside Eq. 6 at the door
+        assert p["p_breach"] == 1.0
+        # the deployed separation contains the critical instant, the raw one contains both
+        assert p["p_critical_below_eq6"] <= p["p_deployed_below_eq6"] <= p["p_breach"]
+        assert f"{p['leader']}-{p['follower']}" in r.stdout
+    # the table's columns: P(crit<S), its interval, P(dep<S), P(any<S), P(contact)
+    header = r.stdout.splitlines()[2].split()
+    assert header[:3] == ["pair", "Eq.6", "m"] and "P(crit<S)" in header and "P(contact)" in header
+    assert (out / "p_breach.png").read_bytes()[:4] == b"\x89PNG"

@@ -85,12 +85,15 @@ def test_what_the_client_decodes_is_what_the_recorder_stored(served):
     rec = {}
     for m in read_ros2_messages(str(bag), topics=["/airdrop/interaction_warnings"]):
         st = m.header.stamp
-        rec[(st.sec, st.nanosec)] = [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status]
+        # a tick's Eq. 6 warnings, and (once its twists and deployment are in) its critical distances: two
+        # messages may share a stamp
+        rec.setdefault((st.sec, st.nanosec), []).append(
+            [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status])
     warned = got.messages["/airdrop/interaction_warnings"]
     assert warned and any(s.level == 1 for _, m in warned for s in m.status)  # WARN is 1
     for _, m in warned:
         key = (m.header.stamp.sec, m.header.stamp.nanosec)
-        assert [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status] == rec[key]
+        assert [(s.name, s.level, [(v.key, v.value) for v in s.values]) for s in m.status] in rec[key]
     # /tf: the aircraft and every jumper, as stored
     rec_tf = {}
     for m in read_ros2_messages(str(bag), topics=["/tf"]):

@@ -181,7 +181,7 @@ class _Drop:
         elif kind == "interaction_warnings":
             t, statuses = msg
             for level, name, kv in statuses:
-                if not name.startswith("airdrop/pair/"):  # the clearance's and the critical distance's: not per tick
+                if name.startswith(("airdrop/clearance/", "airdrop/critical/")):  # not the per-tick Eq. 6 warnings
                     continue
                 if level == cdr.WARN:
                     if "leader" not in kv or "follower" not in kv:

@@ -129,7 +129,8 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
              f"{result['ticks']} recorded ticks; topics: "
              + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
              "## Adjacent pairs", "",
-             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | from t2 m | min m | at s | clearance m |",
+             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | from t2 m | min m | at s "
+             "| clearance m |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     def num(value: float | None, digits: int) -> str:
         """A number, or '-' where the recording has none (a follower that never left, a pair never airborne)."""
@@ -139,7 +140,8 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
         safe = "-" if p["safe"] is None else "yes" if p["safe"] else "**no**"
         lines.append(f"| {p['leader']} | {p['follower']} | {num(p['critical_time'], 3)} | "
                      f"{num(p['critical_distance'], 2)} | {num(p['safety_distance'], 2)} | {safe} | "
-                     f"{num(p['deployed_min_distance'], 2)} | {num(p['min_distance'], 2)} | {num(p['min_distance_time'], 2)} | {num(p.get('clearance'), 2)} |")
+                     f"{num(p['deployed_min_distance'], 2)} | {num(p['min_distance'], 2)} | "
+                     f"{num(p['min_distance_time'], 2)} | {num(p.get('clearance'), 2)} |")
     drawn = ("as the simulator had them (`airdrop/deployment`: the trailing length and the canopy radius)"
              if result["parts"] == "recorded" else "at their largest (a recording without `airdrop/deployment`: "
              "the deploying segment at its full length, the fill from the line-stretch event)")

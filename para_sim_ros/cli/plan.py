@@ -63,7 +63,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         worst = min(pairs, key=(lambda p: p["critical_clearance"]) if args.objective == "clearance"
                     else (lambda p: p["critical_distance"] / p["safety_distance"]), default=None)
         return {"name": schedule.name, "verdict": verdict(pairs), "order": list(schedule.order),
-                "exit_times": list(schedule.exit_times), "pairs": pairs, "last_exit_time": schedule.last_exit_time, "worst_pair": worst}
+                "exit_times": list(schedule.exit_times), "pairs": pairs, "last_exit_time": schedule.last_exit_time,
+                "worst_pair": worst}
 
     result = describe(planned)
     result["margin"] = args.margin

@@ -1,4 +1,4 @@
-"""The safety criteria: each named once, judged once from the pair ledger's numbers, and the verdict every page opens with.
+"""The safety criteria: each named once, judged from the pair ledger's numbers, and the verdict every page opens with.
 
 A pair (leader = the earlier exit, follower) is judged by four criteria, each with a stable
 name used in every output (`jump`, `analyze`, the monitor, `live`, `montecarlo`, `plan`):
@@ -67,8 +67,8 @@ CRITERIA: dict[str, Criterion] = {c.name: c for c in (
               "design card, raw: every moment both are airborne (paper Eq. 6)", "Eq. 6 at any moment, exit included",
               "min_distance", "safety_distance"),
     Criterion(NEAR_CONTACT, "the clearance of the parts (jumper, lines, canopy) against the contact margin",
-              "the model's geometry (cluster.clearance); not a criterion of the paper", "the parts' clearance", "clearance",
-              None),
+              "the model's geometry (cluster.clearance); not a criterion of the paper", "the parts' clearance",
+              "clearance", None),
 )}
 
 

@@ -48,9 +48,10 @@ class LedgerState(NamedTuple):
     closest (m). Per report pair: rep_a, rep_b (global indices), rep_ptr, rep_idx (the pairs of
     each jumper, those it is rep_a of first, up to rep_own), t2, crit, crit_thr, crit_cl,
     swapped, dmin, tmin, dsep, dsep_t (the closest approach from the pair's critical instant on: the
-    deployed separation, criteria.DEPLOYED_SEPARATION), cl, cl_t, cl_range (the clearance over the descent is followed only
-    while it may be below this, m; inf: always, a formation's cross-stick pairs: their Eq. 6
-    distance). search: 0 none, 1 every pair, 2 the pairs in allowed; open, closed: the spans.
+    deployed separation, criteria.DEPLOYED_SEPARATION), cl, cl_t, cl_range (the clearance over the
+    descent is followed only while it may be below this, m; inf: always, a formation's
+    cross-stick pairs: their Eq. 6 distance). search: 0 none, 1 every pair, 2 the pairs in
+    allowed; open, closed: the spans.
     asleep (J,): jumpers the compiled flight does not look at this sample (cluster/sleepers.py:
     left out of the report pairs, the search and the exit instants); near (J,): the stamp of the last sample at
     which each was in a pair within its run's reach.

@@ -198,13 +198,15 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
     n = int(ok.sum())
     with np.errstate(invalid="ignore"):
         below = b.dmin < margin * b.threshold
-    rows = []
         below_deployed = b.dsep < margin * b.threshold
-    contact = b.clearance <= criteria.CONTACT_MARGIN
+        contact = b.clearance <= criteria.CONTACT_MARGIN
+    rows = []
+    crit_counts: list[int] = []
     for c, (i, j) in enumerate(pairs):
         k = int(below[ok, c].sum())
         kc = int((b.crit[ok, c] < safety[c]).sum())
         kd, kn = int(below_deployed[ok, c].sum()), int(contact[ok, c].sum())
+        crit_counts.append(kc)
         rows.append({"leader": ids[i], "follower": ids[j], "safety_distance": float(safety[c]),
                       "p_breach": k / n if n else None, "p_breach_ci95": list(wilson(k, n)),
                       "p_critical_below_eq6": kc / n if n else None, "p_critical_below_eq6_ci95": list(wilson(kc, n)),
@@ -216,7 +218,8 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
     k_any = int(b.any_breach[ok].sum())
     with np.errstate(invalid="ignore"):
         k_crit = int((b.crit[ok] < np.asarray(safety, dtype=float)[None, :]).any(axis=1).sum()) if rows else 0
-    worst = max(rows, key=lambda r: r["p_critical_below_eq6"] or 0.0, default=None)
+    p_crit = [kc_ / n if n else 0.0 for kc_ in crit_counts]
+    worst = rows[int(np.argmax(p_crit))] if rows else None
     verdict = {"criterion": criteria.CRITICAL_DISTANCE,
                "worst_pair": None if worst is None or not n else [worst["leader"], worst["follower"]],
                "p_worst": None if worst is None else worst["p_critical_below_eq6"],
@@ -243,7 +246,8 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
             "valid": failed <= MAX_FAILED_FRACTION * max(b.size, 1),
             "stopped_early": study.stopped_early, "interrupted": study.interrupted, "lost": study.lost,
             "seconds": study.seconds, "workers": study.workers, "batch": study.batch,
-            "verdict": verdict, "pairs": rows, "p_any_breach": k_any / n if n else None, "p_any_breach_ci95": list(wilson(k_any, n)),
+            "verdict": verdict, "pairs": rows, "p_any_breach": k_any / n if n else None,
+            "p_any_breach_ci95": list(wilson(k_any, n)),
             **({"aircraft_pairs": cross} if aircraft else {}),
             "widest_halfwidth": widest_halfwidth(b) if n else None, "landing": landing}
 

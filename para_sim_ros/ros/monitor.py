@@ -65,6 +65,20 @@ ACK_TIMEOUT = 5.0
 LATENCY_WINDOW = 10_000
 
 
+def _phase_event(kv: dict[str, str]) -> tuple[float, str, float | None]:
+    """(time s, phase, speed m/s or None) of an airdrop/events status; ValueError naming what is wrong."""
+    try:
+        t = float(kv["time_s"])
+        speed = float(kv["speed"]) if "speed" in kv else None
+    except ValueError:
+        raise ValueError(f"an event of {kv['jumper']!r:.20} whose time_s or speed is not a number") from None
+    if not np.isfinite(t) or (speed is not None and not np.isfinite(speed)):
+        raise ValueError(f"an event of {kv['jumper']!r:.20} whose time_s or speed is not finite")
+    if kv["phase"] not in PHASE_CODES:
+        raise ValueError(f"an event of {kv['jumper']!r:.20} with phase {kv['phase']!r:.20}")
+    return t, kv["phase"], speed
+
+
 def restarted(stamp: float, newest: float) -> bool:
     """Whether a stream's message at `stamp` begins a new drop after one whose newest stamp was `newest`.
 
@@ -175,16 +189,21 @@ class Monitor(Node):
         index = {j: k for k, j in enumerate(self.ids)}
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
+            if "jumper" not in kv or "time_s" not in kv or "phase" not in kv:
+                continue
             try:
-                rec = recorded_event(kv)  # every field checked, as `analyze` reads the recording
-            except (ValueError, TypeError) as exc:
+                ev = _phase_event(kv)
+            except ValueError as exc:
                 self._reject(EVENTS_TOPIC, exc)
                 continue
-            ev = (rec.time, rec.phase.label, rec.speed)
-            self.events.setdefault(rec.jumper, []).append(ev)
+            self.events.setdefault(kv["jumper"], []).append(ev)
+            if kv["jumper"] in self.tracks:
+                self.tracks[kv["jumper"]].add(*ev)
+            try:
+                rec = recorded_event(kv)  # the jumper's state too, checked as `analyze` reads the recording
+            except ValueError:
+                continue  # a phase alone (not the simulator's whole event): the tracks have it, the ledger not
             self.recorded.append(rec)
-            if rec.jumper in self.tracks:
-                self.tracks[rec.jumper].add(*ev)
             if self.feed is not None and rec.jumper in index:
                 self.feed.add_events([as_event(rec, index[rec.jumper])])
         self._flush()  # ticks that waited for these events
@@ -475,9 +494,10 @@ class Monitor(Node):
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)
         pairs = self.feed.pairs() if self.feed is not None else []
-        judged = {"verdict": criteria.verdict(pairs), "criteria": criteria.verdicts(pairs), "pairs": pairs,
+        verdict = criteria.verdict(pairs)
+        judged = {"verdict": verdict, "criteria": criteria.verdicts(pairs), "pairs": pairs,
                   "fed_ticks": self.feed.fed if self.feed else 0, "unfed_ticks": self.feed.dropped if self.feed else 0}
-        self.get_logger().info(criteria.headline(judged["verdict"]))
+        self.get_logger().info(criteria.headline(verdict))
         self.get_logger().info(counts_line("published", self.published))
         self.get_logger().info(f"coverage evaluated={self.stats['evaluations']} missed={self.stats['missed_ticks']} "
                                f"late={self.stats['late_ticks']} spans={self.coverage.spans_text() or '-'}")
@@ -486,7 +506,8 @@ class Monitor(Node):
                           coverage={"evaluated": self.stats["evaluations"], "missed": self.stats["missed_ticks"],
                                     "late": self.stats["late_ticks"],
                                     "spans": self.coverage.spans()},
-                          latency_ms={"p50": p50, "p95": p95, "warning_p50": w50, "warning_p95": w95}, **judged)
+                          latency_ms={"p50": p50, "p95": p95, "warning_p50": w50, "warning_p95": w95},
+                          stats=dict(self.stats), **judged)
 
 
 def main(args: list[str] | None = None) -> int:

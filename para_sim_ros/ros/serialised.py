@@ -231,8 +231,34 @@ def deployment_cdr(t: float, ids: Sequence[str], segment: np.ndarray, radius: np
     mark = _sentinel(0, 1)[0]
     names = deployment_names(ids)
     rows = np.concatenate([np.asarray(segment, float), np.asarray(radius, float)])[:, None]
-    return splice(*_twice(t, ("deployment", tuple(names)), lambda h, m: JointState(
+    data = splice(*_twice(t, ("deployment", tuple(names)), lambda h, m: JointState(
         header=h, name=names, position=[mark] * m), 1), [rows])
+    # rclpy's serialize_message leaves 8 bytes past a JointState's last field (cdr.JOINT_STATE_SLACK):
+    # cut, so a strict reader (rosbags) finds the message exactly as long as its fields
+    return data[:_joint_state_end(data)]
+
+
+def _joint_state_end(data: bytes) -> int:
+    """The offset just past a little-endian JointState's effort count (empty velocity and effort), CDR-padded to 4."""
+    at = 4 + 8  # encapsulation, stamp
+    at = _skip_string(data, at)  # frame_id
+    count = int.from_bytes(data[at:at + 4], "little")
+    at += 4
+    for _ in range(count):
+        at = _skip_string(data, at)
+    at = align(at - 4, 4) + 4
+    n = int.from_bytes(data[at:at + 4], "little")
+    at += 4
+    at = align(at - 4, 8) + 4 if n else at
+    at += 8 * n
+    at = align(at - 4, 4) + 4 + 8  # the velocity and effort counts (0 each)
+    return at
+
+
+def _skip_string(data: bytes, at: int) -> int:
+    """The offset past the CDR string at `at` (its length aligned to 4 from after the encapsulation)."""
+    at = align(at - 4, 4) + 4
+    return at + 4 + int.from_bytes(data[at:at + 4], "little")
 
 
 def _marker(h: Header, ns: str, mid: int, kind: int, color: tuple[float, float, float, float]) -> Marker:

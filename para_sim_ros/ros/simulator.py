@@ -127,8 +127,8 @@ class Simulator(Node):
         else:
             self.get_logger().warning("tf2_msgs is not installed (`make` builds it into the venv): no tf, tf_static")
         self.all_pubs = [self.poses_pub, self.twists_pub, self.deployment_pub, self.phases_pub, self.markers_pub,
-                         self.events_pub, self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs, *self.pose_pubs,
-                         *self.twist_pubs, *self.phase_pubs]
+                         self.events_pub, self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs,
+                         *self.pose_pubs, *self.twist_pubs, *self.phase_pubs]
         # Deep enough that a burst of reset requests is answered, every one (depth 10 dropped 39 of 50).
         self.create_service(Trigger, "~/reset", self._reset, qos_profile=QoSProfile(depth=RESET_QUEUE))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)

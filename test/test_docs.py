@@ -37,7 +37,7 @@ def documented_commands() -> list[tuple[str, int, str]]:
 
 def _runnable(command: str) -> list[str] | None:
     """The argument list of a documented command (its optional [...] parts left out), or None if SLOW."""
-    words = shlex.split(re.sub(r"\s*\[[^\]]*\]", "", command))
+    words = shlex.split(re.sub(r"\s+\[--?[^\]]*\]", "", command))  # "[--json]", not "='[90, 145]'"
     if words[0] in SLOW or "--probability" in words:
         return None
     return words

@@ -94,3 +94,25 @@ def test_the_planners_solo_flights_start_in_the_scenarios_phase():
         assert solo.line_stretch_time[0] == same.line_stretch_time[0]
         assert solo.full_inflation_time[0] == same.full_inflation_time[0]
         assert (solo.line_stretch_time[0] == 0.0) == (phase == "inflating")
+
+
+def test_the_planners_priced_critical_distance_is_the_ledgers_on_the_planned_stick():
+    # The planner prices a gap by superposing two solo flights (a search device: one flight per mass,
+    # every candidate gap without flying it); what it plans is judged by the ledger. Both are the
+    # separation of the two jumpers at the follower's line stretch: the same number.
+    from para_sim_ros.cluster.pairs import fly_stick
+    from para_sim_ros.cluster.planner import fly_distinct
+
+    masses = [90.0, 120.0, 70.0, 145.0]
+    sc = Scenario.from_values({"stick.masses": masses, "stick.queues": 1, "aircraft.altitude": 1000.0})
+    planned, _ = plan(sc, masses, margin=1.1, min_interval=0.4)
+    flights = fly_distinct(sc, masses)
+    _, tracker = fly_stick(stick_for(sc, planned), dt=sc.dt, dt_descent=sc.dt_descent)
+    reports = tracker.reports()
+    assert len(reports) == 3
+    for k, r in enumerate(reports):
+        lead, fol = (flights.masses.index(m) for m in planned.order[k:k + 2])
+        gap = planned.exit_times[k + 1] - planned.exit_times[k]
+        priced = float(flights.critical_distance(lead, fol, gap, 0.0)[0])
+        assert priced == pytest.approx(r.critical_distance, abs=0.01), (k, priced, r)
+        assert r.critical_distance >= 1.1 * r.safety_distance - 0.01

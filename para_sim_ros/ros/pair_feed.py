@@ -86,6 +86,7 @@ class PairFeed:
             if after_gap or self.fed == 0 and t > 0.0:  # (a drop joined late: its start unseen)
                 self.gaps.append((self.last_fed, t))
             vel, (segment, radius) = self.twists.pop(key), self.parts.pop(key)
+            t = key  # the tick's time as the recording's replay takes it (analysis.playback: to the ns)
             due = [e for e in self.events if e.time <= t]
             self.events = [e for e in self.events if e.time > t]
             due.sort(key=lambda e: e.time)  # as the replay orders them (stable)

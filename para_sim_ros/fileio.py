@@ -20,18 +20,28 @@ def check_writable_dir(path: str | Path, *, field: str) -> Path:
     if out.exists() and not out.is_dir():
         raise ConfigError(field, f"output directory {out} is a file")
     if out.is_dir():
-        try:
-            with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
-                pass
-        except OSError as exc:
-            raise ConfigError(field, f"output directory {out} is not writable ({exc.strerror})") from None
+        if not _takes_files(out):
+            raise ConfigError(field, f"output directory {out} is not writable")
         return out
     base = out.absolute().parent
     while not base.exists():
         base = base.parent
-    if not base.is_dir() or not os.access(base, os.W_OK | os.X_OK):
+    if not base.is_dir() or not _takes_files(base):
         raise ConfigError(field, f"output directory {out} cannot be made: {base} is not a writable directory")
     return out
+
+
+def _takes_files(folder: Path) -> bool:
+    """Whether a file can be created in folder: tried, not inferred from its mode bits.
+
+    root's os.access says yes to /proc, where nothing can be created.
+    """
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-"):
+            pass
+    except OSError:
+        return False
+    return True
 
 
 def check_writable_file(path: str | Path, *, field: str) -> Path:
@@ -40,7 +50,7 @@ def check_writable_file(path: str | Path, *, field: str) -> Path:
     parent = out.parent if str(out.parent) else Path(".")
     if out.is_dir():
         raise ConfigError(field, f"cannot write {out}: it is a directory (give a file name)")
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
+    if not parent.is_dir() or not _takes_files(parent):
         raise ConfigError(field, f"cannot write {out}: directory {parent} is missing or not writable")
     return out
 

@@ -116,3 +116,25 @@ def test_a_config_the_nodes_refuse_is_refused_before_live_starts_anything(tmp_pa
     r = run("live", "--config", str(cfg), "--out", str(tmp_path / "out"))
     _one_line_exit_2(r, "alias")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["jump", "--plot", "/proc/para_sim_x.png"], "--plot"),
+    (["montecarlo", "--config", str(ROOT / "config" / "montecarlo_stick.yaml"), "--runs", "50", "--workers", "0",
+      "--out", "/proc/para_sim_x"], "--out"),
+    (["reproduce", "--out", "/proc/para_sim_x"], "--out"),
+    (["jump", "--config", "/proc/self/environ"], "--config"),
+])
+def test_an_output_where_nothing_can_be_created_is_refused_before_the_work(args, needle):
+    # root may "access" /proc, but no file can be made there: tried, not inferred (issue 33 item 14)
+    r = run(*args, timeout=120)
+    _one_line_exit_2(r, needle)
+    assert "Traceback" not in r.stderr
+
+
+def test_a_foreign_file_given_as_config_is_never_quoted(tmp_path):
+    secret = tmp_path / "shadow"
+    secret.write_text("root:$6$saltsalt$hashhashhash:19000:0:99999:7:::\nbin:*:19000:0:99999:7:::\n")
+    r = run("jump", "--config", str(secret), timeout=30)
+    _one_line_exit_2(r, "--config")
+    assert "root" not in r.stderr.replace(str(secret), "") and "hash" not in r.stderr

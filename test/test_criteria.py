@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from para_sim_ros.cli import jump_result
@@ -42,7 +43,10 @@ def test_the_verdict_counts_the_failing_pairs_and_names_the_deepest():
                                     "fail; worst b-c 9.00 m < 13.85 m")
     safe = criteria.verdict(pairs[2:])
     assert safe["safe"] is True and safe["failing"] == 0 and safe["worst"]["value"] == 20.0
-    assert criteria.headline(safe).startswith("SAFE by critical_distance")
+    assert criteria.headline(safe) == ("SAFE by critical_distance (the paper's criterion): all 1 adjacent pairs pass; "
+                                       "nearest c-d 20.00 m >= 13.85 m")
+    close = criteria.verdict([pair(critical_distance=13.8499)])
+    assert criteria.headline(close).endswith("worst j01-j02 13.8499 m < 13.8500 m")
 
 
 def test_a_pair_that_cannot_be_judged_leaves_no_all_clear():
@@ -54,10 +58,15 @@ def test_a_pair_that_cannot_be_judged_leaves_no_all_clear():
     assert empty["safe"] is True and empty["worst"] is None  # one jumper: no pair to fail
 
 
-def test_the_verdict_states_centimetres():
-    a = criteria.verdict([pair(critical_distance=9.0712)])
-    b = criteria.verdict([pair(critical_distance=9.0688)])
-    assert a == b and a["worst"]["value"] == 9.07
+def test_moments_unseen_leave_a_pass_unjudged_and_a_failure_standing():
+    seen = pair(critical_distance=20.0, deployed_min_distance=9.0)
+    unseen = {**seen, criteria.UNSEEN: True}
+    assert criteria.pair_criteria(seen)["critical_distance"] is False
+    assert criteria.pair_criteria(unseen) == {"critical_distance": None, "deployed_separation": True,
+                                              "any_moment_separation": True, "near_contact": None}
+    assert criteria.verdict([unseen])["safe"] is None and criteria.verdict([unseen], criterion="near_contact")[
+        "safe"] is None
+    assert criteria.judge(pair(critical_distance=np.float32(20.0)), "critical_distance") is False  # numpy numbers
 
 
 def test_every_criterion_is_named_once_with_its_source():

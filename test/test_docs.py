@@ -35,12 +35,14 @@ def documented_commands() -> list[tuple[str, int, str]]:
     return found
 
 
-def _runnable(command: str) -> list[str] | None:
-    """The argument list of a documented command (its optional [...] parts left out), or None if SLOW."""
-    words = shlex.split(re.sub(r"\s+\[--?[^\]]*\]", "", command))  # "[--json]", not "='[90, 145]'"
-    if words[0] in SLOW or "--probability" in words:
-        return None
-    return words
+def _words(command: str) -> list[str]:
+    """The argument list of a documented command, its optional "[--flag ...]" parts left out."""
+    return shlex.split(re.sub(r"\s+\[--?[^\]]*\]", "", command))  # "[--json]", not "='[90, 145]'"
+
+
+def _slow(words: list[str]) -> bool:
+    """Whether a command takes minutes (SLOW, or a plan priced by a Monte Carlo)."""
+    return words[0] in SLOW or "--probability" in words
 
 
 def test_the_docs_have_commands_and_every_one_names_a_real_subcommand():
@@ -53,9 +55,12 @@ def test_the_docs_have_commands_and_every_one_names_a_real_subcommand():
 @pytest.mark.parametrize(("doc", "line", "command"), documented_commands(),
                          ids=[f"{d}:{k}" for d, k, _ in documented_commands()])
 def test_a_documented_command_runs_as_written(doc, line, command, tmp_path):
-    words = _runnable(command)
-    if words is None:
-        return  # SLOW: run by its own module (see SLOW); nothing to check here
+    from para_sim_ros.cli.main import build_parser
+
+    words = _words(command)
+    build_parser().parse_args(words)  # every one, the slow ones too, is a command line the CLI takes
+    if _slow(words):
+        return  # run end to end by its own module (SLOW says which)
     for k, w in enumerate(words[:-1]):
         if w in OUTPUTS:
             words[k + 1] = str(tmp_path / Path(words[k + 1]).name)

@@ -179,3 +179,27 @@ def test_a_whole_number_parameter_takes_its_documented_maximum():
     for bad in (2**63, -1):
         with pytest.raises(ConfigError, match=r"^wind.seed: .* outside the allowed whole numbers \[0, 9223372036854775807\]"):
             check_value("wind.seed", bad)
+
+
+@pytest.mark.parametrize("text", ["root:*:19000:0:99999:7:::\ndaemon:*:19000:0:99999:7:::\n",
+                                  "secret-key-1234: hunter2\n", "{1: 2}\n", "[1, 2]\n"])
+def test_a_file_that_is_no_parameter_file_is_refused_without_quoting_it(tmp_path, text):
+    from para_sim_ros.physics.registry import load_yaml
+
+    path = tmp_path / "foreign"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        load_yaml(path)
+    message = str(err.value)
+    assert str(path) in message
+    for word in ("root", "19000", "secret", "hunter2"):
+        assert word not in message.replace(str(path), ""), message
+
+
+def test_a_misnamed_section_of_a_parameter_file_is_named(tmp_path):
+    from para_sim_ros.physics.registry import load_yaml
+
+    path = tmp_path / "p.yaml"
+    path.write_text("/**:\n  ros__parameters: {}\n/team2/simulator:\n  ros_parameters: {}\n")
+    with pytest.raises(ConfigError, match="section '/team2/simulator' has no ros__parameters"):
+        load_yaml(path)

@@ -32,13 +32,16 @@ def _three_ways(config, out):
 
 
 def _agree(jump, analysis, monitor):
-    assert jump["verdict"] == analysis["verdict"] == monitor["verdict"]
-    assert analysis["criteria"] == monitor["criteria"]
-    for name, v in jump["criteria"].items():  # the nearest parts: to 0.1 m, the ticks' sampling against jump's
+    # live and offline: one object; jump's (on the engine's finer samples) the same statement, its worst
+    # pair's number to 0.01 m (0.1 m for the nearest parts)
+    assert analysis["verdict"] == monitor["verdict"] and analysis["criteria"] == monitor["criteria"]
+    assert jump["verdict"] == jump["criteria"]["critical_distance"]
+    for name, v in jump["criteria"].items():
         w = analysis["criteria"][name]
         assert {**v, "worst": None} == {**w, "worst": None}, name
         assert (v["worst"]["leader"], v["worst"]["follower"]) == (w["worst"]["leader"], w["worst"]["follower"])
-        assert v["worst"]["value"] == pytest.approx(w["worst"]["value"], abs=0.1 if name == "near_contact" else 0.0)
+        assert v["worst"]["threshold"] == w["worst"]["threshold"]
+        assert v["worst"]["value"] == pytest.approx(w["worst"]["value"], abs=0.1 if name == "near_contact" else 0.01)
     assert len(jump["pairs"]) == len(analysis["pairs"]) == len(monitor["pairs"])
     for j, a, m in zip(jump["pairs"], analysis["pairs"], monitor["pairs"], strict=True):
         assert (j["leader"], j["follower"]) == (a["leader"], a["follower"]) == (m["leader"], m["follower"])

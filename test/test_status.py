@@ -54,3 +54,51 @@ def test_a_status_file_that_is_not_a_path_names_the_parameter(ros_context):
             StatusFile(node)
     finally:
         node.destroy_node()
+
+
+def _refused(tmp_path, name, path):
+    node = _node(name, path)
+    try:
+        with pytest.raises(ConfigError, match=PARAMETER) as err:
+            StatusFile(node)
+        return str(err.value)
+    finally:
+        node.destroy_node()
+
+
+def test_a_status_file_replaces_only_the_nodes_own_previous_document(ros_context, tmp_path):
+    import os
+
+    own = tmp_path / "probe.json"
+    node = _node("probe", own)
+    try:
+        StatusFile(node).write("finished", n=1)
+    finally:
+        node.destroy_node()
+    node = _node("probe", own)  # its own previous document: replaced
+    try:
+        StatusFile(node).write("running")
+        assert read_status(own)["state"] == "running"
+    finally:
+        node.destroy_node()
+    # anything else is left as it was, and the node does not start
+    secret = tmp_path / "notes.txt"
+    secret.write_text("root:*:19000:0:99999:7:::\n")
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"node": "simulator", "state": "finished"}))  # another node's
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    stick: {masses: [90.0]}\n")
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    link = tmp_path / "link.json"
+    link.symlink_to(own)
+    for path in (secret, other, params, fifo, link, tmp_path, own / "under_a_file.json"):
+        before = path.read_bytes() if path.is_file() and not path.is_symlink() else None
+        message = _refused(tmp_path, "probe", path)
+        assert str(path) in message and "root:" not in message
+        if before is not None:
+            assert path.read_bytes() == before
+    assert fifo.exists() and link.is_symlink() and read_status(own)["state"] == "running"
+    # a folder it cannot write in (/proc) is refused before the node starts, not a traceback at its end
+    assert "cannot write" in _refused(tmp_path, "probe", "/proc/para_sim_status.json")
+    assert not list(tmp_path.glob(".*probe"))  # the probe leaves nothing behind

@@ -129,7 +129,7 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
              f"{result['ticks']} recorded ticks; topics: "
              + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
              "## Adjacent pairs", "",
-             "| leader | follower | critical t s | critical m | Eq. 6 m | safe | from t2 m | min m | at s "
+             "| leader | follower | critical t s | critical m | Eq. 6 m | safe (critical) | from t2 m | min m | at s "
              "| clearance m |",
              "|---|---|---|---|---|---|---|---|---|---|"]
     def num(value: float | None, digits: int) -> str:
@@ -137,7 +137,8 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
         return "-" if value is None else f"{value:.{digits}f}"
 
     for p in result["pairs"]:
-        safe = "-" if p["safe"] is None else "yes" if p["safe"] else "**no**"
+        fails = p["fails"]["critical_distance"]
+        safe = "-" if fails is None else "**no**" if fails else "yes"
         lines.append(f"| {p['leader']} | {p['follower']} | {num(p['critical_time'], 3)} | "
                      f"{num(p['critical_distance'], 2)} | {num(p['safety_distance'], 2)} | {safe} | "
                      f"{num(p['deployed_min_distance'], 2)} | {num(p['min_distance'], 2)} | "

@@ -167,6 +167,7 @@ def _plan_formation(args: argparse.Namespace) -> int:
     """`plan --formation SPACING`: the smallest pattern spacing keeping the sticks apart (cluster.formation_plan)."""
     from para_sim_ros.cluster import dispersion as disp
     from para_sim_ros.cluster import formation_plan as fp
+    from para_sim_ros.cluster.criteria import ANY_MOMENT
     from para_sim_ros.cluster.montecarlo import StudyLost
     from para_sim_ros.progress import Progress
 
@@ -204,19 +205,19 @@ def _plan_formation(args: argparse.Namespace) -> int:
     except StudyLost as exc:
         print(f"para-sim: {exc}: no plan (exit {DISAGREE})", file=sys.stderr)
         return DISAGREE
-    out = {"goal": goal, **result.as_dict()}
+    out = {"goal": goal, "criterion": ANY_MOMENT, **result.as_dict()}
     if args.json:
         print(json_text(out))
         return 0
-    print(f"{goal}; {len(scenario.formation)} aircraft, {scenario.systems} jumpers; searching "
-          f"formation.pattern.{args.formation} in [0, {args.max:g}] m")
+    by = f"by {ANY_MOMENT} across sticks ({goal})"
+    if result.value is None:
+        print(f"NO SAFE {args.formation} up to {args.max:g} m {by}: raise --max, or change another spacing")
+    else:
+        print(f"SMALLEST SAFE {args.formation}: {result.value:.2f} m {by}; every larger value tried is safe too")
+    print(f"{len(scenario.formation)} aircraft, {scenario.systems} jumpers; searched formation.pattern."
+          f"{args.formation} in [0, {args.max:g}] m:")
     for row in out["tried"]:
         print(f"  {row['value']:8.2f} m  {'safe' if row['safe'] else 'UNSAFE':<6}  {row['worst']}")
-    if result.value is None:
-        print(f"no {args.formation} up to {args.max:g} m keeps the sticks apart (raise --max, or change another "
-              "spacing)")
-        return 0
-    print(f"smallest safe {args.formation}: {result.value:.2f} m (every larger value tried is safe too)")
     return 0
 
 

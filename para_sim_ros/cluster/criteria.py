@@ -25,6 +25,7 @@ module only compares them with their thresholds and counts, so every page says t
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -35,10 +36,9 @@ ANY_MOMENT = "any_moment_separation"
 NEAR_CONTACT = "near_contact"
 #: The criterion a verdict is given by unless another is asked for: the paper's.
 PRIMARY = CRITICAL_DISTANCE
-#: Decimals of a metre the verdict states its numbers to: a verdict is the same statement from a
-#: recording on its ticks and from `jump` on the engine's samples (their critical distances agree
-#: to the millimetre); the pairs carry every value at full precision.
-VERDICT_DECIMALS = 2
+#: A pair field: true where some moments of the pair's flight were not observed (a monitor's
+#: missed ticks). Its values were measured across them: a failure is still one, a pass is not judged.
+UNSEEN = "unseen_moments"
 #: The parts' clearance at or below which a pair is in near contact, m: 0 (contact), the
 #: monitor's default `monitor.clearance_threshold` (physics/registry.py).
 CONTACT_MARGIN = 0.0
@@ -74,13 +74,7 @@ CRITERIA: dict[str, Criterion] = {c.name: c for c in (
 
 def _number(v: Any) -> float | None:
     """A finite float, or None (a value the pair never had: a follower that never stretched its lines)."""
-    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
-
-
-def _rounded(v: Any) -> float | None:
-    """A verdict's number: to VERDICT_DECIMALS m, None if it has none."""
-    x = _number(v)
-    return None if x is None else round(x, VERDICT_DECIMALS)
+    return float(v) if isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) else None
 
 
 def judge(pair: Mapping[str, Any], criterion: str, *, margin: float = CONTACT_MARGIN) -> bool | None:
@@ -90,7 +84,8 @@ def judge(pair: Mapping[str, Any], criterion: str, *, margin: float = CONTACT_MA
     limit = margin if c.threshold is None else _number(pair.get(c.threshold))
     if value is None or limit is None:
         return None
-    return value <= limit if c.threshold is None else value < limit
+    fails = value <= limit if c.threshold is None else value < limit
+    return True if fails else (None if pair.get(UNSEEN) else False)
 
 
 def pair_criteria(pair: Mapping[str, Any], *, margin: float = CONTACT_MARGIN) -> dict[str, bool | None]:
@@ -109,14 +104,15 @@ def _severity(pair: Mapping[str, Any], c: Criterion) -> float:
     return value / limit if limit else math.inf
 
 
-def verdict(pairs: Sequence[Mapping[str, Any]], *, criterion: str = PRIMARY,
-            margin: float = CONTACT_MARGIN) -> dict[str, Any]:
+def verdict(pairs: Sequence[Mapping[str, Any]], *, criterion: str = PRIMARY, margin: float = CONTACT_MARGIN,
+            observed: bool = True) -> dict[str, Any]:
     """The one verdict over the pairs (adjacent pairs within each stick): JSON-ready.
 
     {criterion, safe (True; False if any pair fails; None if none fails but some could not be
     judged), pairs, judged, failing, failing_pairs [[leader, follower]], worst {leader,
     follower, value, threshold}: the failing pair deepest in (or, if none fails, the nearest
-    to failing)}.
+    to failing)}. observed False: the stick itself was never seen (a monitor that had no valid
+    scenario, or was fed no tick): nothing passes, safe is None.
     """
     c = CRITERIA[criterion]
     judged = [(p, judge(p, criterion, margin=margin)) for p in pairs]
@@ -124,18 +120,19 @@ def verdict(pairs: Sequence[Mapping[str, Any]], *, criterion: str = PRIMARY,
     open_ = sum(1 for _, f in judged if f is None)
     ranked = sorted((p for p, f in judged if f is not None), key=lambda p: _severity(p, c))
     worst = ranked[0] if ranked else None
-    return {"criterion": criterion, "safe": False if failing else (None if open_ else True),
+    return {"criterion": criterion, "safe": False if failing else (None if open_ or not observed else True),
             "pairs": len(pairs), "judged": len(pairs) - open_, "failing": len(failing),
             "failing_pairs": [[p["leader"], p["follower"]] for p in failing],
             "worst": None if worst is None else {
-                "leader": worst["leader"], "follower": worst["follower"], "value": _rounded(worst.get(c.value)),
-                "threshold": _rounded(margin if c.threshold is None else worst.get(c.threshold))},
+                "leader": worst["leader"], "follower": worst["follower"], "value": _number(worst.get(c.value)),
+                "threshold": _number(margin if c.threshold is None else worst.get(c.threshold))},
             "margin": margin if c.threshold is None else None}
 
 
-def verdicts(pairs: Sequence[Mapping[str, Any]], *, margin: float = CONTACT_MARGIN) -> dict[str, dict[str, Any]]:
+def verdicts(pairs: Sequence[Mapping[str, Any]], *, margin: float = CONTACT_MARGIN,
+             observed: bool = True) -> dict[str, dict[str, Any]]:
     """The verdict by every criterion, the primary first."""
-    return {name: verdict(pairs, criterion=name, margin=margin) for name in CRITERIA}
+    return {name: verdict(pairs, criterion=name, margin=margin, observed=observed) for name in CRITERIA}
 
 
 def with_criteria(pairs: Sequence[Mapping[str, Any]], *, margin: float = CONTACT_MARGIN) -> list[dict[str, Any]]:
@@ -150,11 +147,12 @@ def headline(v: Mapping[str, Any], *, what: str = "adjacent pairs") -> str:
     text = f"{state} by {c.name} ({c.short}): "
     w = v["worst"]
     if v["pairs"] == 0:
-        return text + f"no {what} to judge"
-    cmp = "<=" if c.threshold is None else "<"
+        return text + (f"no {what} to judge" if v["safe"] is not None else "the stick was never seen")
+    cmp, ok = ("<=", ">") if c.threshold is None else ("<", ">=")
     if w is not None:
-        near = (f"{w['leader']}-{w['follower']} {w['value']:.2f} m {cmp if v['failing'] else '>'} "
-                f"{w['threshold']:.2f} m")
+        digits = 2 if f"{w['value']:.2f}" != f"{w['threshold']:.2f}" else 4  # never "13.85 m < 13.85 m"
+        near = (f"{w['leader']}-{w['follower']} {w['value']:.{digits}f} m {cmp if v['failing'] else ok} "
+                f"{w['threshold']:.{digits}f} m")
     if v["failing"]:
         return text + f"{v['failing']} of {v['pairs']} {what} fail; worst {near}"
     if v["safe"] is None:

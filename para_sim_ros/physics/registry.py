@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -229,17 +230,27 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
     doc = parse_yaml(read_config_text(path, field="--config"), field=f"--config {path}")
     if not isinstance(doc, Mapping) or not doc:
         raise ConfigError("--config", f"{path} must map node names to {{ros__parameters: ...}}")
-    for node in doc:
+    for k, node in enumerate(doc):
         if not isinstance(node, str):
-            raise ConfigError("--config", f"{path}: node name {node!r:.40} is not a string (rcl refuses it)")
+            raise ConfigError("--config", f"{path}: the name of section {k + 1} is not a string (rcl refuses it)")
     flat: dict[str, Any] = {}
     # A Monte Carlo config carries its `dispersion:` block beside the node sections (DESIGN §8).
     for node in sorted((k for k in doc if k != DISPERSION_KEY), key=lambda k: k != "/**"):
         section = doc[node]
         if not isinstance(section, Mapping) or not isinstance(section.get("ros__parameters"), Mapping):
-            raise ConfigError("--config", f"{path}: section {node!r} has no ros__parameters mapping")
+            raise ConfigError("--config", f"{path}: section {_section_name(node, list(doc))} has no "
+                                          "ros__parameters mapping (not a ROS 2 parameter file?)")
         flat.update(flatten({k: v for k, v in section["ros__parameters"].items() if k != DISPERSION_KEY}))
     return flat
+
+
+#: A ROS node name or wildcard as a parameter file's section names it (`/**`, `/team2/monitor`).
+_NODE_NAME = re.compile(r"[/*~A-Za-z0-9_]{1,100}")
+
+
+def _section_name(node: str, names: list[Any]) -> str:
+    """How an error names a section: its name if it is a node's, else its place (a foreign file is never quoted)."""
+    return repr(node) if _NODE_NAME.fullmatch(node) else f"{names.index(node) + 1} of {len(names)}"
 
 
 def parse_override(text: str) -> tuple[str, Any]:

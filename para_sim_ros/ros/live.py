@@ -79,7 +79,13 @@ class WarningPrinter(Node):
         for st in msg.status:
             if st.name == "airdrop/monitor":
                 kv = {v.key: v.value for v in st.values}
-                self.monitor_accounted = int(kv.get("evaluations", -1)) + int(kv.get("missed_ticks", 0))
+                try:
+                    accounted = int(kv.get("evaluations", -1)) + int(kv.get("missed_ticks", 0))
+                except ValueError:  # not the monitor's (a peer on the graph): said, never the run's end
+                    self.get_logger().error("a diagnostics status named airdrop/monitor whose counts are not "
+                                            "whole numbers: ignored", throttle_duration_sec=5.0)
+                    continue
+                self.monitor_accounted = accounted
 
     def _on(self, data: bytes) -> None:
         try:
@@ -92,6 +98,9 @@ class WarningPrinter(Node):
         for level, name, kv in statuses:
             key = (kv["leader"], kv["follower"])
             if name.startswith("airdrop/critical/"):  # the paper's criterion, once per pair at line stretch
+                if "critical_distance_m" not in kv:  # not judged: its ticks were missed
+                    self._say(f"  t = {t:7.3f} s  CRITICAL  {key[0]}-{key[1]}: NOT JUDGED (ticks missed)")
+                    continue
                 row = {"distance": float(kv["critical_distance_m"]), "threshold": float(kv["threshold_m"]),
                        "time": float(kv["critical_time_s"])}
                 self.critical[key] = row

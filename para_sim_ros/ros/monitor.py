@@ -50,7 +50,7 @@ from para_sim_ros.ros.topics import (
     TWISTS,
     WARNINGS,
 )
-from para_sim_ros.ros.tracks import AIRBORNE, PHASE_CODES, Tick, Track
+from para_sim_ros.ros.tracks import AIRBORNE, PHASE_CODES, StickPhases, Tick, Track
 
 #: The phases past line stretch (lines out: the deployed separation's moments).
 STRETCHED = ("inflating", "descending")
@@ -102,9 +102,11 @@ class Monitor(Node):
         self.scenario_text: str | None = None
         self.ids: list[str] = []
         self.tracks: dict[str, Track] = {}
+        self.board = StickPhases(0)  # the stick's phases tick by tick (ros/tracks.py)
         self.events: dict[str, list[tuple[float, str, float | None]]] = {}  # heard before the scenario, too
         self.recorded: list[Any] = []  # this drop's events as analysis.playback reads them (for the pair feed)
         self.feed: PairFeed | None = None  # the adjacent pairs judged by the ledger (ros/pair_feed.py)
+        self.carried: list[serialised.Status] = []  # its statuses, to go out with the next tick's warnings
         self.twists_cdr, self.deployment_cdr = cdr.JointVelocities(), cdr.JointPositions()
         self.pending: deque[Tick] = deque()
         self.events_through = -np.inf  # the simulator has told us every phase event up to this stamp
@@ -135,7 +137,7 @@ class Monitor(Node):
         self.published: Counter[str] = Counter()
         self.stats = {"evaluations": 0, "pairs_checked": 0, "warnings": 0, "cleared": 0, "missed_ticks": 0,
                       "late_ticks": 0, "clearance_warnings": 0, "deployed_warnings": 0, "critical_unsafe": 0,
-                      "critical_safe": 0, "rejected_messages": 0}
+                      "critical_safe": 0, "critical_unjudged": 0, "rejected_messages": 0}
         self.scenario_error = ""
         self.health_timer = self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
         self.get_logger().info(f"waiting for the stick on {self.resolve_topic_name(SCENARIO)}")
@@ -165,6 +167,7 @@ class Monitor(Node):
         self.scenario_text, self.scenario_error = msg.data, ""
         self.ids = [s.id for s in stick]
         self.tracks = {s.id: Track(parachute=s.parachute) for s in stick}
+        self.board = StickPhases(len(self.ids))
         self.feed = PairFeed(stick)
         index = {j: k for k, j in enumerate(self.ids)}
         self.feed.add_events([as_event(r, index[r.jumper]) for r in self.recorded if r.jumper in index])
@@ -172,6 +175,7 @@ class Monitor(Node):
             for ev in evs:
                 if jid in self.tracks:
                     self.tracks[jid].add(*ev)
+                    self.board.add(index[jid], ev[0], ev[1])
         self._seed_joined()
         self.breaching = {}
         self.get_logger().info(f"{'new scenario' if changed else 'scenario'}: monitoring {len(self.ids)} systems "
@@ -199,6 +203,7 @@ class Monitor(Node):
             self.events.setdefault(kv["jumper"], []).append(ev)
             if kv["jumper"] in self.tracks:
                 self.tracks[kv["jumper"]].add(*ev)
+                self.board.add(index[kv["jumper"]], ev[0], ev[1])
             try:
                 rec = recorded_event(kv)  # the jumper's state too, checked as `analyze` reads the recording
             except ValueError:
@@ -257,10 +262,12 @@ class Monitor(Node):
             stamp, phases = self.joined
             for jid, tr in self.tracks.items():
                 tr.joined = (stamp, phases[jid]) if phases.get(jid) in PHASE_CODES else None
+            self.board.join(stamp, [phases.get(j) if phases.get(j) in PHASE_CODES else None for j in self.ids])
 
     def _new_drop(self) -> None:
         """The events went back in time (~/reset): forget the previous drop; its unevaluated ticks stay missed."""
         self._account(None)
+        self._send_carried()  # the previous drop's, under its own newest tick
         self.get_logger().info("sim time went backwards: a new drop")
         self.event_drop += 1
         self.events_through, self.evaluated = -np.inf, -np.inf
@@ -272,6 +279,7 @@ class Monitor(Node):
         self.joined = None  # a new drop starts with everyone aboard and its events all heard
         for jid, tr in self.tracks.items():
             self.tracks[jid] = Track(parachute=tr.parachute)
+        self.board = StickPhases(len(self.ids))
 
     def _poses(self, data: bytes, info: dict[str, Any]) -> None:
         """Queue a tick (the whole stick's poses, CDR read by numpy); evaluate what is ready."""
@@ -322,8 +330,8 @@ class Monitor(Node):
         if time.time() - tick.sent > self.values["monitor.stale_after_s"]:
             self.stats["late_ticks"] += 1  # evaluated more than stale_after_s (wall) after it was sent
         self.evaluated, self.last_sent = t, tick.sent
-        phases = [self.tracks[j].phase_at(t) for j in self.ids]
-        air = np.array([k for k, ph in enumerate(phases) if ph in AIRBORNE], dtype=int)
+        codes = self.board.at(t)  # every jumper's phase at the tick, from the events up to it
+        air = np.flatnonzero((codes > PHASE_CODES["aboard"]) & (codes < PHASE_CODES["landed"]))
         statuses = []
         now: dict[tuple[str, str], float] = {}
         if air.size >= 2:
@@ -331,10 +339,10 @@ class Monitor(Node):
             ids = [self.ids[k] for k in air]
             for j, p in zip(ids, pos, strict=True):
                 self.last_positions[j] = p
-            ph = [phases[k] for k in air]
+            ph = [LABELS[int(c)] for c in codes[air]]
             tracks = [self.tracks[j] for j in ids]
             verdict = evaluate_tick(position=pos, direction=directions, parachutes=[tr.parachute for tr in tracks],
-                                    phase=np.array([PHASE_CODES[p] for p in ph]), t=t, limit=-1.0,
+                                    phase=codes[air], t=t, limit=-1.0,
                                     stretch={k: tr.stretch for k, tr in enumerate(tracks) if tr.stretch is not None})
             self.stats["pairs_checked"] += air.size * (air.size - 1) // 2
             for i, j, d, thr, c in zip(verdict.i.tolist(), verdict.j.tolist(), verdict.distance.tolist(),
@@ -360,26 +368,28 @@ class Monitor(Node):
         self.stats["evaluations"] += 1
         self.stats["warnings"] += len(now)
         self.breaching = now
+        if self.feed is not None:  # the ledger's judgements of the ticks now whole go out with this one's
+            self.feed.add_tick(t, tick.position, tick.direction, codes, after_gap=after_gap)
+            self._feed()
+        statuses, self.carried = self.carried + statuses, []
         if statuses:  # written as CDR directly (serialised.StatusesCdr: rclpy's way cost ~20 ms at 400 pairs)
             self.warn_pub.publish(self.warnings_cdr.message(t, statuses))
             self.published[self.warn_pub.topic_name] += 1
         self._publish_closest(verdict if now else None)
-        if self.feed is not None:
-            self.feed.add_tick(t, tick.position, tick.direction, np.array([PHASE_CODES[p] for p in phases]),
-                               after_gap=after_gap)
-            self._feed()
         latency = max(0.0, time.time() - tick.sent)
         self.latencies.append(latency)
         if now:
             self.warn_latencies.append(latency)
 
     def _feed(self) -> None:
-        """Hand whole ticks to the pair ledger; publish each pair's critical distance, and the parts in near contact.
+        """Hand whole ticks to the pair ledger; each pair's critical distance, and the parts in near contact, to send.
 
         The paper's criterion live (`airdrop/critical/<leader>-<follower>`, once per pair, at the
         follower's line stretch): ERROR if the critical distance is below Eq. 6, OK if not. Near
         contact (`airdrop/clearance/<leader>-<follower>`, WARN) from the parts as the simulator had
-        them (airdrop/deployment), at each fed tick.
+        them (airdrop/deployment), at each fed tick. They go out with the next evaluated tick's
+        warnings (one message a tick: a second publish a tick was a seventh of the monitor's time
+        at 1,000 jumpers, 50 Hz), or from the health timer if no tick comes.
         """
         assert self.feed is not None
         feed = self.feed
@@ -407,9 +417,13 @@ class Monitor(Node):
                 c for c in judged if feed.tracker.ledger.t2[c] > t]
             for c in now:  # at the sample that holds the pair's critical instant
                 row = feed.critical(c)
-                if row["unjudged"]:
-                    self.get_logger().error(f"{row['leader']}-{row['follower']}: the critical distance is not judged: "
-                                            "ticks around the follower's line stretch were missed")
+                if row["unjudged"]:  # said on the topic too: a listener learns the pair is not judged
+                    self.stats["critical_unjudged"] += 1
+                    statuses.append(serialised.pair_status(
+                        DiagnosticStatus.STALE, "critical", (row["leader"], row["follower"]),
+                        f"critical distance NOT JUDGED: ticks around the follower's line stretch (t2 = "
+                        f"{row['critical_time']:.3f} s) were missed", critical_time_s=row["critical_time"],
+                        threshold_m=row["safety_distance"], stamp=t, criterion=criteria.CRITICAL_DISTANCE))
                     continue
                 self.stats["critical_unsafe" if row["unsafe"] else "critical_safe"] += 1
                 cmp = "below" if row["unsafe"] else "not below"
@@ -421,9 +435,14 @@ class Monitor(Node):
                     critical_distance_m=row["critical_distance"], threshold_m=row["safety_distance"],
                     critical_time_s=row["critical_time"], critical_clearance_m=row["critical_clearance"], stamp=t,
                     criterion=criteria.CRITICAL_DISTANCE))
-            if statuses:
-                self.warn_pub.publish(self.warnings_cdr.message(t, statuses))
-                self.published[self.warn_pub.topic_name] += 1
+            self.carried += statuses  # one message a tick: sent with the next tick's warnings (_evaluate)
+
+    def _send_carried(self) -> None:
+        """The ledger's judgements not yet sent (no tick evaluated since), on their own under the newest tick."""
+        if self.carried and np.isfinite(self.evaluated):
+            self.warn_pub.publish(self.warnings_cdr.message(self.evaluated, self.carried))
+            self.published[self.warn_pub.topic_name] += 1
+            self.carried = []
 
     def _publish_closest(self, verdict: Any) -> None:
         """The tick's deepest breach (smallest separation / Eq. 6 distance): a number a plot can draw.
@@ -451,6 +470,7 @@ class Monitor(Node):
 
     def _health(self) -> None:
         """Summary status on diagnostics, once a tick has been heard: coverage, backlog, latency."""
+        self._send_carried()
         if not np.isfinite(self.events_through) and not self.pending:
             return
         t = self.evaluated if np.isfinite(self.evaluated) else 0.0
@@ -489,13 +509,17 @@ class Monitor(Node):
         self._flush()
         self.pending.clear()
         self._account(None)
+        self._send_carried()
         for pub in (self.warn_pub, self.closest_pub, self.diag_pub):  # the last ones reach the recorder before it stops
             pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)
         pairs = self.feed.pairs() if self.feed is not None else []
-        verdict = criteria.verdict(pairs)
-        judged = {"verdict": verdict, "criteria": criteria.verdicts(pairs), "pairs": pairs,
+        seen = self.feed is not None and self.feed.fed > 0
+        margin = float(self.values["monitor.clearance_threshold"])
+        verdict = criteria.verdict(pairs, observed=seen)
+        judged = {"verdict": verdict, "criteria": criteria.verdicts(pairs, margin=margin, observed=seen),
+                  "pairs": pairs,
                   "fed_ticks": self.feed.fed if self.feed else 0, "unfed_ticks": self.feed.dropped if self.feed else 0}
         self.get_logger().info(criteria.headline(verdict))
         self.get_logger().info(counts_line("published", self.published))

@@ -10,6 +10,7 @@ live critical distance, closest approaches and clearances are `analyze`'s by con
 
 from __future__ import annotations
 
+import itertools
 from collections import deque
 from collections.abc import Sequence
 from typing import Any
@@ -40,10 +41,11 @@ class PairFeed:
         self.twists: dict[float, np.ndarray] = {}
         self.parts: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self.events: list[Event] = []  # not yet fed
-        self.judged: set[int] = set()  # report pairs whose critical distance was handed out
         self.gaps: list[tuple[float, float]] = []  # (previous fed tick, tick) with announced ticks missed between
         self.fed = self.dropped = 0
         self.last_fed = -np.inf
+        self.gap_open = False  # a tick was dropped since the last one fed
+        self.last_dropped = -np.inf
 
     def add_events(self, events: Sequence[Event]) -> None:
         """Phase events as they arrive (message order)."""
@@ -77,14 +79,19 @@ class PairFeed:
             t, pos, direction, phase, after_gap = self.waiting[0]
             key = round(t, 9)
             if key not in self.twists or key not in self.parts:
-                if len(self.waiting) <= MOST_WAITING:
+                # each topic is reliable and in order: once a later tick is whole, this one's lost
+                # message will not come; nor, past MOST_WAITING, from a simulator that stopped sending it
+                if len(self.waiting) <= MOST_WAITING and not self._later_whole():
                     break
                 self.waiting.popleft()
                 self.dropped += 1
+                self.gap_open = True
+                self.last_dropped = key
                 continue
             self.waiting.popleft()
-            if after_gap or self.fed == 0 and t > 0.0:  # (a drop joined late: its start unseen)
+            if after_gap or self.gap_open or self.fed == 0 and t > 0.0:  # (a drop joined late: its start unseen)
                 self.gaps.append((self.last_fed, t))
+                self.gap_open = False
             vel, (segment, radius) = self.twists.pop(key), self.parts.pop(key)
             t = key  # the tick's time as the recording's replay takes it (analysis.playback: to the ns)
             due = [e for e in self.events if e.time <= t]
@@ -96,12 +103,20 @@ class PairFeed:
             fed.append((t, sample))
             self.fed += 1
             self.last_fed = key
-        for kept in (self.twists, self.parts):  # of ticks the monitor never evaluated (missed): never fed
-            for old in [k for k in kept if k <= self.last_fed]:
+        done = max(self.last_fed, self.last_dropped)
+        for kept in (self.twists, self.parts):  # of ticks never evaluated (missed) or dropped: never fed
+            for old in [k for k in kept if k <= done]:
                 kept.pop(old)
-        new = np.flatnonzero(np.isfinite(lg.t2) & ~before).tolist()
-        self.judged.update(new)
-        return new, fed
+        if not self.waiting:  # nothing evaluated waits for them: what came ahead of its tick's poses
+            for kept in (self.twists, self.parts):
+                while len(kept) > MOST_WAITING:
+                    kept.pop(next(iter(kept)))
+        return np.flatnonzero(np.isfinite(lg.t2) & ~before).tolist(), fed
+
+    def _later_whole(self) -> bool:
+        """Whether a tick after the first waiting one has its poses, twists and deployment in."""
+        return any(round(w[0], 9) in self.twists and round(w[0], 9) in self.parts
+                   for w in itertools.islice(self.waiting, 1, None))
 
     def critical(self, c: int) -> dict[str, Any]:
         """Report pair c at its critical instant: leader, follower, time s, distance m, Eq. 6 m, clearance m."""
@@ -116,11 +131,17 @@ class PairFeed:
         return any(a - 1e-9 <= t <= b + 1e-9 for a, b in self.gaps)
 
     def pairs(self) -> list[dict[str, Any]]:
-        """Every adjacent pair as `jump` and `analyze` report it, with the criteria each fails."""
+        """Every adjacent pair as `jump` and `analyze` report it, with the criteria each fails.
+
+        Where ticks were missed the ledger measured across them: a critical instant among them is
+        not judged (its distance, and the closest from it on), and no pair passes the criteria
+        that look at every moment (the closest approach, the clearance) for moments unseen.
+        """
         rows = [p.as_dict() for p in self.tracker.reports()]
-        if self.gaps:  # a critical instant among missed ticks was measured across them: not judged
+        if self.gaps:
             for row in rows:
                 t2 = row["critical_time"]
                 if isinstance(t2, float) and self._in_gap(t2):
-                    row.update(critical_distance=None, critical_clearance=None, safe=False, unjudged=True)
+                    row.update(critical_distance=None, critical_clearance=None, deployed_min_distance=None)
+                row[criteria.UNSEEN] = True
         return criteria.with_criteria(rows)

@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from para_sim_ros.errors import ConfigError
+from para_sim_ros.recording.schemas import SchemaError
 from para_sim_ros.recording.writer import INFINITE, BagWriter
 from para_sim_ros.ros.discovery import (
     message_class,
@@ -75,6 +76,7 @@ class Recorder(Node):
             raise ConfigError("output", f"cannot create {out}: {exc.strerror}") from None
         self.output = out
         self.channels: dict[str, int] = {}
+        self.skipped: set[str] = set()  # topics matching `topics` whose type cannot be recorded
         self.status = StatusFile(self)
         self.status.write("recording", topics=[])
         self.create_timer(0.2, self._discover)
@@ -84,11 +86,18 @@ class Recorder(Node):
     def _discover(self) -> None:
         """Subscribe to matching topics not yet recorded, with QoS compatible with their publishers."""
         known = len(self.channels)
-        for topic, type_name, infos in new_topics(self, self.patterns, self.channels):
-            cid = self.writer.add_channel(topic, type_name, qos=[offered(i.qos_profile) for i in infos],
-                                          type_hash=type_hash(infos))
+        for topic, type_name, infos in new_topics(self, self.patterns, self.channels.keys() | self.skipped):
+            try:  # a type it has no message class or .msg for (a service's event topic): said once, skipped
+                cls = message_class(type_name)
+                cid = self.writer.add_channel(topic, type_name, qos=[offered(i.qos_profile) for i in infos],
+                                              type_hash=type_hash(infos))
+            except (SchemaError, ImportError, AttributeError, ValueError) as exc:
+                self.skipped.add(topic)
+                self.get_logger().error(f"not recording {topic}: its type {type_name!r:.80} cannot be recorded "
+                                        f"({type(exc).__name__})")
+                continue
             self.channels[topic] = cid
-            subscribe_raw(self, message_class(type_name), topic, functools.partial(self._write, cid),
+            subscribe_raw(self, cls, topic, functools.partial(self._write, cid),
                           reader_qos(infos, depth=DEPTH))
             self.get_logger().info(f"recording {topic} [{type_name}]")
         if len(self.channels) > known:  # the new ones said once per pass

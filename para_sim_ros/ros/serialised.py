@@ -229,13 +229,26 @@ def deployment_cdr(t: float, ids: Sequence[str], segment: np.ndarray, radius: np
     radius as they are; the disc sits the lines' L0 behind the jumper once stretched.
     """
     mark = _sentinel(0, 1)[0]
-    names = deployment_names(ids)
+    key = tuple(ids)
+    shape = _deployment_shapes.get(key)
+    if shape is None:  # the names, and the bytes rclpy leaves past the last field, once per stick
+        names = deployment_names(ids)
+        probe = splice(*_twice(0.0, ("deployment", key), lambda h, m: JointState(
+            header=h, name=names, position=[mark] * m), 1), [np.zeros((2 * len(key), 1))])
+        if len(_deployment_shapes) >= _TEMPLATES_KEPT:
+            _deployment_shapes.pop(next(iter(_deployment_shapes)))
+        shape = _deployment_shapes[key] = (names, len(probe) - _joint_state_end(probe))
+    names, extra = shape
     rows = np.concatenate([np.asarray(segment, float), np.asarray(radius, float)])[:, None]
-    data = splice(*_twice(t, ("deployment", tuple(names)), lambda h, m: JointState(
+    data = splice(*_twice(t, ("deployment", key), lambda h, m: JointState(
         header=h, name=names, position=[mark] * m), 1), [rows])
     # rclpy's serialize_message leaves 8 bytes past a JointState's last field (cdr.JOINT_STATE_SLACK):
     # cut, so a strict reader (rosbags) finds the message exactly as long as its fields
-    return data[:_joint_state_end(data)]
+    return data[:len(data) - extra]
+
+
+#: Per stick (its ids): airdrop/deployment's joint names and the bytes past its last field.
+_deployment_shapes: dict[tuple[str, ...], tuple[list[str], int]] = {}
 
 
 def _joint_state_end(data: bytes) -> int:

@@ -44,6 +44,8 @@ class StatusFile:
             raise ConfigError(PARAMETER, "expected a file path (a string)") from None
         self.path = Path(value) if value else None
         self.name = node.get_name()
+        if self.path is not None:
+            check_status_path(self.path, node=self.name)
         self.since: dict[str, float] = {}
         self.fields: dict[str, Any] = {}
 
@@ -55,6 +57,60 @@ class StatusFile:
         self.fields.update(fields)
         doc = {"node": self.name, "state": state, "since": self.since, **self.fields}
         atomic_write_text(self.path, json.dumps(_finite(doc), indent=1, sort_keys=True, allow_nan=False) + "\n")
+
+
+#: The most of an existing file read to see whether it is this node's own status document, bytes.
+STATUS_MAX_BYTES = 1 << 20
+
+
+def check_status_path(path: Path, *, node: str) -> None:
+    """Refuse (ConfigError, exit 2) a status file the node would replace but does not own.
+
+    A status file is created new, or replaces the node's own previous status document (a
+    regular file holding {"node": <this node's name>, "state": ...}); anything else — a file
+    of the user's, the node's own parameter file, a directory, a FIFO, a device, a symbolic
+    link — is left untouched and the node does not start. Its folder (or the nearest one that
+    exists: the rest is made with the first document) must take a new file: the document is
+    written beside it, then renamed over it. Nothing of a foreign file is quoted.
+    """
+    import os
+    import stat
+    import tempfile
+
+    where = f"{PARAMETER}: {path}"
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:
+        raise ConfigError(PARAMETER, f"{path} cannot be looked at ({exc.strerror})") from None
+    if st is not None:
+        if not stat.S_ISREG(st.st_mode):
+            raise ConfigError(PARAMETER, f"{path} exists and is not a regular file: refusing to replace it")
+        if not _own_status(path, node=node, size=st.st_size):
+            raise ConfigError(PARAMETER, f"{path} exists and is not this node's status document: refusing to "
+                                         "replace it (name a new file)")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:  # made with the first document
+        folder = folder.parent
+    if not folder.is_dir():
+        raise ConfigError(PARAMETER, f"{where}: {folder} is not a directory")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=f".{path.name}.", suffix=".probe"):
+            pass
+    except OSError as exc:
+        raise ConfigError(PARAMETER, f"{where}: cannot write in {folder} ({exc.strerror})") from None
+
+
+def _own_status(path: Path, *, node: str, size: int) -> bool:
+    """Whether a regular file is a status document this node wrote (never read past STATUS_MAX_BYTES)."""
+    if size > STATUS_MAX_BYTES:
+        return False
+    try:
+        doc = json.loads(path.read_bytes())
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and doc.get("node") == node and isinstance(doc.get("state"), str)
 
 
 def _finite(value: Any) -> Any:

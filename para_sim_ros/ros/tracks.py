@@ -7,6 +7,7 @@ sim time t?" from the simulator's exact events only, a Tick is one received pose
 from __future__ import annotations
 
 import bisect
+import heapq
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,3 +60,39 @@ class Tick:
     direction: np.ndarray
     sent: float
     drop: int  # how many times the pose stream had gone back in time when it came (its drop's index)
+
+
+class StickPhases:
+    """Every jumper's phase code at the ticks a monitor evaluates, in time order: Track.phase_at for a whole stick.
+
+    Each event is applied once, when the first tick at or after it is asked for (a heap of the
+    events not yet due), so a tick of 1,000 jumpers costs its few new events, not 1,000 lookups
+    (a tenth of the monitor's time at 1,000 jumpers, 50 Hz). Phases only advance in a drop, so the
+    latest event up to t is the highest phase. A jumper without an event by then has the phase
+    the monitor joined with, from the joined stamp on, else aboard.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.codes = np.zeros(n, dtype=np.int64)  # from events
+        self.seen = np.zeros(n, dtype=np.bool_)
+        self.due: list[tuple[float, int, int]] = []
+        self.joined_at = np.inf
+        self.joined = np.zeros(n, dtype=np.int64)
+
+    def add(self, k: int, t: float, phase: str) -> None:
+        """Jumper k's event at sim time t (s): phase from then on."""
+        heapq.heappush(self.due, (t, k, PHASE_CODES[phase]))
+
+    def join(self, stamp: float, phases: list[str | None]) -> None:
+        """The phases latched when the monitor joined (None: unknown, aboard)."""
+        self.joined_at = stamp
+        self.joined = np.array([PHASE_CODES.get(p, 0) if p is not None else 0 for p in phases], dtype=np.int64)
+
+    def at(self, t: float) -> np.ndarray:
+        """(n,) phase codes at sim time t, s (not earlier than any time asked before)."""
+        while self.due and self.due[0][0] <= t + 1e-9:
+            _, k, code = heapq.heappop(self.due)
+            self.codes[k] = max(self.codes[k], code)
+            self.seen[k] = True
+        rest = self.joined if t >= self.joined_at - 1e-9 else np.zeros_like(self.codes)
+        return np.where(self.seen, self.codes, rest)

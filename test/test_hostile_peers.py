@@ -1,0 +1,68 @@
+"""A careless or malicious peer on the drop's DDS graph: a message a node cannot use is refused, never its death.
+
+Real nodes (the installed `recorder`, `monitor`) over real DDS on loopback (issue 33 item 5).
+"""
+
+import rclpy
+from conftest import NodeProcess, spin_until
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+EVENTS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def test_the_recorder_skips_a_topic_of_a_type_it_cannot_record_and_records_the_rest(ros_context, tmp_path):
+    from std_srvs.srv import Trigger
+
+    from para_sim_ros.recording.reader import topics
+
+    node = rclpy.create_node("hostile_types")
+    bad = node.create_publisher(Trigger.Event, "/airdrop/trigger_event", RELIABLE)  # a service's event type
+    good = node.create_publisher(String, "/airdrop/scenario", RELIABLE)
+    rec = NodeProcess("recorder", "--ros-args", "-p", f"output:={tmp_path / 'bag'}", log_dir=tmp_path)
+    try:
+        assert spin_until(node, lambda: good.get_subscription_count() > 0, 60.0), rec.stderr()
+        for _ in range(5):
+            good.publish(String(data="x"))
+            bad.publish(Trigger.Event())
+            spin_until(node, lambda: False, 0.1)
+        assert spin_until(node, lambda: "not recording /airdrop/trigger_event" in rec.stderr(), 30.0), rec.stderr()
+        assert rec.proc.poll() is None  # alive
+    finally:
+        code = rec.stop()
+        node.destroy_node()
+    assert code == 0, rec.stderr()
+    assert "Traceback" not in rec.stderr()
+    counts = {t: v["count"] for t, v in topics(tmp_path / "bag").items()}
+    assert counts.get("/airdrop/scenario") == 5 and "/airdrop/trigger_event" not in counts
+
+
+def test_the_monitor_counts_an_event_it_cannot_read_and_lives(ros_context, tmp_path):
+    node = rclpy.create_node("hostile_events")
+    pub = node.create_publisher(DiagnosticArray, "/airdrop/events", EVENTS)
+    health = []
+    node.create_subscription(DiagnosticArray, "/diagnostics", health.append, RELIABLE)
+    mon = NodeProcess("monitor", "--ros-args", "-p", "monitor.diagnostics_rate_hz:=5.0", log_dir=tmp_path)
+    try:
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 60.0), mon.stderr()
+        for time_s in ("soon", "nan", "1e999"):
+            kv = [KeyValue(key="jumper", value="j01"), KeyValue(key="phase", value="deploying"),
+                  KeyValue(key="time_s", value=time_s)]
+            pub.publish(DiagnosticArray(status=[DiagnosticStatus(name="airdrop/j01/phase", values=kv)]))
+
+        def rejected() -> int:
+            for arr in reversed(health):
+                for st in arr.status:
+                    kv = {v.key: v.value for v in st.values}
+                    if st.name == "airdrop/monitor" and "rejected_messages" in kv:
+                        return int(kv["rejected_messages"])
+            return 0
+
+        assert spin_until(node, lambda: rejected() == 3, 60.0), (rejected(), mon.stderr())
+        assert mon.proc.poll() is None and "cannot use" in mon.stderr()
+    finally:
+        code = mon.stop()
+        node.destroy_node()
+    assert code == 0 and "Traceback" not in mon.stderr(), mon.stderr()

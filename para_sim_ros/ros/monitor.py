@@ -226,9 +226,8 @@ class Monitor(Node):
         except ValueError as exc:
             self._reject(TWISTS, exc)
             return
-        if self.feed is not None:
+        if self.feed is not None:  # fed with the next tick evaluated (_evaluate), or by the health timer
             self.feed.add_twists(t, np.ascontiguousarray(v[:, :3]))
-            self._feed()
 
     def _deployment(self, data: bytes, _info: dict[str, Any]) -> None:
         """A tick's trailing lengths and canopy radii (airdrop/deployment), for the pair feed."""
@@ -240,7 +239,6 @@ class Monitor(Node):
         if self.feed is not None and position.size == 2 * len(self.ids) and np.all(np.isfinite(position)):
             n = len(self.ids)
             self.feed.add_deployment(t, position[:n], position[n:])
-            self._feed()
 
     def _joined(self, msg: DiagnosticArray) -> None:
         """The stick's phases latched when this monitor joined: the newest heard before its first evaluation.
@@ -470,6 +468,8 @@ class Monitor(Node):
 
     def _health(self) -> None:
         """Summary status on diagnostics, once a tick has been heard: coverage, backlog, latency."""
+        if self.feed is not None:
+            self._feed()  # the ticks whole since the last one evaluated (the drop's end)
         self._send_carried()
         if not np.isfinite(self.events_through) and not self.pending:
             return
@@ -509,6 +509,8 @@ class Monitor(Node):
         self._flush()
         self.pending.clear()
         self._account(None)
+        if self.feed is not None:
+            self._feed()
         self._send_carried()
         for pub in (self.warn_pub, self.closest_pub, self.diag_pub):  # the last ones reach the recorder before it stops
             pub.wait_for_all_acked(Duration(seconds=ACK_TIMEOUT))

@@ -163,8 +163,8 @@ def pytest_configure(config: pytest.Config) -> None:
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Mark every test that starts a subprocess or DDS `process`, found from its module's source."""
     here = Path(__file__).resolve().parent
-    # helpers shared by the test modules (this file's, hostile.py's) that start processes count too
-    names = _PROCESS_NAMES | {n for f in ("conftest.py", "hostile.py") for n in _process_functions(here / f)}
+    # helpers shared by the test modules (this file's, hostile.py's, safety.py's) that start processes count too
+    names = _PROCESS_NAMES | {n for f in ("conftest.py", "hostile.py", "safety.py") for n in _process_functions(here / f)}
     cache: dict[Path, set[str]] = {}
     for item in items:
         path = Path(str(item.fspath))

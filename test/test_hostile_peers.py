@@ -66,3 +66,47 @@ def test_the_monitor_counts_an_event_it_cannot_read_and_lives(ros_context, tmp_p
         code = mon.stop()
         node.destroy_node()
     assert code == 0 and "Traceback" not in mon.stderr(), mon.stderr()
+
+
+def test_a_stick_that_is_not_the_scenarios_turns_the_monitor_to_error_at_once(ros_context, tmp_path):
+    # a valid scenario of 3 systems, pose arrays of 2: no tick can be evaluated, and the monitor's
+    # diagnostics must say so now, not OK "no pair below Eq. 6" (issue 33 item 6)
+    from geometry_msgs.msg import Pose, PoseArray
+
+    from para_sim_ros.physics.parameters import Scenario, scenario_text
+    from para_sim_ros.ros import messages
+
+    node = rclpy.create_node("hostile_stick")
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    scenario = node.create_publisher(String, "/airdrop/scenario", latched)
+    events = node.create_publisher(DiagnosticArray, "/airdrop/events", EVENTS)
+    poses = node.create_publisher(PoseArray, "/airdrop/poses", RELIABLE)
+    health = []
+    node.create_subscription(DiagnosticArray, "/diagnostics", health.append, RELIABLE)
+    values = {k: v for k, v in Scenario.from_values({"stick.masses": [90.0, 90.0, 90.0]}).values.items()
+              if not k.startswith("monitor.")}
+    mon = NodeProcess("monitor", "--ros-args", "-p", "monitor.diagnostics_rate_hz:=5.0", log_dir=tmp_path)
+
+    def latest():
+        for arr in reversed(health):
+            for st in arr.status:
+                if st.name == "airdrop/monitor":
+                    return st
+        return None
+
+    try:
+        assert spin_until(node, lambda: poses.get_subscription_count() > 0 and scenario.get_subscription_count() > 0,
+                          60.0), mon.stderr()
+        scenario.publish(String(data=scenario_text(values)))
+        for k in range(10):
+            t = 0.1 * k
+            events.publish(DiagnosticArray(header=messages.header(t)))
+            poses.publish(PoseArray(header=messages.header(t), poses=[Pose(), Pose()]))
+            spin_until(node, lambda: False, 0.05)
+        assert spin_until(node, lambda: latest() is not None and latest().level == DiagnosticStatus.ERROR
+                          and "the poses list 2 systems, the scenario 3" in latest().message, 60.0), (
+            latest(), mon.stderr())
+    finally:
+        code = mon.stop()
+        node.destroy_node()
+    assert code == 0 and "Traceback" not in mon.stderr(), mon.stderr()

@@ -213,9 +213,17 @@ def test_recover_says_how_much_it_dropped(live, tmp_path):
     cut.write_bytes(data[: len(data) * 3 // 4])
     r = run_cli("analyze", str(cut), "--recover", "--out", str(tmp_path / "o"), "--json")
     assert r.returncode in (0, 3), r.stderr
-    rec = json.loads(r.stdout)["recovery"]
+    result = json.loads(r.stdout)
+    rec = result["recovery"]
     assert rec["stopped_at"] is not None and rec["stopped_at"] <= len(data) * 3 // 4 and rec["messages"] > 0
     assert "stopped at byte" in r.stderr and "bytes dropped" in r.stderr
+    # the analysis says it is partial, first (issue 33 item 12): its JSON, its page, the whole-file one not
+    assert "recovered from a damaged recording" in result["partial"]
+    assert result == json.loads((tmp_path / "o" / "analysis.json").read_text())
+    page = (tmp_path / "o" / "analysis.md").read_text().splitlines()
+    assert page[0].endswith("(PARTIAL)") and page[2].startswith("**PARTIAL: recovered from a damaged recording")
+    whole = run_cli("analyze", str(mcap), "--out", str(tmp_path / "whole"), "--json")
+    assert json.loads(whole.stdout)["partial"] is None
 
 
 def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(tmp_path):

@@ -142,7 +142,7 @@ def test_a_killed_scheduler_keeps_the_finished_drops_and_says_so(tmp_path):
     assert "STOPPED" in out and "incomplete (exit 3)" in stderr and "Traceback" not in stderr
 
 
-@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT", "SIGHUP"])
 def test_sigterm_or_a_terminals_ctrl_c_keeps_the_finished_drops_without_worker_tracebacks(tmp_path, sig):
     # SIGTERM discarded a LocalCluster study; a Ctrl-C (SIGINT to the whole process group, as a
     # terminal sends it) printed every worker's traceback. Both now end as Ctrl-C did: exit 130,
@@ -152,8 +152,8 @@ def test_sigterm_or_a_terminals_ctrl_c_keeps_the_finished_drops_without_worker_t
 
     proc, err = _popen_study(tmp_path, "--workers", "2")
     _wait_for_runs(err, proc, 16)
-    if sig == "SIGTERM":
-        proc.send_signal(signal.SIGTERM)
+    if sig in ("SIGTERM", "SIGHUP"):  # SIGHUP: the terminal or ssh session closed
+        proc.send_signal(getattr(signal, sig))
     else:
         os.killpg(proc.pid, signal.SIGINT)
     out, _ = proc.communicate(timeout=120)

@@ -124,7 +124,10 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
 
 def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
     """analysis.md: pairs against Eq. 6 and the monitor's warnings against the offline breaches."""
-    lines = [f"# Analysis of {source}", "", f"**{criteria.headline(result['verdict'])}**", "",
+    lines = [f"# Analysis of {source}{' (PARTIAL)' if result.get('partial') else ''}", "",
+             *([f"**PARTIAL: {result['partial']}.** What follows covers only the part recorded.", ""]
+               if result.get("partial") else []),
+             f"**{criteria.headline(result['verdict'])}**", "",
              *criteria.table(result["criteria"]), "",
              f"{result['ticks']} recorded ticks; topics: "
              + ", ".join(f"`{t}` {n}" for t, n in result["topics"].items()), "",
@@ -161,11 +164,32 @@ def markdown(result: dict[str, Any], source: str, figs: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(pb: Playback, out: Path, source: str, *, figures: bool = True) -> dict[str, Any]:
-    """Write the figures (unless not `figures`), trajectories.csv, analysis.md and analysis.json; return the summary."""
+def partial(pb: Playback, recovery: Any = None) -> str | None:
+    """Why the analysis covers only part of the drop (None: all of it): a recovered file, systems never landed.
+
+    recovery: recording.reader.Recovery of a `--recover` read (None: read whole).
+    """
+    why = []
+    if recovery is not None and recovery.stopped_at is not None:
+        why.append(f"recovered from a damaged recording: {recovery.describe()}")
+    aloft = int(np.sum(~np.isfinite(pb.run.summary.landing_time)))
+    if aloft:
+        why.append(f"{aloft} of {len(pb.run.systems)} systems never landed in it (the recording ends at "
+                   f"t = {float(pb.ticks[-1]):.2f} s)")
+    return "; ".join(why) or None
+
+
+def write(pb: Playback, out: Path, source: str, *, figures: bool = True, recovery: Any = None) -> dict[str, Any]:
+    """Write the figures (unless not `figures`), trajectories.csv, analysis.md and analysis.json; return the summary.
+
+    A partial recording (``partial``) says so first, in analysis.md's first line and as `partial` in the JSON.
+    """
     import json
 
-    result = summarize(pb)
+    result = {"partial": partial(pb, recovery), **summarize(pb)}
+    if recovery is not None:
+        result["recovery"] = {"messages": recovery.messages, "stopped_at": recovery.stopped_at,
+                              "file_size": recovery.file_size, "reason": recovery.reason}
     figs = draw(pb, out) if figures else []
     atomic_write_text(out / "trajectories.csv", trajectory_csv(pb))
     atomic_write_text(out / "analysis.md", markdown(result, source, figs))

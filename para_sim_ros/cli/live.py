@@ -64,11 +64,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         pb = playback.load(args.recording, recover=args.recover, report=recovery)
     except RecordingError as exc:
         raise ConfigError("RUN.mcap", str(exc)) from None
-    result = report.write(pb, out, Path(args.recording).name, figures=not args.no_figures)
+    result = report.write(pb, out, Path(args.recording).name, figures=not args.no_figures, recovery=recovery)
     agree = all(w["agree"] for w in result["warnings"])
     if recovery is not None:
-        result["recovery"] = {"messages": recovery.messages, "stopped_at": recovery.stopped_at,
-                              "file_size": recovery.file_size, "reason": recovery.reason}
         print(f"para-sim: --recover: {recovery.describe()}", file=sys.stderr)
     code = 0 if agree else DISAGREE
     if args.json:
@@ -76,6 +74,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         return code
     from para_sim_ros.cluster.criteria import headline
 
+    if result["partial"]:
+        print(f"PARTIAL: {result['partial']}")
     print(headline(result["verdict"]))
     print(f"{len(result['jumpers'])} jumpers, {result['ticks']} ticks from {args.recording}")
     for p in result["pairs"]:

@@ -221,9 +221,9 @@ def _plan_formation(args: argparse.Namespace) -> int:
     return 0
 
 
-def _terminate(_signum: int, _frame: object) -> None:
-    """SIGTERM during a study: stop it as Ctrl-C would (the finished runs are kept and written)."""
-    raise KeyboardInterrupt("SIGTERM")
+def _terminate(signum: int, _frame: object) -> None:
+    """SIGTERM or SIGHUP during a study: stop it as Ctrl-C would (the finished runs are kept and written)."""
+    raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
 def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
@@ -253,8 +253,9 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
     out = check_writable_dir(args.out, field="--out")
     check_outputs(out)
-    # SIGTERM stops a study as Ctrl-C does: the runs finished so far are written (issue 22 item 11).
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    # SIGTERM, and SIGHUP (a closed terminal or ssh session), stop a study as Ctrl-C does: the runs
+    # finished so far are written (issue 22 item 11, issue 33 item 9).
+    previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
         study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
                           scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
@@ -263,7 +264,8 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
         print(f"para-sim: {exc}: nothing to write (exit {DISAGREE})", file=sys.stderr)
         return DISAGREE
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     stick = build_stick(scenario)
     within = stick_pairs(stick)
     safety = [safety_distance_eq6(leader=stick[a].parachute, follower=stick[b].parachute) for a, b in within]

@@ -160,6 +160,15 @@ def _die_with_parent() -> None:
     libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+def yaml_string(value: object) -> str:
+    """A `-p name:=value` value rcl reads back as exactly this string (a path with ' #', ': ' or quotes in it).
+
+    rcl parses the value as YAML, where ` #` starts a comment: `output:=DIR/run #1` recorded to
+    `DIR/run` (issue 33 item 2). A single-quoted YAML scalar keeps every character; its quotes doubled.
+    """
+    return "'" + str(value).replace("'", "''") + "'"
+
+
 def _start(name: str, args: list[str], logs: Path, env: dict[str, str]) -> subprocess.Popen[bytes]:
     """Start an installed node executable: its log in logs/<name>.log, its status in logs/<name>.json.
 
@@ -168,7 +177,7 @@ def _start(name: str, args: list[str], logs: Path, env: dict[str, str]) -> subpr
     exe = Path(sys.executable).parent / name
     _status_file(logs, name).unlink(missing_ok=True)  # an earlier run's status is not this one's
     log = (logs / f"{name}.log").open("w")
-    return subprocess.Popen([str(exe), "--ros-args", *args, "-p", f"{STATUS}:={_status_file(logs, name)}"],
+    return subprocess.Popen([str(exe), "--ros-args", *args, "-p", f"{STATUS}:={yaml_string(_status_file(logs, name))}"],
                             stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True,
                             preexec_fn=_die_with_parent)
 
@@ -260,7 +269,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
     node = None
     start = time.monotonic()
     try:
-        procs["recorder"] = _start("recorder", ["-p", f"output:={recording}"], logs, env)
+        procs["recorder"] = _start("recorder", ["-p", f"output:={yaml_string(recording)}"], logs, env)
         procs["monitor"] = _start("monitor", params, logs, env)
         rclpy.init(domain_id=int(env["ROS_DOMAIN_ID"]), signal_handler_options=SignalHandlerOptions.NO)
         node = WarningPrinter(result.pairs, result.critical, result.contacts)

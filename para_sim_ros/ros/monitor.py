@@ -139,6 +139,7 @@ class Monitor(Node):
                       "late_ticks": 0, "clearance_warnings": 0, "deployed_warnings": 0, "critical_unsafe": 0,
                       "critical_safe": 0, "critical_unjudged": 0, "rejected_messages": 0}
         self.scenario_error = ""
+        self.mismatch = ""  # why the newest tick could not be evaluated (its poses are not the scenario's stick)
         self.health_timer = self.create_timer(1.0 / self.values["monitor.diagnostics_rate_hz"], self._health)
         self.get_logger().info(f"waiting for the stick on {self.resolve_topic_name(SCENARIO)}")
 
@@ -310,9 +311,12 @@ class Monitor(Node):
                 return  # its events are not in yet
             self.pending.popleft()
             if len(tick.position) != len(self.ids):  # not this scenario's stick: cannot be evaluated
-                self.get_logger().error(f"a pose array of {len(tick.position)} poses for {len(self.ids)} systems",
-                                        throttle_duration_sec=5.0)
+                self.mismatch = (f"the poses list {len(tick.position)} systems, the scenario {len(self.ids)}: "
+                                 "ticks cannot be evaluated")
+                self.get_logger().error(self.mismatch, throttle_duration_sec=5.0)
+                self._account(tick.t)  # the ticks before it were not evaluated either
                 continue
+            self.mismatch = ""
             self._evaluate(tick)
 
     def _account(self, t: float | None) -> int:
@@ -484,9 +488,11 @@ class Monitor(Node):
         p50, p95 = self.latency_ms()
         w50, w95 = self.latency_ms(self.warn_latencies)
         stale = self.values["monitor.stale_after_s"]
-        if missed or not self.ids:
+        if missed or not self.ids or self.mismatch:
             level = DiagnosticStatus.ERROR
-            msg = (f"{missed} tick(s) NOT evaluated ({self.coverage.spans_text()} s): no all-clear for them" if missed
+            spans = self.coverage.spans_text()
+            msg = (self.mismatch if self.mismatch
+                   else f"{missed} tick(s) NOT evaluated ({spans} s): no all-clear for them" if missed
                    else f"no valid scenario on {self.resolve_topic_name(SCENARIO)}: nothing can be evaluated"
                    + (f" ({self.scenario_error})" if self.scenario_error else ""))
         elif self.breaching or self.stats["late_ticks"] or lag > stale:

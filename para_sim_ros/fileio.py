@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from para_sim_ros.errors import ConfigError
@@ -53,6 +54,36 @@ def check_writable_file(path: str | Path, *, field: str) -> Path:
     if not parent.is_dir() or not _takes_files(parent):
         raise ConfigError(field, f"cannot write {out}: directory {parent} is missing or not writable")
     return out
+
+
+#: The file in an output directory that a run holds locked while it writes there.
+LOCK_NAME = ".para-sim.lock"
+
+
+@contextlib.contextmanager
+def locked_dir(out: Path, *, field: str) -> Iterator[None]:
+    """Hold `out` for one run: a second run into it is refused (ConfigError naming `field`), never interleaved.
+
+    An advisory lock (flock) on out/.para-sim.lock, released when the run ends however it ends
+    (the kernel drops it with the process); the lock file itself stays, empty but for the holder's pid.
+    """
+    import fcntl
+
+    out.mkdir(parents=True, exist_ok=True)
+    fd = os.open(out / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip()
+            raise ConfigError(field, f"{out} is in use by another para-sim run"
+                                     + (f" (pid {holder})" if holder.isdigit() else "")
+                                     + ": give each run its own output directory") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        yield
+    finally:
+        os.close(fd)
 
 
 def _umask() -> int:

@@ -30,8 +30,10 @@ def cmd_live(args: argparse.Namespace) -> int:
     # domain) once, here at the program's top, before rclpy starts; run_live itself changes none.
     env = graph_environment(os.environ)
     os.environ.update(env)
-    out.mkdir(parents=True, exist_ok=True)  # the input was accepted: the nodes write into it
-    result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port, env=env)
+    from para_sim_ros.fileio import locked_dir
+
+    with locked_dir(out, field="--out"):  # the input was accepted: the nodes write into it, one run at a time
+        result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port, env=env)
     print_summary(result)
     bad = {k: v for k, v in result.codes.items() if v != 0}
     if bad:

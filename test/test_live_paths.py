@@ -51,3 +51,16 @@ def test_a_second_live_run_into_the_same_out_is_refused_and_the_first_keeps_ever
         first.kill()
     assert first.returncode == 0, stdout[-2000:] + stderr[-2000:]
     assert "every published message recorded" in stdout and (out / "stick" / "metadata.yaml").is_file()
+
+
+def test_a_taken_foxglove_port_is_refused_before_anything_starts(tmp_path):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        r = run_cli("live", "--config", str(write_params(tmp_path / "s.yaml", **STICK)), "--out", str(tmp_path / "o"),
+                    "--foxglove", str(port))
+    assert r.returncode == 2 and "--foxglove" in r.stderr and str(port) in r.stderr, r.stderr
+    assert not (tmp_path / "o").exists()  # nothing started, nothing written

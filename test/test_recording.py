@@ -172,3 +172,23 @@ def test_a_bag_directory_is_read_by_its_metadata_and_never_out_of_itself(tmp_pat
     (bag / "stray.mcap").unlink()
     with pytest.raises(RecordingError, match="symlink out of the bag"):
         check_file(bag)
+
+
+def test_a_recording_of_two_drops_is_refused_not_merged(tmp_path):
+    # a ~/reset starts a second drop in the same bag: analyze merged them and reported "DISAGREE (5 vs
+    # 11 pairs)" (issue 33 item 11); it refuses them now, naming how many drops it holds
+    import numpy as np
+
+    from para_sim_ros.analysis import playback
+    from para_sim_ros.recording.reader import RecordingError
+    from para_sim_ros.recording.writer import BagWriter
+    from para_sim_ros.ros import serialised
+
+    bag = tmp_path / "two_drops"
+    with BagWriter(bag) as w:
+        cid = w.add_channel("/airdrop/poses", "geometry_msgs/msg/PoseArray", qos=QOS)
+        for k, t in enumerate([0.0, 0.1, 0.2, 0.0, 0.1]):  # the reset: back to t = 0
+            data = serialised.pose_array_cdr(t, np.zeros((3, 2)), np.tile([[1.0], [0.0], [0.0]], 2), np.zeros(2))
+            w.write(cid, data, log_time_ns=k + 1, publish_time_ns=k + 1)
+    with pytest.raises(RecordingError, match=r"holds 2 drops .*~/reset"):
+        playback.load(bag)

@@ -140,6 +140,8 @@ class _Drop:
     warnings: dict[tuple[str, str], list[float]] = field(default_factory=lambda: defaultdict(list))
     scenario_text: str | None = None
     has_events: bool = False
+    newest_pose: float = -np.inf
+    restarts: int = 0  # times the stick's poses went back in time (~/reset)
 
     def add(self, kind: str, jumper: str, msg: Any) -> None:  # noqa: C901 - one branch per topic kind
         """One decoded message of this drop; raises ValueError/TypeError/... for a field it cannot hold.
@@ -155,6 +157,9 @@ class _Drop:
                  *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
         elif kind == "poses":
             t, poses = msg
+            if self.stick_poses and (t < self.newest_pose - 1e-9 or abs(t) <= 1e-9):
+                self.restarts += 1  # back in time, or t = 0 again (the monitor's rule): a ~/reset's new drop
+            self.newest_pose = t
             rows = np.column_stack([poses[:, :3], *x_axis(*poses[:, 3:].T)]) if len(poses) else np.zeros((0, 6))
             if not np.all(np.isfinite(rows)):
                 raise ValueError("a pose that is not a finite number")
@@ -222,6 +227,10 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
                              "record one drop per bag")
     ns = spaces[0] if spaces else ""
     d = drops[ns]
+    if d.restarts:
+        raise RecordingError(f"{path}: holds {d.restarts + 1} drops (sim time goes back to a new drop, a ~/reset, "
+                             f"{d.restarts} time(s)): one drop is analysed at a time, and their ticks would be "
+                             "taken for one drop's; record each drop in its own bag")
     if not d.poses and not d.stick_poses:
         raise RecordingError(f"{path}: no {ns}/airdrop/poses (nor per-jumper pose topics) in the recording")
     if not d.has_events:

@@ -22,6 +22,14 @@ def cmd_live(args: argparse.Namespace) -> int:
     port = args.foxglove
     if port is not None and not 0 <= port <= 65535:
         raise ConfigError("--foxglove", f"{port} is not a TCP port in [0, 65535] (0: any free port)")
+    if port:  # taken: refused now (exit 2), not a viewer dying after the drop has started
+        import socket
+
+        with socket.socket() as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                raise ConfigError("--foxglove", f"port {port} on 127.0.0.1 is in use (0: any free port)") from None
     out = check_writable_dir(args.out, field="--out")
     from para_sim_ros.ros.live import graph_environment, run_live
     from para_sim_ros.ros.live_summary import print_summary

@@ -28,3 +28,11 @@ class ConfigError(ValueError):
 
 class UsageError(ConfigError):
     """Bad command-line usage (reported like any bad input: one line, exit 2)."""
+
+
+class NumericalError(RuntimeError):
+    """The state of a jumper stopped being finite: the inputs are outside what the model can fly.
+
+    Each value may be in its range while together they are not flyable (a 6.8 kg system under a
+    2,000 m² canopy): the command line reports it as bad input (exit 2).
+    """

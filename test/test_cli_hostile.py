@@ -77,6 +77,9 @@ def test_alias_bomb_in_set_is_refused_fast(tmp_path):
     (["jump", "--plot-seconds", "-5"], "--plot-seconds"),
     (["plan", "--masses", "90,120", "--min-interval", "1e6"], "--min-interval"),
     (["plan", "--masses", ",".join(["90"] * 15)], "at most 14"),
+    # each in range, together not flyable (issue 33 item 14): bad input, not a failure
+    (["jump", "--set", "parachute.nominal_diameter=60", "--set", "parachute.drag_area=2000", "--set",
+      "stick.masses=[6.8, 6.8]"], "cannot be flown"),
 ])
 def test_bad_flags_exit_2_naming_them(args, needle):
     _one_line_exit_2(run(*args, timeout=30), needle)

@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from para_sim_ros.cli.common import Parser, scenario_from_args
 from para_sim_ros.cli.live import cmd_analyze, cmd_live
 from para_sim_ros.cli.reproduce import cmd_reproduce
-from para_sim_ros.errors import ConfigError
+from para_sim_ros.errors import ConfigError, NumericalError
 from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILES
 
 
@@ -146,6 +146,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("para-sim: interrupted", file=sys.stderr)
         return 130
+    except NumericalError as exc:  # each value in range, together not flyable (a 6.8 kg system under 2,000 m²)
+        print(f"para-sim: error: these inputs cannot be flown: {exc}", file=sys.stderr)
+        return 2
     except RuntimeError as exc:
         print(f"para-sim: failed: {exc}", file=sys.stderr)
         return 1

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from para_sim_ros.errors import NumericalError
 from para_sim_ros.physics import dynamics as k
 from para_sim_ros.physics import stepping, viewing
 from para_sim_ros.physics import wind as air
@@ -31,10 +32,6 @@ INFLATION_STEP_FACTOR = 20
 SETTLE_TIME = 2.0
 #: Two times closer than this are the same instant, s (ROS stamps carry whole nanoseconds).
 TIME_TOL = 1e-12
-
-
-class NumericalError(RuntimeError):
-    """The state of a jumper stopped being finite: the inputs are outside what the model can fly."""
 
 
 def finite_or_none(value: float) -> float | None:

@@ -117,9 +117,18 @@ def test_libyaml_reads_what_the_python_loader_reads_and_refuses_what_it_refuses(
     for text, needle in [("a: &x 1\nb: *x\n", "aliases (*name) are not accepted (line 2)"),
                          ("a: " + "[" * 64 + "]" * 64, "nested deeper than 64 levels"),  # 65 levels with a
                          ("a: " + "[" * 5000 + "]" * 5000, "nested deeper than 64 levels"),  # libyaml's own limit
-                         ("a: 1\n---\nb: 2\n", "at line 2"), ("{a: 1", "not valid YAML at line")]:
+                         ("a: 1\n---\nb: 2\n", "at line 2"), ("{a: 1", "not valid YAML at line"),
+                         # two blocks of one key: PyYAML kept the last, rcl merges both (issue 33 item 7)
+                         ("/**:\n  ros__parameters:\n    aircraft: {speed: 100.0}\n    aircraft: {altitude: 60.0}\n",
+                          "key 'aircraft' appears twice in one mapping"),
+                         ("- {a: 1, a: 2}\n", "key 'a' appears twice")]:
         lib, py = _read_both(text)
         assert needle in lib and needle in py, (text[:20], lib, py)
+    # numbers YAML 1.1 reads and rcl does not: strings, as the nodes read them (a number parameter refuses them)
+    lib, py = _read_both("a: 1_000\nb: 1:30\nc: [2_0, 1e-3]\nd: {a: 1}\ne: {a: 2}\n")
+    assert lib == py == {"a": "1_000", "b": "1:30", "c": ["2_0", 0.001], "d": {"a": 1}, "e": {"a": 2}}
+    with pytest.raises(ConfigError, match="aircraft.speed"):
+        Scenario.load(None, {"aircraft.speed": config_text.parse_yaml("1_000", field="aircraft.speed")})
     lib, py = _read_both("- " * 63 + "x")  # 63 sequences and the scalar: 64 levels, read
     depth, v = 0, lib
     while isinstance(v, list):

@@ -59,6 +59,14 @@ class _CLoader(yaml.CSafeLoader if LIBYAML else yaml.SafeLoader):  # type: ignor
 
 _CLoader.add_implicit_resolver("tag:yaml.org,2002:float", _RCL_FLOAT, list("-+0123456789."))
 
+#: Plain scalars YAML 1.1 reads as numbers and rcl as strings: with an underscore (`1_000`) or a
+#: sexagesimal colon (`1:30`). Read as rcl reads them (strings, which a number parameter refuses),
+#: the CLI and the nodes cannot differ on them: `live` started every node and then exited 1.
+_NOT_RCL_NUMBER = __import__("re").compile(r"^(?=[^#]*[_:])[-+]?[0-9][0-9_:]*(?:\.[0-9_]*)?(?:[eE][-+]?[0-9_]+)?$")
+for _loader in (_Loader, _CLoader):
+    for _first in "-+0123456789":
+        _loader.yaml_implicit_resolvers.setdefault(_first, []).insert(0, ("tag:yaml.org,2002:str", _NOT_RCL_NUMBER))
+
 
 def _screen(text: str) -> None:
     """Refuse aliases and nesting past MAX_YAML_DEPTH from libyaml's events, before anything is composed.
@@ -67,7 +75,19 @@ def _screen(text: str) -> None:
     deeper than the mapping).
     """
     depth = 0
-    for ev in yaml.parse(text, Loader=yaml.CSafeLoader):
+    # per open collection: a mapping's keys so far and whether its next node is a key (None: a sequence)
+    frames: list[tuple[set[str], list[bool]] | None] = []
+    for ev in yaml.parse(text, Loader=yaml.CSafeLoader if LIBYAML else yaml.SafeLoader):
+        node = isinstance(ev, yaml.ScalarEvent | yaml.AliasEvent | yaml.CollectionStartEvent)
+        if node and frames and frames[-1] is not None:
+            seen, want_key = frames[-1]
+            if want_key[0] and isinstance(ev, yaml.ScalarEvent):
+                if ev.value in seen:  # PyYAML keeps the last, rcl merges both: refused, as the nodes must agree
+                    line = f" (line {ev.start_mark.line + 1})" if ev.start_mark is not None else ""
+                    raise yaml.YAMLError(f"{_key_label(ev.value)} appears twice in one mapping{line}: rcl "
+                                         "merges such blocks where this reader would keep the last; give it once")
+                seen.add(ev.value)
+            want_key[0] = not want_key[0]  # a collection as a value: the parent's next node, after it, is a key
         if isinstance(ev, yaml.AliasEvent):
             line = f" (line {ev.start_mark.line + 1})" if ev.start_mark is not None else ""
             raise yaml.YAMLError(f"YAML aliases (*name) are not accepted{line}")
@@ -75,16 +95,25 @@ def _screen(text: str) -> None:
             raise yaml.YAMLError(f"nested deeper than {MAX_YAML_DEPTH} levels")
         if isinstance(ev, yaml.CollectionStartEvent):
             depth += 1
+            frames.append((set(), [True]) if isinstance(ev, yaml.MappingStartEvent) else None)
         elif isinstance(ev, yaml.CollectionEndEvent):
             depth -= 1
+            frames.pop()
+
+
+def _key_label(key: str) -> str:
+    """How an error names a mapping key: quoted if it reads as a parameter name, else not (no foreign file's text)."""
+    import re
+
+    return f"key {key!r}" if re.fullmatch(r"[/*~A-Za-z0-9_.]{1,100}", key) else "a key"
 
 
 def parse_yaml(text: str, *, field: str) -> Any:
     """A YAML document read as the nodes read it (see _Loader); raises ConfigError naming `field`."""
     try:
+        _screen(text)
         if not LIBYAML:
             return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-        _screen(text)
         return yaml.load(text, Loader=_CLoader)  # noqa: S506 - a CSafeLoader subclass
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)

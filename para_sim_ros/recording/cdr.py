@@ -86,6 +86,30 @@ def pose_array(data: bytes) -> tuple[float, np.ndarray]:
     return t, rows
 
 
+class _Names:
+    """A stick message's joint names, the same strings tick after tick: read once, then known by their bytes.
+
+    The bytes of the last message's names block are kept (from the end of frame_id, its padding
+    included, with where it began mod 4 and the byte order: the same bytes mean the same names
+    there); a message whose names block is those bytes again takes the same list.
+    """
+
+    def __init__(self) -> None:
+        self.block = b""
+        self.phase = (0, "<")
+        self.names: list[str] = []
+
+    def read(self, c: _Cursor) -> list[str]:
+        """The names at the cursor (a uint32 count and the strings); the cursor moves past them."""
+        start = c.at
+        if self.block and (start % 4, c.order) == self.phase and c.body[start:start + len(self.block)] == self.block:
+            c.at = start + len(self.block)
+            return self.names
+        names = [c.string() for _ in range(c.u32())]
+        self.block, self.phase, self.names = c.body[start:c.at], (start % 4, c.order), names
+        return names
+
+
 class JointVelocities:
     """Reads trajectory_msgs/msg/MultiDOFJointTrajectory: (stamp s, joint names, first point's velocities n × 6).
 
@@ -97,23 +121,14 @@ class JointVelocities:
     """
 
     def __init__(self) -> None:
-        self.block = b""  # the names block's bytes, from the end of frame_id (its padding included)
-        self.phase = (0, "<")  # where it began mod 4, and its byte order: the same bytes mean the same names there
-        self.names: list[str] = []
+        self.names = _Names()
 
     def __call__(self, data: bytes) -> tuple[float, list[str], np.ndarray]:
         """One message's stamp, names and velocities."""
         c = _Cursor(data, "MultiDOFJointTrajectory")
         t = c.stamp()
         c.string()  # frame_id
-        start = c.at
-        if (self.block and (start % 4, c.order) == self.phase
-                and c.body[start:start + len(self.block)] == self.block):
-            c.at = start + len(self.block)
-            names = self.names
-        else:
-            names = [c.string() for _ in range(c.u32())]
-            self.block, self.phase, self.names = c.body[start:c.at], (start % 4, c.order), names
+        names = self.names.read(c)
         velocities = np.zeros((0, TWIST_DOUBLES))
         for k in range(c.u32()):
             c.doubles(POSE_DOUBLES * c.u32())  # transforms: translation, rotation
@@ -139,23 +154,14 @@ class JointPositions:
     """
 
     def __init__(self) -> None:
-        self.block = b""
-        self.phase = (0, "<")
-        self.names: list[str] = []
+        self.names = _Names()
 
     def __call__(self, data: bytes) -> tuple[float, list[str], np.ndarray]:
         """One message's stamp, names and positions."""
         c = _Cursor(data, "JointState")
         t = c.stamp()
         c.string()  # frame_id
-        start = c.at
-        if (self.block and (start % 4, c.order) == self.phase
-                and c.body[start:start + len(self.block)] == self.block):
-            c.at = start + len(self.block)
-            names = self.names
-        else:
-            names = [c.string() for _ in range(c.u32())]
-            self.block, self.phase, self.names = c.body[start:c.at], (start % 4, c.order), names
+        names = self.names.read(c)
         position = c.doubles(c.u32())
         c.doubles(c.u32())  # velocity
         c.doubles(c.u32())  # effort

@@ -220,26 +220,27 @@ class Monitor(Node):
         self.get_logger().error(f"{self.resolve_topic_name(topic)}: a message it cannot use ({exc})",
                                 throttle_duration_sec=5.0)
 
-    def _twists(self, data: bytes, _info: dict[str, Any]) -> None:
-        """A tick's velocities (airdrop/twists, CDR read by numpy), for the pair feed."""
+    def _read(self, topic: str, decode: Any, data: bytes) -> tuple[float, list[str], np.ndarray] | None:
+        """A stick message's stamp, names and numbers, read by numpy from its CDR; None (rejected) if it cannot be."""
         try:
-            t, _names, v = self.twists_cdr(data)
+            read: tuple[float, list[str], np.ndarray] = decode(data)
         except ValueError as exc:
-            self._reject(TWISTS, exc)
-            return
-        if self.feed is not None:  # fed with the next tick evaluated (_evaluate), or by the health timer
-            self.feed.add_twists(t, np.ascontiguousarray(v[:, :3]))
+            self._reject(topic, exc)
+            return None
+        return read
+
+    def _twists(self, data: bytes, _info: dict[str, Any]) -> None:
+        """A tick's velocities (airdrop/twists), for the pair feed: fed with the next tick evaluated."""
+        read = self._read(TWISTS, self.twists_cdr, data)
+        if read is not None and self.feed is not None:
+            self.feed.add_twists(read[0], np.ascontiguousarray(read[2][:, :3]))
 
     def _deployment(self, data: bytes, _info: dict[str, Any]) -> None:
         """A tick's trailing lengths and canopy radii (airdrop/deployment), for the pair feed."""
-        try:
-            t, _names, position = self.deployment_cdr(data)
-        except ValueError as exc:
-            self._reject(DEPLOYMENT, exc)
-            return
-        if self.feed is not None and position.size == 2 * len(self.ids) and np.all(np.isfinite(position)):
-            n = len(self.ids)
-            self.feed.add_deployment(t, position[:n], position[n:])
+        read = self._read(DEPLOYMENT, self.deployment_cdr, data)
+        n = len(self.ids)
+        if read is not None and self.feed is not None and read[2].size == 2 * n and np.all(np.isfinite(read[2])):
+            self.feed.add_deployment(read[0], read[2][:n], read[2][n:])
 
     def _joined(self, msg: DiagnosticArray) -> None:
         """The stick's phases latched when this monitor joined: the newest heard before its first evaluation.

@@ -192,3 +192,36 @@ def test_a_recording_of_two_drops_is_refused_not_merged(tmp_path):
             w.write(cid, data, log_time_ns=k + 1, publish_time_ns=k + 1)
     with pytest.raises(RecordingError, match=r"holds 2 drops .*~/reset"):
         playback.load(bag)
+
+
+def test_a_compression_bomb_of_pose_arrays_is_refused_in_bounded_memory(tmp_path):
+    # one 1,000-pose array repeated in zstd chunks: 1.8 MB took analyze to 1.95 GB (issue 33 item 10);
+    # refused as read, the analysing process's peak (ru_maxrss, its own process) under 500 MB
+    import json
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from para_sim_ros.recording.writer import BagWriter
+    from para_sim_ros.ros import serialised
+
+    bag = tmp_path / "bomb"
+    n = 1000
+    direction = np.tile([[1.0], [0.0], [0.0]], n)
+    with BagWriter(bag) as w:
+        cid = w.add_channel("/airdrop/poses", "geometry_msgs/msg/PoseArray", qos=QOS)
+        for k in range(3000):
+            data = serialised.pose_array_cdr(0.02 * k, np.zeros((3, n)), direction, np.zeros(n))
+            w.write(cid, data, log_time_ns=k + 1, publish_time_ns=k + 1)
+    size = sum(f.stat().st_size for f in bag.iterdir())
+    assert size < 1_000_000  # under a MB on disk, 168 MB of poses inside
+    driver = ("import json, resource, sys\nfrom para_sim_ros.cli import main\n"
+              "code = main(['analyze', sys.argv[1], '--out', sys.argv[2], '--no-figures'])\n"
+              "print(json.dumps({'code': code, 'peak_mb': resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))")
+    r = subprocess.run([sys.executable, "-c", driver, str(bag), str(tmp_path / "o")], capture_output=True, text=True,
+                       timeout=300)
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert result["code"] == 2 and result["peak_mb"] < 500, (result, r.stderr[-500:])
+    assert "poses (jumpers × ticks)" in r.stderr and "refused before it exhausts memory" in r.stderr
+    assert not (tmp_path / "o").exists()

@@ -21,7 +21,7 @@ from para_sim_ros.physics.parameters import Scenario, scenario_from_text
 from para_sim_ros.physics.run import Run, Trajectory
 from para_sim_ros.physics.systems import System, x_axis
 from para_sim_ros.recording import cdr
-from para_sim_ros.recording.reader import RecordingError, Recovery, read
+from para_sim_ros.recording.reader import RecordingError, Recovery, check_file, read
 
 #: A drop's topic under its namespace: <ns>/airdrop/<rest> (`-r __ns:=/team2` puts it under /team2).
 TOPIC = re.compile(r"^(?P<ns>(?:/[^/]+)*?)/airdrop/(?P<rest>.+)$")
@@ -79,6 +79,15 @@ def _wanted(topic: str) -> bool:
     The markers, tf, phases, clock and diagnostics of a 1,000-jumper drop were most of the decoding.
     """
     return _kind(topic) is not None
+
+
+#: Most pose rows (a jumper at a tick) analyze takes per byte of the recording. It keeps ~240 bytes
+#: a row (poses, velocities, parts, the rebuilt run): a drop's own recording holds 0.024 rows a
+#: byte (1,000 jumpers at 50 Hz: 9.1 M rows in 374 MB), a compression bomb (one pose array
+#: repeated in zstd chunks) 1,000 times more, and took 1.95 GB from a 1.8 MB file (issue 33
+#: item 10). Refused as it is read, past ROWS_PER_BYTE × its size, or MIN_ROWS for a small file.
+ROWS_PER_BYTE = 0.1
+MIN_ROWS = 200_000
 
 
 #: Fields every recorded phase event carries (DESIGN §6), parsed as finite numbers but jumper/phase.
@@ -141,6 +150,7 @@ class _Drop:
     scenario_text: str | None = None
     has_events: bool = False
     newest_pose: float = -np.inf
+    rows: int = 0  # pose rows read (jumpers × ticks)
     restarts: int = 0  # times the stick's poses went back in time (~/reset)
 
     def add(self, kind: str, jumper: str, msg: Any) -> None:  # noqa: C901 - one branch per topic kind
@@ -155,6 +165,7 @@ class _Drop:
             self.poses[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
                 [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
                  *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
+            self.rows += 1
         elif kind == "poses":
             t, poses = msg
             if self.stick_poses and (t < self.newest_pose - 1e-9 or abs(t) <= 1e-9):
@@ -164,6 +175,7 @@ class _Drop:
             if not np.all(np.isfinite(rows)):
                 raise ValueError("a pose that is not a finite number")
             self.stick_poses[round(t, 9)] = rows
+            self.rows += len(rows)
         elif kind == "twist":
             v = msg.twist.linear
             self.twists[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
@@ -207,6 +219,8 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
     """
     drops: dict[str, _Drop] = defaultdict(_Drop)
     counts: dict[str, int] = defaultdict(int)
+    size = check_file(path).stat().st_size
+    most = max(MIN_ROWS, int(ROWS_PER_BYTE * size))
     for m in read(path, recover=recover, report=report, decode=_wanted, fast=_fast()):
         counts[m.topic] += 1
         known = _kind(m.topic)
@@ -221,6 +235,10 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
             drops[ns].add(kind, jumper_id, m.message)
         except (AttributeError, TypeError, ValueError, KeyError, OverflowError, IndexError) as exc:
             raise RecordingError(f"{where}: {exc}") from None
+        if drops[ns].rows > most:
+            raise RecordingError(f"{path}: more than {most:,} poses (jumpers × ticks) in a {size:,}-byte file, "
+                                 f"{ROWS_PER_BYTE:g} a byte, which no recording of a drop holds (a drop's own: "
+                                 "0.024): refused before it exhausts memory")
     spaces = sorted(ns for ns, d in drops.items() if d.scenario_text is not None) or sorted(drops)
     if len(spaces) > 1:
         raise RecordingError(f"{path}: drops of {len(spaces)} namespaces ({', '.join(s or '/' for s in spaces)}): "

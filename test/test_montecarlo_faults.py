@@ -163,3 +163,37 @@ def test_sigterm_or_a_terminals_ctrl_c_keeps_the_finished_drops_without_worker_t
     result = json.loads((tmp_path / "o" / "montecarlo.json").read_text())
     assert result["interrupted"] and 16 <= result["runs"] < 4000
     assert "INTERRUPTED" in out and "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr[-3000:]
+
+
+#: A scheduler with no worker at all (its address on stdout).
+LONELY_SCHEDULER = """
+import logging, time
+from distributed import LocalCluster
+cluster = LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR)
+print(cluster.scheduler_address, flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_scheduler_without_a_live_worker_stops_the_study_within_its_timeout(tmp_path):
+    # it waited for ever, silent (150 s seen), with no worker or after kill -9 of its only one
+    # (issue 33 item 8): now it stops after --worker-timeout with what finished, exit 3 (a hang
+    # fails here as communicate's generous timeout)
+    import os
+    import signal
+    import subprocess
+
+    sched = subprocess.Popen([sys.executable, "-c", LONELY_SCHEDULER], stdout=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    try:
+        address = sched.stdout.readline().strip()
+        assert address.startswith("tcp://127.0.0.1:"), address
+        proc, err = _popen_study(tmp_path, "--scheduler", address, "--worker-timeout", "3")
+        out, _ = proc.communicate(timeout=300)
+    finally:
+        os.killpg(sched.pid, signal.SIGKILL)
+        sched.wait()
+    err.seek(0)
+    stderr = err.read()
+    assert proc.returncode == 3, stderr[-2000:]
+    assert f"no live Dask worker at {address} for 3 s" in stderr + out and "Traceback" not in stderr, stderr[-2000:]

@@ -106,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--seed", type=int, default=0, help="study seed S: run i draws from SeedSequence([S, i])")
     mc.add_argument("--workers", type=int, help="Dask LocalCluster worker processes (0: in this process)")
     mc.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
+    mc.add_argument("--worker-timeout", type=float, default=30.0, metavar="S",
+                    help="with --scheduler: stop (keeping the finished runs, exit 3) after S s with no live worker "
+                         "(default 30)")
     mc.add_argument("--batch", type=int, default=256, help="runs flown together per task (default 256)")
     mc.add_argument("--until-halfwidth", type=float, help="stop once every 95 %% interval is this narrow")
     mc.add_argument("--table", choices=("parquet", "csv"), default="parquet", help="per-run table format")

@@ -251,6 +251,8 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
         raise UsageError("--dz-width" if args.dz_width is None else "--dz-length",
                          "give --dz-length and --dz-width together (the drop zone drawn on the footprint)")
     workers = args.workers if args.workers is not None else min(os.cpu_count() or 1, 8)
+    if not 0.0 < args.worker_timeout <= 3600.0:  # also refuses nan
+        raise ConfigError("--worker-timeout", f"expected a time in (0, 3600] s, got {args.worker_timeout:g}")
     out = check_writable_dir(args.out, field="--out")
     check_outputs(out)
     # SIGTERM, and SIGHUP (a closed terminal or ssh session), stop a study as Ctrl-C does: the runs
@@ -259,6 +261,7 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     try:
         study = run_study(scenario, dispersion, runs=args.runs, seed=args.seed, batch=args.batch, workers=workers,
                           scheduler=args.scheduler, until_halfwidth=args.until_halfwidth,
+                          worker_timeout=args.worker_timeout,
                           progress=None if args.json else Progress("montecarlo"))
     except StudyLost as exc:
         print(f"para-sim: {exc}: nothing to write (exit {DISAGREE})", file=sys.stderr)

@@ -10,8 +10,10 @@ finished batches when the scheduler or a worker is lost. Nothing here knows what
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator
 from itertools import islice
 from typing import Any
@@ -140,17 +142,46 @@ def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
 
 #: Wall time given to closing a client whose scheduler may be gone, s.
 CLOSE_TIMEOUT = 5.0
+#: Wall time a study on an existing scheduler waits while it has no live worker, s, before it stops
+#: with the batches finished (`montecarlo --worker-timeout`): one with none, or whose only worker
+#: was killed, waited for ever, silent (issue 33 item 8).
+NO_WORKER_TIMEOUT = 30.0
+#: How often the scheduler is asked how many workers it has while no batch is ready, s.
+WORKER_CHECK = 1.0
+
+
+class _Watchdog:
+    """How long a scheduler has had no worker, asked at most every WORKER_CHECK s."""
+
+    def __init__(self, client: Any, timeout: float) -> None:
+        self.client, self.timeout = client, timeout
+        self.asked = -math.inf
+        self.alone_since: float | None = None
+
+    def expired(self) -> bool:
+        """Whether the scheduler has had no live worker for `timeout` s (a scheduler that cannot answer: not yet)."""
+        now = time.monotonic()
+        if now - self.asked >= WORKER_CHECK:
+            self.asked = now
+            try:
+                n = len(self.client.scheduler_info(n_workers=-1).get("workers", {}))
+            except Exception:  # noqa: BLE001 - a scheduler lost is the results' error to report, not this one's
+                return False
+            self.alone_since = (self.alone_since or now) if n == 0 else None
+        return self.alone_since is not None and now - self.alone_since >= self.timeout
 
 
 def on_dask(work: Callable[..., Any], starts: list[int], *, runs: int, batch: int, workers: int,
-            scheduler: str | None, absorb: Callable[[Any], bool]) -> tuple[bool, str]:
+            scheduler: str | None, absorb: Callable[[Any], bool],
+            worker_timeout: float = NO_WORKER_TIMEOUT) -> tuple[bool, str]:
     """Batches `work(start=, stop=, threads=)` on Dask, a bounded number in flight; (interrupted, why it stopped short).
 
     `work` is shipped to the workers (montecarlo.fly_batch with its scenario bound); each result
     goes to `absorb` in the order it finishes, which says when the study may stop. A batch that
     cannot be had (the scheduler killed, its workers gone: any error fetching a result) ends the
     study there with the batches finished so far, and says so: issue 22 item 11, where a killed
-    scheduler threw away 320 finished drops.
+    scheduler threw away 320 finished drops. On an existing scheduler, worker_timeout s with no
+    live worker ends it the same way.
     """
     from concurrent.futures import CancelledError
 
@@ -169,12 +200,15 @@ def on_dask(work: Callable[..., Any], starts: list[int], *, runs: int, batch: in
         for s in list(islice(todo, 2 * n)):
             queue.add(client.submit(work, start=s, stop=min(s + batch, runs), threads=threads, pure=False))
         stop = threading.Event()
+        alone = _Watchdog(client, worker_timeout) if scheduler is not None else None
         try:
             with _stop_on_signals(stop):
                 while not queue.is_empty():
                     if stop.is_set():
                         return True, ""
                     if not queue.has_ready():
+                        if alone is not None and alone.expired():
+                            return False, f"stopped: no live Dask worker at {scheduler} for {worker_timeout:g} s"
                         stop.wait(POLL)
                         continue
                     fut = next(queue)

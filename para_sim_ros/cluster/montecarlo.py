@@ -19,7 +19,7 @@ from functools import partial
 
 import numpy as np
 
-from para_sim_ros.cluster.dask_batches import on_dask
+from para_sim_ros.cluster.dask_batches import NO_WORKER_TIMEOUT, on_dask
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
@@ -236,11 +236,13 @@ class _Prefix:
 
 def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: int, batch: int = 256,
               workers: int = 2, scheduler: str | None = None, until_halfwidth: float | None = None,
-              progress: Callable[[float, str], None] | None = None) -> Study:
+              progress: Callable[[float, str], None] | None = None,
+              worker_timeout: float = NO_WORKER_TIMEOUT) -> Study:
     """Runs 0..runs-1 in batches of `batch`; in this process when workers is 0 and no scheduler.
 
     With until_halfwidth the study stops at the first multiple of CHECK_EVERY runs where the
-    widest Wilson half-width is at or below it. Ctrl-C stops it with the runs done so far.
+    widest Wilson half-width is at or below it. Ctrl-C stops it with the runs done so far; so does
+    an existing scheduler with no live worker for worker_timeout s (the study's `lost` says so).
     """
     _check(scenario, runs=runs, batch=batch, workers=workers, until_halfwidth=until_halfwidth)
     batch = batch_that_fits(batch, scenario.systems)
@@ -278,7 +280,7 @@ def run_study(scenario: Scenario, dispersion: Dispersion, *, runs: int, seed: in
         else:
             work = partial(fly_batch, scenario, dispersion, seed=seed)
             interrupted, lost = on_dask(work, starts, runs=runs, batch=batch, workers=workers, scheduler=scheduler,
-                                        absorb=absorb)
+                                        absorb=absorb, worker_timeout=worker_timeout)
             n_workers = workers if scheduler is None else -1
     except KeyboardInterrupt:
         interrupted = True

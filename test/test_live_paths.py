@@ -64,3 +64,43 @@ def test_a_taken_foxglove_port_is_refused_before_anything_starts(tmp_path):
                     "--foxglove", str(port))
     assert r.returncode == 2 and "--foxglove" in r.stderr and str(port) in r.stderr, r.stderr
     assert not (tmp_path / "o").exists()  # nothing started, nothing written
+
+
+def _live_killing(tmp_path, victim):
+    """`para-sim live` of a drop whose `victim` node is killed (SIGKILL) once the drop runs: (result, out)."""
+    import psutil
+
+    cfg = write_params(tmp_path / "stick.yaml", **{**STICK, "aircraft.altitude": 400.0, "real_time_factor": 2.0})
+    out = tmp_path / "out"
+    live = subprocess.Popen([sys.executable, "-m", "para_sim_ros", "live", "--config", str(cfg), "--out", str(out)],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=os.environ.copy())
+    try:
+        deadline = time.monotonic() + 120
+        status = out / "logs" / "simulator.json"
+        while time.monotonic() < deadline and not (status.exists() and '"running"' in status.read_text()):
+            time.sleep(0.2)
+        node = next(p for p in psutil.Process(live.pid).children(recursive=True)
+                    if any(part.endswith(f"/{victim}") for part in p.cmdline()))
+        node.kill()
+        stdout, stderr = live.communicate(timeout=300)
+    finally:
+        live.kill()
+    return live.returncode, stdout, stderr, out
+
+
+def test_a_node_killed_mid_drop_leaves_a_summary_that_names_it(tmp_path):
+    # kill -9 of the monitor mid-drop: exit 1, "monitor exited early", no summary.md (issue 33 item 4)
+    code, stdout, stderr, out = _live_killing(tmp_path, "monitor")
+    assert code == 3, stdout[-1500:] + stderr[-1500:]
+    summary = (out / "summary.md").read_text()
+    assert "**The monitor died mid-drop**" in summary and "NOT JUDGED" in summary
+    assert "the monitor died mid-drop" in stdout and "Traceback" not in stderr
+    assert (out / "stick" / "metadata.yaml").is_file()  # the recorder finished its file
+
+
+def test_a_recorder_killed_mid_drop_leaves_a_summary_and_its_chunks_are_checked(tmp_path):
+    code, stdout, stderr, out = _live_killing(tmp_path, "recorder")
+    assert code == 3, stdout[-1500:] + stderr[-1500:]
+    summary = (out / "summary.md").read_text()
+    assert "**The recorder died mid-drop**" in summary and "read up to its last complete chunk" in summary
+    assert "Traceback" not in stderr

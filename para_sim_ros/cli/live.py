@@ -43,6 +43,10 @@ def cmd_live(args: argparse.Namespace) -> int:
     with locked_dir(out, field="--out"):  # the input was accepted: the nodes write into it, one run at a time
         result = run_live(config.resolve(), out.resolve(), name=config.stem, foxglove_port=port, env=env)
     print_summary(result)
+    if result.died:
+        print(f"para-sim: the {', '.join(result.died)} died mid-drop: the live check is incomplete (exit {DISAGREE}); "
+              f"see {result.summary}", file=sys.stderr)
+        return DISAGREE
     bad = {k: v for k, v in result.codes.items() if v != 0}
     if bad:
         print(f"para-sim: error: node exit codes {bad}; logs in {out / 'logs'}", file=sys.stderr)

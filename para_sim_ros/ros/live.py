@@ -283,11 +283,15 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
                                                   "-p", "wait_for_every_topic:=true",
                                                   "-p", "exit_when_landed:=true", "-p", "wait_timeout:=60.0"],
                                     logs, env)
-        while procs["simulator"].poll() is None and time.monotonic() - start < timeout:
+        while procs["simulator"].poll() is None and time.monotonic() - start < timeout and not result.died:
             _spin(node)
             for other in ("recorder", "monitor"):
-                if procs[other].poll() is not None:
-                    raise RuntimeError(f"{other} exited early; see {logs / (other + '.log')}")
+                if procs[other].poll() is not None:  # the rest is stopped and the summary says what survived
+                    result.died[other] = procs[other].returncode
+                    print(f"para-sim: the {other} exited early (status {procs[other].returncode}): stopping the "
+                          f"drop; see {logs / (other + '.log')}", file=sys.stderr, flush=True)
+        if result.died:
+            raise _NodeDied
         # The monitor caught up: its health accounts for every tick the simulator announced (its
         # status at exit counts them), at most CATCH_UP s; what it has not evaluated by then is missed.
         announced = _counts(logs, "simulator", "published").get(node.resolve_topic_name(EVENTS_TOPIC), 0)
@@ -297,6 +301,8 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         settle = time.monotonic() + 0.5  # the last warnings' delivery
         while time.monotonic() < settle:
             _spin(node)
+    except _NodeDied:
+        pass  # the nodes still running are stopped below, in order; the summary is written from what is left
     except KeyboardInterrupt:
         result.interrupted = True
         print("interrupted: stopping the nodes and finishing the recording (further Ctrl-C is ignored)",
@@ -332,7 +338,7 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
         if unheard > 0:
             result.coverage["missed"] += unheard
             result.coverage["spans"].append(f"{unheard} tick(s) never received")
-    result.offline = _recompute(recording)
+    result.offline = _recompute(recording, recover="recorder" in result.died)
     if len(result.pairs) > PAGE_PAIRS:  # the page keeps the worst; every pair goes to a table beside it
         atomic_write_text(result.summary.with_name(PAIRS_TABLE), pairs_csv(result))
     atomic_write_text(result.summary, summary_markdown(result, config))
@@ -369,14 +375,21 @@ def _spin(node: Node) -> None:
         raise KeyboardInterrupt
 
 
-def _recompute(recording: Path) -> Offline:
-    """The recording's breaches recomputed offline, and whether the monitor's warnings agree tick by tick."""
+class _NodeDied(Exception):
+    """A node exited before the drop ended (LiveResult.died names it): the run stops and reports what survived."""
+
+
+def _recompute(recording: Path, *, recover: bool = False) -> Offline:
+    """The recording's breaches recomputed offline, and whether the monitor's warnings agree tick by tick.
+
+    recover: the recorder did not finish its file (it died): its complete chunks are read.
+    """
     from para_sim_ros.analysis import playback, report
     from para_sim_ros.recording.reader import RecordingError
 
     t0 = time.monotonic()
     try:
-        result = report.summarize(playback.load(recording))
+        result = report.summarize(playback.load(recording, recover=recover))
     except RecordingError as exc:
         return Offline(agree=False, error=str(exc))
     return Offline(agree=all(w["agree"] for w in result["warnings"]), seconds=time.monotonic() - t0,

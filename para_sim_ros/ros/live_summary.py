@@ -67,6 +67,7 @@ class LiveResult:
     critical: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)  # heard live, per pair
     contacts: dict[tuple[str, str], float] = field(default_factory=dict)  # closest parts at or below the threshold
     judged: dict[str, Any] = field(default_factory=dict)  # the monitor's verdict, criteria and pairs at exit
+    died: dict[str, int] = field(default_factory=dict)  # nodes that exited before the drop ended: their status
     interrupted: bool = False
     simulator_finished: bool = True  # it reported its counts at exit (the ticks it announced are known)
 
@@ -76,7 +77,7 @@ class LiveResult:
 
         Without the simulator's counts the ticks it announced are unknown, so none can be shown missed.
         """
-        return (not self.interrupted and self.simulator_finished and self.coverage.get("missed") == 0
+        return (not self.interrupted and not self.died and self.simulator_finished and self.coverage.get("missed") == 0
                 and bool(self.offline.get("agree")))
 
 
@@ -115,6 +116,11 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
         lines.append("The monitor warned of no pair, but this is **not an all-clear**: see below.")
     lines += ["", "## Coverage and cross-check", ""]
     cov, off = result.coverage, result.offline
+    for name, code in result.died.items():
+        lines.append(f"- **The {name} died mid-drop** (exit status {code}): the drop was stopped there"
+                     + ("; the recording is read up to its last complete chunk" if name == "recorder" else
+                        "; the ticks it had not evaluated are not checked, and its verdict is missing"
+                        if name == "monitor" else "") + ".")
     if result.interrupted:
         lines.append("- **Interrupted** before every system had landed: the rest of the drop was not evaluated.")
     if not result.simulator_finished:
@@ -195,6 +201,8 @@ def print_summary(result: LiveResult) -> None:
               "(more than monitor.stale_after_s of wall time after they were sent)")
     if result.interrupted:
         print("interrupted: the drop was not flown to the end")
+    for name, code in result.died.items():
+        print(f"NOT CHECKED: the {name} died mid-drop (exit status {code}); what survived is in {result.summary}")
     closest = sorted(result.pairs.items(), key=lambda kv: kv[1].closest)[:CONSOLE_LINES]
     for (a, b), p in sorted(closest):
         print(f"{a}-{b}: below {p.threshold:.2f} m from {p.first:.2f} to {p.last:.2f} s, closest {p.closest:.2f} m")

@@ -110,3 +110,46 @@ def test_a_stick_that_is_not_the_scenarios_turns_the_monitor_to_error_at_once(ro
         code = mon.stop()
         node.destroy_node()
     assert code == 0 and "Traceback" not in mon.stderr(), mon.stderr()
+
+
+def test_a_recorder_on_a_full_disk_says_so_once_and_keeps_what_it_wrote(ros_context, tmp_path):
+    # a file-size limit (ulimit -f): the recorder died with a double traceback and no metadata.yaml
+    # (issue 33 item 4); now one line, its status "failed", the complete chunks readable with --recover
+    import json
+    import os
+    import resource
+    import subprocess
+
+    from conftest import executable
+
+    from para_sim_ros.recording.reader import Recovery, read
+
+    def limited():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (3 << 20, 3 << 20))
+
+    status = tmp_path / "recorder.json"
+    log = (tmp_path / "recorder.log").open("w")
+    rec = subprocess.Popen([executable("recorder"), "--ros-args", "-p", f"output:={tmp_path / 'bag'}",
+                            "-p", f"status_file:={status}"], stdout=log, stderr=subprocess.STDOUT,
+                           env=os.environ.copy(), preexec_fn=limited)
+    node = rclpy.create_node("full_disk")
+    pub = node.create_publisher(String, "/airdrop/scenario", RELIABLE)
+    try:
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 60.0)
+        rng = __import__("random").Random(5)
+        for _ in range(400):  # 40 MB of incompressible text against a 3 MB file limit
+            pub.publish(String(data="".join(rng.choice("abcdefghijklmnopqrstuvwxyz0123456789") for _ in range(100_000))))
+            spin_until(node, lambda: False, 0.01)
+        text = lambda: (tmp_path / "recorder.log").read_text()  # noqa: E731
+        assert spin_until(node, lambda: "cannot write the bag" in text(), 60.0), text()
+    finally:
+        rec.send_signal(__import__("signal").SIGINT)
+        code = rec.wait(timeout=60)
+        node.destroy_node()
+    out = (tmp_path / "recorder.log").read_text()
+    assert code == 0 and "Traceback" not in out and out.count("cannot write the bag") == 1, out[-3000:]
+    doc = json.loads(status.read_text())
+    assert doc["state"] == "failed" and doc["error"]
+    report = Recovery()
+    kept = sum(1 for _ in read(tmp_path / "bag", recover=True, report=report))
+    assert kept > 0 and kept == report.messages

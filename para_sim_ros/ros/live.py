@@ -146,9 +146,12 @@ def _status(logs: Path, name: str) -> dict[str, Any]:
 
 
 def _counts(logs: Path, name: str, key: str) -> dict[str, int]:
-    """The per-topic counts a node reported at exit (`published`, `recorded`); {} if it did not finish."""
+    """The per-topic counts a node reported at exit (`published`, `recorded`); {} if it did not finish.
+
+    A recorder whose writes were refused ("failed") reports what it wrote before.
+    """
     doc = _status(logs, name)
-    counts = doc.get(key, {}) if doc.get("state") == "finished" else {}
+    counts = doc.get(key, {}) if doc.get("state") in ("finished", "failed") else {}
     return {str(k): int(v) for k, v in counts.items()}
 
 
@@ -324,6 +327,10 @@ def run_live(config: Path, out: Path, *, name: str, timeout: float = 3600.0,
     for topic, n in _counts(logs, "monitor", "published").items():  # both publish on diagnostics
         result.published[topic] = result.published.get(topic, 0) + n
     result.recorded = _counts(logs, "recorder", "recorded")
+    recorder = _status(logs, "recorder")
+    if recorder.get("state") == "failed":  # its writes were refused: the file holds what came before
+        result.died.setdefault("recorder", result.codes.get("recorder", 0))
+        result.recorder_error = str(recorder.get("error", ""))
     monitor = _status(logs, "monitor")
     if monitor.get("state") == "finished":
         c = monitor["coverage"]

@@ -68,6 +68,7 @@ class LiveResult:
     contacts: dict[tuple[str, str], float] = field(default_factory=dict)  # closest parts at or below the threshold
     judged: dict[str, Any] = field(default_factory=dict)  # the monitor's verdict, criteria and pairs at exit
     died: dict[str, int] = field(default_factory=dict)  # nodes that exited before the drop ended: their status
+    recorder_error: str = ""  # why the file system refused the recorder's writes, if it did
     interrupted: bool = False
     simulator_finished: bool = True  # it reported its counts at exit (the ticks it announced are known)
 
@@ -117,6 +118,10 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
     lines += ["", "## Coverage and cross-check", ""]
     cov, off = result.coverage, result.offline
     for name, code in result.died.items():
+        if name == "recorder" and result.recorder_error:
+            lines.append(f"- **The recorder could not write the bag** ({result.recorder_error}): the recording "
+                         "stopped there and is read up to its last complete chunk.")
+            continue
         lines.append(f"- **The {name} died mid-drop** (exit status {code}): the drop was stopped there"
                      + ("; the recording is read up to its last complete chunk" if name == "recorder" else
                         "; the ticks it had not evaluated are not checked, and its verdict is missing"
@@ -202,7 +207,9 @@ def print_summary(result: LiveResult) -> None:
     if result.interrupted:
         print("interrupted: the drop was not flown to the end")
     for name, code in result.died.items():
-        print(f"NOT CHECKED: the {name} died mid-drop (exit status {code}); what survived is in {result.summary}")
+        what = (f"could not write the bag ({result.recorder_error})" if name == "recorder" and result.recorder_error
+                else f"died mid-drop (exit status {code})")
+        print(f"NOT CHECKED: the {name} {what}; what survived is in {result.summary}")
     closest = sorted(result.pairs.items(), key=lambda kv: kv[1].closest)[:CONSOLE_LINES]
     for (a, b), p in sorted(closest):
         print(f"{a}-{b}: below {p.threshold:.2f} m from {p.first:.2f} to {p.last:.2f} s, closest {p.closest:.2f} m")

@@ -77,6 +77,7 @@ class Recorder(Node):
         self.output = out
         self.channels: dict[str, int] = {}
         self.skipped: set[str] = set()  # topics matching `topics` whose type cannot be recorded
+        self.failed = ""  # why the file system refused a write (the recording stopped there)
         self.status = StatusFile(self)
         self.status.write("recording", topics=[])
         self.create_timer(0.2, self._discover)
@@ -104,9 +105,21 @@ class Recorder(Node):
             self.status.write("recording", topics=sorted(self.channels))
 
     def _write(self, channel: int, data: bytes, info: dict[str, Any]) -> None:
-        """One message: log time the receive time, publish time the send time (rmw's, ns since the epoch)."""
+        """One message: log time the receive time, publish time the send time (rmw's, ns since the epoch).
+
+        A write the file system refuses (a full disk, a file-size limit) stops the recording, said
+        once: what was written stays readable (`analyze --recover`), never a traceback a message.
+        """
+        if self.failed:
+            return
         received = info.get("received_timestamp") or time.time_ns()
-        self.writer.write(channel, data, log_time_ns=received, publish_time_ns=info.get("source_timestamp") or received)
+        try:
+            self.writer.write(channel, data, log_time_ns=received,
+                              publish_time_ns=info.get("source_timestamp") or received)
+        except OSError as exc:
+            self.failed = exc.strerror or type(exc).__name__
+            self.get_logger().error(f"cannot write the bag {self.output} ({self.failed}): recording stopped; what "
+                                    "was written is kept (read it with analyze --recover)")
 
     def drain(self, executor: Executor) -> None:
         """Before finishing: take every message DDS has already delivered, until a round adds none (bounded)."""
@@ -118,10 +131,16 @@ class Recorder(Node):
                 executor.spin_once(timeout_sec=0.01)
 
     def close(self) -> None:
-        """Finish the file (summary, indexes) and report what was written."""
-        self.writer.finish()
+        """Finish the file (summary, indexes) and report what was written; a refused write is said, not raised."""
+        try:
+            self.writer.finish()
+        except OSError as exc:  # the summary or metadata.yaml could not be written either
+            self.failed = self.failed or exc.strerror or type(exc).__name__
+            self.get_logger().error(f"cannot finish the bag {self.output} ({exc.strerror}): its complete chunks "
+                                    "are readable with analyze --recover")
         self.get_logger().info(counts_line("recorded", self.writer.counts))
-        self.status.write("finished", recorded=dict(self.writer.counts))
+        self.status.write("failed" if self.failed else "finished", recorded=dict(self.writer.counts),
+                          **({"error": self.failed} if self.failed else {}))
 
 
 def main(args: list[str] | None = None) -> int:

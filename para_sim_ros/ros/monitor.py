@@ -287,7 +287,7 @@ class Monitor(Node):
             t, rows = cdr.pose_array(data)
             position, orientation = rows[:, :3], rows[:, 3:]
         except ValueError as exc:
-            self.get_logger().error(f"{self.resolve_topic_name(POSES)}: {exc}", throttle_duration_sec=5.0)
+            self._reject(POSES, exc)
             return
         if restarted(t, self.last_pose):  # the pose stream began a new drop: what is queued is the old drop's
             self.pose_drop += 1

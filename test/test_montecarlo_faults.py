@@ -3,6 +3,7 @@ SIGTERM and a terminal's Ctrl-C. Each keeps what is finished and says so (issue 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import socket
 import sys
@@ -113,26 +114,35 @@ def _wait_for_runs(err, proc, at_least: int, timeout: float = 180.0) -> None:
     raise AssertionError(f"the study never reached {at_least} runs")
 
 
+@contextlib.contextmanager
+def _scheduler(script: str):
+    """A Dask scheduler run by `script` in its own process group: (its address, the process); killed after."""
+    import os
+    import signal
+    import subprocess
+
+    sched = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        address = sched.stdout.readline().strip()
+        assert address.startswith("tcp://127.0.0.1:"), address
+        yield address, sched
+    finally:
+        if sched.poll() is None:
+            os.killpg(sched.pid, signal.SIGKILL)
+        sched.wait()
+
+
 def test_a_killed_scheduler_keeps_the_finished_drops_and_says_so(tmp_path):
     # Issue 22 item 11: the scheduler killed mid-study gave exit 1 and an empty --out after 320 of
     # 1,000 drops. Now the finished drops are written, the summary says why it stopped, exit 3.
     import os
     import signal
-    import subprocess
 
-    sched = subprocess.Popen([sys.executable, "-c", SCHEDULER_SCRIPT], stdout=subprocess.PIPE, text=True,
-                             start_new_session=True)
-    try:
-        address = sched.stdout.readline().strip()
-        assert address.startswith("tcp://127.0.0.1:"), address
+    with _scheduler(SCHEDULER_SCRIPT) as (address, sched):
         proc, err = _popen_study(tmp_path, "--scheduler", address)
         _wait_for_runs(err, proc, 16)
         os.killpg(sched.pid, signal.SIGKILL)  # the scheduler and its worker, at once
         out, _ = proc.communicate(timeout=120)
-    finally:
-        if sched.poll() is None:
-            os.killpg(sched.pid, signal.SIGKILL)
-        sched.wait()
     err.seek(0)
     stderr = err.read()
     assert proc.returncode == 3, stderr[-2000:]
@@ -179,20 +189,9 @@ def test_a_scheduler_without_a_live_worker_stops_the_study_within_its_timeout(tm
     # it waited for ever, silent (150 s seen), with no worker or after kill -9 of its only one
     # (issue 33 item 8): now it stops after --worker-timeout with what finished, exit 3 (a hang
     # fails here as communicate's generous timeout)
-    import os
-    import signal
-    import subprocess
-
-    sched = subprocess.Popen([sys.executable, "-c", LONELY_SCHEDULER], stdout=subprocess.PIPE, text=True,
-                             start_new_session=True)
-    try:
-        address = sched.stdout.readline().strip()
-        assert address.startswith("tcp://127.0.0.1:"), address
+    with _scheduler(LONELY_SCHEDULER) as (address, _):
         proc, err = _popen_study(tmp_path, "--scheduler", address, "--worker-timeout", "3")
         out, _ = proc.communicate(timeout=300)
-    finally:
-        os.killpg(sched.pid, signal.SIGKILL)
-        sched.wait()
     err.seek(0)
     stderr = err.read()
     assert proc.returncode == 3, stderr[-2000:]

@@ -94,7 +94,7 @@ MIN_ROWS = 200_000
 EVENT_NUMBERS = ("time_s", "x", "y", "z", "speed", "path_angle")
 
 
-def _finite(value: str | float, what: str) -> float:
+def finite_number(value: str | float, what: str) -> float:
     """A recorded number; raises ValueError naming it if it is missing, not a number or not finite."""
     x = float(value)  # ValueError/TypeError for text such as 'soon'
     if not np.isfinite(x):
@@ -122,7 +122,7 @@ def recorded_event(kv: dict[str, str]) -> _Recorded:
             raise ValueError(f"an event without {key!r}")
     if kv["phase"] not in PHASES:
         raise ValueError(f"phase {kv['phase']!r:.20} is not one of {', '.join(PHASES)}")
-    num = {key: _finite(kv[key], key) for key in (*EVENT_NUMBERS, "vx", "vy", "vz") if key in kv}
+    num = {key: finite_number(kv[key], key) for key in (*EVENT_NUMBERS, "vx", "vy", "vz") if key in kv}
     velocity = (num["vx"], num["vy"], num["vz"]) if all(c in num for c in ("vx", "vy", "vz")) else None
     return _Recorded(kv["jumper"], PHASES[kv["phase"]], num["time_s"], (num["x"], num["y"], num["z"]), velocity,
                      num["speed"], num["path_angle"])
@@ -163,8 +163,8 @@ class _Drop:
         if kind == "pose":
             q, o = msg.pose.position, msg.pose.orientation
             self.poses[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
-                [_finite(q.x, "x"), _finite(q.y, "y"), _finite(q.z, "z"),
-                 *(_finite(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
+                [finite_number(q.x, "x"), finite_number(q.y, "y"), finite_number(q.z, "z"),
+                 *(finite_number(c, "orientation") for c in x_axis(o.x, o.y, o.z, o.w))])
             self.rows += 1
         elif kind == "poses":
             t, poses = msg
@@ -179,7 +179,7 @@ class _Drop:
         elif kind == "twist":
             v = msg.twist.linear
             self.twists[jumper][round(_secs(msg.header.stamp), 9)] = np.array(
-                [_finite(v.x, "vx"), _finite(v.y, "vy"), _finite(v.z, "vz")])
+                [finite_number(v.x, "vx"), finite_number(v.y, "vy"), finite_number(v.z, "vz")])
         elif kind == "twists":
             t, names, velocities = msg
             self.stick_twists[round(t, 9)] = (names, velocities[:, :3])
@@ -296,7 +296,7 @@ def _recorded_parts(ids: list[str], ticks: np.ndarray, stick_parts: dict[float, 
     Every pose tick must have its deployment (a recording that lost one cannot draw the parts
     as they were, and is refused rather than drawn otherwise at that tick).
     """
-    names = serialised_names(ids)
+    names = cdr.deployment_names(ids)
     segment, radius = np.zeros((ticks.size, len(ids))), np.zeros((ticks.size, len(ids)))
     for i, t in enumerate(ticks.tolist()):
         got = stick_parts.get(t)
@@ -306,11 +306,6 @@ def _recorded_parts(ids: list[str], ticks: np.ndarray, stick_parts: dict[float, 
             raise RecordingError(f"{path}: airdrop/deployment at t = {t:g} s does not list the scenario's systems")
         segment[i], radius[i] = got[1][:len(ids)], got[1][len(ids):]
     return segment, radius
-
-
-def serialised_names(ids: list[str]) -> list[str]:
-    """airdrop/deployment's joint names for these jumpers (ros/serialised.deployment_names, without rclpy)."""
-    return [f"{i}/trailing" for i in ids] + [f"{i}/canopy" for i in ids]
 
 
 def _jumper_arrays(ids: list[str], poses: dict[str, dict[float, np.ndarray]],

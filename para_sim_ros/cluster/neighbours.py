@@ -178,6 +178,15 @@ class TickPairs:
     near_clearance: np.ndarray
 
 
+def _within_reach(pos: np.ndarray, segment: np.ndarray, radius: np.ndarray,
+                  limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (i < j) whose parts' balls (clearance.reach about each jumper) come within `limit` m: none if limit < 0."""
+    reach = clearance.reach(segment, radius)
+    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+    keep = nd - reach[ni] - reach[nj] <= limit
+    return ni[keep], nj[keep]
+
+
 def near_contacts(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
                   radius: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Pairs (i < j) of n systems whose parts (as given: the engine's, or as recorded) come within `limit` m.
@@ -186,10 +195,7 @@ def near_contacts(*, position: np.ndarray, direction: np.ndarray, segment: np.nd
     each pair's exact clearance (cluster.clearance), bounded by the limit.
     """
     pos = np.ascontiguousarray(position, dtype=float)
-    reach = clearance.reach(segment, radius)
-    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
-    keep = nd - reach[ni] - reach[nj] <= limit
-    ni, nj = ni[keep], nj[keep]
+    ni, nj = _within_reach(pos, segment, radius, limit)
     near = clearance.pair_clearances(position=pos, direction=direction, segment=segment, disc_at=disc_at,
                                      radius=radius, i=ni, j=nj, bound=np.nextafter(limit, np.inf))
     within = near <= limit
@@ -214,10 +220,7 @@ def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Se
                                                         t=np.array([t]), stretch=stretch)
     drawn = {"position": pos, "direction": direction, "segment": segment[0], "disc_at": disc_at[0],
              "radius": radius[0]}
-    reach = clearance.reach(segment[0], radius[0])
-    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)  # limit < 0: none
-    keep = nd - reach[ni] - reach[nj] <= limit
-    ni, nj = ni[keep], nj[keep]
+    ni, nj = _within_reach(pos, segment[0], radius[0], limit)  # limit < 0: none
     breach_cl = clearance.pair_clearances(**drawn, i=ii, j=jj)
     # a near pair's clearance matters only at or below the limit (above it a bound will do), and
     # a breaching pair's is known already (both sweeps list pairs i < j)

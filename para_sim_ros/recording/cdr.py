@@ -86,6 +86,11 @@ def pose_array(data: bytes) -> tuple[float, np.ndarray]:
     return t, rows
 
 
+def deployment_names(ids: list[str] | tuple[str, ...]) -> list[str]:
+    """airdrop/deployment's joints: `<id>/trailing` for every jumper, then `<id>/canopy` (its writer's and readers')."""
+    return [f"{i}/trailing" for i in ids] + [f"{i}/canopy" for i in ids]
+
+
 class _Names:
     """A stick message's joint names, the same strings tick after tick: read once, then known by their bytes.
 

@@ -102,9 +102,9 @@ class WarningPrinter(Node):
                     self._say(f"  t = {t:7.3f} s  CRITICAL  {key[0]}-{key[1]}: NOT JUDGED (ticks missed)")
                     continue
                 row = {"distance": float(kv["critical_distance_m"]), "threshold": float(kv["threshold_m"]),
-                       "time": float(kv["critical_time_s"])}
+                       "time": float(kv["critical_time_s"]), "unsafe": level == cdr.ERROR}
                 self.critical[key] = row
-                verdict = "UNSAFE (below Eq. 6)" if level == cdr.ERROR else "safe"
+                verdict = "UNSAFE (below Eq. 6)" if row["unsafe"] else "safe"
                 self._say(f"  t = {t:7.3f} s  CRITICAL  {key[0]}-{key[1]}: {row['distance']:5.2f} m at line "
                           f"stretch vs Eq. 6 {row['threshold']:.2f} m: {verdict}")
                 continue

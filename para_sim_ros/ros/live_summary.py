@@ -64,7 +64,7 @@ class LiveResult:
     codes: dict[str, int] = field(default_factory=dict)
     coverage: Coverage = field(default_factory=Coverage)  # the monitor's: evaluated, missed, late, spans
     offline: Offline = field(default_factory=Offline)  # the recording recomputed: agree, pairs
-    critical: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)  # heard live, per pair
+    critical: dict[tuple[str, str], dict[str, float]] = field(default_factory=dict)  # heard live: unsafe = its ERROR
     contacts: dict[tuple[str, str], float] = field(default_factory=dict)  # closest parts at or below the threshold
     judged: dict[str, Any] = field(default_factory=dict)  # the monitor's verdict, criteria and pairs at exit
     died: dict[str, int] = field(default_factory=dict)  # nodes that exited before the drop ended: their status
@@ -97,7 +97,7 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
         lines += ["## Critical distance at the follower's line stretch (`critical_distance`, live)", "",
                   "| pair | t2 s | critical m | Eq. 6 m | verdict |", "|---|---|---|---|---|"]
         for (a, b), c in sorted(result.critical.items(), key=lambda kv: kv[1]["time"]):
-            ok = "safe" if c["distance"] >= c["threshold"] else "**unsafe**"
+            ok = "**unsafe**" if c["unsafe"] else "safe"
             lines.append(f"| {a}-{b} | {c['time']:.3f} | {c['distance']:.2f} | {c['threshold']:.2f} | {ok} |")
         lines.append("")
     lines += ["## Inside Eq. 6 at any moment (monitor, every pair, every tick: `any_moment_separation`)", ""]
@@ -154,7 +154,7 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
 
 def kinds_table(result: LiveResult) -> list[str]:
     """The monitor's warnings counted apart by kind: one row per criterion (pairs, and ticks where per tick)."""
-    unsafe = sum(1 for c in result.critical.values() if c["distance"] < c["threshold"])
+    unsafe = sum(1 for c in result.critical.values() if c["unsafe"])
     deployed = [p for p in result.pairs.values() if p.deployed]
     judged = result.judged.get("criteria", {})
 

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from para_sim_ros.analysis.playback import as_event, recorded_event
+from para_sim_ros.analysis.playback import as_event, finite_number, recorded_event
 from para_sim_ros.cluster import criteria
 from para_sim_ros.cluster.neighbours import evaluate_tick, near_contacts
 from para_sim_ros.cluster.schedule import build_stick
@@ -67,13 +67,8 @@ LATENCY_WINDOW = 10_000
 
 def _phase_event(kv: dict[str, str]) -> tuple[float, str, float | None]:
     """(time s, phase, speed m/s or None) of an airdrop/events status; ValueError naming what is wrong."""
-    try:
-        t = float(kv["time_s"])
-        speed = float(kv["speed"]) if "speed" in kv else None
-    except ValueError:
-        raise ValueError(f"an event of {kv['jumper']!r:.20} whose time_s or speed is not a number") from None
-    if not np.isfinite(t) or (speed is not None and not np.isfinite(speed)):
-        raise ValueError(f"an event of {kv['jumper']!r:.20} whose time_s or speed is not finite")
+    t = finite_number(kv["time_s"], "time_s")  # as analysis.playback reads a recorded event
+    speed = finite_number(kv["speed"], "speed") if "speed" in kv else None
     if kv["phase"] not in PHASE_CODES:
         raise ValueError(f"an event of {kv['jumper']!r:.20} with phase {kv['phase']!r:.20}")
     return t, kv["phase"], speed
@@ -101,6 +96,7 @@ class Monitor(Node):
         self.add_on_set_parameters_callback(params.runtime_guard(self.values, self._accepted))
         self.scenario_text: str | None = None
         self.ids: list[str] = []
+        self.index: dict[str, int] = {}  # id -> exit-order index
         self.tracks: dict[str, Track] = {}
         self.board = StickPhases(0)  # the stick's phases tick by tick (ros/tracks.py)
         self.events: dict[str, list[tuple[float, str, float | None]]] = {}  # heard before the scenario, too
@@ -159,7 +155,7 @@ class Monitor(Node):
             # Never check against the previous stick: from now on nothing is evaluated (ERROR on
             # diagnostics, every tick counted as missed) until a scenario that validates arrives.
             self.scenario_text, self.scenario_error = msg.data, str(exc)
-            self.ids, self.tracks, self.breaching, self.feed = [], {}, {}, None
+            self.ids, self.index, self.tracks, self.breaching, self.feed = [], {}, {}, {}, None
             self.pending.clear()
             self.get_logger().error(f"the scenario does not validate, nothing is evaluated until one does: {exc}")
             return
@@ -167,10 +163,10 @@ class Monitor(Node):
         changed = self.scenario_text is not None
         self.scenario_text, self.scenario_error = msg.data, ""
         self.ids = [s.id for s in stick]
+        self.index = index = {j: k for k, j in enumerate(self.ids)}
         self.tracks = {s.id: Track(parachute=s.parachute) for s in stick}
         self.board = StickPhases(len(self.ids))
         self.feed = PairFeed(stick)
-        index = {j: k for k, j in enumerate(self.ids)}
         self.feed.add_events([as_event(r, index[r.jumper]) for r in self.recorded if r.jumper in index])
         for jid, evs in self.events.items():
             for ev in evs:
@@ -191,7 +187,7 @@ class Monitor(Node):
         if stamp > self.events_through + 1e-9:
             self.coverage.announce(stamp)
         self.events_through = max(self.events_through, stamp)
-        index = {j: k for k, j in enumerate(self.ids)}
+        index = self.index
         for st in msg.status:
             kv = {v.key: v.value for v in st.values}
             if "jumper" not in kv or "time_s" not in kv or "phase" not in kv:

@@ -21,7 +21,7 @@ from std_msgs.msg import ColorRGBA, Header
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-from para_sim_ros.recording.cdr import align
+from para_sim_ros.recording.cdr import align, deployment_names
 from para_sim_ros.ros.messages import FRAME, HARDWARE_ID, header, path_quaternions, stamp, value_text
 
 #: One DiagnosticStatus as StatusesCdr writes it: level, name, message, [(key, value)].
@@ -214,11 +214,6 @@ def twists_cdr(t: float, ids: Sequence[str], velocity: np.ndarray) -> bytes:
         header=h, joint_names=names, points=[MultiDOFJointTrajectoryPoint(velocities=[twist] * m)]), 1), [rows])
 
 
-def deployment_names(ids: Sequence[str]) -> list[str]:
-    """The joints of airdrop/deployment: `<id>/trailing` for every jumper, then `<id>/canopy`."""
-    return [f"{i}/trailing" for i in ids] + [f"{i}/canopy" for i in ids]
-
-
 def deployment_cdr(t: float, ids: Sequence[str], segment: np.ndarray, radius: np.ndarray) -> bytes:
     """sensor_msgs/JointState of the systems' deployment: what the clearance needs beyond a pose.
 
@@ -232,7 +227,7 @@ def deployment_cdr(t: float, ids: Sequence[str], segment: np.ndarray, radius: np
     key = tuple(ids)
     shape = _deployment_shapes.get(key)
     if shape is None:  # the names, and the bytes rclpy leaves past the last field, once per stick
-        names = deployment_names(ids)
+        names = deployment_names(key)
         probe = splice(*_twice(0.0, ("deployment", key), lambda h, m: JointState(
             header=h, name=names, position=[mark] * m), 1), [np.zeros((2 * len(key), 1))])
         if len(_deployment_shapes) >= _TEMPLATES_KEPT:

@@ -224,6 +224,12 @@ def test_recover_says_how_much_it_dropped(live, tmp_path):
     assert page[0].endswith("(PARTIAL)") and page[2].startswith("**PARTIAL: recovered from a damaged recording")
     whole = run_cli("analyze", str(mcap), "--out", str(tmp_path / "whole"), "--json")
     assert json.loads(whole.stdout)["partial"] is None
+    # wherever the file is cut, its last ticks' deployment (published after their poses) may be lost:
+    # the recovered analysis ends at the last whole tick, never refuses the file for it
+    for k in range(1, 10):
+        cut.write_bytes(data[: len(data) * k // 10])
+        r = run_cli("analyze", str(cut), "--recover", "--out", str(tmp_path / f"o{k}"), "--json", "--no-figures")
+        assert r.returncode in (0, 3), (k, r.stderr[-500:])
 
 
 def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(tmp_path):

@@ -262,6 +262,10 @@ def load(path: str | Path, *, recover: bool = False, report: Recovery | None = N
         ticks, rows, vel = _stick_arrays(ids, d.stick_poses, d.stick_twists, path)
     else:
         ticks, rows, vel = _jumper_arrays(ids, d.poses, d.twists)
+    if recover and d.stick_parts:  # a cut file: its last ticks' deployment (published after the poses) may be lost
+        whole = np.array([round(t, 9) in d.stick_parts for t in ticks.tolist()])
+        last = int(np.flatnonzero(whole)[-1]) + 1 if whole.any() else 0
+        ticks, rows, vel = ticks[:last], rows[:last], vel[:last]
     drawn = _recorded_parts(ids, ticks, d.stick_parts, path) if d.stick_parts else None
     run = _rebuild(systems, ticks, rows, vel, d.events, drawn)
     return Playback(run, scenario, dict(d.phases), dict(d.warnings), dict(counts), ticks, drawn is not None)

@@ -6,7 +6,6 @@ import pytest
 from para_sim_ros.cluster.pairs import (
     all_pairs,
     breach_spans,
-    critical_distance,
     pair_reports,
     safety_distance_eq6,
     separations,
@@ -45,8 +44,9 @@ def stick_run():
 
 def test_critical_distance_is_the_distance_at_the_followers_line_stretch(stick_run):
     sc, run = stick_run
-    t2, d = critical_distance(run, leader=0, follower=1)
-    assert t2 == pytest.approx(run.summary.line_stretch_time[1])
+    rep = pair_reports(run)[0]
+    t2, d = rep.critical_time, rep.critical_distance
+    assert t2 == run.summary.line_stretch_time[1]
     # Hermite interpolation agrees with the nearest sample carried to t2 at its relative velocity
     # (error a·δt² ≈ 30 m/s² × (10 ms)² = 3 mm).
     tr = run.trajectory

@@ -17,7 +17,7 @@ from para_sim_ros.cluster.dispersion import Dispersion, Spread, draw
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.montecarlo import fly_batch
 from para_sim_ros.cluster.neighbours import close_pairs, near_pairs, safety_distance
-from para_sim_ros.cluster.pairs import PairTracker, critical_distance, fly_stick, track
+from para_sim_ros.cluster.pairs import PairTracker, fly_stick, track
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.dynamics import ABOARD, LANDED
 from para_sim_ros.physics.engine import TIME_TOL
@@ -32,6 +32,13 @@ def brute_pairs(positions: np.ndarray, thresholds: np.ndarray) -> tuple[np.ndarr
     d = np.linalg.norm(positions[i] - positions[j], axis=1)
     hit = d < thresholds[i, j]
     return i[hit], j[hit], d[hit]
+
+
+def oracle_critical(run, *, leader: int, follower: int) -> tuple[float, float]:
+    """(t2, distance): the two jumpers' separation at the follower's line stretch, from the trajectory (Hermite)."""
+    t2 = float(run.summary.line_stretch_time[follower])
+    d = run.path().position_at(leader, t2) - run.path().position_at(follower, t2)
+    return t2, float(np.linalg.norm(d))
 
 
 def oracle_spans(run) -> list[tuple[int, int, float, float, float]]:
@@ -127,7 +134,7 @@ def test_the_ledger_agrees_with_the_brute_force_oracle(n, seed):
     assert [g[:2] for g in got] == [w[:2] for w in want]
     assert np.allclose([g[2:] for g in got], [w[2:] for w in want], rtol=0.0, atol=1e-9) if want else not got
     for rep, k in zip(tracker.reports(), range(n - 1), strict=True):
-        t2, d = critical_distance(run, leader=k, follower=k + 1)
+        t2, d = oracle_critical(run, leader=k, follower=k + 1)
         assert rep.critical_time == t2
         assert rep.critical_distance == pytest.approx(d, abs=1e-9)
         assert rep.safety_distance == safety_distance(run.systems[k].parachute.nominal_diameter,

@@ -82,37 +82,67 @@ def test_plan_bad_input_exits_2_with_one_line(args):
     assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
 
 
-def test_the_planners_solo_flights_start_in_the_scenarios_phase():
-    """fly_distinct flies each mass as `jump` would (cluster.schedule.build_stick): physics.start_phase included."""
-    from para_sim_ros.cluster.planner import fly_distinct
+def test_the_planners_pair_systems_start_in_the_scenarios_phase():
+    """The planner's systems leave as `jump`'s would (cluster.schedule.build_stick): physics.start_phase included."""
+    from para_sim_ros.cluster.planner import pair_system
     from para_sim_ros.cluster.schedule import build_stick
 
     for phase in ("deploying", "inflating"):
         sc = Scenario.from_values({"stick.masses": [95.0], "physics.start_phase": phase})
-        solo = fly_distinct(sc, [95.0]).run.summary
+        solo = simulate([pair_system(sc, 95.0)], dt=sc.dt, dt_descent=sc.dt_descent, t_max=20.0).summary
         same = simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent, t_max=20.0).summary
         assert solo.line_stretch_time[0] == same.line_stretch_time[0]
         assert solo.full_inflation_time[0] == same.full_inflation_time[0]
         assert (solo.line_stretch_time[0] == 0.0) == (phase == "inflating")
 
 
-def test_the_planners_priced_critical_distance_is_the_ledgers_on_the_planned_stick():
-    # The planner prices a gap by superposing two solo flights (a search device: one flight per mass,
-    # every candidate gap without flying it); what it plans is judged by the ledger. Both are the
-    # separation of the two jumpers at the follower's line stretch: the same number.
+@pytest.mark.parametrize("values", [
+    {"stick.queues": 1},
+    {"stick.queues": 2, "wind.profile": "power", "wind.speed": 8.0, "wind.direction": 300.0},
+])
+def test_the_planners_priced_critical_distance_is_the_ledgers_on_the_planned_stick(values):
+    # The planner prices a gap by flying the pair with the ledger (planner.measure): on the planned
+    # stick, flown whole by `jump`'s path, every adjacent pair's critical distance is the priced one
+    # (the stick's own sample grid differs from the pricing flight's: the leader's Hermite knots).
+    # With wind and two doors the planner flies both sides and keeps the worse.
     from para_sim_ros.cluster.pairs import fly_stick
-    from para_sim_ros.cluster.planner import fly_distinct
+    from para_sim_ros.cluster.planner import measure, nominal_pairs
 
     masses = [90.0, 120.0, 70.0, 145.0]
-    sc = Scenario.from_values({"stick.masses": masses, "stick.queues": 1, "aircraft.altitude": 1000.0})
+    sc = Scenario.from_values({"stick.masses": masses, "aircraft.altitude": 1000.0, **values})
     planned, _ = plan(sc, masses, margin=1.1, min_interval=0.4)
-    flights = fly_distinct(sc, masses)
-    _, tracker = fly_stick(stick_for(sc, planned), dt=sc.dt, dt_descent=sc.dt_descent)
+    distinct = sorted(masses)
+    flights = nominal_pairs(sc, distinct)
+    _, tracker = fly_stick(stick_for(sc, planned), dt=sc.dt, dt_descent=sc.dt_descent, wind=sc.wind)
     reports = tracker.reports()
     assert len(reports) == 3
     for k, r in enumerate(reports):
-        lead, fol = (flights.masses.index(m) for m in planned.order[k:k + 2])
+        lead, fol = (distinct.index(m) for m in planned.order[k:k + 2])
         gap = planned.exit_times[k + 1] - planned.exit_times[k]
-        priced = float(flights.critical_distance(lead, fol, gap, 0.0)[0])
-        assert priced == pytest.approx(r.critical_distance, abs=0.01), (k, priced, r)
-        assert r.critical_distance >= 1.1 * r.safety_distance - 0.01
+        priced = float(measure(flights, np.array([[lead, fol]]), np.array([[gap]]), criterion="critical_distance")[0, 0])
+        if sc.queues == 1:
+            assert priced == pytest.approx(r.critical_distance, abs=1e-3), (k, priced, r)
+        else:  # the stick's pair is from one side, the price the worse side
+            assert priced <= r.critical_distance + 1e-3, (k, priced, r)
+        assert r.critical_distance >= 1.1 * r.safety_distance - 1e-3
+
+
+def test_a_pair_is_priced_from_both_doors_in_a_crosswind():
+    # Two queues alternate doors: j01-j02 leaves left then right, j02-j03 right then left. In a
+    # sheared crosswind the two differ (a uniform wind moves the pair as one: no difference); the
+    # price is the worse, and in calm air they are mirror images.
+    from dataclasses import replace
+
+    from para_sim_ros.cluster.planner import measure, nominal_pairs
+
+    def priced(values, sides=None):
+        sc = Scenario.from_values({"stick.masses": [90.0], "stick.queues": 2, **values})
+        f = nominal_pairs(sc, [90.0])
+        f = f if sides is None else replace(f, sides=sides)
+        return float(measure(f, np.array([[0, 0]]), np.array([[0.5]]), criterion="critical_distance")[0, 0])
+
+    cross = {"wind.profile": "power", "wind.speed": 10.0, "wind.direction": 0.0}  # from the north, heading east
+    left, right = priced(cross, (1.0,)), priced(cross, (-1.0,))
+    assert 1e-5 < abs(left - right) < 0.01  # 0.1 mm at 1,000 m: the shear across the pair's few metres
+    assert priced(cross) == pytest.approx(min(left, right), abs=1e-9)
+    assert priced({}, (1.0,)) == pytest.approx(priced({}, (-1.0,)), abs=1e-9)

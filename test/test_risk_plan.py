@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -12,7 +13,7 @@ from para_sim_ros.cluster.dispersion import Dispersion, parse
 from para_sim_ros.cluster.montecarlo import wilson
 from para_sim_ros.cluster.pairs import fly_stick
 from para_sim_ros.cluster.planner import PlanError
-from para_sim_ros.cluster.risk_plan import breaches_allowed, fly_solo, gap_needed, risk_plan
+from para_sim_ros.cluster.risk_plan import breaches_allowed, drawn_pairs, gap_needed, risk_plan
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.parameters import Scenario
 
@@ -37,10 +38,26 @@ def _deterministic_gap() -> float:
 
 def test_without_dispersion_every_run_needs_the_deterministic_gap():
     sc = Scenario.from_values(PAIR)
-    solo = fly_solo(sc, Dispersion(), [90.0], seed=0, runs=range(3))
-    g = gap_needed(solo, 0, 0, need=13.85, dy=0.0, left=np.array([0.0, 1.0, 0.0]), floor=0.0)
-    assert np.ptp(g) == 0.0
-    assert g[0] == pytest.approx(_deterministic_gap(), abs=2e-3)
+    flights = drawn_pairs(sc, Dispersion(), [90.0], seed=0, runs=range(3))
+    g = gap_needed(flights, np.array([[0, 0]]), need=13.85, floor=0.0)
+    assert g.shape == (3, 1) and np.ptp(g) == 0.0
+    assert g[0, 0] == pytest.approx(_deterministic_gap(), abs=2e-3)
+
+
+def test_without_dispersion_the_critical_distance_plan_is_the_deterministic_planners():
+    # Both planners price by the ledger: with nothing drawn, the gap keeping P(critical distance
+    # below Eq. 6) at 0 is the deterministic planner's gap, for every ordered pair of masses.
+    from para_sim_ros.cluster.planner import plan
+
+    masses = [70.0, 120.0]
+    sc = Scenario.from_values({**PAIR, "stick.masses": masses, "aircraft.altitude": 1000.0})
+    _, cost = risk_plan(sc, masses, Dispersion(), probability=0.5, margin=1.0, min_interval=0.0, runs=4, seed=0,
+                        criterion="critical_distance")
+    planned, _ = plan(sc, masses, margin=1.0, min_interval=0.0)
+    gaps = dict(zip(itertools.pairwise(planned.order), np.diff(planned.exit_times), strict=True))
+    (a, b), g = next(iter(gaps.items()))
+    assert cost[sorted(masses).index(a), sorted(masses).index(b)] == pytest.approx(g, abs=2e-3)
+    assert cost[0, 1] != pytest.approx(cost[1, 0], abs=0.01)  # the order matters: the pairs are apart
 
 
 def test_the_planned_gap_is_the_jitter_quantile_above_the_deterministic_gap():

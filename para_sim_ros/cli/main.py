@@ -91,8 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--probability", type=float, help="largest P(breach) per adjacent pair (with --dispersion)")
     pl.add_argument("--criterion", choices=("any_moment_separation", "critical_distance"),
                     default="any_moment_separation",
-                    help="which P --probability bounds in the plan's check (cluster/criteria.py; default "
-                         "any_moment_separation: the closest approach, which the pricing plans against)")
+                    help="which P --probability bounds, in the pricing and in the plan's check (cluster/criteria.py; "
+                         "default any_moment_separation: the closest approach; critical_distance: the paper's)")
     pl.add_argument("--runs", type=int, default=400, help="runs pricing each gap and checking the plan (default 400)")
     pl.add_argument("--seed", type=int, default=0, help="seed of the pricing runs (the check uses seed + 1)")
     pl.add_argument("--workers", type=int, default=0, help="Dask workers for the check (default 0: this process)")

@@ -109,7 +109,8 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     d = disp.load(args.dispersion)
     check_seed(args.seed)
     schedule, cost = risk_plan(scenario, masses, d, probability=args.probability, margin=args.margin,
-                               min_interval=args.min_interval, runs=args.runs, seed=args.seed)
+                               min_interval=args.min_interval, runs=args.runs, seed=args.seed,
+                               criterion=args.criterion)
     deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
     need = args.margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
 

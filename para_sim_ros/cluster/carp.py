@@ -20,7 +20,6 @@ from typing import Any, TypedDict
 
 import numpy as np
 
-from para_sim_ros.cluster.planner import aircraft_axes
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind as air
@@ -38,6 +37,16 @@ FOOT = 0.3048
 K_PERSONNEL = 3.0
 #: The DZ length the jumpers-per-pass rule keeps clear, m (TC 3-21.220).
 DZ_MARGIN = 200.0
+
+
+def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The aircraft's ground velocity, and unit vectors along and to the left of its heading (map frame, (3,)).
+
+    The ground velocity (m/s) is the airspeed along the heading plus the wind at its height.
+    """
+    along, left = track_axes(scenario.heading)
+    ground = air.ground_velocity(scenario.wind, speed=scenario.speed, along=along, z=scenario.altitude)
+    return np.append(ground, 0.0), np.append(along, 0.0), np.append(left, 0.0)
 
 
 def doctrinal_drift(*, altitude_ft: float, wind_kt: float, k: float = K_PERSONNEL) -> float:

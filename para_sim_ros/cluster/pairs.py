@@ -60,15 +60,6 @@ def _json_ready(row: Any) -> dict[str, object]:
     return out
 
 
-def critical_distance(run: Run, *, leader: int, follower: int) -> tuple[float, float]:
-    """(time, distance): separation of the two jumpers at the follower's line stretch t2."""
-    t2 = float(run.summary.line_stretch_time[follower])
-    if not np.isfinite(t2):
-        return float("nan"), float("nan")
-    d = run.path().position_at(leader, t2) - run.path().position_at(follower, t2)
-    return t2, float(np.linalg.norm(d))
-
-
 def separations(run: Run, pairs: np.ndarray) -> np.ndarray:
     """(n samples, P) separations, m, of each pair (rows of `pairs`: leader, follower) on the grid.
 

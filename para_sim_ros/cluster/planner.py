@@ -1,12 +1,12 @@
 """Exit-schedule planner: an order and per-gap intervals that keep every adjacent pair safe.
 
-Systems do not interact, so each system's flight relative to its own exit is the same
-whenever it jumps. The planner flies each distinct system once, then evaluates the
-critical distance of any (leader, follower, gap) from those two flights alone:
-crit(g) = |P_lead(g + t2_f) - (P_f(t2_f) + (V·g, Δy, 0))|, with t2_f the follower's
-deployment time and Δy the lateral offset between the doors. The order that minimises
-the last exit is an open asymmetric travelling-salesman path over the minimal gaps,
-solved exactly (Held-Karp over distinct masses) for the stick sizes of a pass.
+Systems do not interact, so a pair's critical distance at a gap g is that of a stick of two
+leaving g apart. The planner prices it so, with the pair ledger `jump` uses (cluster.ledger):
+every candidate gap of every pair of distinct masses is flown at once by the engine, one
+leader per mass and a follower per (leader, follower, gap) in one run (``measure``), so what
+the planner plans is what `jump` will judge. The order that minimises the last exit is an
+open asymmetric travelling-salesman path over the minimal gaps, solved exactly (Held-Karp
+over distinct masses) for the stick sizes of a pass.
 """
 
 from __future__ import annotations
@@ -14,25 +14,36 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from para_sim_ros.cluster import clearance
+from para_sim_ros.cluster.criteria import ANY_MOMENT, CRITICAL_DISTANCE
+from para_sim_ros.cluster.flight import fly
+from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics import wind
-from para_sim_ros.physics.canopy import trailing_parts
-from para_sim_ros.physics.dynamics import Phase
+from para_sim_ros.physics.engine import Engine
 from para_sim_ros.physics.parameters import Scenario
-from para_sim_ros.physics.run import Run, simulate
-from para_sim_ros.physics.systems import System, track_axes
+from para_sim_ros.physics.systems import System
 
 #: Longest gap the planner considers between two exits, s (beyond any door cadence).
 MAX_GAP = 30.0
 #: Resolution of the minimal gap, s (the door's cadence is set to tenths of a second).
 GAP_RESOLUTION = 1e-3
+#: The grid on which a pair's first passing gap is looked for, s, before bisection below it.
+GRID_STEP = 0.05
+#: Grid gaps priced in one flight (2 s of gaps): a flight costs its longest gap, so the grid is
+#: flown a window at a time, from the door's minimum up, until every pair has passed.
+WINDOW = 40
+#: How long after its exit a follower's line stretch is waited for, s (the paper's static line
+#: stretches it in about 0.3 s; a pair not stretched by then never passes).
+LINE_STRETCH_WAIT = 5.0
+#: How long after the last exit a pair is watched for its closest approach, s: the interactions
+#: of a stick are over within seconds of the last opening (a check Monte Carlo covers the descent).
+HORIZON = 60.0
 #: Largest stick the exact ordering search accepts (Held-Karp is 2^n·n²).
 MAX_EXACT = 14
 
@@ -42,117 +53,134 @@ class PlanError(ConfigError):
 
 
 @dataclass(frozen=True)
-class Flights:
-    """Solo flights of distinct masses from exit, used to price any pair and gap."""
+class PairFlights:
+    """The systems the planners price pairs with: per run, a leader and a follower of each distinct mass.
 
-    masses: tuple[float, ...]
-    run: Run
-    scenario: Scenario
-
-    def deployment_time(self, k: int) -> float:
-        """Time from exit to line stretch of flight k, s."""
-        return float(self.run.summary.line_stretch_time[k])
-
-    def critical_clearance(self, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
-        """Clearance, m, at the follower's line stretch (cluster.clearance).
-
-        The follower's whole deployed length trails it; the leader's lines and canopy are as its
-        own flight has them then.
-        """
-        gaps = np.atleast_1d(np.asarray(gap, dtype=float))
-        t2 = self.deployment_time(follower)
-        tr, sc = self.run.path(), self.scenario
-        ground, _, left = aircraft_axes(sc)
-        chute = self.run.systems[leader].parachute
-        out = np.empty(gaps.size)
-        for i, g in enumerate(gaps):
-            t = g + t2
-            k = int(np.clip(np.searchsorted(tr.t, t), 1, tr.t.size - 1))
-            lead_pos = tr.position_at(leader, t)
-            ca = float(np.interp(t, tr.t, tr.canopy_drag_area[:, leader]))
-            opened = np.sqrt(np.clip(ca / chute.drag_area, 0.0, 1.0)) if tr.phase[k, leader] >= Phase.INFLATING \
-                else np.nan  # deploying: the whole deployed length, as the monitor draws it
-            seg, disc_at, radius = trailing_parts(
-                opened=np.array([opened]), paid_out=np.array([chute.deployed_length]),
-                lines=np.array([chute.system_length]), deployed=np.array([chute.deployed_length]),
-                projected_radius=np.array([0.5 * chute.projected_diameter_ratio * chute.nominal_diameter]))
-            a = clearance.parts(position=lead_pos[None], direction=self._air_direction(leader, t)[None],
-                                segment=seg, disc_at=disc_at, radius=radius)
-            fpos = tr.position_at(follower, t2) + ground * g + left * dy
-            b = clearance.parts(position=fpos[None], direction=self._air_direction(follower, t2)[None],
-                                segment=np.array([self.run.systems[follower].parachute.deployed_length]),
-                                disc_at=np.zeros(1), radius=np.zeros(1))
-            out[i] = clearance.clearance(a, b)[0]
-        return out
-
-    def _air_direction(self, j: int, t: float) -> np.ndarray:
-        """Flight j's air-relative path direction at t (its ground velocity less the wind)."""
-        tr = self.run.path()
-        v = np.array([np.interp(t, tr.t, c[:, j]) for c in (tr.vx, tr.vy, tr.vz)])
-        z = float(np.interp(t, tr.t, tr.z[:, j]))
-        v[:2] -= wind.at(self.scenario.wind, z)
-        return v / max(float(np.linalg.norm(v)), 1e-12)
-
-    def metric(self, objective: str, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
-        """The planner's objective at a gap: critical distance or critical clearance, m."""
-        f = self.critical_clearance if objective == "clearance" else self.critical_distance
-        return f(leader, follower, gap, dy)
-
-    def critical_distance(self, leader: int, follower: int, gap: np.ndarray | float, dy: float) -> np.ndarray:
-        """Critical distance, m, of leader flight then follower flight after `gap` s."""
-        gaps = np.atleast_1d(np.asarray(gap, dtype=float))
-        t2 = self.deployment_time(follower)
-        tr = self.run.path()
-        fpos = tr.position_at(follower, t2)
-        lead = np.array([tr.position_at(leader, g + t2) for g in gaps])
-        ground, _, left = aircraft_axes(self.scenario)
-        rel = lead - (fpos + ground * gaps[:, None] + left * dy)
-        return np.asarray(np.linalg.norm(rel, axis=1), dtype=float)
-
-
-def aircraft_axes(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The aircraft's ground velocity, and unit vectors along and to the left of its heading (map frame, (3,)).
-
-    The ground velocity (m/s) is the airspeed along the heading plus the wind at its height.
+    leaders[r][m], followers[r][m]: run r's system of distinct mass m in the leader's and the
+    follower's slot (their exits and doors are set when a pair is flown); jitter (R,) s: how much
+    later than planned run r's follower leaves after its leader; wind: one table for every run, or
+    one per run (physics.wind.stack); dy: the lateral distance between the two doors, m (0: one
+    queue); sides: the leader's door sides each pair is flown from (+1: the leader on the left, as
+    j01-j02 of a stick; -1: on the right, as j02-j03), the worse side counting (``door_sides``).
     """
-    along, left = track_axes(scenario.heading)
-    ground = wind.ground_velocity(scenario.wind, speed=scenario.speed, along=along, z=scenario.altitude)
-    return np.append(ground, 0.0), np.append(along, 0.0), np.append(left, 0.0)
+
+    leaders: tuple[tuple[System, ...], ...]
+    followers: tuple[tuple[System, ...], ...]
+    jitter: np.ndarray
+    wind: wind.WindTable | wind.WindSet | None
+    per_run_wind: bool
+    dt: float
+    dt_descent: float
+    dy: float
+    sides: tuple[float, ...]
 
 
-def fly_distinct(scenario: Scenario, masses: Sequence[float]) -> Flights:
-    """Fly each distinct mass once from t = 0 (vectorised) with the scenario's canopy."""
-    distinct = tuple(sorted(set(float(m) for m in masses)))
-    systems = [System(id=f"m{m:g}", mass=m, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
-                      exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
-                      elevation=scenario.elevation, heading=scenario.heading, start_phase=scenario.start_phase)
-               for m in distinct]
-    horizon = MAX_GAP + 2.0
-    run = simulate(systems, dt=scenario.dt, dt_descent=scenario.dt_descent, t_max=horizon, wind=scenario.wind)
-    return Flights(distinct, run, scenario)
+def door_sides(dy: float, air: wind.WindTable | wind.WindSet | None) -> tuple[float, ...]:
+    """The sides a pair is flown from: both with two doors in wind (the stick alternates them), else one.
+
+    In calm air the two sides are mirror images of each other: the same distances.
+    """
+    return (1.0, -1.0) if dy > 0.0 and air is not None else (1.0,)
 
 
-def minimal_gap(flights: Flights, leader: int, follower: int, *, need: float, dy: float, floor: float,
-                objective: str = "critical") -> float:
-    """Smallest gap >= floor (s) at which the pair's objective (critical distance or clearance) reaches `need` m."""
-    grid = np.arange(floor, MAX_GAP, 0.05)
-    if objective == "clearance":  # costly per gap: a coarse grid first (the clearance grows with the gap)
-        grid = np.arange(floor, MAX_GAP, 0.25)
-    crit = flights.metric(objective, leader, follower, grid, dy)
-    ok = np.flatnonzero(crit >= need)
-    if ok.size == 0:
-        raise PlanError("--margin", f"no gap up to {MAX_GAP:g} s reaches {need:.2f} m; lower the margin")
-    k = int(ok[0])
-    if k == 0:
-        return float(floor)
-    lo, hi = float(grid[k - 1]), float(grid[k])
-    while hi - lo > GAP_RESOLUTION:
-        mid = 0.5 * (lo + hi)
-        if flights.metric(objective, leader, follower, mid, dy)[0] >= need:
-            hi = mid
-        else:
-            lo = mid
-    return float(np.ceil(hi / GAP_RESOLUTION) * GAP_RESOLUTION)
+def nominal_pairs(scenario: Scenario, masses: Sequence[float]) -> PairFlights:
+    """The scenario's systems of each of `masses` (its canopy and phase, as `jump` builds them), one run."""
+    one = tuple(pair_system(scenario, m) for m in masses)
+    dy = door_distance(scenario)
+    return PairFlights((one,), (one,), np.zeros(1), scenario.wind, False, scenario.dt, scenario.dt_descent, dy,
+                       door_sides(dy, scenario.wind))
+
+
+def pair_system(scenario: Scenario, mass: float) -> System:
+    """A system of `mass` with the scenario's common canopy, leaving the aircraft as `jump`'s would."""
+    return System(id=f"m{mass:g}", mass=mass, parachute=scenario.parachute, jumper_drag_area=scenario.jumper_drag_area,
+                  exit_time=0.0, lateral_offset=0.0, speed=scenario.speed, altitude=scenario.altitude,
+                  elevation=scenario.elevation, heading=scenario.heading, start_phase=scenario.start_phase,
+                  release=scenario.release)
+
+
+def door_distance(scenario: Scenario) -> float:
+    """Lateral distance between a pair's doors, m: the exit width with two queues, else 0."""
+    return scenario.exit_width if scenario.queues == 2 else 0.0
+
+
+def measure(flights: PairFlights, pairs: np.ndarray, gaps: np.ndarray, *, criterion: str) -> np.ndarray:
+    """(R, Q) what the pair ledger measures, m, for query q = (leader mass, follower mass) = pairs[q] at gaps[r, q] s.
+
+    Every query of every run is flown at once, by the engine with the pair ledger `jump` uses
+    (cluster.flight.fly): each run holds its leaders (one per leader mass and side), exiting
+    together, and a follower per query and side, leaving gaps[r, q] + jitter[r] s after its
+    leader. Systems do not interact, so a follower's pair is the same as in a stick of two.
+    criterion: ``critical_distance`` (the ledger's crit), ``clearance`` (its clearance at the
+    critical instant) or ``any_moment_separation`` (its closest approach, flown HORIZON s past
+    the last exit). NaN (no line stretch in time) never passes a threshold.
+    """
+    runs, nq = gaps.shape
+    sides = flights.sides
+    lead_masses = sorted(set(int(a) for a in pairs[:, 0]))
+    slot = {a: k for k, a in enumerate(lead_masses)}
+    n_lead = len(lead_masses) * len(sides)
+    per_run = n_lead + nq * len(sides)
+    lag = gaps + flights.jitter[:, None]
+    start = np.maximum(0.0, -lag.min(axis=1))  # every exit at t >= 0: the leaders leave later where a lag is < 0
+    half = 0.5 * flights.dy
+    systems: list[System] = []
+    report = []
+    for r in range(runs):
+        base = len(systems)
+        for si, side in enumerate(sides):
+            for a in lead_masses:
+                systems.append(replace(flights.leaders[r][a], id=f"r{r}L{a}s{si}", exit_time=float(start[r]),
+                                       lateral_offset=side * half))
+        for si, side in enumerate(sides):
+            for q in range(nq):
+                report.append((base + si * len(lead_masses) + slot[int(pairs[q, 0])], len(systems)))
+                systems.append(replace(flights.followers[r][int(pairs[q, 1])], id=f"r{r}F{q}s{si}",
+                                       exit_time=float(start[r] + lag[r, q]), lateral_offset=-side * half))
+    index = np.repeat(np.arange(runs), per_run) if flights.per_run_wind else None
+    engine = Engine(systems, dt=flights.dt, dt_descent=flights.dt_descent, wind=flights.wind, wind_index=index)
+    ledger = Ledger(systems, runs=runs, report=np.array(report, dtype=np.int64), search="none",
+                    clearance_range=np.zeros(len(report)))
+    last = float((start[:, None] + np.maximum(lag, 0.0)).max())
+    fly(ledger, engine, t_max=last + (HORIZON if criterion == ANY_MOMENT else LINE_STRETCH_WAIT))
+    value = {CRITICAL_DISTANCE: ledger.crit, "clearance": ledger.crit_cl, ANY_MOMENT: ledger.minimum()[0]}[criterion]
+    return np.asarray(value.reshape(runs, len(sides), nq).min(axis=1), dtype=float)
+
+
+def minimal_gaps(flights: PairFlights, *, need: float, floor: float, objective: str = "critical") -> np.ndarray:
+    """(M, M) the smallest gap >= floor (s) at which each pair of distinct masses (leader, follower) reaches `need` m.
+
+    The first gap of the grid floor + k·GRID_STEP at which the ledger's measure reaches need
+    (the grid priced a window at a time), then bisection to GAP_RESOLUTION below it, rounded up.
+    """
+    m = len(flights.leaders[0])
+    criterion = "clearance" if objective == "clearance" else CRITICAL_DISTANCE
+    pairs = np.array([(a, b) for a in range(m) for b in range(m)], dtype=np.int64)
+    first = np.full(len(pairs), -1, dtype=np.int64)  # the grid index of each pair's first passing gap
+    k0, top = 0, int(math.ceil((MAX_GAP - floor) / GRID_STEP))
+    while (first < 0).any():
+        if k0 >= top:
+            raise PlanError("--margin", f"no gap up to {MAX_GAP:g} s reaches {need:.2f} m; lower the margin")
+        todo = np.flatnonzero(first < 0)
+        ks = np.arange(k0, min(k0 + WINDOW, top))
+        grid = floor + GRID_STEP * ks
+        q_pairs = np.repeat(pairs[todo], ks.size, axis=0)
+        value = measure(flights, q_pairs, np.tile(grid, todo.size)[None], criterion=criterion)
+        ok = (value[0] >= need).reshape(todo.size, ks.size)
+        hit = ok.any(axis=1)
+        first[todo[hit]] = ks[ok[hit].argmax(axis=1)]
+        k0 += ks.size
+    lo = floor + GRID_STEP * (first - 1)
+    hi = floor + GRID_STEP * first
+    while True:
+        open_ = np.flatnonzero((first > 0) & (hi - lo > GAP_RESOLUTION))
+        if open_.size == 0:
+            break
+        mid = 0.5 * (lo[open_] + hi[open_])
+        safe = measure(flights, pairs[open_], mid[None], criterion=criterion)[0] >= need
+        hi[open_], lo[open_] = np.where(safe, mid, hi[open_]), np.where(safe, lo[open_], mid)
+    gap = np.where(first == 0, floor, np.ceil(hi / GAP_RESOLUTION) * GAP_RESOLUTION)
+    return gap.reshape(m, m)
 
 
 def best_order(cost: np.ndarray, labels: Sequence[int], *, bottleneck: bool = False) -> list[int]:
@@ -236,15 +264,13 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_inte
     if objective == "clearance" and not 0.0 <= min_clearance <= 100.0:
         raise PlanError("--min-clearance", f"{min_clearance:g} must be in [0, 100] m")
     check_inputs(masses, margin=margin, min_interval=min_interval)
-    flights = fly_distinct(scenario, masses)
-    idx = {m: k for k, m in enumerate(flights.masses)}
+    distinct = tuple(sorted(set(float(m) for m in masses)))
+    flights = nominal_pairs(scenario, distinct)
+    idx = {m: k for k, m in enumerate(distinct)}
     labels = [idx[float(m)] for m in masses]
     need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute) \
         if objective == "critical" else min_clearance
-    dy = scenario.exit_width if scenario.queues == 2 else 0.0
-    nd = len(flights.masses)
-    cost = np.array([[minimal_gap(flights, a, b, need=need, dy=dy, floor=min_interval, objective=objective)
-                      for b in range(nd)] for a in range(nd)])
+    cost = minimal_gaps(flights, need=need, floor=min_interval, objective=objective)
 
     def schedule(name: str, order: list[int], gaps: list[float]) -> Schedule:
         times = np.concatenate([[0.0], np.cumsum(gaps)]).round(6)

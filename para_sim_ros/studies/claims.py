@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from para_sim_ros.cluster.pairs import critical_distance, safety_distance_eq6
+from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.physics.atmosphere import G0, density
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import Run
@@ -114,17 +114,19 @@ def deceleration_grows(run: Run, j: int) -> tuple[bool, float, float]:
     return second > first, first, second
 
 
-def evaluate_claims(run: Run, p: Plan, base: Scenario, *, calibrated: Sequence[str] = ()
-                    ) -> tuple[list[Claim], dict[str, Any]]:
+def evaluate_claims(run: Run, p: Plan, base: Scenario, *, critical: Mapping[tuple[int, int], float],
+                    calibrated: Sequence[str] = ()) -> tuple[list[Claim], dict[str, Any]]:
     """Every CLAIMS.md id from the one run, each verdict by rule_verdict; also the numbers behind the figures.
 
-    calibrated: the ids a constant of this profile was fitted to (calibration.json's consumed claims).
+    critical: the pair ledger's critical distance (m) of each of the plan's pairs (leader, follower
+    indices), as `jump` measures it; calibrated: the ids a constant of this profile was fitted to
+    (calibration.json's consumed claims).
     """
     s = run.summary
     safety = safety_distance_eq6(leader=base.parachute, follower=base.parachute)
 
     def crit(pair: tuple[int, int]) -> float:
-        return critical_distance(run, leader=pair[0], follower=pair[1])[1]
+        return float(critical[pair])
 
     def dep_time(j: int) -> float:
         return float(s.line_stretch_time[j] - s.exit_time[j])

@@ -263,9 +263,10 @@ def reproduce(out: Path, *, model: str = DEFAULT_PROFILE, progress: Callable[[fl
     results = []
     for name, base, v2, plan in loaded:
         cal = calibration_record(v2, v2=float(run.summary.full_inflation_speed[plan.v2]))  # as claims.json's V2
-        claims, data = evaluate_claims(run, plan, base, calibrated=cal.consumed_claims)
         pairs = (*plan.pair_alt.values(), *plan.pair_speed.values(), *plan.pair_mass.values(), *plan.pair_long.values())
         mine = [reports[(batch.systems[a].id, batch.systems[b].id)] for a, b in pairs]
+        critical = {pair: rep.critical_distance for pair, rep in zip(pairs, mine, strict=True)}
+        claims, data = evaluate_claims(run, plan, base, critical=critical, calibrated=cal.consumed_claims)
         data["clearance"] = [(rep.critical_distance, rep.critical_clearance, rep.clearance) for rep in mine]
         results.append(ProfileResult(name, base, plan, cal, claims, [inflation_check(run, plan)], data))
     if progress is not None:

@@ -188,7 +188,10 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
     """montecarlo.json (DESIGN §8 fields) of a study.
 
     p_breach counts the runs whose pair came closer than margin × its Eq. 6 distance (the
-    planner's check asks for its own margin; the study itself for 1). pairs: the report pairs'
+    planner's check asks for its own margin; the study itself for 1). A run in which a pair has
+    no value for a criterion (a follower that never stretched its lines, parts never both up) is
+    not judged by it, and a run not judged never passes: it counts with the failing ones, and
+    each pair says how many there were (``not_judged_runs``). pairs: the report pairs'
     indices into ids (default: adjacent); aircraft: a formation's pairs of aircraft, whose
     P(any cross-stick pair closer than Eq. 6) is ``aircraft_pairs``.
     """
@@ -196,15 +199,16 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
     b = study.runs
     ok = ~b.failed
     n = int(ok.sum())
-    with np.errstate(invalid="ignore"):
-        below = b.dmin < margin * b.threshold
-        below_deployed = b.dsep < margin * b.threshold
-        contact = b.clearance <= criteria.CONTACT_MARGIN
+    with np.errstate(invalid="ignore"):  # NaN: not judged, so not passed
+        below = ~(b.dmin >= margin * b.threshold)
+        below_deployed = ~(b.dsep >= margin * b.threshold)
+        contact = ~(b.clearance > criteria.CONTACT_MARGIN)
+        crit_below = ~(b.crit >= np.asarray(safety, dtype=float)[None, :])
     rows = []
     crit_counts: list[int] = []
     for c, (i, j) in enumerate(pairs):
         k = int(below[ok, c].sum())
-        kc = int((b.crit[ok, c] < safety[c]).sum())
+        kc = int(crit_below[ok, c].sum())
         kd, kn = int(below_deployed[ok, c].sum()), int(contact[ok, c].sum())
         crit_counts.append(kc)
         rows.append({"leader": ids[i], "follower": ids[j], "safety_distance": float(safety[c]),
@@ -214,10 +218,12 @@ def summarize(study: Study, *, ids: Sequence[str], safety: Sequence[float], marg
                       "clearance": _quantiles(b.clearance[ok, c]),
                       "p_deployed_below_eq6": kd / n if n else None, "p_deployed_below_eq6_ci95": list(wilson(kd, n)),
                       "p_contact": kn / n if n else None, "p_contact_ci95": list(wilson(kn, n)),
-                      "order_swapped_runs": int(b.swapped[ok, c].sum())})
+                      "order_swapped_runs": int(b.swapped[ok, c].sum()),
+                      "not_judged_runs": {name: int(np.isnan(v[ok, c]).sum()) for name, v in (
+                          (criteria.CRITICAL_DISTANCE, b.crit), (criteria.DEPLOYED_SEPARATION, b.dsep),
+                          (criteria.ANY_MOMENT, b.dmin), (criteria.NEAR_CONTACT, b.clearance))}})
     k_any = int(b.any_breach[ok].sum())
-    with np.errstate(invalid="ignore"):
-        k_crit = int((b.crit[ok] < np.asarray(safety, dtype=float)[None, :]).any(axis=1).sum()) if rows else 0
+    k_crit = int(crit_below[ok].any(axis=1).sum()) if rows else 0
     p_crit = [kc_ / n if n else 0.0 for kc_ in crit_counts]
     worst = rows[int(np.argmax(p_crit))] if rows else None
     verdict = {"criterion": criteria.CRITICAL_DISTANCE,

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from para_sim_ros.cluster import criteria
 from para_sim_ros.cluster.flight import fly
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.neighbours import safety_distance
@@ -33,7 +34,7 @@ class PairReport:
     critical_time: float
     critical_distance: float
     safety_distance: float
-    safe: bool
+    safe: bool  # passes the paper's criterion (criteria.CRITICAL_DISTANCE; False where not judged)
     min_distance: float
     min_distance_time: float
     clearance: float = float("nan")           # m, nearest parts over the shared descent (cluster.clearance)
@@ -177,7 +178,7 @@ class PairTracker:
         cl = lg.clearance()
         return [PairReport(leader=self.systems[a].id, follower=self.systems[b].id, critical_time=float(lg.t2[c]),
                            critical_distance=float(lg.crit[c]), safety_distance=float(lg.crit_thr[c]),
-                           safe=bool(lg.crit[c] >= lg.crit_thr[c]), min_distance=float(dmin[c]),
+                           safe=_passes(float(lg.crit[c]), float(lg.crit_thr[c])), min_distance=float(dmin[c]),
                            min_distance_time=float(tmin[c]), clearance=float(cl[c]), clearance_time=float(lg.cl_t[c]),
                            critical_clearance=float(lg.crit_cl[c]), deployed_min_distance=float(dsep[c]),
                            deployed_min_time=float(dsep_t[c]))
@@ -189,6 +190,11 @@ class PairTracker:
         return [Breach(leader=ids[r.leader], follower=ids[r.follower], start=float(r.start), end=float(r.end),
                        min_distance=float(r.min_distance), threshold=float(r.threshold))
                 for r in self.ledger.spans()]
+
+
+def _passes(crit: float, threshold: float) -> bool:
+    """Whether a critical distance passes the paper's criterion, judged where every page judges it."""
+    return criteria.judge({"critical_distance": crit, "safety_distance": threshold}, criteria.CRITICAL_DISTANCE) is False
 
 
 def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,

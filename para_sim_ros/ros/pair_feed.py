@@ -121,10 +121,11 @@ class PairFeed:
     def critical(self, c: int) -> dict[str, Any]:
         """Report pair c at its critical instant: leader, follower, time s, distance m, Eq. 6 m, clearance m."""
         lg = self.tracker.ledger
-        return {"leader": self.ids[int(lg.rep_a[c])], "follower": self.ids[int(lg.rep_b[c])],
-                "critical_time": float(lg.t2[c]), "critical_distance": float(lg.crit[c]),
-                "safety_distance": float(lg.crit_thr[c]), "critical_clearance": float(lg.crit_cl[c]),
-                "unsafe": bool(lg.crit[c] < lg.crit_thr[c]), "unjudged": self._in_gap(float(lg.t2[c]))}
+        row = {"leader": self.ids[int(lg.rep_a[c])], "follower": self.ids[int(lg.rep_b[c])],
+               "critical_time": float(lg.t2[c]), "critical_distance": float(lg.crit[c]),
+               "safety_distance": float(lg.crit_thr[c]), "critical_clearance": float(lg.crit_cl[c]),
+               "unjudged": self._in_gap(float(lg.t2[c]))}
+        return {**row, "unsafe": criteria.judge(row, criteria.CRITICAL_DISTANCE) is True}
 
     def _in_gap(self, t: float) -> bool:
         """Whether sim time t falls where ticks were missed (its samples around it are not consecutive)."""

@@ -91,8 +91,7 @@ def monitor_evaluation(n: int = 1000, ticks: int = 200) -> dict[str, float]:
         t0 = time.perf_counter()
         air = np.flatnonzero((ph > Phase.ABOARD) & (ph < Phase.LANDED))
         evaluate_tick(position=pos[air], direction=direction[air], parachutes=[chutes[k] for k in air],
-                      phase=ph[air], t=engine.t, stretch={q: stretch[k] for q, k in enumerate(air) if k in stretch},
-                      limit=0.0)
+                      phase=ph[air], t=engine.t, stretch={q: stretch[k] for q, k in enumerate(air) if k in stretch})
         times.append(time.perf_counter() - t0)
         airborne.append(air.size)
     ms = 1e3 * np.array(times[5:])

@@ -305,7 +305,7 @@ def test_a_tick_is_evaluated_as_every_pair_would_be():
     # The monitor's evaluation (no DDS): Eq. 6 breaches and touching parts of a real drop's tick
     # against every pair by numpy and every pair's clearance.
     from para_sim_ros.cluster import clearance
-    from para_sim_ros.cluster.neighbours import evaluate_tick
+    from para_sim_ros.cluster.neighbours import evaluate_tick, near_contacts
     from para_sim_ros.physics.engine import Engine
 
     sc = Scenario.from_values({"stick.masses": [90.0, 120.0, 70.0, 145.0] * 10, "stick.interval": 0.15,
@@ -324,7 +324,7 @@ def test_a_tick_is_evaluated_as_every_pair_would_be():
         chutes = [stick[k].parachute for k in air]
         local = {q: stretch[k] for q, k in enumerate(air) if k in stretch}
         v = evaluate_tick(position=pos, direction=direction, parachutes=chutes, phase=engine.phase[air], t=engine.t,
-                          stretch=local, limit=1.0)
+                          stretch=local)
         d0 = np.array([c.nominal_diameter for c in chutes])
         l0 = np.array([c.system_length for c in chutes])
         bi, bj, bd = brute_pairs(pos, d0[:, None] / 2.0 + l0[None, :])
@@ -337,6 +337,12 @@ def test_a_tick_is_evaluated_as_every_pair_would_be():
         i, j = np.triu_indices(len(air), 1)
         every = clearance.clearance(geo.take(i), geo.take(j)) if i.size else np.zeros(0)
         want = {(a, b) for a, b, c in zip(i.tolist(), j.tolist(), every.tolist(), strict=True) if c <= 1.0}
-        assert set(zip(v.near_i.tolist(), v.near_j.tolist(), strict=True)) == want
+        ni, nj, nc = near_contacts(position=pos, direction=direction, segment=seg[0], disc_at=disc[0], radius=rad[0],
+                                   limit=1.0)
+        assert set(zip(ni.tolist(), nj.tolist(), strict=True)) == want
+        by_pair = {(a, b): c for a, b, c in zip(i.tolist(), j.tolist(), every.tolist(), strict=True)}
+        assert np.allclose(nc, [by_pair[k] for k in zip(ni.tolist(), nj.tolist(), strict=True)], atol=1e-9)
+        assert np.allclose(v.clearance, [by_pair[k] for k in zip(v.i.tolist(), v.j.tolist(), strict=True)],
+                           atol=1e-9)
         seen_any += len(bi)
     assert seen_any > 0

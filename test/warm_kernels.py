@@ -16,7 +16,7 @@ import numpy as np
 
 from para_sim_ros.cluster.dispersion import parse
 from para_sim_ros.cluster.montecarlo import fly_batch
-from para_sim_ros.cluster.neighbours import evaluate_tick
+from para_sim_ros.cluster.neighbours import evaluate_tick, near_contacts
 from para_sim_ros.cluster.pairs import fly_stick, track
 from para_sim_ros.cluster.schedule import build_stick
 from para_sim_ros.physics.engine import Engine
@@ -50,7 +50,10 @@ def main() -> None:
     air = np.flatnonzero((engine.phase > 0) & (engine.phase < 4))
     evaluate_tick(position=engine.position().T[air], direction=engine.path_direction().T[air],
                   parachutes=[stick[k].parachute for k in air], phase=engine.phase[air], t=engine.t,
-                  stretch={q: stretch[k] for q, k in enumerate(air) if k in stretch}, limit=1.0)
+                  stretch={q: stretch[k] for q, k in enumerate(air) if k in stretch})
+    pt = engine.parts()
+    near_contacts(position=pt.position[air], direction=pt.direction[air], segment=pt.segment[air],
+                  disc_at=pt.disc_at[air], radius=pt.radius[air], limit=1.0)
     print(f"kernels compiled or loaded in {time.perf_counter() - t0:.1f} s")
 
 

@@ -164,8 +164,8 @@ def near_pairs(positions: np.ndarray, *, within: float) -> tuple[np.ndarray, np.
 class TickPairs:
     """One tick's verdict on the systems in the air (indices into the arrays given, exit order: i leads).
 
-    breaches: (i, j) closer than Eq. 6, their distance m, threshold m and parts' clearance m;
-    touching: (i, j) whose parts come within the clearance limit, and that clearance m.
+    The breaches: (i, j) closer than Eq. 6, their distance m, threshold m and parts' clearance m
+    (the parts drawn from the phase events: never nearer than they are).
     """
 
     i: np.ndarray
@@ -173,18 +173,6 @@ class TickPairs:
     distance: np.ndarray
     threshold: np.ndarray
     clearance: np.ndarray
-    near_i: np.ndarray
-    near_j: np.ndarray
-    near_clearance: np.ndarray
-
-
-def _within_reach(pos: np.ndarray, segment: np.ndarray, radius: np.ndarray,
-                  limit: float) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (i < j) whose parts' balls (clearance.reach about each jumper) come within `limit` m: none if limit < 0."""
-    reach = clearance.reach(segment, radius)
-    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
-    keep = nd - reach[ni] - reach[nj] <= limit
-    return ni[keep], nj[keep]
 
 
 def near_contacts(*, position: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
@@ -195,7 +183,10 @@ def near_contacts(*, position: np.ndarray, direction: np.ndarray, segment: np.nd
     each pair's exact clearance (cluster.clearance), bounded by the limit.
     """
     pos = np.ascontiguousarray(position, dtype=float)
-    ni, nj = _within_reach(pos, segment, radius, limit)
+    reach = clearance.reach(segment, radius)  # each jumper's parts lie within this ball about it
+    ni, nj, nd = near_pairs(pos, within=2.0 * float(reach.max(initial=0.0)) + limit)
+    keep = nd - reach[ni] - reach[nj] <= limit
+    ni, nj = ni[keep], nj[keep]
     near = clearance.pair_clearances(position=pos, direction=direction, segment=segment, disc_at=disc_at,
                                      radius=radius, i=ni, j=nj, bound=np.nextafter(limit, np.inf))
     within = near <= limit
@@ -203,14 +194,13 @@ def near_contacts(*, position: np.ndarray, direction: np.ndarray, segment: np.nd
 
 
 def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Sequence[Parachute],
-                  phase: np.ndarray, t: float, stretch: Mapping[int, tuple[float, float]],
-                  limit: float) -> TickPairs:
-    """The monitor's evaluation of one tick of n airborne systems, seen through poses and phase events.
+                  phase: np.ndarray, t: float, stretch: Mapping[int, tuple[float, float]]) -> TickPairs:
+    """The monitor's Eq. 6 evaluation of one tick of n airborne systems, seen through poses and phase events.
 
     position, direction (n, 3) m and unit path; phase (n,) codes at t (s); stretch: system ->
-    (line-stretch time s, speed m/s) from its event. Eq. 6 pairs by the compiled sweep; the parts
-    drawn as ``clearance.observed_parts`` draws them (never nearer than they are); every breach
-    carries its clearance, and every pair whose parts come within `limit` m is listed.
+    (line-stretch time s, speed m/s) from its event. Eq. 6 pairs by the compiled sweep, each with
+    its parts' clearance, the parts drawn as ``clearance.observed_parts`` draws them (the tick's
+    poses come before its recorded parts; near contact waits for those: ``near_contacts``).
     """
     pos = np.ascontiguousarray(position, dtype=float)
     const = clearance.constants(parachutes)
@@ -218,22 +208,6 @@ def evaluate_tick(*, position: np.ndarray, direction: np.ndarray, parachutes: Se
     ii, jj, dd = close_pairs(pos, d0=d0, l0=l0)
     segment, disc_at, radius = clearance.observed_parts(parachutes=const, phase=np.asarray(phase)[None],
                                                         t=np.array([t]), stretch=stretch)
-    drawn = {"position": pos, "direction": direction, "segment": segment[0], "disc_at": disc_at[0],
-             "radius": radius[0]}
-    ni, nj = _within_reach(pos, segment[0], radius[0], limit)  # limit < 0: none
-    breach_cl = clearance.pair_clearances(**drawn, i=ii, j=jj)
-    # a near pair's clearance matters only at or below the limit (above it a bound will do), and
-    # a breaching pair's is known already (both sweeps list pairs i < j)
-    n = pos.shape[0]
-    order = np.argsort(ii * n + jj)
-    keys = (ii * n + jj)[order]
-    at = np.searchsorted(keys, ni * n + nj)
-    hit = at < keys.size
-    hit[hit] = keys[at[hit]] == (ni * n + nj)[hit]
-    near = np.empty(ni.size)
-    near[hit] = breach_cl[order[at[hit]]]
-    rest = np.flatnonzero(~hit)
-    near[rest] = clearance.pair_clearances(**drawn, i=ni[rest], j=nj[rest], bound=np.nextafter(limit, np.inf))
-    within = near <= limit
-    return TickPairs(ii, jj, dd, np.asarray(safety_distance(d0[ii], l0[jj]), dtype=float), breach_cl,
-                     ni[within], nj[within], near[within])
+    breach_cl = clearance.pair_clearances(position=pos, direction=direction, segment=segment[0], disc_at=disc_at[0],
+                                          radius=radius[0], i=ii, j=jj)
+    return TickPairs(ii, jj, dd, np.asarray(safety_distance(d0[ii], l0[jj]), dtype=float), breach_cl)

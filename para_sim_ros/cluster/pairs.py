@@ -194,7 +194,8 @@ class PairTracker:
 
 def _passes(crit: float, threshold: float) -> bool:
     """Whether a critical distance passes the paper's criterion, judged where every page judges it."""
-    return criteria.judge({"critical_distance": crit, "safety_distance": threshold}, criteria.CRITICAL_DISTANCE) is False
+    pair = {"critical_distance": crit, "safety_distance": threshold}
+    return criteria.judge(pair, criteria.CRITICAL_DISTANCE) is False
 
 
 def track(run: Run, *, report_pairs: Sequence[tuple[int, int]] | None = None,

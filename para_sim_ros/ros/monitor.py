@@ -341,7 +341,7 @@ class Monitor(Node):
             ph = [LABELS[int(c)] for c in codes[air]]
             tracks = [self.tracks[j] for j in ids]
             verdict = evaluate_tick(position=pos, direction=directions, parachutes=[tr.parachute for tr in tracks],
-                                    phase=codes[air], t=t, limit=-1.0,
+                                    phase=codes[air], t=t,
                                     stretch={k: tr.stretch for k, tr in enumerate(tracks) if tr.stretch is not None})
             self.stats["pairs_checked"] += air.size * (air.size - 1) // 2
             for i, j, d, thr, c in zip(verdict.i.tolist(), verdict.j.tolist(), verdict.distance.tolist(),

@@ -18,7 +18,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 42
 export MPLBACKEND := Agg
 
-.PHONY: venv test check demo bench bench-mc bench-live bench-pairs bench-formation lint clean
+.PHONY: venv test check demo bench bench-cold bench-mc bench-live bench-pairs bench-formation lint clean
 
 venv: $(STAMP)
 
@@ -76,11 +76,15 @@ demo: $(WARM_STAMP)
 	$(VENV)/bin/para-sim analyze $(OUT)/two_queue_stick --out $(OUT)/analysis
 
 bench: $(PKG_STAMP)
+	$(PY) bench/bench_cold.py
 	$(PY) bench/bench_engine.py
 	$(PY) bench/bench_pairs.py
 	$(PY) bench/bench_montecarlo.py
 	$(PY) bench/bench_live.py
 	$(PY) bench/bench_formation.py
+
+bench-cold: $(PKG_STAMP)
+	$(PY) bench/bench_cold.py
 
 bench-formation: $(PKG_STAMP)
 	$(PY) bench/bench_formation.py

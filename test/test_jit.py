@@ -86,19 +86,58 @@ assert not jit.preload_blas_check()  # once is enough: never twice
 
 
 def test_the_kernel_cache_hashes_every_module_that_compiles_a_kernel():
-    """numba keys a cached kernel to its own file only: a module whose functions a kernel compiles in (a
-    ``compiled(...)`` decorator, or a function handed to one) must be in kernel_cache.SOURCES, or an edit to
-    it loads stale machine code (cluster/sleepers.py was missing: found in session 13)."""
-    import re
+    """numba keys a cached kernel to its own file only: every module whose functions a kernel compiles (a
+    ``compiled(...)`` decorator, or a function handed to one) must be among kernel_cache.sources(), or an edit
+    to it loads stale machine code (a hand-kept list forgot cluster/sleepers.py: found in session 13).
+
+    The compiled functions are found here by importing every module of the package and asking each numba
+    dispatcher where its Python function lives; kernel_cache finds its sources by reading the code."""
+    import importlib
+    import pkgutil
     from pathlib import Path
 
+    from numba.core.registry import CPUDispatcher
+
+    import para_sim_ros
     from para_sim_ros.physics import kernel_cache
 
-    here = Path(kernel_cache.__file__).resolve().parent
-    package = here.parent
-    hashed = {(here / name).resolve() for name in kernel_cache.SOURCES}
-    assert all(p.is_file() for p in hashed)
-    compiles = {p.resolve() for p in package.rglob("*.py")
-                if re.search(r"\bcompiled\(", p.read_text()) and p.name != "kernel_cache.py"}
-    assert compiles - hashed == set(), sorted(str(p.relative_to(package)) for p in compiles - hashed)
-    assert len(compiles) >= 10  # the search finds the kernels' modules (jit.py itself among them)
+    package = Path(para_sim_ros.__file__).resolve().parent
+    hashed = {p.resolve() for p in kernel_cache.sources(package)}
+    homes: dict[Path, list[str]] = {}
+    for info in pkgutil.walk_packages(para_sim_ros.__path__, "para_sim_ros."):
+        if info.name.endswith("__main__"):
+            continue
+        module = importlib.import_module(info.name)
+        for obj in vars(module).values():
+            if isinstance(obj, CPUDispatcher):
+                home = Path(obj.py_func.__code__.co_filename).resolve()
+                homes.setdefault(home, []).append(obj.py_func.__qualname__)
+    assert len(homes) >= 12  # the search finds the kernels' modules
+    missing = {str(p.relative_to(package)): names for p, names in homes.items() if p not in hashed}
+    assert missing == {}
+    # and what they import: a constant read by a kernel is frozen into its machine code
+    assert {package / "physics" / "atmosphere.py", package / "physics" / "engine.py"} <= hashed
+
+
+def test_a_cold_start_says_once_that_it_compiles_and_a_warm_one_says_nothing(tmp_path):
+    """The first compile of a package kernel in a process prints one line naming the wait; a kernel loaded
+    from the cache prints none (numba fires its compile event only for what it compiles)."""
+    import os
+    import subprocess
+    import sys
+
+    code = """
+from para_sim_ros.cluster import neighbours
+import numpy as np
+pos = np.random.default_rng(1).uniform(0.0, 30.0, (20, 3))
+for _ in range(2):
+    print(len(neighbours.near_pairs(pos, within=10.0)[0]))
+"""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env,
+                           cwd=tmp_path) for _ in range(2)]
+    for r in runs:
+        assert r.returncode == 0, r.stderr[-2000:]
+    cold, warm = (r.stderr.count("para-sim: compiling the simulation kernels") for r in runs)
+    assert (cold, warm) == (1, 0), runs[0].stderr[-2000:]
+    assert runs[0].stdout == runs[1].stdout

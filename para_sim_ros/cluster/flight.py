@@ -18,9 +18,9 @@ import numpy as np
 from para_sim_ros.cluster.ledger import Ledger
 from para_sim_ros.cluster.ledger_kernel import LedgerState, take_sample
 from para_sim_ros.cluster.sleepers import bounds, fall_asleep, reach_bound, recover_previous, step_end_sample, wake
-from para_sim_ros.physics.dynamics import C_CA, E_PHASE, E_TIME, E_VX, E_X, LANDED, N_STATE, P_EXIT_TIME
+from para_sim_ros.physics.dynamics import E_PHASE, E_TIME, E_VX, E_X, LANDED, N_STATE, P_EXIT_TIME
 from para_sim_ros.physics.engine import TIME_TOL, Engine
-from para_sim_ros.physics.jit import compiled
+from para_sim_ros.physics.jit import compiled, runtime_bool, runtime_int
 from para_sim_ros.physics.stepping import OK, advance_rows, largest_wind_squared
 from para_sim_ros.physics.viewing import event_order, needs_step, next_sample, view_rows
 
@@ -78,7 +78,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     seen = np.zeros((big_j, 4), dtype=np.bool_)
     new = np.empty((4 * big_j, 2), dtype=np.int64)
     pend = np.empty((4 * big_j, 2), dtype=np.int64)
-    n_pend = 0
+    n_pend = runtime_int(0)  # not 0: a literal would have numba compile each callee for it too (jit.runtime_int)
     landed = np.zeros(runs, dtype=np.int64)
     bad = np.zeros(runs, dtype=np.bool_)
     due = np.zeros(runs, dtype=np.bool_)
@@ -106,7 +106,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
     was_ell, was_dir, was_busy = np.empty(big_j), np.empty((big_j, 3)), np.empty(big_j, dtype=np.bool_)
     was_seg, was_disc, was_rad = np.empty(big_j), np.empty(big_j), np.empty(big_j)
     was_key, was_new = np.full(big_j, -1, dtype=np.int64), np.empty((4 * big_j, 2), dtype=np.int64)
-    target, tick = 0, 0
+    target, tick = runtime_int(0), runtime_int(0)
     stamp = 0.0
     while True:
         t = target * dt
@@ -120,7 +120,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 n_lv[r] += 1
                 n_aw[r] += 1
         # the runs sampled now; their jumpers with steps to take (a sleeper only where its step may end before)
-        m_todo = 0
+        m_todo = runtime_int(0)
         for r in range(runs):
             due[r] = active[r] and next_tick[r] == tick
             if not due[r]:
@@ -145,7 +145,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                     asleep[:] = False
                     return target, j
         # a sleeper of a run sampled now wakes where its bound no longer holds, else its bound is taken
-        n_woken, n_fresh = 0, 0
+        n_woken, n_fresh = runtime_int(0), runtime_int(0)
         if tick % AXIS_TICKS == 0:
             axes[:] = -1  # each run's sweep axis chosen anew now and then (the stick turns with the wind)
         if sleeping:
@@ -162,7 +162,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 _add_awake(woken[:n_woken], n, aw, n_aw)
         m_rows = _gather(aw, n_aw, due, rows)
         count = view_rows(rows[:m_rows], t, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params, lines,
-                          wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, phase, pos, vel, ell,
+                          wz, we, wn, wb, summary, events, prev, current, seen, phase, pos, vel, ell,
                           direction, segment, disc_at, radius, busy, parts_key, new)
         for q in range(count):
             pend[n_pend] = new[q]
@@ -171,7 +171,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             for r in range(runs):
                 pick[r] = due[r] and run_sleepers[r] > 0
             m_flat = _gather(lv, n_lv, pick, flat)
-            more = 0
+            more = runtime_int(0)
             if m_flat:
                 more = wake(t, TIME_TOL, n, due, flat[:m_flat], rows[:m_rows], fresh_list[:n_fresh], asleep, rho,
                             fresh, run_sleepers, run_widest, cap, pos, phase, segment, radius, events, pend, n_pend,
@@ -181,7 +181,7 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 fresh[fresh_list[q]] = False  # its bound is looked at: a sleeper as it was from now on
             if more:
                 count = view_rows(woken[n_woken:n_woken + more], t, TIME_TOL, dt, coarse * dt, settle, state, kphase,
-                                  ticks, params, lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen,
+                                  ticks, params, lines, wz, we, wn, wb, summary, events, prev, current, seen,
                                   phase, pos, vel, ell, direction, segment, disc_at, radius, busy, parts_key, new)
                 for q in range(count):
                     pend[n_pend] = new[q]
@@ -194,13 +194,13 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
                 if math.isnan(t_was) or prev[j, N_STATE] > t_was + TIME_TOL:
                     continue  # stepped since that sample, which was kept before its step (step_end_sample)
                 view_rows(woken[q:q + 1], t_was, TIME_TOL, dt, coarse * dt, settle, state, kphase, ticks, params,
-                          lines, wz, we, wn, wb, summary, events, prev, current[:, C_CA], seen, was_phase, was_pos,
+                          lines, wz, we, wn, wb, summary, events, prev, current, seen, was_phase, was_pos,
                           was_vel, was_ell, was_dir, was_seg, was_disc, was_rad, was_busy, was_key, was_new)
                 recover_previous(j, was_pos, was_vel, was_phase, st.prev_pos, st.prev_vel, st.prev_phase)
         # the events of this sample (only the runs sampled now were viewed), in the ledger's order
         m = n_pend
         js, slots = pend[:m, 0].copy(), pend[:m, 1].copy()
-        n_pend = 0
+        n_pend = runtime_int(0)
         o = event_order(js, slots, events)
         js, slots = js[o], slots[o]
         ev_j, ev_ph = js.copy(), np.empty(m, dtype=np.int64)
@@ -211,8 +211,8 @@ def _fly(state: np.ndarray, kphase: np.ndarray, ticks: np.ndarray, params: np.nd
             for c in range(3):
                 ev_pos[q, c], ev_vel[q, c] = e[E_X + c], e[E_VX + c]
         stamp += 1.0
-        take_sample(t, stamp, n, due, pos, vel, phase, True, direction, segment, disc_at, radius, ev_j, ev_ph, ev_t,
-                    ev_pos, ev_vel, st)
+        take_sample(t, stamp, n, due, pos, vel, phase, runtime_bool(True), direction, segment, disc_at, radius, ev_j,
+                    ev_ph, ev_t, ev_pos, ev_vel, st)
         # each run sampled: whether its next sample is on the medium grid (one of its awake in the air is busy;
         # a sleeper never is)
         for r in range(runs):

@@ -22,7 +22,7 @@ from para_sim_ros.cluster.neighbours import eq6, sweep_into
 from para_sim_ros.physics.dynamics import ABOARD, INFLATING, LANDED
 from para_sim_ros.physics.engine import TIME_TOL
 from para_sim_ros.physics.interpolation import hermite_between
-from para_sim_ros.physics.jit import compiled, float_tuple
+from para_sim_ros.physics.jit import compiled, float_tuple, runtime_int
 
 _jit = compiled(errors="python")
 #: The per-pair helpers allocate nothing: no reference counts (physics/jit.py).
@@ -247,7 +247,7 @@ def take_sample(t: float, stamp: float, n: int, due: np.ndarray, pos: np.ndarray
         # the sample: the jumpers in the air
         while lo[r] < hi[r] and phase[base + lo[r]] == LANDED:
             lo[r] += 1
-        m = 0
+        m = runtime_int(0)  # not 0: a literal would have numba compile sweep_into for it too
         for q in range(lo[r], hi[r]):
             if ABOARD < phase[base + q] < LANDED and not asleep[base + q]:
                 act[m] = base + q

@@ -60,7 +60,7 @@ from para_sim_ros.physics.dynamics import (
     P_LENGTH,
     X,
 )
-from para_sim_ros.physics.jit import compiled
+from para_sim_ros.physics.jit import compiled, runtime_int
 from para_sim_ros.physics.stepping import OK
 from para_sim_ros.physics.viewing import ground_velocity
 
@@ -217,8 +217,8 @@ def wake(t: float, tol: float, n: int, due: np.ndarray, live: np.ndarray, awake:
     if runs == 1:
         if not sleepers[0]:
             return m_out
-        return sweep_run(0, n, live, awake, fresh_list, probe, rho, asleep, fresh, reach[0], widest[0], axes,
-                          sl_key, sl_idx, sl_count, sl_axis, out, m_out)
+        return sweep_run(runtime_int(0), n, live, awake, fresh_list, probe, rho, asleep, fresh, reach[0], widest[0],
+                         axes, sl_key, sl_idx, sl_count, sl_axis, out, m_out)
     idx, start = by_run(live, n, sleepers)
     aw, aw_start = by_run(awake, n, sleepers)
     fr, fr_start = by_run(fresh_list, n, sleepers)

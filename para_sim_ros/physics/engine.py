@@ -300,7 +300,7 @@ class Engine:
         new = np.empty((4 * n, 2), dtype=np.int64)
         count = viewing.view_rows(self._rows, self.t, TIME_TOL, self.dt, self.coarse_ticks * self.dt, SETTLE_TIME,
                                   self.state, self._kernel_phase, self.ticks, self.params, self.p.lines,
-                                  *self._wind_kernel, self._summary, self._events, self.prev, self.current[:, k.C_CA],
+                                  *self._wind_kernel, self._summary, self._events, self.prev, self.current,
                                   self._seen, self.phase, self._pos, self._vel, self._ell, self._dir, self._segment,
                                   self._disc_at, self._radius, self._busy, self._parts_key, new)
         self._new = np.concatenate([self._new, new[:count]]) if self._new.shape[0] else new[:count]

@@ -24,6 +24,7 @@ from typing import Any, Literal, ParamSpec, TypeVar, cast
 
 import numba
 import numpy as np
+from numba.core import event
 
 from para_sim_ros.physics import kernel_cache
 
@@ -65,8 +66,39 @@ def preload_blas_check() -> bool:
     return False
 
 
+#: What compiling every kernel costs once, empty cache, on the 2-core machine of bench/cold.json, s
+#: (`make bench`: its "every kernel" row, rounded): what the first run of an install says it waits for.
+COLD_COMPILE_S = 100
+
+
+class FirstCompile(event.Listener):
+    """Says once a process, as numba starts compiling one of the package's kernels, what the wait is and why.
+
+    numba fires its compile event only for a kernel it does not find in the cache (one loaded
+    from it fires none), so a warm install says nothing.
+    """
+
+    def __init__(self) -> None:
+        self.said = False
+
+    def on_start(self, ev: event.Event) -> None:
+        """The first compile of a package kernel: one line on stderr."""
+        dispatcher = ev.data.get("dispatcher") if isinstance(ev.data, dict) else None
+        module = getattr(getattr(dispatcher, "py_func", None), "__module__", "") or ""
+        if self.said or not module.startswith("para_sim_ros."):
+            return
+        self.said = True
+        sys.stderr.write(f"para-sim: compiling the simulation kernels: once after an install or an update, about "
+                         f"{COLD_COMPILE_S} s on 2 cores (later runs load them from the cache in under a second)\n")
+        sys.stderr.flush()
+
+    def on_end(self, ev: event.Event) -> None:
+        """Nothing: the compile's end is the command's own output."""
+
+
 preload_blas_check()
 kernel_cache.refresh()  # before any kernel is loaded from numba's cache: every compiled module imports this one
+event.register("numba:compile", FirstCompile())  # type: ignore[no-untyped-call]
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -101,6 +133,23 @@ def compiled(*, refcounts: bool = True, errors: Literal["numpy", "python"] = "nu
         return cast(Callable[P, R], njit(**options)(fn))
 
     return decorate
+
+
+@compiled(inline=True)
+def runtime_int(x: int) -> int:
+    """X as compiled code's plain int64, for a value handed to a compiled callee.
+
+    A literal int (``count = 0``, later incremented) is typed ``Literal[int](0)`` before the
+    loop's increments unify it, and numba compiles every callee it flows into for that type too:
+    a second full compile of each (seen: the stepping loop three times, 45 s of a cold start).
+    """
+    return np.int64(x)  # type: ignore[return-value]
+
+
+@compiled(inline=True)
+def runtime_bool(x: bool) -> bool:
+    """X as compiled code's plain boolean (a literal True is a signature of its own, see ``runtime_int``)."""
+    return np.bool_(x)  # type: ignore[return-value]
 
 
 def set_threads(n: int) -> None:

@@ -95,7 +95,7 @@ from para_sim_ros.physics.dynamics import (
     rk4_called,
     wind_at,
 )
-from para_sim_ros.physics.jit import compiled
+from para_sim_ros.physics.jit import compiled, runtime_bool
 
 #: Every kernel here but the parallel driver allocates nothing: no reference counts (physics/jit.py).
 _jit = compiled(refcounts=False)
@@ -281,8 +281,9 @@ def _advance_jumper(j: int, target: int, state: np.ndarray, phase: np.ndarray, t
                 s = x1
                 t0 = t1
             else:
-                h_ev = locate(s, ph, p, h, g_ev, False, wz, we, wn, wb) if g_ev >= 0.0 else np.inf
-                h_land = locate(s, ph, p, h, g_land, True, wz, we, wn, wb) if g_land >= 0.0 else np.inf
+                # not literals: one compiled locate for both (jit.runtime_bool)
+                h_ev = locate(s, ph, p, h, g_ev, runtime_bool(False), wz, we, wn, wb) if g_ev >= 0.0 else np.inf
+                h_land = locate(s, ph, p, h, g_land, runtime_bool(True), wz, we, wn, wb) if g_land >= 0.0 else np.inf
                 landing = h_land <= h_ev
                 h_star = h_land if landing else h_ev
                 s = rk4_called(s, ph, p, h_star, wz, we, wn, wb)[0]

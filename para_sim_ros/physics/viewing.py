@@ -18,6 +18,7 @@ import numpy as np
 from para_sim_ros.physics import canopy
 from para_sim_ros.physics.dynamics import (
     ABOARD,
+    C_CA,
     DEPLOYING,
     DESCENDING,
     E_PHASE,
@@ -80,21 +81,23 @@ def ground_velocity(x: np.ndarray, j: int, p: np.ndarray, wz: np.ndarray, we: np
 def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray,
               kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray,
               we: np.ndarray, wn: np.ndarray, wb: np.ndarray, summary: np.ndarray, events: np.ndarray,
-              prev: np.ndarray, current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray,
+              prev: np.ndarray, current: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray,
               vel: np.ndarray, ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray,
               radius: np.ndarray, busy: np.ndarray, parts_key: np.ndarray, new: np.ndarray) -> int:
     """Fill the outputs of jumpers `rows` at time t (s); returns how many (jumper, slot) rows of `new` it wrote.
 
     phase (N,), pos/vel (N, 3) m and m/s over the ground, ell (N,) deployed length m, direction
     (N, 3) unit air-relative path (the track aboard, the touchdown path landed), segment/disc_at/
-    radius (N,) m (canopy.trailing_parts), busy (N,) within `horizon` s; `new` (4N, 2) gets the
+    radius (N,) m (canopy.trailing_parts), busy (N,) within `horizon` s; current (N, k) the
+    kernel's current values (the canopy's drag area at C_CA: the whole array is passed, whose
+    type never changes, where its column's layout would); `new` (4N, 2) gets the
     events at or before t not yet marked in `seen` (which it marks). parts_key (N,) int64, -1
     to start with: the (own tick, phase) at which each jumper's segment, disc_at and radius
     were last computed (they change only with a step or a phase, but while deploying). Rows
     are read by index throughout (no array view: the view runs once per jumper and sample).
     """
     return _view(rows, t, tol, dt, horizon, settle, state, kphase, ticks, params, lines, wz, we, wn, wb, summary,
-                 events, prev, current_ca, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy,
+                 events, prev, current, seen, phase, pos, vel, ell, direction, segment, disc_at, radius, busy,
                  parts_key, new, np.empty(10), np.empty((10, 3)), np.empty((10, 3)))
 
 
@@ -102,7 +105,7 @@ def view_rows(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float,
 def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, settle: float, state: np.ndarray,
           kphase: np.ndarray, ticks: np.ndarray, params: np.ndarray, lines: np.ndarray, wz: np.ndarray,
           we: np.ndarray, wn: np.ndarray, wb: np.ndarray, summary: np.ndarray, events: np.ndarray, prev: np.ndarray,
-          current_ca: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray,
+          current: np.ndarray, seen: np.ndarray, phase: np.ndarray, pos: np.ndarray, vel: np.ndarray,
           ell: np.ndarray, direction: np.ndarray, segment: np.ndarray, disc_at: np.ndarray, radius: np.ndarray,
           busy: np.ndarray, parts_key: np.ndarray, new: np.ndarray, knot_t: np.ndarray, knot_p: np.ndarray,
           knot_v: np.ndarray) -> int:
@@ -205,7 +208,7 @@ def _view(rows: np.ndarray, t: float, tol: float, dt: float, horizon: float, set
             continue  # the same opening (the drag area at its step's end), no line paying out
         parts_key[j] = key
         flying = ph == INFLATING or ph == DESCENDING
-        opened = math.sqrt(min(max(current_ca[j] / p[P_CA0], 0.0), 1.0)) if flying else np.nan
+        opened = math.sqrt(min(max(current[j, C_CA] / p[P_CA0], 0.0), 1.0)) if flying else np.nan
         segment[j], disc_at[j], radius[j] = _parts_behind(opened, ell[j] if ph == DEPLOYING else 0.0, lines[j],
                                                           p[P_LENGTH], 0.5 * p[P_DP_RATIO] * p[P_D0])
     return n_new

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+from collections.abc import Mapping, Sequence
 from typing import Any, NoReturn
 
 from para_sim_ros.errors import ConfigError, UsageError
-from para_sim_ros.physics.parameters import Scenario, check_value, parse_override
+from para_sim_ros.physics.parameters import Scenario, check_value, conversions, load_yaml, parse_override
 
 
 class Parser(argparse.ArgumentParser):
@@ -19,13 +21,26 @@ class Parser(argparse.ArgumentParser):
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """Load --config and apply every --set override (names as in DESIGN §5)."""
-    overrides = {}
-    for text in args.set or []:
+    """Load --config and apply every --set override (names as in DESIGN §5); a value typed with a unit is said once."""
+    return load_scenario(args.config, args.set or [])
+
+
+def load_scenario(config: str | None, sets: Sequence[str] = (), overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """The scenario of a --config file, --set overrides and a command's own; a value typed with a unit is said once.
+
+    Each value typed with a unit (``130kt``) is echoed on stderr with its SI value.
+    """
+    given = dict(overrides or {})
+    for text in sets:
         key, value = parse_override(text)
+        given[key] = value
+    for key, value in given.items():
         check_value(key, value)
-        overrides[key] = value
-    return Scenario.load(args.config, overrides)
+    values = {**(load_yaml(config) if config is not None else {}), **given}
+    scenario = Scenario.from_values(values)
+    for line in conversions(values):
+        print(f"para-sim: {line}", file=sys.stderr)
+    return scenario
 
 
 #: A study seed S: run i draws from SeedSequence([S, i]) (numpy takes any whole number >= 0; 63 bits is plenty).

@@ -14,6 +14,7 @@ from para_sim_ros.cli.common import json_text
 from para_sim_ros.cluster.jump import jump_result
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
+from para_sim_ros.physics.units import DISPLAYS, SI, Display
 
 
 def _fmt(v: Any, width: int, prec: int = 2) -> str:
@@ -27,45 +28,56 @@ def _fmt(v: Any, width: int, prec: int = 2) -> str:
     return str(v).rjust(width)
 
 
-def format_jump(result: dict[str, Any]) -> str:
-    """The readable table of `para-sim jump`."""
-    wide = max([4, *(len(j["id"]) for j in result["jumpers"])])
-    cols = [("id", "id", wide, 0), ("mass", "kg", 6, 1), ("exit_time", "exit s", 7, 2),
-            ("line_stretch_time", "t2 s", 6, 3), ("line_stretch_speed", "v2 m/s", 7, 1),
-            ("full_inflation_time", "tfi s", 6, 2), ("full_inflation_speed", "vfi m/s", 8, 1),
-            ("peak_snatch_force", "F_L kN", 7, 2), ("peak_opening_force", "F_k kN", 7, 2),
-            ("landing_time", "land s", 7, 1), ("landing_speed", "vl m/s", 7, 2),
-            ("landing_x", "x m", 7, 1), ("landing_y", "y m", 6, 2)]
+def format_jump(result: dict[str, Any], *, scenario: Scenario | None = None, display: Display = SI) -> str:
+    """The readable table of `para-sim jump`: lengths, speeds and masses in `display`'s units (the JSON stays SI)."""
     from para_sim_ros.cluster.criteria import PRIMARY, headline
 
-    lines = [headline(result["verdict"])]
-    lines += [f"  also {headline(v)}" for name, v in result["criteria"].items() if name != PRIMARY]
-    lines += ["", "  ".join(h.rjust(w) for _, h, w, _ in cols)]
+    m, ms, kg = (display.unit(u) for u in ("m", "m/s", "kg"))
+
+    def cell(v: Any, si: str, width: int, prec: int) -> str:
+        return _fmt(display.value(v, si) if isinstance(v, float) else v, width, prec)
+
+    wide = max([4, *(len(j["id"]) for j in result["jumpers"])])
+    # (field, header, width, decimals, SI unit or "" for none)
+    cols = [("id", "id", wide, 0, ""), ("mass", kg, 6, 1, "kg"), ("exit_time", "exit s", 7, 2, ""),
+            ("line_stretch_time", "t2 s", 6, 3, ""), ("line_stretch_speed", f"v2 {ms}", 7, 1, "m/s"),
+            ("full_inflation_time", "tfi s", 6, 2, ""), ("full_inflation_speed", f"vfi {ms}", 8, 1, "m/s"),
+            ("peak_snatch_force", "F_L kN", 7, 2, "kN"), ("peak_opening_force", "F_k kN", 7, 2, "kN"),
+            ("landing_time", "land s", 7, 1, ""), ("landing_speed", f"vl {ms}", 7, 2, "m/s"),
+            ("landing_x", f"x {m}", 7, 1, "m"), ("landing_y", f"y {m}", 6, 2, "m")]
+    lines = [headline(result["verdict"], display=display)]
+    lines += [f"  also {headline(v, display=display)}" for name, v in result["criteria"].items() if name != PRIMARY]
+    if scenario is not None:
+        speed, height = display.value(scenario.speed, "m/s"), display.value(scenario.altitude, "m")
+        lines.append(f"aircraft {speed:.1f} {ms} at {height:.0f} {m} above the drop zone; "
+                     f"{len(result['jumpers'])} systems (units: {display.name})")
+    lines += ["", "  ".join(h.rjust(w) for _, h, w, _, _ in cols)]
     for j in result["jumpers"]:
         row = []
-        for key, _, w, prec in cols:
+        for key, _, w, prec, si in cols:
             v = j[key]
-            if key.startswith("peak_") and v is not None:
-                v = v / 1000.0
-            row.append(_fmt(v, w, prec))
+            if si == "kN":
+                row.append(_fmt(None if v is None else v / 1000.0, w, prec))
+            else:
+                row.append(cell(v, si, w, prec))
         lines.append("  ".join(row))
     if result["pairs"]:
         lines.append("")
-        pc = [("leader", "leader", 6, 0), ("follower", "follower", 8, 0), ("critical_time", "t2 s", 6, 3),
-              ("critical_distance", "crit m", 7, 2), ("safety_distance", "Eq.6 m", 7, 2), ("safe", "safe", 5, 0),
-              ("deployed_min_distance", "dep m", 7, 2), ("min_distance", "min m", 7, 2),
-              ("min_distance_time", "at s", 6, 2),
-              ("critical_clearance", "clear@t2", 8, 2), ("clearance", "clear m", 7, 2),
-              ("clearance_time", "at s", 6, 2)]
-        lines.append("adjacent pairs: crit m = critical_distance at t2, safe by it; dep m = deployed_separation "
-                     "(closest from t2 on); min m = any_moment_separation; clear m = near_contact (parts)")
-        lines.append("  ".join(h.rjust(w) for _, h, w, _ in pc))
+        pc = [("leader", "leader", 6, 0, ""), ("follower", "follower", 8, 0, ""), ("critical_time", "t2 s", 6, 3, ""),
+              ("critical_distance", f"crit {m}", 7, 2, "m"), ("safety_distance", f"Eq.6 {m}", 7, 2, "m"),
+              ("safe", "safe", 5, 0, ""), ("deployed_min_distance", f"dep {m}", 7, 2, "m"),
+              ("min_distance", f"min {m}", 7, 2, "m"), ("min_distance_time", "at s", 6, 2, ""),
+              ("critical_clearance", "clear@t2", 8, 2, "m"), ("clearance", f"clear {m}", 7, 2, "m"),
+              ("clearance_time", "at s", 6, 2, "")]
+        lines.append(f"adjacent pairs: crit {m} = critical_distance at t2, safe by it; dep {m} = deployed_separation "
+                     f"(closest from t2 on); min {m} = any_moment_separation; clear {m} = near_contact (parts)")
+        lines.append("  ".join(h.rjust(w) for _, h, w, _, _ in pc))
         for p in result["pairs"]:
-            lines.append("  ".join(_fmt(p[k], w, prec) for k, _, w, prec in pc))
+            lines.append("  ".join(cell(p[k], si, w, prec) for k, _, w, prec, si in pc))
     if result.get("formation"):
-        lines += ["", "formation (offset along, across, up m; green light s):"]
+        lines += ["", f"formation (offset along, across, up {m}; green light s):"]
         for a in result["formation"]["aircraft"]:
-            o = a["offset"]
+            o = [display.value(float(x), "m") for x in a["offset"]]
             lines.append(f"  {a['id']:>4}  {o[0]:8.1f} {o[1]:7.1f} {o[2]:6.1f}  {a['green_light']:6.2f} s  "
                          f"{a['systems']} systems")
         lines += ["", "across sticks, per pair of aircraft (closest pair, phases then, Eq. 6 breaches):"]
@@ -73,14 +85,16 @@ def format_jump(result: dict[str, Any]) -> str:
             c = r["closest"]
             near = ("not followed pair by pair (too many cross pairs): breaches from the all-pair search"
                     if not r["followed"] else "never both in the air" if c is None else
-                    f"{c['leader']}-{c['follower']} {c['distance']:.2f} m at {c['time']:.2f} s "
-                    f"({c['leader_phase']}/{c['follower_phase']}), Eq. 6 {c['safety_distance']:.2f} m")
+                    f"{c['leader']}-{c['follower']} {display.value(c['distance'], 'm'):.2f} {m} at {c['time']:.2f} s "
+                    f"({c['leader_phase']}/{c['follower_phase']}), "
+                    f"Eq. 6 {display.value(c['safety_distance'], 'm'):.2f} {m}")
             lines.append(f"  {r['aircraft'][0]}-{r['aircraft'][1]}: {near}; {r['breaching_pairs']} pair(s) breach")
     if result.get("breaches"):
         lines += ["", "closer than Eq. 6 at any moment, exit included (all pairs; any_moment_separation):"]
         for b in result["breaches"]:
             lines.append(f"  {b['leader']}-{b['follower']}: {b['start']:.3f}-{b['end']:.3f} s, "
-                         f"closest {b['min_distance']:.2f} m < {b['threshold']:.2f} m")
+                         f"closest {display.value(b['min_distance'], 'm'):.2f} {m} < "
+                         f"{display.value(b['threshold'], 'm'):.2f} {m}")
     return "\n".join(lines)
 
 
@@ -118,7 +132,7 @@ def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
 
         curves = [(f"{s.id} {s.mass:g} kg", run, k) for k, s in enumerate(run.systems)]
         velocity_and_trajectory(curves, args.plot, title="para-sim jump", t_end=args.plot_seconds)
-    print(json_text(result) if args.json else format_jump(result))
+    print(json_text(result) if args.json else format_jump(result, scenario=scenario, display=DISPLAYS[args.units]))
     return 0
 
 

@@ -54,6 +54,9 @@ def build_parser() -> argparse.ArgumentParser:
     jump.add_argument("--config", help="ROS 2 parameter YAML (default: built-in Section 3 values)")
     jump.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a parameter (YAML value)")
     jump.add_argument("--json", action="store_true", help="print JSON (DESIGN §7 fields)")
+    jump.add_argument("--units", choices=("si", "aviation"), default="si",
+                      help="the table's lengths, speeds and masses: si (m, m/s, kg; default) or aviation (ft, kt, lb); "
+                           "the JSON is SI")
     jump.add_argument("--plot", metavar="F.png", help="write velocity-time and trajectory figures")
     jump.add_argument("--plot-seconds", type=float, default=6.0, help="time span of --plot after exit, s")
     jump.set_defaults(func=_cmd_jump)

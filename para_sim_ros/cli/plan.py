@@ -13,9 +13,9 @@ import signal
 import sys
 from typing import Any
 
-from para_sim_ros.cli.common import check_seed, json_text
+from para_sim_ros.cli.common import check_seed, json_text, load_scenario
 from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
-from para_sim_ros.physics.parameters import Scenario, check_value
+from para_sim_ros.physics.parameters import Scenario
 
 
 def _masses(text: str) -> list[float]:
@@ -45,9 +45,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         overrides["aircraft.speed"] = args.speed
     if args.altitude is not None:
         overrides["aircraft.altitude"] = args.altitude
-    for key, value in overrides.items():
-        check_value(key, value)
-    scenario = Scenario.load(args.config, overrides)
+    scenario = load_scenario(args.config, overrides=overrides)
     if scenario.formation:
         raise UsageError("--config", "has a formation: plan its spacing with --formation, or one stick's order "
                          "and gaps with a config of one aircraft")
@@ -178,9 +176,7 @@ def _plan_formation(args: argparse.Namespace) -> int:
         raise UsageError("--config", "--formation plans the formation of a --config (formation.pattern.*)")
     given = (("aircraft.speed", args.speed), ("aircraft.altitude", args.altitude))
     overrides = {k: v for k, v in given if v is not None}
-    for key, value in overrides.items():
-        check_value(key, value)
-    scenario = Scenario.load(args.config, overrides)
+    scenario = load_scenario(args.config, overrides=overrides)
     if not 0.0 < args.margin <= 10.0:
         raise ConfigError("--margin", f"expected a number in (0, 10], got {args.margin:g}")
     if (args.dispersion is None) != (args.probability is None):

@@ -30,6 +30,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from para_sim_ros.physics.units import SI, Display
+
 CRITICAL_DISTANCE = "critical_distance"
 DEPLOYED_SEPARATION = "deployed_separation"
 ANY_MOMENT = "any_moment_separation"
@@ -140,9 +142,13 @@ def with_criteria(pairs: Sequence[Mapping[str, Any]], *, margin: float = CONTACT
     return [{**p, "fails": pair_criteria(p, margin=margin)} for p in pairs]
 
 
-def headline(v: Mapping[str, Any], *, what: str = "adjacent pairs") -> str:
-    """The verdict's one line: safe or not, by which criterion, how many pairs fail, the worst with its number."""
+def headline(v: Mapping[str, Any], *, what: str = "adjacent pairs", display: Display = SI) -> str:
+    """The verdict's one line: safe or not, by which criterion, how many pairs fail, the worst with its number.
+
+    display: the units its distances are written in (physics/units.py; default SI, metres).
+    """
     c = CRITERIA[v["criterion"]]
+    m = display.unit("m")
     state = {True: "SAFE", False: "UNSAFE", None: "NOT JUDGED"}[v["safe"]]
     text = f"{state} by {c.name} ({c.short}): "
     w = v["worst"]
@@ -150,9 +156,10 @@ def headline(v: Mapping[str, Any], *, what: str = "adjacent pairs") -> str:
         return text + (f"no {what} to judge" if v["safe"] is not None else "the stick was never seen")
     cmp, ok = ("<=", ">") if c.threshold is None else ("<", ">=")
     if w is not None:
-        digits = 2 if f"{w['value']:.2f}" != f"{w['threshold']:.2f}" else 4  # never "13.85 m < 13.85 m"
-        near = (f"{w['leader']}-{w['follower']} {w['value']:.{digits}f} m {cmp if v['failing'] else ok} "
-                f"{w['threshold']:.{digits}f} m")
+        value, limit = display.value(w["value"], "m"), display.value(w["threshold"], "m")
+        digits = 2 if f"{value:.2f}" != f"{limit:.2f}" else 4  # never "13.85 m < 13.85 m"
+        near = (f"{w['leader']}-{w['follower']} {value:.{digits}f} {m} {cmp if v['failing'] else ok} "
+                f"{limit:.{digits}f} {m}")
     if v["failing"]:
         return text + f"{v['failing']} of {v['pairs']} {what} fail; worst {near}"
     if v["safe"] is None:

@@ -25,6 +25,7 @@ from para_sim_ros.physics.registry import PER_JUMPER_LIMIT as PER_JUMPER_LIMIT
 from para_sim_ros.physics.registry import SPECS as SPECS
 from para_sim_ros.physics.registry import Spec as Spec
 from para_sim_ros.physics.registry import check_value as check_value
+from para_sim_ros.physics.registry import conversions as conversions
 from para_sim_ros.physics.registry import flatten as flatten
 from para_sim_ros.physics.registry import load_yaml as load_yaml
 from para_sim_ros.physics.registry import node_parameters as node_parameters

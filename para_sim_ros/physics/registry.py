@@ -2,7 +2,8 @@
 
 One table (SPECS) for the offline CLI and the nodes alike; every value is validated by
 ``check_value``, so a bad value gets one message naming the field and its allowed range
-wherever it enters. ROS 2 parameter YAML (node-keyed ``ros__parameters``, nested keys
+wherever it enters. A length, speed or mass may be typed with a unit (``130kt``, ``1250ft``,
+``250lb``), converted to the spec's SI unit by physics/units.py. ROS 2 parameter YAML (node-keyed ``ros__parameters``, nested keys
 flattened with dots) is read here too. ``parameters`` builds the typed Parachute and
 Scenario from validated values.
 """
@@ -18,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from para_sim_ros.errors import ConfigError
+from para_sim_ros.physics import units
 from para_sim_ros.physics.config_text import MAX_CONFIG_BYTES, parse_yaml, read_config_text
 from para_sim_ros.physics.profiles import DEFAULT_PROFILE, PROFILES
 
@@ -143,9 +145,16 @@ def node_parameters(node: str) -> list[str]:
 
 
 def _number(name: str, value: Any, spec: Spec) -> float:
-    """Check one number against its spec; ints are accepted where floats are meant."""
+    """Check one number against its spec: a number (ints where floats are meant), or text with a unit.
+
+    Text with a unit (``130kt``: physics/units.py) is taken where the spec's unit is a length, a
+    speed or a mass, and converted to it.
+    """
+    typed = ""
+    if isinstance(value, str) and spec.unit in units.TYPED:
+        typed, value = f"{value.strip()[:20]} = ", units.to_si(name, value, si=spec.unit)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(name, f"expected a number in {spec.range_text()}, got {value!r}")
+        raise ConfigError(name, f"expected a number in {spec.range_text()}, got {str(value)[:20]!r}")
     try:
         x = float(value)
     except OverflowError:  # a 400-digit integer
@@ -155,7 +164,7 @@ def _number(name: str, value: Any, spec: Spec) -> float:
     bad_low = spec.low is not None and (x <= spec.low if spec.low_open else x < spec.low)
     bad_high = spec.high is not None and (x >= spec.high if spec.high_open else x > spec.high)
     if bad_low or bad_high:
-        raise ConfigError(name, f"{x:g} is outside the allowed range {spec.range_text()}")
+        raise ConfigError(name, f"{typed}{x:g} is outside the allowed range {spec.range_text()}")
     return x
 
 
@@ -195,6 +204,9 @@ def check_value(name: str, value: Any) -> Any:
             return []
         if not isinstance(value, (list, tuple)):
             raise ConfigError(name, f"expected a list of numbers in {spec.range_text()}, got {value!r}")
+        if 0 < sum(isinstance(v, str) for v in value) < len(value):  # a ROS parameter list holds one type
+            raise ConfigError(name, "give every entry a unit (as in [200lb, 198lb]) or none: rcl refuses a list "
+                                    "of numbers and text")
         if spec.row > 1:
             return _rows(name, value, spec)
         return [_number(f"{name}[{i}]", v, spec) for i, v in enumerate(value)]
@@ -206,6 +218,28 @@ def check_value(name: str, value: Any) -> Any:
             raise ConfigError(name, f"{str(value)[:24]} is outside the allowed whole numbers [{spec.low}, {spec.high}]")
         return int(value)
     return _number(name, value, spec)
+
+
+def conversions(values: Mapping[str, Any]) -> list[str]:
+    """The echo of every value typed with a unit (``130kt``) among raw parameter values: both units, once each.
+
+    Values are checked first (``check_value``): an unknown name or a bad unit raises as it does.
+    """
+    lines = []
+    for name, value in values.items():
+        spec = SPECS.get(name)
+        if spec is None or spec.unit not in units.TYPED:
+            continue
+        items = list(value) if isinstance(value, (list, tuple)) else [value]
+        typed = [(k, v) for k, v in enumerate(items) if isinstance(v, str)]
+        if not typed:
+            continue
+        checked = check_value(name, value)
+        for k, text in typed:
+            si = checked[k] if isinstance(checked, list) else checked
+            lines.append(units.echo(f"{name}[{k}]" if isinstance(value, (list, tuple)) else name, text,
+                                    si=spec.unit, value=float(si)))
+    return lines
 
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -19,6 +19,7 @@ from para_sim_ros.physics.parameters import (
     Spec,
     check_value,
     checked_scenario,
+    conversions,
     node_parameters,
     read_files,
 )
@@ -52,7 +53,7 @@ def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
     Types are dynamic so that `-p aircraft.speed:=60` (an integer) is accepted as 60.0;
     the registry's own check validates and normalises every value.
     """
-    values = {}
+    values, typed = {}, {}
     for name in names if names is not None else SPECS:
         spec = SPECS[name]
         # A profile's constant is unset unless given: `model` then sets it (physics/profiles.py).
@@ -61,7 +62,11 @@ def declare(node: Node, names: Iterable[str] | None = None) -> dict[str, Any]:
             value = node.declare_parameter(name, default, descriptor(name, spec)).value
         except (InvalidParameterTypeException, InvalidParameterValueException):
             raise ConfigError(name, f"value outside the allowed range {spec.range_text()}") from None
-        values[name] = None if value is None and name in PROFILE_KEYS else check_value(name, plain(value))
+        raw = plain(value)
+        values[name] = None if value is None and name in PROFILE_KEYS else check_value(name, raw)
+        typed[name] = raw
+    for line in conversions(typed):  # a value given with a unit (130kt), said once with its SI value
+        node.get_logger().info(line)
     return values
 
 

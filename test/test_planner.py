@@ -146,3 +146,37 @@ def test_a_pair_is_priced_from_both_doors_in_a_crosswind():
     assert 1e-5 < abs(left - right) < 0.01  # 0.1 mm at 1,000 m: the shear across the pair's few metres
     assert priced(cross) == pytest.approx(min(left, right), abs=1e-9)
     assert priced({}, (1.0,)) == pytest.approx(priced({}, (-1.0,)), abs=1e-9)
+
+
+@pytest.mark.parametrize("resolution", [0.1, 0.25])
+def test_the_plans_gaps_are_multiples_of_its_resolution_and_the_rounded_stick_meets_its_objective(resolution):
+    # A jumpmaster calls tenths of a second: each gap rounded up (never down) from the smallest that
+    # meets the objective, the order chosen on the rounded gaps, the stick re-flown by `jump`'s path.
+    masses = [90.0, 120.0, 70.0, 145.0]
+    r = run_cli("plan", "--masses", ",".join(f"{m:g}" for m in masses), "--margin", "1.1", "--resolution",
+                str(resolution), "--altitude", "600", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    gaps = np.diff(out["exit_times"])
+    assert np.allclose(gaps / resolution, np.round(gaps / resolution), atol=1e-9), gaps
+    assert out["meets_objective"] is True and out["short_of_objective_m"] == 0.0
+    assert all(p["critical_distance"] >= 1.1 * p["safety_distance"] - 1e-3 for p in out["pairs"])
+    fine = run_cli("plan", "--masses", ",".join(f"{m:g}" for m in masses), "--margin", "1.1", "--resolution",
+                   "0.001", "--altitude", "600", "--json")
+    assert fine.returncode == 0, fine.stderr
+    # rounding costs at most one step a gap; never saves time
+    loss = out["last_exit_time"] - json.loads(fine.stdout)["last_exit_time"]
+    assert -1e-9 <= loss <= resolution * (len(masses) - 1) + 1e-9
+
+
+def test_a_rounded_plan_that_misses_its_objective_says_by_how_much():
+    # The fixed-interval baseline at 0.4 s misses margin 1.1 (the §4 stick's 9 m pairs): the same
+    # re-check that passes the plan names the pair and the metres it lacks.
+    r = run_cli("plan", "--masses", "90,120,70,145", "--margin", "1.1", "--altitude", "600", "--json")
+    assert r.returncode == 0, r.stderr
+    fixed = json.loads(r.stdout)["baselines"][0]
+    assert fixed["meets_objective"] is False and fixed["short_of_objective_m"] > 1.0
+    w = fixed["worst_pair"]
+    assert fixed["short_of_objective_m"] == pytest.approx(1.1 * w["safety_distance"] - w["critical_distance"])
+    bad = run_cli("plan", "--masses", "90,90", "--resolution", "0")
+    assert bad.returncode == 2 and "--resolution" in bad.stderr and "Traceback" not in bad.stderr

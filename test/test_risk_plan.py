@@ -52,8 +52,8 @@ def test_without_dispersion_the_critical_distance_plan_is_the_deterministic_plan
     masses = [70.0, 120.0]
     sc = Scenario.from_values({**PAIR, "stick.masses": masses, "aircraft.altitude": 1000.0})
     _, cost = risk_plan(sc, masses, Dispersion(), probability=0.5, margin=1.0, min_interval=0.0, runs=4, seed=0,
-                        criterion="critical_distance")
-    planned, _ = plan(sc, masses, margin=1.0, min_interval=0.0)
+                        criterion="critical_distance", resolution=1e-3)
+    planned, _ = plan(sc, masses, margin=1.0, min_interval=0.0, resolution=1e-3)
     gaps = dict(zip(itertools.pairwise(planned.order), np.diff(planned.exit_times), strict=True))
     (a, b), g = next(iter(gaps.items()))
     assert cost[sorted(masses).index(a), sorted(masses).index(b)] == pytest.approx(g, abs=2e-3)
@@ -67,7 +67,7 @@ def test_the_planned_gap_is_the_jitter_quantile_above_the_deterministic_gap():
     h, runs, p = 0.1, 400, 0.1
     sc = Scenario.from_values(PAIR)
     schedule, cost = risk_plan(sc, [90.0, 90.0], parse({"exit_time": {"dist": "uniform", "half_width": h}}),
-                               probability=p, margin=1.0, min_interval=0.0, runs=runs, seed=3)
+                               probability=p, margin=1.0, min_interval=0.0, runs=runs, seed=3, resolution=1e-3)
     q = (breaches_allowed(runs, p) + 0.5) / runs
     assert wilson(breaches_allowed(runs, p), runs)[1] <= p < wilson(breaches_allowed(runs, p) + 1, runs)[1]
     expected = _deterministic_gap() + 2 * h - 2 * h * np.sqrt(2 * q)

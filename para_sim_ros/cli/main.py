@@ -85,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--exit-width", type=float, default=2.5, help="exit width, m (default 2.5)")
     pl.add_argument("--min-interval", type=float, default=0.4, help="door's minimum interval, s (default 0.4)")
     pl.add_argument("--margin", type=float, default=1.0, help="required critical distance / Eq. 6 distance (default 1)")
+    pl.add_argument("--resolution", type=float, default=0.1,
+                    help="gaps are rounded up to multiples of this, s: what a jumpmaster can call (default 0.1)")
     pl.add_argument("--config", help="ROS 2 parameter YAML for the canopy (default: built-in Section 3 values)")
     pl.add_argument("--objective", choices=("critical", "clearance"), default="critical",
                     help="keep critical distances above margin × Eq. 6, or clearances above --min-clearance")

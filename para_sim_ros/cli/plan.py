@@ -8,14 +8,20 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import os
 import signal
 import sys
+from dataclasses import replace
 from typing import Any
 
 from para_sim_ros.cli.common import check_seed, json_text, load_scenario
 from para_sim_ros.errors import DISAGREE, ConfigError, UsageError
 from para_sim_ros.physics.parameters import Scenario
+
+#: How far below its objective (m) a re-flown plan may come and still meet it: the gaps were priced by the same
+#: ledger, the stick's own sample grid moving the leader's Hermite knots by well under a millimetre.
+OBJECTIVE_TOLERANCE = 1e-3
 
 
 def _masses(text: str) -> list[float]:
@@ -52,20 +58,26 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.dispersion is not None or args.probability is not None:
         return _plan_under_uncertainty(args, scenario, masses)
     planned, baselines = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval,
-                              objective=args.objective, min_clearance=args.min_clearance)
+                              objective=args.objective, min_clearance=args.min_clearance, resolution=args.resolution)
 
     def describe(schedule):  # noqa: ANN001, ANN202 - local
         _, tracker = fly_stick(stick_for(scenario, schedule), dt=scenario.dt, dt_descent=scenario.dt_descent,
                                wind=scenario.wind)
         pairs = with_criteria([p.as_dict() for p in tracker.reports()])
-        worst = min(pairs, key=(lambda p: p["critical_clearance"]) if args.objective == "clearance"
-                    else (lambda p: p["critical_distance"] / p["safety_distance"]), default=None)
+        clearance = args.objective == "clearance"
+        value = (lambda p: p["critical_clearance"]) if clearance else (lambda p: p["critical_distance"])
+        need = (lambda p: args.min_clearance) if clearance else (lambda p: args.margin * p["safety_distance"])
+        # the re-flown stick against the plan's own objective: the pair furthest below it (or nearest to it)
+        worst = min(pairs, key=lambda p: (value(p) if value(p) is not None else -math.inf) - need(p), default=None)
+        short = None if worst is None or value(worst) is None else need(worst) - value(worst)
         return {"name": schedule.name, "verdict": verdict(pairs), "order": list(schedule.order),
                 "exit_times": list(schedule.exit_times), "pairs": pairs, "last_exit_time": schedule.last_exit_time,
-                "worst_pair": worst}
+                "worst_pair": worst, "meets_objective": short is not None and short <= OBJECTIVE_TOLERANCE,
+                "short_of_objective_m": None if short is None else max(short, 0.0)}
 
     result = describe(planned)
     result["margin"] = args.margin
+    result["resolution"] = args.resolution
     result["objective"] = args.objective
     if args.objective == "clearance":
         result["min_clearance"] = args.min_clearance
@@ -76,13 +88,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
     goal = (f"clearance at line stretch >= {args.min_clearance:g} m" if args.objective == "clearance"
             else f"margin {args.margin:g} × Eq. 6 safety distance")
     print(f"the planned schedule: {headline(result['verdict'])}")
+    w = result["worst_pair"]
+    if w is not None:
+        state = ("meets" if result["meets_objective"] else
+                 f"MISSES by {result['short_of_objective_m']:.2f} m at {w['leader']}-{w['follower']}")
+        print(f"its gaps rounded up to {args.resolution:g} s and the stick re-flown: it {state} its objective ({goal})")
     print(f"{goal}; speed {scenario.speed:g} m/s, altitude "
           f"{scenario.altitude:g} m, {scenario.queues} queue(s), door minimum {args.min_interval:g} s\n")
     print(f"{'schedule':<40} {'last exit s':>11} {'worst pair':>11} {'crit m':>7} {'needed m':>8} {'clear m':>7}"
           "  order (kg) / gaps (s)")
     for item in [result, *result["baselines"]]:
         w = item["worst_pair"]
-        gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
+        gaps = [round(b - a, 6) for a, b in itertools.pairwise(item["exit_times"])]
         wp = f"{w['leader']}-{w['follower']}" if w else "-"
         crit = f"{w['critical_distance']:7.2f}" if w else "      -"
         need = args.min_clearance if args.objective == "clearance" else (args.margin * w["safety_distance"] if w else 0)
@@ -108,8 +125,11 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
     check_seed(args.seed)
     schedule, cost = risk_plan(scenario, masses, d, probability=args.probability, margin=args.margin,
                                min_interval=args.min_interval, runs=args.runs, seed=args.seed,
-                               criterion=args.criterion)
-    deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval)
+                               criterion=args.criterion, resolution=args.resolution)
+    deterministic, _ = plan(scenario, masses, margin=args.margin, min_interval=args.min_interval,
+                            resolution=args.resolution)
+    schedule = replace(schedule, name=f"THE PLAN: P <= {args.probability:g} per pair")
+    deterministic = replace(deterministic, name="for comparison: no dispersion")
     need = args.margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
 
     key = "p_critical_below_eq6" if args.criterion == "critical_distance" else "p_breach"
@@ -133,6 +153,7 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
 
     distinct = sorted(set(masses))
     result = {"probability": args.probability, "margin": args.margin, "runs": args.runs, "seed": args.seed,
+              "resolution": args.resolution,
               "gap_needed": {f"{a:g}->{b:g}": float(cost[i, j]) for i, a in enumerate(distinct)
                              for j, b in enumerate(distinct)},
               "planned": None, "deterministic": None}
@@ -146,17 +167,20 @@ def _plan_under_uncertainty(args: argparse.Namespace, scenario: Scenario, masses
         return 0
     what = ("critical distance below" if args.criterion == "critical_distance" else "closer at any moment than")
     first = result["planned"]
-    print(f"{'MEETS' if first['meets_target'] else 'MISSES'} the target by {args.criterion}: the planned schedule's "
-          f"worst P({what} {args.margin:g} × Eq. 6) = {first['worst_p']:.4f} against <= {args.probability:g}")
+    plan_gaps = [round(b - a, 6) for a, b in itertools.pairwise(first["exit_times"])]
+    order = "-".join(f"{m:g}" for m in first["order"])
+    print(f"{'MEETS' if first['meets_target'] else 'MISSES'} the target by {args.criterion}: the plan, order "
+          f"{order} kg with gaps {plan_gaps} s (multiples of {args.resolution:g} s), has worst "
+          f"P({what} {args.margin:g} × Eq. 6) = {first['worst_p']:.4f} against <= {args.probability:g}")
     print(f"target P({what} {args.margin:g} × Eq. 6) <= {args.probability:g} per adjacent pair; priced on "
           f"{args.runs} runs (seed {args.seed}), checked on {args.runs} new runs (seed {args.seed + 1})")
     for name in ("planned", "deterministic"):
         item = result[name]
-        gaps = [round(b - a, 3) for a, b in itertools.pairwise(item["exit_times"])]
+        gaps = [round(b - a, 6) for a, b in itertools.pairwise(item["exit_times"])]
         worst = max(item["pairs"], key=lambda p: p[key] or 0.0, default=None)
         w = f"{worst['leader']}-{worst['follower']} P {worst[key]:.4f} [{worst[key + '_ci95'][0]:.4f}, " \
             f"{worst[key + '_ci95'][1]:.4f}]" if worst else "-"
-        flag = "" if item["meets_target"] else f"  ABOVE THE TARGET {args.probability:g} in its own check"
+        flag = "" if item["meets_target"] else f"  (its own check: above the target {args.probability:g})"
         print(f"{item['name']:<34} last exit {item['last_exit_time']:7.3f} s  worst {w}  order "
               f"{'-'.join(f'{m:g}' for m in item['order'])} gaps {gaps}{flag}")
     return 0

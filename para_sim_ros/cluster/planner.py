@@ -31,8 +31,10 @@ from para_sim_ros.physics.systems import System
 
 #: Longest gap the planner considers between two exits, s (beyond any door cadence).
 MAX_GAP = 30.0
-#: Resolution of the minimal gap, s (the door's cadence is set to tenths of a second).
+#: Resolution of the minimal gap's search, s (a plan's gaps are then rounded up to its resolution).
 GAP_RESOLUTION = 1e-3
+#: The gaps a jumpmaster can call, s: a planned gap is rounded up to a multiple of this by default.
+JUMPMASTER_RESOLUTION = 0.1
 #: The grid on which a pair's first passing gap is looked for, s, before bisection below it.
 GRID_STEP = 0.05
 #: Grid gaps priced in one flight (2 s of gaps): a flight costs its longest gap, so the grid is
@@ -240,8 +242,16 @@ class Schedule:
         return self.exit_times[-1]
 
 
-def check_inputs(masses: Sequence[float], *, margin: float, min_interval: float) -> None:
+def round_up(gap: np.ndarray, resolution: float) -> np.ndarray:
+    """Gaps (s) rounded up to multiples of `resolution` s (a hair's float error below one is not rounded up)."""
+    return np.round(np.ceil(np.asarray(gap, dtype=float) / resolution - 1e-9) * resolution, 9)
+
+
+def check_inputs(masses: Sequence[float], *, margin: float, min_interval: float,
+                 resolution: float = JUMPMASTER_RESOLUTION) -> None:
     """The planners' common inputs, refused before any work (PlanError names the flag)."""
+    if not GAP_RESOLUTION <= resolution <= 5.0:
+        raise PlanError("--resolution", f"{resolution:g} must be in [{GAP_RESOLUTION:g}, 5] s")
     if not masses:
         raise PlanError("--masses", "give at least one mass, kg")
     if not (margin > 0 and math.isfinite(margin)):
@@ -253,28 +263,32 @@ def check_inputs(masses: Sequence[float], *, margin: float, min_interval: float)
 
 
 def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_interval: float,
-         objective: str = "critical", min_clearance: float = 2.0) -> tuple[Schedule, list[Schedule]]:
+         objective: str = "critical", min_clearance: float = 2.0,
+         resolution: float = JUMPMASTER_RESOLUTION) -> tuple[Schedule, list[Schedule]]:
     """The planned schedule and the baselines it is compared with (fixed 0.4 s, heavy last, best fixed).
 
     objective "critical": each adjacent pair's critical distance ≥ margin × Eq. 6; "clearance":
     the nearest parts of the two systems at the follower's line stretch ≥ min_clearance (m).
+    Every gap is the smallest meeting it, rounded up to a multiple of `resolution` s (what a
+    jumpmaster can call; the order is chosen on the rounded gaps).
     """
     if objective not in ("critical", "clearance"):
         raise PlanError("--objective", f"must be critical or clearance, got {objective!r:.20}")
     if objective == "clearance" and not 0.0 <= min_clearance <= 100.0:
         raise PlanError("--min-clearance", f"{min_clearance:g} must be in [0, 100] m")
-    check_inputs(masses, margin=margin, min_interval=min_interval)
+    check_inputs(masses, margin=margin, min_interval=min_interval, resolution=resolution)
     distinct = tuple(sorted(set(float(m) for m in masses)))
     flights = nominal_pairs(scenario, distinct)
     idx = {m: k for k, m in enumerate(distinct)}
     labels = [idx[float(m)] for m in masses]
     need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute) \
         if objective == "critical" else min_clearance
-    cost = minimal_gaps(flights, need=need, floor=min_interval, objective=objective)
+    cost = round_up(minimal_gaps(flights, need=need, floor=min_interval, objective=objective), resolution)
 
     def schedule(name: str, order: list[int], gaps: list[float]) -> Schedule:
         times = np.concatenate([[0.0], np.cumsum(gaps)]).round(6)
         return Schedule(name, tuple(float(masses[k]) for k in order), tuple(float(t) for t in times))
+
 
     order = best_order(cost, labels)
     planned = schedule("planned", order, [cost[labels[a], labels[b]] for a, b in itertools.pairwise(order)])
@@ -284,7 +298,7 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_inte
     postpone = schedule("postpone heavy, 0.4 s", heavy_last, [max(0.4, min_interval)] * (len(masses) - 1))
     b_order = best_order(cost, labels, bottleneck=True)
     width = max([cost[labels[a], labels[b]] for a, b in itertools.pairwise(b_order)], default=min_interval)
-    best_fixed = schedule(f"best safe fixed interval ({width:.3f} s)", b_order, [width] * (len(masses) - 1))
+    best_fixed = schedule(f"best safe fixed interval ({width:g} s)", b_order, [width] * (len(masses) - 1))
     return planned, [fixed, postpone, best_fixed]
 
 

@@ -28,7 +28,7 @@ from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
 from para_sim_ros.cluster.montecarlo import Z95, wilson
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.cluster.planner import (
-    GAP_RESOLUTION,
+    JUMPMASTER_RESOLUTION,
     MAX_GAP,
     PairFlights,
     PlanError,
@@ -38,6 +38,7 @@ from para_sim_ros.cluster.planner import (
     door_distance,
     door_sides,
     measure,
+    round_up,
 )
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.parameters import Scenario
@@ -111,10 +112,11 @@ def breaches_allowed(runs: int, probability: float) -> int:
 
 def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersion, *, probability: float,
               margin: float, min_interval: float, runs: int, seed: int,
-              criterion: str = ANY_MOMENT) -> tuple[Schedule, np.ndarray]:
+              criterion: str = ANY_MOMENT, resolution: float = JUMPMASTER_RESOLUTION) -> tuple[Schedule, np.ndarray]:
     """The order and gaps that keep every adjacent pair's P(breach by `criterion`) ≤ probability; the gap matrix (s).
 
-    Returns the schedule and cost[a, b], the gap needed between distinct masses a then b.
+    Returns the schedule and cost[a, b], the gap needed between distinct masses a then b,
+    rounded up to a multiple of `resolution` s (what a jumpmaster can call).
     """
     if criterion not in PRICED_BY:
         raise PlanError("--criterion", f"must be one of {', '.join(PRICED_BY)}")
@@ -122,7 +124,7 @@ def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersio
         raise PlanError("--probability", f"expected a probability in (0, 1), got {probability:g}")
     if not 1 <= runs <= 100_000:
         raise PlanError("--runs", f"expected a whole number in [1, 100000], got {runs}")
-    check_inputs(masses, margin=margin, min_interval=min_interval)
+    check_inputs(masses, margin=margin, min_interval=min_interval, resolution=resolution)
     breaches_allowed(runs, probability)  # enough runs to show the target at all
     distinct = tuple(sorted(set(float(m) for m in masses)))
     need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute)
@@ -135,7 +137,7 @@ def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersio
                                                              criterion=criterion)
     allowed = breaches_allowed(runs, probability)
     cost = np.sort(stars, axis=0)[runs - 1 - allowed].reshape(md, md)
-    cost = np.ceil(np.maximum(cost, min_interval) / GAP_RESOLUTION - 1e-9) * GAP_RESOLUTION
+    cost = round_up(np.maximum(cost, min_interval), resolution)
     idx = {mass: k for k, mass in enumerate(distinct)}
     labels = [idx[float(mass)] for mass in masses]
     order = best_order(cost, labels)

@@ -91,3 +91,17 @@ def test_zero_interval_is_accepted():
                 "--set", "aircraft.altitude=200", "--json")
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["jumpers"][1]["exit_time"] == 0.0
+
+
+def test_a_config_that_leaves_out_a_block_a_run_needs_says_which_defaults_it_flew(tmp_path):
+    # Only aircraft.speed given: the default stick and canopy are flown, and said once; a config with
+    # every block says nothing.
+    only = tmp_path / "only_speed.yaml"
+    only.write_text("/**:\n  ros__parameters:\n    aircraft:\n      speed: 80.0\n")
+    r = run_cli("jump", "--config", str(only), "--json")
+    assert r.returncode == 0, r.stderr
+    said = [line for line in r.stderr.splitlines() if "not given" in line]
+    assert len(said) == 1 and "stick.* (2 systems of [90, 90] kg" in said[0] and "parachute.*" in said[0], r.stderr
+    assert "aircraft.*" not in said[0]
+    full = run_cli("jump", "--config", "config/two_queue_stick.yaml", "--json")
+    assert full.returncode == 0 and "not given" not in full.stderr, full.stderr

@@ -67,7 +67,8 @@ def test_jump_in_knots_and_feet_is_the_jump_in_si_and_prints_aviation_units():
                  "--json")
     assert typed.returncode == si.returncode == 0, typed.stderr + si.stderr
     assert json.loads(typed.stdout) == json.loads(si.stdout)
-    said = [line for line in typed.stderr.splitlines() if "compiling the simulation kernels" not in line]
+    said = [line for line in typed.stderr.splitlines() if "compiling the simulation kernels" not in line
+            and "not given, so the defaults" not in line]
     assert said == ["para-sim: aircraft.speed = 130kt = 66.8778 m/s", "para-sim: aircraft.altitude = 1250ft = 381 m"]
     table = run_cli("jump", "--config", "config/formation_nine_ship.yaml", "--set", "aircraft.speed=130kt",
                     "--set", "aircraft.altitude=1250ft", "--units", "aviation")

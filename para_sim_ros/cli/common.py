@@ -38,9 +38,42 @@ def load_scenario(config: str | None, sets: Sequence[str] = (), overrides: Mappi
         check_value(key, value)
     values = {**(load_yaml(config) if config is not None else {}), **given}
     scenario = Scenario.from_values(values)
-    for line in conversions(values):
-        print(f"para-sim: {line}", file=sys.stderr)
+    NOTICES.extend(conversions(values))
+    left_out = defaults_used(values, scenario)
+    if left_out:
+        NOTICES.append(f"not given, so the defaults: {'; '.join(left_out)}")
     return scenario
+
+
+#: What the inputs' reading has to say (a value converted from its unit, the defaults a run took), said by
+#: ``say_notices`` once the command's input is all checked: bad input is one line, and nothing else.
+NOTICES: list[str] = []
+
+
+def say_notices() -> None:
+    """Print the pending notices on stderr, once each."""
+    for line in NOTICES:
+        print(f"para-sim: {line}", file=sys.stderr)
+    NOTICES.clear()
+
+
+def defaults_used(values: Mapping[str, Any], scenario: Scenario) -> list[str]:
+    """What a run took from the defaults for each block it needs that the inputs left out entirely, in a phrase each.
+
+    A config holding only ``aircraft.speed`` flies the default stick: it is said, once.
+    """
+    given = {name.split(".", 1)[0] for name in values}
+    said = []
+    if "stick" not in given and "formation" not in given:
+        masses = ", ".join(f"{m:g}" for m in scenario.masses)
+        said.append(f"stick.* ({len(scenario.masses)} systems of [{masses}] kg, {scenario.queues} queue(s), "
+                    f"{scenario.interval:g} s apart)")
+    if "aircraft" not in given:
+        said.append(f"aircraft.* ({scenario.speed:g} m/s at {scenario.altitude:g} m)")
+    if "parachute" not in given and "model" not in given:
+        said.append("parachute.* (the paper's §3.1 canopy, D0 "
+                    f"{scenario.parachute.nominal_diameter:g} m, model {scenario.values['model']})")
+    return said
 
 
 #: A study seed S: run i draws from SeedSequence([S, i]) (numpy takes any whole number >= 0; 63 bits is plenty).

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from para_sim_ros.cli.common import json_text
+from para_sim_ros.cli.common import json_text, say_notices
 from para_sim_ros.cluster.jump import jump_result
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
@@ -117,6 +117,7 @@ def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
         raise ConfigError("--plot-seconds", f"expected a time in (0, 3600] s, got {args.plot_seconds}")
     if args.plot:
         check_writable_file(args.plot, field="--plot")
+    say_notices()
     result, run = jump_result(scenario, trajectory=bool(args.plot))
     if args.plot and scenario.formation:
         from para_sim_ros.cluster.pairs import separations

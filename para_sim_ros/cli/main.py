@@ -11,7 +11,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from para_sim_ros.cli.common import Parser, scenario_from_args
+from para_sim_ros.cli.common import NOTICES, Parser, say_notices, scenario_from_args
 from para_sim_ros.cli.live import cmd_analyze, cmd_live
 from para_sim_ros.cli.reproduce import cmd_reproduce
 from para_sim_ros.errors import ConfigError, NumericalError
@@ -147,14 +147,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
-        return int(args.func(args))
+        status = int(args.func(args))
+        say_notices()  # those a command did not say once its input was checked
+        return status
     except ConfigError as exc:
+        NOTICES.clear()  # bad input is one line
         print(f"para-sim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("para-sim: interrupted", file=sys.stderr)
         return 130
     except NumericalError as exc:  # each value in range, together not flyable (a 6.8 kg system under 2,000 m²)
+        NOTICES.clear()
         print(f"para-sim: error: these inputs cannot be flown: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:

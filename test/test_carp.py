@@ -1,5 +1,7 @@
 """The computed air release point: doctrinal anchors and a release that lands the stick on the target."""
 
+import json
+
 import numpy as np
 import pytest
 from conftest import run_cli
@@ -73,3 +75,25 @@ def test_no_track_no_release_point():
     with pytest.raises(ConfigError, match=r"^wind.speed: the aircraft's ground speed along its heading is -10 m/s"):
         compute_carp(Scenario.from_values({**STICK, "aircraft.speed": 20.0, "wind.speed": 30.0,
                                            "wind.direction": 90.0}), dz_length=750.0, dz_width=300.0)
+
+
+def test_a_formations_carp_reads_an_aircraft_at_a_time_and_writes_its_landings_as_csv(tmp_path):
+    # 162 landing points: not 162 lines on the console, but a line per aircraft there and every
+    # point in the CSV, by aircraft (the lead's first) and then exit.
+    out = tmp_path / "landings.csv"
+    r = run_cli("carp", "--config", "config/formation_nine_ship.yaml", "--set", "wind.speed=5", "--csv", str(out))
+    assert r.returncode == 0, r.stderr
+    assert len(r.stdout.splitlines()) < 30, r.stdout
+    rows = out.read_text().splitlines()
+    assert rows[0] == "id,east_m,north_m" and len(rows) == 163
+    ids = [row.split(",")[0] for row in rows[1:]]
+    planes = [i.split("j")[0] for i in ids]
+    assert planes == sorted(planes, key=lambda a: int(a[1:]))  # a1 ... a9, each in one block
+    for a in set(planes):
+        own = [int(i.split("j")[1]) for i in ids if i.startswith(f"{a}j")]
+        assert own == sorted(own) == list(range(1, len(own) + 1))
+    js = json.loads(run_cli("carp", "--config", "config/formation_nine_ship.yaml", "--set", "wind.speed=5",
+                            "--json").stdout)
+    assert [p["id"] for p in js["footprint"]["landings"]] == ids
+    east = {p["id"]: p["east"] for p in js["footprint"]["landings"]}
+    assert all(abs(float(row.split(",")[1]) - east[row.split(",")[0]]) <= 0.005 for row in rows[1:])

@@ -17,8 +17,9 @@ def test_colcon_build_installs_executables_and_the_ament_marker(tmp_path):
     shutil.copytree(ROOT, src, ignore=SKIP)
     ws = tmp_path / "ws"
     colcon = Path(sys.executable).parent / "colcon"
-    r = subprocess.run([str(colcon), "build", "--base-paths", "src"], cwd=ws, capture_output=True, text=True,
-                       timeout=300)
+    # --packages-select: colcon's package-selection extension is installed (requirements.txt)
+    r = subprocess.run([str(colcon), "build", "--base-paths", "src", "--packages-select", "para_sim_ros"], cwd=ws,
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     prefix = ws / "install" / "para_sim_ros"
     for exe in ("simulator", "monitor"):
@@ -27,6 +28,7 @@ def test_colcon_build_installs_executables_and_the_ament_marker(tmp_path):
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "para_sim_ros").is_file()
     assert (prefix / "share" / "para_sim_ros" / "package.xml").is_file()
     assert (prefix / "share" / "para_sim_ros" / "config" / "paper_section3.yaml").is_file()
+    assert (prefix / "share" / "para_sim_ros" / "config" / "foxglove_layout.json").is_file()  # `live` prints it
     # Run the built executable once, importing the built package (as `ros2 run` would after sourcing).
     site = next((prefix / "lib").glob("python3*/site-packages"))
     env = {**os.environ, "PYTHONPATH": str(site), "AMENT_PREFIX_PATH": str(prefix)}

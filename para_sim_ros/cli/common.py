@@ -46,7 +46,8 @@ def load_scenario(config: str | None, sets: Sequence[str] = (), overrides: Mappi
 
 
 #: What the inputs' reading has to say (a value converted from its unit, the defaults a run took), said by
-#: ``say_notices`` once the command's input is all checked: bad input is one line, and nothing else.
+#: ``say_notices`` once the command has succeeded (cli.main): bad input, found at any point of a run (a stick
+#: that cannot be flown is found flying it), stays one line and nothing else.
 NOTICES: list[str] = []
 
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from para_sim_ros.cli.common import json_text, say_notices
+from para_sim_ros.cli.common import json_text
 from para_sim_ros.cluster.jump import jump_result
 from para_sim_ros.errors import ConfigError
 from para_sim_ros.physics.parameters import Scenario
@@ -117,7 +117,6 @@ def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
         raise ConfigError("--plot-seconds", f"expected a time in (0, 3600] s, got {args.plot_seconds}")
     if args.plot:
         check_writable_file(args.plot, field="--plot")
-    say_notices()
     result, run = jump_result(scenario, trajectory=bool(args.plot))
     if args.plot and scenario.formation:
         from para_sim_ros.cluster.pairs import separations
@@ -140,8 +139,13 @@ def cmd_jump(args: argparse.Namespace, scenario: Scenario) -> int:
 def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
     """`para-sim carp`: the release point, forward throw, drift, footprint and green light (per aircraft too)."""
     from para_sim_ros.cluster.carp import compute_carp
+    from para_sim_ros.fileio import atomic_write_text, check_writable_file
 
+    if args.csv:
+        check_writable_file(args.csv, field="--csv")
     c = compute_carp(scenario, dz_length=args.dz_length, dz_width=args.dz_width)
+    if args.csv:
+        atomic_write_text(args.csv, c.csv_text())
     if args.json:
         print(json_text(c.as_dict()))
         return 0
@@ -149,8 +153,11 @@ def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
     print(f"forward throw {c.forward_throw:.1f} m along the track; wind drift E {c.drift[0]:.1f} m, "
           f"N {c.drift[1]:.1f} m; mean time aloft {c.time_aloft:.1f} s; ground speed {c.ground_speed:.1f} m/s")
     print(f"footprint {c.length:.1f} m along the track × {c.width:.1f} m across, centred on the target")
-    for jid, e, n in c.landings:
-        print(f"  {jid}: E {e:8.1f} m  N {n:8.1f} m")
+    if c.aircraft:  # a formation's: a line per aircraft (its own below), each stick's landings with --csv / --json
+        print(f"  {len(c.landings)} landing points, by aircraft then exit: --csv F.csv or --json")
+    else:
+        for jid, e, n in c.landings:
+            print(f"  {jid}: E {e:8.1f} m  N {n:8.1f} m")
     if c.green_light is not None:
         print(f"green light: {c.green_light[0]:+.2f} s to {c.green_light[1]:+.2f} s around the release time")
     for a in c.aircraft:

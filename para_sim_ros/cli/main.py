@@ -66,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--dz-length", type=float, help="drop-zone length along the track, m")
     cp.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
     cp.add_argument("--json", action="store_true", help="print JSON (DESIGN §8 fields)")
+    cp.add_argument("--csv", metavar="F.csv", help="also write the landing points (id, east_m, north_m) as CSV")
     cp.set_defaults(func=_cmd_carp)
     rep = sub.add_parser("reproduce", help="the paper's validation and studies: figures, claims.json, report.md")
     rep.add_argument("--out", default="reproduce_out", help="output directory (default: reproduce_out)")
@@ -148,7 +149,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         status = int(args.func(args))
-        say_notices()  # those a command did not say once its input was checked
+        say_notices()  # once the command succeeded (bad input, found at any point, is one line)
         return status
     except ConfigError as exc:
         NOTICES.clear()  # bad input is one line

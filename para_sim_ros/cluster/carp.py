@@ -26,13 +26,11 @@ from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.parameters import Scenario
 from para_sim_ros.physics.run import simulate
 from para_sim_ros.physics.systems import System, track_axes
+from para_sim_ros.physics.units import FOOT as FOOT  # the doctrine's units, as physics/units.py defines them
+from para_sim_ros.physics.units import KNOT as KNOT
 
-#: Knot, m/s (international nautical mile per hour).
-KNOT = 1852.0 / 3600.0
 #: Slowest ground speed a release point is computed for, m/s.
 MIN_GROUND_SPEED = 1.0
-#: Foot, m.
-FOOT = 0.3048
 #: Personnel drift constant K of D = K·A·V (m per 100 ft per kt; jumpmaster manuals, second-hand).
 K_PERSONNEL = 3.0
 #: The DZ length the jumpers-per-pass rule keeps clear, m (TC 3-21.220).
@@ -84,13 +82,18 @@ class Carp:
     center: tuple[float, float]
     length: float
     width: float
-    landings: tuple[tuple[str, float, float], ...]
+    landings: tuple[tuple[str, float, float], ...]  # (id, east, north): by aircraft (the lead's first), then exit
     time_aloft: float
     ground_speed: float
     green_light: tuple[float, float] | None
     jumpers_per_pass: int | None
     note: str
     aircraft: tuple[AircraftCarp, ...] = ()  # a formation's: each one's release point, green light, footprint
+
+    def csv_text(self) -> str:
+        """The landing points as CSV (id, east_m, north_m; by aircraft, then exit), for a planner's spreadsheet."""
+        rows = ["id,east_m,north_m"] + [f"{i},{e:.2f},{n:.2f}" for i, e, n in self.landings]
+        return "\n".join(rows) + "\n"
 
     def as_dict(self) -> dict[str, object]:
         """DESIGN §8's JSON object of `para-sim carp`."""
@@ -154,10 +157,12 @@ def compute_carp(scenario: Scenario, *, dz_length: float | None = None, dz_width
         note = (note + "; " if note else "") + f"the footprint ({width:.0f} m) is wider than the drop zone"
     planes = _per_aircraft(origin, stick, landed, release=release, along=along, green=green) \
         if scenario.formation else ()
+    # by aircraft (the lead's first), then exit: a formation's table reads a stick at a time
+    rank = {a.id: k for k, a in enumerate(scenario.formation)}
+    order = sorted(range(len(stick)), key=lambda k: (rank.get(stick[k].aircraft, 0), stick[k].exit_time, k))
     return Carp(release=(float(release[0]), float(release[1])), forward_throw=throw,
                 drift=(float(drift.mean(axis=0)[0]), float(drift.mean(axis=0)[1])), center=(0.0, 0.0), length=length,
-                width=width, landings=tuple((s.id, float(p[0]), float(p[1])) for s, p in zip(stick, landed,
-                                                                                            strict=True)),
+                width=width, landings=tuple((stick[k].id, float(landed[k, 0]), float(landed[k, 1])) for k in order),
                 time_aloft=float(np.mean(aloft)), ground_speed=gs, green_light=green, jumpers_per_pass=per_pass,
                 note=note, aircraft=planes)
 

@@ -40,3 +40,30 @@ def test_every_topic_the_layout_names_is_one_the_drop_publishes(config_dir):
     assert {"/airdrop/markers", "/airdrop/closest_breach", "/airdrop/interaction_warnings"} <= named
     frames = set(_strings(doc))
     assert {"map", topics.DROP_ZONE_FRAME} <= frames
+
+
+def test_the_layout_is_in_the_apps_export_form_with_its_panel_types(config_dir):
+    # What Foxglove's and Lichtblick's "Import from file" read: configById, a react-mosaic tree of
+    # binary splits whose leaves are configById's keys, globalVariables; the app's panel type names.
+    doc = json.loads((config_dir / "foxglove_layout.json").read_text())
+    assert set(doc) == {"configById", "globalVariables", "userNodes", "playbackConfig", "layout"}
+    app_types = {"3D", "Plot", "DiagnosticSummary", "RawMessages"}
+    leaves = []
+
+    def walk(node):
+        if isinstance(node, str):
+            leaves.append(node)
+            return
+        assert set(node) == {"first", "second", "direction", "splitPercentage"}, node
+        assert node["direction"] in ("row", "column") and 0.0 < node["splitPercentage"] < 100.0
+        walk(node["first"])
+        walk(node["second"])
+
+    walk(doc["layout"])
+    assert sorted(leaves) == sorted(doc["configById"]) and len(leaves) == 5
+    assert {pid.split("!")[0] for pid in leaves} == app_types
+    assert all(cfg["foxglovePanelTitle"] for cfg in doc["configById"].values())
+    three_d = next(cfg for pid, cfg in doc["configById"].items() if pid.startswith("3D!"))
+    assert three_d["followTf"] == topics.DROP_ZONE_FRAME and "/airdrop/markers" in three_d["topics"]
+    top = doc["layout"]
+    assert top["direction"] == "row" and top["first"].startswith("3D!") and abs(top["splitPercentage"] - 66.6667) < 1e-3

@@ -5,12 +5,20 @@ the map frame with the stick's markers, its poses and the TF frames (aircraft, j
 zone, release point); a plot of the monitor's deepest breach each tick against its Eq. 6
 distance (airdrop/closest_breach); the warnings and the nodes' diagnostics. Written out by
 `python -m para_sim_ros.ros.layout FILE`; test_layout checks the committed file is this.
+
+The file is in the form the Foxglove app's (and Lichtblick's) *Import from file* reads, an
+exported layout: ``configById`` (each panel's config under "<panel type>!<id>", its title as
+``foxglovePanelTitle``), ``layout`` (react-mosaic's binary tree of splits: first, second,
+direction, splitPercentage), ``globalVariables``, ``userNodes``, ``playbackConfig``. The SDK
+writes its own form (``{"version", "content"}``: n-ary splits with proportions), which
+``app_layout`` converts, renaming the panel types the app calls otherwise.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from typing import Any
 
 import foxglove.layouts as fl
 
@@ -52,9 +60,39 @@ def drop_layout() -> fl.Layout:
         fl.SplitItem(proportion=2, content=three_d), fl.SplitItem(proportion=1, content=side)]))
 
 
+#: The SDK's panel types under the names the app's panel registry gives them.
+APP_PANEL_TYPES = {"ThreeDee": "3D", "DiagnosticsSummary": "DiagnosticSummary"}
+
+
+def app_layout(sdk: dict[str, Any]) -> dict[str, Any]:
+    """An SDK layout document ({"version", "content"}) as the app exports one (see the module docstring)."""
+    config_by_id: dict[str, Any] = {}
+    count: dict[str, int] = {}
+
+    def node(item: dict[str, Any]) -> Any:
+        if item["type"] == "panel":
+            kind = APP_PANEL_TYPES.get(item["panelType"], item["panelType"])
+            count[kind] = count.get(kind, 0) + 1
+            pid = f"{kind}!drop{count[kind]}"
+            config_by_id[pid] = {**item["config"], "foxglovePanelTitle": item.get("title", "")}
+            return pid
+        parts = item["items"]
+        weights = [float(p["proportion"]) for p in parts]
+        first = node(parts[0]["content"])
+        if len(parts) == 1:
+            return first
+        rest = {"type": "split", "direction": item["direction"], "items": parts[1:]}
+        return {"first": first, "second": node(rest), "direction": item["direction"],
+                "splitPercentage": round(100.0 * weights[0] / sum(weights), 4)}
+
+    tree = node(sdk["content"])
+    return {"configById": config_by_id, "globalVariables": {}, "userNodes": {}, "playbackConfig": {"speed": 1.0},
+            "layout": tree}
+
+
 def layout_json() -> str:
-    """The layout as the committed file holds it (indented, a trailing newline)."""
-    return json.dumps(json.loads(drop_layout().to_json()), indent=2) + "\n"
+    """The layout as the committed file holds it: the app's export form, indented, a trailing newline."""
+    return json.dumps(app_layout(json.loads(drop_layout().to_json())), indent=2) + "\n"
 
 
 if __name__ == "__main__":

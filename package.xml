@@ -26,6 +26,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-pymap3d</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- ... and those rosdistro has no key for, defined by this repo's rosdep.yaml (pip; README: rosdep) -->
   <exec_depend>python3-mcap-pip</exec_depend>

@@ -33,10 +33,11 @@ ALLOWED = {
     "plots": {"errors", "fileio", "physics"},
     "cluster": {"errors", "fileio", "physics", "plots", "progress"},
     "analysis": {"errors", "fileio", "physics", "plots", "cluster", "recording"},
+    "mapping": {"errors", "physics", "cluster"},  # a CARP on a map (GeoJSON, KML)
     "studies": {"errors", "fileio", "physics", "plots", "cluster", "resources", "progress"},
     "ros": {"errors", "fileio", "physics", "cluster", "recording", "analysis"},
     "cli": {"errors", "fileio", "physics", "plots", "cluster", "recording", "analysis", "studies", "ros", "progress",
-            "resources"},
+            "resources", "mapping"},
     "__main__": {"cli"},
 }
 

@@ -13,7 +13,7 @@ from conftest import ROOT
 #: rosdep keys of ros/rosdistro's rosdep/python.yaml (snapshot of 2026-08-22) for the Python distributions the
 #: package imports; those it has no key for are this repo's rosdep.yaml's (pip).
 ROSDISTRO_KEYS = {"numpy": "python3-numpy", "PyYAML": "python3-yaml", "scipy": "python3-scipy",
-                  "matplotlib": "python3-matplotlib", "numba": "python3-numba",
+                  "matplotlib": "python3-matplotlib", "numba": "python3-numba", "pymap3d": "python3-pymap3d",
                   "mcap-ros2-support": "mcap-ros2-support"}
 OWN_KEYS = {"mcap": "python3-mcap-pip", "distributed": "python3-distributed-pip", "pyarrow": "python3-pyarrow-pip",
             "foxglove-sdk": "python3-foxglove-sdk-pip", "lz4": "python3-lz4-pip",

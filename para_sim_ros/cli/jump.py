@@ -141,11 +141,23 @@ def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
     from para_sim_ros.cluster.carp import compute_carp
     from para_sim_ros.fileio import atomic_write_text, check_writable_file
 
-    if args.csv:
-        check_writable_file(args.csv, field="--csv")
+    for flag, path in (("--csv", args.csv), ("--geojson", args.geojson), ("--kml", args.kml)):
+        if path:
+            check_writable_file(path, field=flag)
+    if (args.geojson or args.kml) and not scenario.values.get("drop_zone.origin"):
+        raise ConfigError("drop_zone.origin", "--geojson and --kml lay the drop on a map: give the target's "
+                                              "[latitude, longitude] (WGS-84), as --set drop_zone.origin='[35.2, -79]'")
     c = compute_carp(scenario, dz_length=args.dz_length, dz_width=args.dz_width)
     if args.csv:
         atomic_write_text(args.csv, c.csv_text())
+    if args.geojson or args.kml:
+        from para_sim_ros.mapping import carp_features, geojson_text, kml_text
+
+        features = carp_features(c, scenario, dz_length=args.dz_length, dz_width=args.dz_width)
+        if args.geojson:
+            atomic_write_text(args.geojson, geojson_text(features))
+        if args.kml:
+            atomic_write_text(args.kml, kml_text(features, title="para-sim carp"))
     if args.json:
         print(json_text(c.as_dict()))
         return 0

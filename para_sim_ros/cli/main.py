@@ -67,6 +67,9 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
     cp.add_argument("--json", action="store_true", help="print JSON (DESIGN §8 fields)")
     cp.add_argument("--csv", metavar="F.csv", help="also write the landing points (id, east_m, north_m) as CSV")
+    cp.add_argument("--geojson", metavar="F.geojson",
+                    help="also write the drop on a map (needs drop_zone.origin): target, release, track, footprint")
+    cp.add_argument("--kml", metavar="F.kml", help="the same map as KML (needs drop_zone.origin)")
     cp.set_defaults(func=_cmd_carp)
     rep = sub.add_parser("reproduce", help="the paper's validation and studies: figures, claims.json, report.md")
     rep.add_argument("--out", default="reproduce_out", help="output directory (default: reproduce_out)")

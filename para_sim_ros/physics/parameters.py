@@ -218,6 +218,10 @@ def _checked_formation(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
 
 def _check_consistency(v: Mapping[str, Any]) -> None:
     """Cross-field rules that single ranges cannot express."""
+    origin = v["drop_zone.origin"]
+    if origin and (len(origin) != 2 or not -90.0 <= origin[0] <= 90.0 or not -180.0 <= origin[1] < 180.0):
+        raise ConfigError("drop_zone.origin", "expected [latitude in [-90, 90], longitude in [-180, 180)] degrees "
+                                              f"(WGS-84), or [] for none; got {len(origin)} numbers")
     masses = v["stick.masses"]
     if not masses:
         raise ConfigError("stick.masses", "must list at least one system mass (kg)")

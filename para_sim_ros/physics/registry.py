@@ -80,6 +80,7 @@ SPECS: dict[str, Spec] = {
     "wind.seed": Spec(0, "", "seed of the gust realisation (jump, live; Monte Carlo seeds each run itself)", 0, 2**63 - 1),
     "wind.table_file": Spec("", "", "CSV sounding (height_m, speed_m_s, from_deg per row); used when wind.profile is table and wind.table is empty"),
     "drop_zone.elevation": Spec(0.0, "m", "drop-zone elevation above MSL (air density at z + elevation)", -500.0, 5000.0),
+    "drop_zone.origin": Spec([], "deg", "[latitude, longitude] of the drop-zone target, WGS-84 (empty: no map; given: carp --geojson/--kml lay the drop on it)", -180.0, 180.0),
     "stick.masses": Spec([90.0, 90.0], "kg", "airborne mass per system in exit order (paper Table 3)", 0.0, 1000.0, low_open=True),
     "stick.queues": Spec(2, "", "exit queues: 1, or 2 alternating sides of the exit (paper §4.1)", 1, 2),
     "stick.interval": Spec(0.4, "s", "time between consecutive exits (paper §4.2: 0.4 s)", 0.0, 600.0),

@@ -246,6 +246,19 @@ def test_summary_keeps_the_worst_pairs_on_the_page_and_every_pair_in_the_table(t
     assert f"500 pairs came within their Eq. 6 distance; the {PAGE_PAIRS} closest" in page and PAIRS_TABLE in page
     table = pairs_csv(result).splitlines()
     assert len(table) == 501 and table[1].startswith("j0499,j0500,") and table[-1].startswith("j0000,j0001,")
+    assert "tf2_msgs is not installed" not in page  # `make` built it into this venv
+
+
+def test_a_pip_only_install_without_tf2_msgs_says_so_in_the_summary(tmp_path, monkeypatch, capsys):
+    from para_sim_ros.ros import live_summary as ls
+
+    monkeypatch.setattr(ls, "TF_AVAILABLE", False)
+    result = ls.LiveResult(recording=tmp_path / "bag", summary=tmp_path / "summary.md", pairs={},
+                           coverage={"evaluated": 10, "missed": 0, "late": 0, "spans": []}, offline={})
+    page = ls.summary_markdown(result, tmp_path / "stick.yaml")
+    assert page.count("tf2_msgs is not installed") == 1 and "make venv .venv/.tf2_msgs" in page
+    ls.print_summary(result)
+    assert capsys.readouterr().out.count("tf2_msgs is not installed") == 1
 
 
 def test_a_run_whose_simulator_reported_no_counts_is_never_reported_checked(tmp_path, capsys):

@@ -6,11 +6,18 @@ Plain text from a LiveResult (no DDS): `live` fills the result as the run goes
 
 from __future__ import annotations
 
+import importlib.util
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypedDict
 
 from para_sim_ros.cluster import criteria
+
+#: Whether the vendored tf2_msgs (TFMessage) is installed: a pip-only install (no `make`) has none.
+TF_AVAILABLE = importlib.util.find_spec("tf2_msgs") is not None
+#: What the summary and the console say once when it is not.
+TF_MISSING = ("No `/tf` or `/tf_static` was published or recorded: tf2_msgs is not installed (a pip-only install). "
+              "`make venv .venv/.tf2_msgs` builds it into the venv from interfaces/tf2_msgs.")
 
 #: Warning lines `live` prints per wall second at most (a 1,000-jumper stick makes hundreds).
 CONSOLE_LINES = 40
@@ -148,6 +155,8 @@ def summary_markdown(result: LiveResult, config: Path) -> str:
     lines += ["", "## Messages", "", "| topic | published | recorded |", "|---|---|---|"]
     for topic in sorted(set(result.published) | set(result.recorded)):
         lines.append(f"| `{topic}` | {result.published.get(topic, '-')} | {result.recorded.get(topic, '-')} |")
+    if not TF_AVAILABLE:
+        lines += ["", TF_MISSING]
     lines += ["", "Exit codes: " + ", ".join(f"{k} {v}" for k, v in result.codes.items())]
     return "\n".join(lines) + "\n"
 
@@ -188,6 +197,8 @@ def print_summary(result: LiveResult) -> None:
     """The per-pair summary at the end of a live run (an all-clear only for a fully checked run)."""
     if result.judged.get("verdict"):
         print(criteria.headline(result.judged["verdict"]))
+    if not TF_AVAILABLE:
+        print(TF_MISSING)
     if not result.pairs and result.safe_to_report:
         print("no pair came within its Eq. 6 safety distance")
     cov, off = result.coverage, result.offline

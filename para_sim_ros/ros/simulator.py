@@ -125,7 +125,8 @@ class Simulator(Node):
             self.tf_pubs = [self.tf_pub, self.tf_static_pub]
             self.tf_cdr = serialised.TransformsCdr(messages.FRAME, [*(p[0] for p in self.planes), *self.ids])
         else:
-            self.get_logger().warning("tf2_msgs is not installed (`make` builds it into the venv): no tf, tf_static")
+            self.get_logger().warning("tf2_msgs is not installed (a pip-only install): no /tf, /tf_static; "
+                                      "`make venv .venv/.tf2_msgs` builds it into the venv")
         self.all_pubs = [self.poses_pub, self.twists_pub, self.deployment_pub, self.phases_pub, self.markers_pub,
                          self.events_pub, self.scenario_pub, self.diag_pub, self.clock_pub, *self.tf_pubs,
                          *self.pose_pubs, *self.twist_pubs, *self.phase_pubs]

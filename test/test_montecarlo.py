@@ -419,3 +419,27 @@ def test_the_shipped_study_reports_every_criterions_probability_and_judges_by_th
     header = r.stdout.splitlines()[2].split()
     assert header[:3] == ["pair", "Eq.6", "m"] and "P(crit<S)" in header and "P(contact)" in header
     assert (out / "p_breach.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_study_drops_from_the_computed_release_point_when_asked_and_says_where_it_dropped_from(tmp_path):
+    # In a 6 m/s wind from the config's release (the target) the footprint lands a drift away; from carp's
+    # release point the mean landing is on the target (within the dispersion's scatter of the mean).
+    cfg = _mc_config(tmp_path)
+    windy = ["--set", "wind.speed=6", "--set", "wind.direction=0"]
+    given = run_cli("montecarlo", "--config", str(cfg), *windy, "--runs", "30", "--workers", "0", "--out",
+                    str(tmp_path / "given"), "--json")
+    carp = run_cli("montecarlo", "--config", str(cfg), *windy, "--runs", "30", "--workers", "0", "--out",
+                   str(tmp_path / "carp"), "--release-from", "carp", "--json")
+    assert given.returncode == 0 and carp.returncode == 0, given.stderr + carp.stderr
+    g, c = json.loads(given.stdout), json.loads(carp.stdout)
+    assert g["release"]["from"] == "config" and g["release"]["point"] == [0.0, 0.0]
+    assert c["release"]["from"] == "carp" and c["release"]["point"] == pytest.approx(g["release"]["computed"])
+
+    def centre(doc):
+        return np.mean([j["mean"] for j in doc["landing"]], axis=0)
+
+    assert np.hypot(*centre(g)) > 100.0  # a drift of 6 m/s × ~60 s aloft
+    assert np.hypot(*centre(c)) < 5.0
+    table = run_cli("montecarlo", "--config", str(cfg), "--runs", "5", "--workers", "0", "--out",
+                    str(tmp_path / "t"))
+    assert table.returncode == 0 and "dropped from aircraft.release E 0.0 m, N 0.0 m" in table.stdout

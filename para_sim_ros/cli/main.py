@@ -124,6 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
     mc.add_argument("--dz-length", type=float, help="drop-zone length along the track, m (drawn on the footprint)")
     mc.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
     mc.add_argument("--out", default="montecarlo_out", help="output directory (default: montecarlo_out)")
+    mc.add_argument("--release-from", choices=("config", "carp"), default="config",
+                    help="drop from the config's aircraft.release (default) or from the computed release point "
+                         "(carp: the nominal stick lands centred on the target)")
     mc.add_argument("--json", action="store_true", help="print montecarlo.json")
     mc.set_defaults(func=_cmd_montecarlo)
 

@@ -247,6 +247,26 @@ def _terminate(signum: int, _frame: object) -> None:
     raise KeyboardInterrupt(signal.Signals(signum).name)
 
 
+def _release(scenario: Scenario, source: str) -> tuple[Scenario, dict[str, Any]]:
+    """The scenario dropped from where `--release-from` says, and what to say of it (montecarlo.json's `release`).
+
+    carp: the computed release point (cluster.carp), from which the nominal stick lands centred
+    on the target; config: the config's aircraft.release, beside which the computed one is named.
+    """
+    from para_sim_ros.cluster.carp import compute_carp
+
+    computed = [round(x, 3) for x in compute_carp(scenario).release]
+    if source == "carp":
+        scenario = Scenario.from_values({**scenario.values, "aircraft.release": computed})
+        text = (f"dropped from the computed release point (carp): E {computed[0]:.1f} m, N {computed[1]:.1f} m "
+                "from the target, where the nominal stick lands centred on it")
+    else:
+        given = scenario.release
+        text = (f"dropped from aircraft.release E {given[0]:.1f} m, N {given[1]:.1f} m (the config's); the computed "
+                f"release point is E {computed[0]:.1f} m, N {computed[1]:.1f} m (--release-from carp)")
+    return scenario, {"from": source, "point": list(scenario.release), "computed": computed, "text": text}
+
+
 def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     """`para-sim montecarlo`: P(breach) per pair and landing footprints over dispersed runs (Dask).
 
@@ -276,6 +296,7 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
         raise ConfigError("--worker-timeout", f"expected a time in (0, 3600] s, got {args.worker_timeout:g}")
     out = check_writable_dir(args.out, field="--out")
     check_outputs(out)
+    scenario, release = _release(scenario, args.release_from)
     # SIGTERM, and SIGHUP (a closed terminal or ssh session), stop a study as Ctrl-C does: the runs
     # finished so far are written (issue 22 item 11, issue 33 item 9).
     previous = {sig: signal.signal(sig, _terminate) for sig in (signal.SIGTERM, signal.SIGHUP)}
@@ -295,11 +316,12 @@ def cmd_montecarlo(args: argparse.Namespace, scenario: Scenario) -> int:
     safety = [safety_distance_eq6(leader=stick[a].parachute, follower=stick[b].parachute) for a, b in within]
     dz = (args.dz_length, args.dz_width) if args.dz_length and args.dz_width else None
     result = write(study, scenario, out, ids=[s.id for s in stick], safety=safety, table_format=args.table,
-                   drop_zone=dz, pairs=within, aircraft=aircraft_pairs(stick))
+                   drop_zone=dz, pairs=within, aircraft=aircraft_pairs(stick), release=release)
     if args.json:
         print(json_text(result))
     else:
         print(format_summary(result))
+        print(release["text"])
         if study.batch < args.batch:
             print(f"batches of {study.batch} runs: --batch {args.batch} × {scenario.systems} jumpers is more "
                   f"than one batch can fly in memory ({MAX_BATCH_SYSTEMS:,} systems); no number changes")

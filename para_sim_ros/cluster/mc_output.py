@@ -6,7 +6,7 @@ import csv
 import json
 import math
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -48,13 +48,18 @@ def _write_table(cols: dict[str, np.ndarray], path: Path, fmt: str) -> None:
 def write(study: Study, scenario: Scenario, out: Path, *, ids: list[str], safety: list[float],
           table_format: str = "parquet", drop_zone: tuple[float, float] | None = None,
           pairs: Sequence[tuple[int, int]] | None = None,
-          aircraft: Sequence[tuple[str, str]] = ()) -> Document:
-    """Write every output into `out` (each file whole or not at all); returns montecarlo.json's content."""
+          aircraft: Sequence[tuple[str, str]] = (), release: Mapping[str, Any] | None = None) -> Document:
+    """Write every output into `out` (each file whole or not at all); returns montecarlo.json's content.
+
+    release: where the runs dropped from ({from, point, computed, text}: cli montecarlo's --release-from).
+    """
     from para_sim_ros import plots
 
     result = summarize(study, ids=ids, safety=safety, pairs=pairs, aircraft=aircraft)
     out.mkdir(parents=True, exist_ok=True)  # made only now: a refused study leaves no empty directory
     result["scenario"] = {k: v for k, v in scenario.values.items() if not isinstance(v, np.ndarray)}
+    if release is not None:
+        result["release"] = dict(release)
     b = study.runs
     ok = ~b.failed
     with tempfile.TemporaryDirectory(dir=out, prefix=".montecarlo-") as scratch:

@@ -92,3 +92,20 @@ def test_breach_spans_find_non_adjacent_pairs():
     assert {("j01", "j03"), ("j02", "j04")} <= seen
     adjacent_only = {(b.leader, b.follower) for b in breach_spans(run, pairs=[(0, 1), (1, 2), (2, 3)])}
     assert adjacent_only < seen
+
+
+def test_the_separation_plot_shows_the_stick_from_its_first_exit_to_just_after_its_last_line_stretch():
+    # The demo's six-jumper stick: the pairs' critical instants come within ~2.5 s of the first exit; a
+    # 14 s axis squeezed them into its first sixth. The window ends 4 s after the last one.
+    from conftest import ROOT
+
+    from para_sim_ros.analysis.report import AFTER_LAST_CRITICAL, separation_window
+
+    sc = Scenario.load(ROOT / "config" / "two_queue_stick.yaml")
+    run = simulate(build_stick(sc), dt=sc.dt, dt_descent=sc.dt_descent)
+    reports = pair_reports(run)
+    t0, t1 = separation_window(run, reports, end=2.0 + 12.0)
+    assert t0 == 0.0
+    assert t1 == pytest.approx(max(r.critical_time for r in reports) + AFTER_LAST_CRITICAL)
+    assert t1 < 8.0
+    assert separation_window(run, reports, end=3.0)[1] == 3.0  # never beyond the side view's window

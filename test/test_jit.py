@@ -127,11 +127,10 @@ def test_a_cold_start_says_once_that_it_compiles_and_a_warm_one_says_nothing(tmp
     import sys
 
     code = """
-from para_sim_ros.cluster import neighbours
 import numpy as np
-pos = np.random.default_rng(1).uniform(0.0, 30.0, (20, 3))
-for _ in range(2):
-    print(len(neighbours.near_pairs(pos, within=10.0)[0]))
+from para_sim_ros.physics import turbulence
+for _ in range(2):  # the package's cheapest kernel to compile: an AR(1) recursion
+    print(turbulence._ar1(np.full(4, 0.5), np.ones((2, 5))).tolist())
 """
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env,

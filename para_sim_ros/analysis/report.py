@@ -44,6 +44,23 @@ def summarize(pb: Playback) -> dict[str, Any]:
             "topics": dict(sorted(pb.counts.items())), "ticks": int(pb.ticks.size)}
 
 
+#: Seconds of the separation plot after the last critical instant: the pairs' closest approaches come
+#: within a few seconds of their line stretches; beyond, the stick only descends apart.
+AFTER_LAST_CRITICAL = 4.0
+
+
+def separation_window(run: Any, reports: list[Any], *, end: float) -> tuple[float, float]:
+    """The separation plot's time axis, s: from the first exit to a few seconds after the last critical instant.
+
+    Never beyond `end` (the side view's window), never before the last exit plus two seconds.
+    """
+    first = float(min(s.exit_time for s in run.systems))
+    last_exit = float(max(s.exit_time for s in run.systems))
+    crit = [r.critical_time for r in reports if np.isfinite(r.critical_time)]
+    t1 = max(max(crit, default=last_exit) + AFTER_LAST_CRITICAL, last_exit + 2.0)
+    return first, min(t1, end)
+
+
 def trajectory_csv(pb: Playback) -> str:
     """id, t, x, y, z, vx, vz, speed, phase for every jumper at every recorded tick."""
     tr = pb.run.path()
@@ -68,6 +85,9 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
     end = float(max(s.exit_time for s in run.systems)) + window
     keep = tr.t <= end
     names = []
+    reports = list(pair_reports(run))  # adjacent pairs
+    failing = [r for r in reports if criteria.judge(r.as_dict(), criteria.CRITICAL_DISTANCE)]
+    below = {(r.leader, r.follower) for r in failing}
     fig, ax = plt.subplots(figsize=(9, 4.5))
     for k, s in enumerate(run.systems):
         air = keep & (tr.phase[:, k] != Phase.ABOARD)
@@ -76,30 +96,44 @@ def draw(pb: Playback, out: Path, *, window: float = 12.0) -> list[str]:
         if np.isfinite(t2):
             p = tr.position_at(k, t2)
             ax.plot(p[0], p[2], "k|", ms=10)
+    index = {s.id: k for k, s in enumerate(run.systems)}
+    for n, r in enumerate(failing):  # the paper's criterion failed: where the follower stretched its lines
+        p = tr.position_at(index[r.follower], r.critical_time)
+        ax.plot(p[0], p[2], "x", color="red", ms=10, mew=2.5,
+                label="critical distance below Eq. 6" if n == 0 else None)
+        ax.annotate(f"{r.leader}-{r.follower} {r.critical_distance:.1f} m", (p[0], p[2]), fontsize=7, color="red",
+                    xytext=(4, -10), textcoords="offset points")
     ax.set(xlabel="x along track (m)", ylabel="height above drop zone z (m)",
-           title=f"Side view of the stick, first {window:g} s after the last exit (|: line stretch)")
+           title=f"Side view, first {window:g} s after the last exit (|: line stretch; x: a pair below Eq. 6 there)")
     ax.grid(alpha=0.3)
     if len(run.systems) <= MOST_PLOTTED:
         ax.legend(fontsize=7, ncol=2)
     names.append(save(fig, out / "side_view.png").name)
 
-    reports = list(pair_reports(run))  # adjacent pairs
     if len(reports) > MOST_PLOTTED:  # a large stick: its closest pairs at line stretch, not a thousand lines
         reports = sorted(reports, key=lambda r: r.critical_distance if np.isfinite(r.critical_distance)
                          else np.inf)[:MOST_PLOTTED]
     if reports:
-        index = {s.id: k for k, s in enumerate(run.systems)}
         pairs = [(index[r.leader], index[r.follower]) for r in reports]
         sep = separations(run, np.array(pairs))
+        t0, t1 = separation_window(run, reports, end=end)
+        shown = (tr.t >= t0) & (tr.t <= t1)
         fig, ax = plt.subplots(figsize=(9, 4.5))
         for col, ((a, b), rep) in enumerate(zip(pairs, reports, strict=True)):
-            line, = ax.plot(tr.t[keep], sep[keep, col], label=f"{run.systems[a].id}-{run.systems[b].id}")
-            ax.axhline(rep.safety_distance, color=line.get_color(), ls="--", lw=1.0, alpha=0.7)
+            line, = ax.plot(tr.t[shown], sep[shown, col], label=f"{run.systems[a].id}-{run.systems[b].id}")
             if np.isfinite(rep.critical_time):
-                ax.plot(rep.critical_time, rep.critical_distance, "o", color=line.get_color(), ms=5)
-        shown = "" if len(reports) == len(run.systems) - 1 else f" (the {len(reports)} closest at line stretch)"
+                bad = (rep.leader, rep.follower) in below
+                ax.plot(rep.critical_time, rep.critical_distance, "o", ms=7, color="red" if bad else line.get_color(),
+                        mfc="red" if bad else "none", mew=1.5)
+        for thr in sorted({round(r.safety_distance, 2) for r in reports}):  # one line for pairs that share it
+            ax.axhline(thr, color="black", ls="--", lw=1.0)
+            ax.annotate(f"Eq. 6 S = {thr:.2f} m", (t0, thr), fontsize=7, xytext=(2, 2), textcoords="offset points")
+        top = 2.5 * max(r.safety_distance for r in reports)
+        ax.set_xlim(t0, t1)
+        ax.set_ylim(0.0, top)
+        more = "" if len(reports) == len(run.systems) - 1 else f" (the {len(reports)} closest at line stretch)"
         ax.set(xlabel="sim time t (s)", ylabel="separation (m)",
-               title=f"Adjacent-pair separation{shown}; dashed: Eq. 6; dots: critical distance at line stretch")
+               title=f"Adjacent-pair separation{more}; dots: critical distance at line stretch (red: below Eq. 6)")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=3)
         names.append(save(fig, out / "separation.png").name)

@@ -86,3 +86,13 @@ def test_a_node_takes_a_value_with_a_unit_and_says_it_once():
     assert r.returncode == 0, text[-3000:]
     assert text.count("aircraft.speed = 130kt = 66.8778 m/s") == 1, text[-3000:]
     assert "stick.masses[1] = 180lb = 81.6466 kg" in text
+
+
+def test_plan_takes_its_speed_and_altitude_in_knots_and_feet():
+    typed = run_cli("plan", "--masses", "90,120", "--speed", "130kt", "--altitude", "1250ft", "--json")
+    si = run_cli("plan", "--masses", "90,120", "--speed", repr(130 * 1852 / 3600), "--altitude", "381", "--json")
+    assert typed.returncode == si.returncode == 0, typed.stderr + si.stderr
+    assert json.loads(typed.stdout)["exit_times"] == json.loads(si.stdout)["exit_times"]
+    assert "aircraft.speed = 130kt = 66.8778 m/s" in typed.stderr
+    bad = run_cli("plan", "--masses", "90", "--speed", "130knots")
+    assert bad.returncode == 2 and "aircraft.speed" in bad.stderr and "Traceback" not in bad.stderr

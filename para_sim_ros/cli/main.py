@@ -83,8 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "beyond margin × Eq. 6 (with --dispersion: to --probability per pair of aircraft)")
     pl.add_argument("--max", type=float, default=1000.0,
                     help="with --formation: largest spacing tried, m (default 1000)")
-    pl.add_argument("--speed", type=float, help="deplaning velocity, m/s (default: config)")
-    pl.add_argument("--altitude", type=float, help="exit height above the drop zone, m (default: config)")
+    pl.add_argument("--speed", type=_quantity, help="deplaning velocity, m/s or with a unit: 130kt (default: config)")
+    pl.add_argument("--altitude", type=_quantity,
+                    help="exit height above the drop zone, m or with a unit: 1250ft (default: config)")
     pl.add_argument("--queues", type=int, default=2, help="1 or 2 exit queues (default 2)")
     pl.add_argument("--exit-width", type=float, default=2.5, help="exit width, m (default 2.5)")
     pl.add_argument("--min-interval", type=float, default=0.4, help="door's minimum interval, s (default 0.4)")
@@ -147,6 +148,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="numbers only (analysis.json, analysis.md, trajectories.csv): for many recordings")
     an.set_defaults(func=cmd_analyze)
     return parser
+
+
+def _quantity(text: str) -> float | str:
+    """A flag's number, or its text where it carries a unit (130kt): the registry converts and checks it."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def main(argv: Sequence[str] | None = None) -> int:

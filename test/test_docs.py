@@ -22,7 +22,7 @@ SLOW = {"live": "a whole drop on DDS (test_live, test_safety_answer)",
         "montecarlo": "thousands of drops (test_montecarlo)",
         "analyze": "needs a recording (test_live, test_safety_answer)"}
 #: Flags whose value is a path the command writes.
-OUTPUTS = ("--out", "--plot", "--geojson")
+OUTPUTS = ("--out", "--plot", "--geojson", "--kml", "--csv")
 
 
 def documented_commands() -> list[tuple[str, int, str]]:

@@ -47,8 +47,9 @@ def test_a_kilometre_north_of_the_equator_is_the_meridian_arc():
 
 
 def test_a_bad_origin_is_refused_naming_it():
-    for bad in ([95.0, 0.0], [10.0], [10.0, 200.0]):
-        with pytest.raises(ConfigError, match="drop_zone.origin"):
+    for bad, needle in (([95.0, 0.0], r"origin\[0\]: latitude 95"), ([10.0], "got 1 numbers"),
+                        ([10.0, 200.0], r"origin\[1\]")):
+        with pytest.raises(ConfigError, match=needle):
             Scenario.from_values({"drop_zone.origin": bad})
 
 
@@ -56,15 +57,15 @@ def test_carp_writes_a_valid_geojson_whose_release_point_is_the_enu_one(tmp_path
     out, kml = tmp_path / "carp.geojson", tmp_path / "carp.kml"
     r = run_cli("carp", *SET, "--dz-length", "1500", "--dz-width", "800", "--geojson", str(out), "--kml", str(kml))
     assert r.returncode == 0, r.stderr
-    doc = geojson.loads(out.read_text())
-    assert doc.is_valid, doc.errors()
+    assert geojson.loads(out.read_text()).is_valid, geojson.loads(out.read_text()).errors()
+    doc = json.loads(out.read_text())  # geojson's reader rounds coordinates to 1e-6 degrees (11 cm): read as written
     kinds = [f["properties"]["kind"] for f in doc["features"]]
     assert {"target", "drop_zone", "release", "track", "footprint", "landing"} <= set(kinds)
     enu = json.loads(run_cli("carp", *SET, "--dz-length", "1500", "--dz-width", "800", "--json").stdout)
     release = next(f for f in doc["features"] if f["properties"]["kind"] == "release")
     lon, lat = release["geometry"]["coordinates"]
     east, north, up = _enu(lat, lon, origin=ORIGIN, h0=120.0)
-    assert np.hypot(east - enu["release"][0], north - enu["release"][1]) < 1.0  # within 1 m (it is mm)
+    assert np.hypot(east - enu["release"][0], north - enu["release"][1]) < 0.01  # the issue asks 1 m; it is mm
     assert abs(up) < 1.0  # on the drop zone's level, the Earth's curve over a few hundred metres
     target = next(f for f in doc["features"] if f["properties"]["kind"] == "target")
     assert target["geometry"]["coordinates"] == pytest.approx([ORIGIN[1], ORIGIN[0]], abs=1e-12)

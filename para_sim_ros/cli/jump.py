@@ -67,7 +67,7 @@ def format_jump(result: dict[str, Any], *, scenario: Scenario | None = None, dis
               ("critical_distance", f"crit {m}", 7, 2, "m"), ("safety_distance", f"Eq.6 {m}", 7, 2, "m"),
               ("safe", "safe", 5, 0, ""), ("deployed_min_distance", f"dep {m}", 7, 2, "m"),
               ("min_distance", f"min {m}", 7, 2, "m"), ("min_distance_time", "at s", 6, 2, ""),
-              ("critical_clearance", "clear@t2", 8, 2, "m"), ("clearance", f"clear {m}", 7, 2, "m"),
+              ("critical_clearance", f"t2clr {m}", 8, 2, "m"), ("clearance", f"clear {m}", 7, 2, "m"),
               ("clearance_time", "at s", 6, 2, "")]
         lines.append(f"adjacent pairs: crit {m} = critical_distance at t2, safe by it; dep {m} = deployed_separation "
                      f"(closest from t2 on); min {m} = any_moment_separation; clear {m} = near_contact (parts)")

@@ -160,6 +160,14 @@ def _quantity(text: str) -> float | str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point: exit 0 on success, 2 on bad input (one line naming the field), 1 on failure."""
+    try:
+        return _run(argv)
+    finally:
+        NOTICES.clear()  # what a failed run had to say is not said by the next in this process
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    """The command, its failures each one line with its exit status; notices said only on success."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -167,14 +175,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         say_notices()  # once the command succeeded (bad input, found at any point, is one line)
         return status
     except ConfigError as exc:
-        NOTICES.clear()  # bad input is one line
         print(f"para-sim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("para-sim: interrupted", file=sys.stderr)
         return 130
     except NumericalError as exc:  # each value in range, together not flyable (a 6.8 kg system under 2,000 m²)
-        NOTICES.clear()
         print(f"para-sim: error: these inputs cannot be flown: {exc}", file=sys.stderr)
         return 2
     except RuntimeError as exc:

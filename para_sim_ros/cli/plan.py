@@ -90,8 +90,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     print(f"the planned schedule: {headline(result['verdict'])}")
     w = result["worst_pair"]
     if w is not None:
+        short = result["short_of_objective_m"]
         state = ("meets" if result["meets_objective"] else
-                 f"MISSES by {result['short_of_objective_m']:.2f} m at {w['leader']}-{w['follower']}")
+                 f"is NOT JUDGED at {w['leader']}-{w['follower']} (no value there) against" if short is None else
+                 f"MISSES by {short:.2f} m at {w['leader']}-{w['follower']}")
         print(f"its gaps rounded up to {args.resolution:g} s and the stick re-flown: it {state} its objective ({goal})")
     print(f"{goal}; speed {scenario.speed:g} m/s, altitude "
           f"{scenario.altitude:g} m, {scenario.queues} queue(s), door minimum {args.min_interval:g} s\n")
@@ -255,15 +257,21 @@ def _release(scenario: Scenario, source: str) -> tuple[Scenario, dict[str, Any]]
     """
     from para_sim_ros.cluster.carp import compute_carp
 
-    computed = [round(x, 3) for x in compute_carp(scenario).release]
-    if source == "carp":
-        scenario = Scenario.from_values({**scenario.values, "aircraft.release": computed})
-        text = (f"dropped from the computed release point (carp): E {computed[0]:.1f} m, N {computed[1]:.1f} m "
+    given = scenario.release
+    if source == "carp":  # a CARP it cannot compute (no run-in track) is this run's bad input
+        point = [round(x, 3) for x in compute_carp(scenario).release]
+        computed: list[float] | None = point
+        scenario = Scenario.from_values({**scenario.values, "aircraft.release": point})
+        text = (f"dropped from the computed release point (carp): E {point[0]:.1f} m, N {point[1]:.1f} m "
                 "from the target, where the nominal stick lands centred on it")
     else:
-        given = scenario.release
-        text = (f"dropped from aircraft.release E {given[0]:.1f} m, N {given[1]:.1f} m (the config's); the computed "
-                f"release point is E {computed[0]:.1f} m, N {computed[1]:.1f} m (--release-from carp)")
+        try:
+            point = [round(x, 3) for x in compute_carp(scenario).release]
+            computed = point
+            other = f"the computed release point is E {point[0]:.1f} m, N {point[1]:.1f} m (--release-from carp)"
+        except ConfigError as exc:  # only named beside the given one: never a reason to refuse the study
+            computed, other = None, f"no release point can be computed here ({exc})"
+        text = f"dropped from aircraft.release E {given[0]:.1f} m, N {given[1]:.1f} m (the config's); {other}"
     return scenario, {"from": source, "point": list(scenario.release), "computed": computed, "text": text}
 
 

@@ -181,8 +181,30 @@ def minimal_gaps(flights: PairFlights, *, need: float, floor: float, objective: 
         mid = 0.5 * (lo[open_] + hi[open_])
         safe = measure(flights, pairs[open_], mid[None], criterion=criterion)[0] >= need
         hi[open_], lo[open_] = np.where(safe, mid, hi[open_]), np.where(safe, lo[open_], mid)
-    gap = np.where(first == 0, floor, np.ceil(hi / GAP_RESOLUTION) * GAP_RESOLUTION)
+    gap = np.where(first == 0, floor, round_up(hi, GAP_RESOLUTION))
     return gap.reshape(m, m)
+
+
+def rounded_gaps(flights: PairFlights, gaps: np.ndarray, *, need: float, floor: float, resolution: float,
+                 objective: str = "critical") -> np.ndarray:
+    """(M, M) the minimal gaps rounded up to multiples of `resolution` s, each the smallest such that passes.
+
+    Rounding the search's GAP_RESOLUTION answer up again could skip a multiple just below it that
+    passes too (a threshold within a millisecond under it): that multiple is flown once and kept
+    where it reaches `need`.
+    """
+    up = round_up(gaps, resolution)
+    lower = np.round(up - resolution, 9)
+    ask = np.flatnonzero(((lower >= floor - 1e-9) & (lower > gaps - GAP_RESOLUTION - 1e-9)).ravel())
+    if ask.size:
+        m = gaps.shape[0]
+        pairs = np.array([(k // m, k % m) for k in ask], dtype=np.int64)
+        criterion = "clearance" if objective == "clearance" else CRITICAL_DISTANCE
+        ok = measure(flights, pairs, lower.ravel()[ask][None], criterion=criterion)[0] >= need
+        flat = up.ravel().copy()
+        flat[ask[ok]] = lower.ravel()[ask[ok]]
+        up = flat.reshape(up.shape)
+    return up
 
 
 def best_order(cost: np.ndarray, labels: Sequence[int], *, bottleneck: bool = False) -> list[int]:
@@ -283,7 +305,8 @@ def plan(scenario: Scenario, masses: Sequence[float], *, margin: float, min_inte
     labels = [idx[float(m)] for m in masses]
     need = margin * safety_distance_eq6(leader=scenario.parachute, follower=scenario.parachute) \
         if objective == "critical" else min_clearance
-    cost = round_up(minimal_gaps(flights, need=need, floor=min_interval, objective=objective), resolution)
+    fine = minimal_gaps(flights, need=need, floor=min_interval, objective=objective)
+    cost = rounded_gaps(flights, fine, need=need, floor=min_interval, resolution=resolution, objective=objective)
 
     def schedule(name: str, order: list[int], gaps: list[float]) -> Schedule:
         times = np.concatenate([[0.0], np.cumsum(gaps)]).round(6)

@@ -25,9 +25,10 @@ import numpy as np
 
 from para_sim_ros.cluster.criteria import ANY_MOMENT, CRITICAL_DISTANCE
 from para_sim_ros.cluster.dispersion import Dispersion, draw, heights
-from para_sim_ros.cluster.montecarlo import Z95, wilson
+from para_sim_ros.cluster.montecarlo import MAX_BATCH_SYSTEMS, Z95, wilson
 from para_sim_ros.cluster.pairs import safety_distance_eq6
 from para_sim_ros.cluster.planner import (
+    GAP_RESOLUTION,
     JUMPMASTER_RESOLUTION,
     MAX_GAP,
     PairFlights,
@@ -43,10 +44,11 @@ from para_sim_ros.cluster.planner import (
 from para_sim_ros.physics import wind as air
 from para_sim_ros.physics.parameters import Scenario
 
-#: Runs priced together in one flight (bounds memory: runs × (masses + masses²) × sides systems).
+#: Runs priced together in one flight, at most (fewer where runs × sides × (masses + masses²) systems would
+#: pass the Monte Carlo's MAX_BATCH_SYSTEMS: what one engine flies in memory).
 CHUNK = 200
-#: Bisection steps on each run's gap (2^-10 of a bracket of 1 s: about GAP_RESOLUTION).
-BISECTIONS = 10
+#: Bisection steps on each run's gap, at most: it stops once every bracket is within GAP_RESOLUTION.
+BISECTIONS = 24
 #: The criteria a plan under uncertainty can be priced by (cluster/criteria.py).
 PRICED_BY = (ANY_MOMENT, CRITICAL_DISTANCE)
 
@@ -86,8 +88,11 @@ def gap_needed(flights: PairFlights, pairs: np.ndarray, *, need: float, floor: f
             break
         if hi.max() >= MAX_GAP:
             raise PlanError("--probability", f"no gap up to {MAX_GAP:g} s keeps a run beyond {need:.2f} m")
+        lo = np.where(bad, hi, lo)  # a gap that breaches bounds the answer from below
         hi = np.where(bad, np.minimum(2.0 * hi - floor, MAX_GAP), hi)
     for _ in range(BISECTIONS):
+        if (hi - lo).max() <= GAP_RESOLUTION:
+            break
         mid = 0.5 * (lo + hi)
         ok = safe(mid)
         hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
@@ -131,8 +136,10 @@ def risk_plan(scenario: Scenario, masses: Sequence[float], dispersion: Dispersio
     md = len(distinct)
     pairs = np.array([(a, b) for a in range(md) for b in range(md)], dtype=np.int64)
     stars = np.zeros((runs, md * md))
-    for start in range(0, runs, CHUNK):
-        flights = drawn_pairs(scenario, dispersion, distinct, seed=seed, runs=range(start, min(start + CHUNK, runs)))
+    per_run = 2 * (md + md * md)  # both doors at most
+    chunk = max(1, min(CHUNK, MAX_BATCH_SYSTEMS // per_run))
+    for start in range(0, runs, chunk):
+        flights = drawn_pairs(scenario, dispersion, distinct, seed=seed, runs=range(start, min(start + chunk, runs)))
         stars[start:start + flights.jitter.size] = gap_needed(flights, pairs, need=need, floor=min_interval,
                                                              criterion=criterion)
     allowed = breaches_allowed(runs, probability)

@@ -15,8 +15,10 @@ from pathlib import Path
 
 #: A module compiles a kernel if it calls the package's decorator (physics/jit.py).
 _COMPILES = re.compile(r"\bcompiled\(")
-#: ``from para_sim_ros.X import a, b`` (parenthesised lists included): module X, and X.a where that is a module.
-_IMPORT = re.compile(r"^from para_sim_ros\.([\w.]+) import (?:\(([^)]*)\)|([\w, ]+)$)", re.MULTILINE)
+#: ``from para_sim_ros.X import a, b`` (parenthesised lists, indented and commented lines included): module
+#: X, and X.a where that is a module; and ``import para_sim_ros.X``.
+_IMPORT = re.compile(r"^[ \t]*from para_sim_ros\.([\w.]+) import (?:\(([^)]*)\)|([\w, ]+))", re.MULTILINE)
+_PLAIN = re.compile(r"^[ \t]*import para_sim_ros\.([\w.]+)", re.MULTILINE)
 
 
 def sources(package: Path | None = None) -> list[Path]:
@@ -26,7 +28,7 @@ def sources(package: Path | None = None) -> list[Path]:
     modules they import: numba compiles a called function's code into its caller and freezes the
     globals it reads (constants of another module included), so any of these may be in the
     machine code. A superset is safe (an edit to one recompiles once); a missing one loads stale
-    code. Sorted, relative to the package.
+    code. Sorted absolute paths.
     """
     package = package or Path(__file__).resolve().parent.parent
     todo = [p for p in package.rglob("*.py") if "__pycache__" not in p.parts and _COMPILES.search(p.read_text())]
@@ -36,7 +38,11 @@ def sources(package: Path | None = None) -> list[Path]:
         if here in found:
             continue
         found.add(here)
-        for module, listed, names in _IMPORT.findall(here.read_text()):
+        text = here.read_text()
+        for module in _PLAIN.findall(text):
+            base = package.joinpath(*module.split("."))
+            todo += [p for p in (base.with_suffix(".py"), base / "__init__.py") if p.is_file()]
+        for module, listed, names in _IMPORT.findall(text):
             base = package.joinpath(*module.split("."))
             for name in (n.split("#")[0].split(" as ")[0].strip() for n in (listed or names).split(",")):
                 if (base / f"{name}.py").is_file():

@@ -219,9 +219,13 @@ def _checked_formation(v: Mapping[str, Any]) -> tuple[Aircraft, ...]:
 def _check_consistency(v: Mapping[str, Any]) -> None:
     """Cross-field rules that single ranges cannot express."""
     origin = v["drop_zone.origin"]
-    if origin and (len(origin) != 2 or not -90.0 <= origin[0] <= 90.0 or not -180.0 <= origin[1] < 180.0):
-        raise ConfigError("drop_zone.origin", "expected [latitude in [-90, 90], longitude in [-180, 180)] degrees "
-                                              f"(WGS-84), or [] for none; got {len(origin)} numbers")
+    if origin and len(origin) != 2:
+        raise ConfigError("drop_zone.origin", f"expected [latitude, longitude] (WGS-84, degrees) or [] for none, "
+                                              f"got {len(origin)} numbers")
+    if origin and not -90.0 <= origin[0] <= 90.0:
+        raise ConfigError("drop_zone.origin[0]", f"latitude {origin[0]:g} is outside [-90, 90] degrees")
+    if origin and not -180.0 <= origin[1] < 180.0:
+        raise ConfigError("drop_zone.origin[1]", f"longitude {origin[1]:g} is outside [-180, 180) degrees")
     masses = v["stick.masses"]
     if not masses:
         raise ConfigError("stick.masses", "must list at least one system mass (kg)")

@@ -179,8 +179,10 @@ def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, t
     # bomb and a decompression bomb, all made from the real recording: each is exit 2 with one
     # line naming what is wrong, in bounded time and memory (3 GiB address space), or, for a
     # flip outside the chunks' checksummed records (indexes, summary, a chunk's start and end
-    # times), exit 0 with every message still there; a flip inside them is always caught by
-    # the chunk's CRC (exit 2).
+    # times), exit 0 with every message still there; a flip inside them is caught by the chunk's
+    # CRC (exit 2), unless it changes nothing the CRC covers: a bit of a zstd stream that
+    # decompresses to the same records (seen: 1 of 60, fresh-clone CI of session 15) must then
+    # leave the analysis whole, as a flip outside them.
     import hostile
 
     _, _, mcap, _ = live
@@ -193,7 +195,7 @@ def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, t
         lines = r["stderr"].strip().splitlines()
         assert r["seconds"] < 60 and r["peak_mb"] < 2500, (name, r)
         assert isinstance(r["code"], int), (name, r)
-        if expect == "flip" and r["code"] in (0, 3):
+        if expect in ("flip", "flip-chunk") and r["code"] in (0, 3):
             got = json.loads((tmp_path / f"{path.name}.out" / "analysis.json").read_text())
             assert got["topics"] == base["topics"] and got["pairs"] == base["pairs"], name
             assert not list((tmp_path / f"{path.name}.out").glob("*.png"))  # --no-figures
@@ -204,6 +206,8 @@ def test_a_hostile_corpus_never_tracebacks_and_never_loses_data_silently(live, t
             assert expect in lines[0], (name, lines[0])
     inside = [n for n, (_, e) in files.items() if e == "flip-chunk"]
     assert len(inside) >= 20  # most of the file is chunks: the corpus does test the CRCs
+    caught = [n for n in inside if results[str(files[n][0])]["code"] == 2]
+    assert len(caught) >= 0.9 * len(inside), (len(caught), len(inside))  # a harmless flip is the rare one
 
 
 def test_recover_says_how_much_it_dropped(live, tmp_path):

@@ -96,3 +96,14 @@ def test_plan_takes_its_speed_and_altitude_in_knots_and_feet():
     assert "aircraft.speed = 130kt = 66.8778 m/s" in typed.stderr
     bad = run_cli("plan", "--masses", "90", "--speed", "130knots")
     assert bad.returncode == 2 and "aircraft.speed" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_carp_reads_in_feet_and_knots_and_its_json_stays_si():
+    si = run_cli("carp", "--set", "wind.speed=5", "--json")
+    av = run_cli("carp", "--set", "wind.speed=5", "--units", "aviation")
+    assert si.returncode == av.returncode == 0, si.stderr + av.stderr
+    release = json.loads(si.stdout)["release"]
+    first = av.stdout.splitlines()[0]
+    assert first == f"release (first exit) at E {release[0] / 0.3048:.1f} ft, N {release[1] / 0.3048:.1f} ft from the target"
+    gs = json.loads(si.stdout)["ground_speed"]
+    assert f"ground speed {gs / units.KNOT:.1f} kt" in av.stdout

@@ -161,27 +161,36 @@ def cmd_carp(args: argparse.Namespace, scenario: Scenario) -> int:
     if args.json:
         print(json_text(c.as_dict()))
         return 0
-    print(f"release (first exit) at E {c.release[0]:.1f} m, N {c.release[1]:.1f} m from the target")
-    print(f"forward throw {c.forward_throw:.1f} m along the track; wind drift E {c.drift[0]:.1f} m, "
-          f"N {c.drift[1]:.1f} m; mean time aloft {c.time_aloft:.1f} s; ground speed {c.ground_speed:.1f} m/s")
-    print(f"footprint {c.length:.1f} m along the track × {c.width:.1f} m across, centred on the target")
+    d = DISPLAYS[args.units]
+    m, ms = d.unit("m"), d.unit("m/s")
+
+    def ln(x: float) -> float:
+        return float(d.value(x, "m") or 0.0)
+
+    print(f"release (first exit) at E {ln(c.release[0]):.1f} {m}, N {ln(c.release[1]):.1f} {m} from the target")
+    print(f"forward throw {ln(c.forward_throw):.1f} {m} along the track; wind drift E {ln(c.drift[0]):.1f} {m}, "
+          f"N {ln(c.drift[1]):.1f} {m}; mean time aloft {c.time_aloft:.1f} s; ground speed "
+          f"{float(d.value(c.ground_speed, 'm/s') or 0.0):.1f} {ms}")
+    print(f"footprint {ln(c.length):.1f} {m} along the track × {ln(c.width):.1f} {m} across, centred on the target")
     if c.aircraft:  # a formation's: a line per aircraft (its own below), each stick's landings with --csv / --json
         print(f"  {len(c.landings)} landing points, by aircraft then exit: --csv F.csv or --json")
     else:
         for jid, e, n in c.landings:
-            print(f"  {jid}: E {e:8.1f} m  N {n:8.1f} m")
+            print(f"  {jid}: E {ln(e):8.1f} {m}  N {ln(n):8.1f} {m}")
     if c.green_light is not None:
         print(f"green light: {c.green_light[0]:+.2f} s to {c.green_light[1]:+.2f} s around the release time")
     for a in c.aircraft:
         f = a["footprint"]
-        print(f"  aircraft {a['id']}: first exit at E {a['release'][0]:.1f} m, N {a['release'][1]:.1f} m, "
-              f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands {f['length']:.0f} m × "
-              f"{f['width']:.0f} m around E {f['center'][0]:.1f}, N {f['center'][1]:.1f} m")
+        e, n = ln(a["release"][0]), ln(a["release"][1])
+        print(f"  aircraft {a['id']}: first exit at E {e:.1f} {m}, N {n:.1f} {m}, "
+              f"{a['green_light']:+.2f} s after the formation's first exit; its stick lands "
+              f"{ln(f['length']):.0f} {m} × {ln(f['width']):.0f} {m} around E {ln(f['center'][0]):.1f}, "
+              f"N {ln(f['center'][1]):.1f} {m}")
     if c.aircraft:
         delays = ", ".join(f"{a['own_point_delay']:.3f}" for a in c.aircraft)
         miss = max(a["own_point_miss"] for a in c.aircraft)
         print(f"each stick on its own point (the target moved across by its aircraft's offset): "
-              f"--set formation.delays='[{delays}]' (within {miss:.1f} m across its ground track)")
+              f"--set formation.delays='[{delays}]' (within {ln(miss):.1f} {m} across its ground track)")
     if c.jumpers_per_pass is not None:
         print(f"jumpers per pass (TC 3-21.220 rule): {c.jumpers_per_pass}")
     if c.note:

@@ -66,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
     cp.add_argument("--dz-length", type=float, help="drop-zone length along the track, m")
     cp.add_argument("--dz-width", type=float, help="drop-zone width across the track, m")
     cp.add_argument("--json", action="store_true", help="print JSON (DESIGN §8 fields)")
+    cp.add_argument("--units", choices=("si", "aviation"), default="si",
+                    help="the console's lengths and speeds: si (m, m/s; default) or aviation (ft, kt); JSON, CSV: SI")
     cp.add_argument("--csv", metavar="F.csv", help="also write the landing points (id, east_m, north_m) as CSV")
     cp.add_argument("--geojson", metavar="F.geojson",
                     help="also write the drop on a map (needs drop_zone.origin): target, release, track, footprint")

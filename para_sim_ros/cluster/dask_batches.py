@@ -121,17 +121,20 @@ POLL = 0.05
 
 @contextlib.contextmanager
 def _stop_on_signals(stop: threading.Event) -> Iterator[None]:
-    """While on the main thread, SIGINT and SIGTERM set `stop` instead of raising.
+    """While on the main thread, SIGINT, SIGTERM and SIGHUP (a closed terminal) set `stop` instead of raising.
 
     A KeyboardInterrupt raised inside distributed's own calls (a result being fetched) hit a
     fault of distributed's sync (NameError: free variable 'future', logged with a traceback)
     and was sometimes swallowed: a terminal's Ctrl-C then let the whole study run on (CI,
-    issue 22 item 11's test). The loop stops at its next look instead, within POLL s.
+    issue 22 item 11's test). The loop stops at its next look instead, within POLL s. SIGHUP too:
+    raised as the CLI's KeyboardInterrupt it landed once in a distributed Future's finalizer,
+    where Python ignores it, and the study ran on (fresh-clone CI, session 15).
     """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    stops = (signal.SIGINT, signal.SIGTERM, *([signal.SIGHUP] if hasattr(signal, "SIGHUP") else []))
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in stops}
     try:
         yield
     finally:
